@@ -1,0 +1,302 @@
+"""Shared pythonfmu slave: declared variables, checked setters, FMU state and a complete
+model description (units, dependencies, InitialUnknowns).
+
+Status of each refusal (pythonfmu can return no fmi2Error):
+
+* a parameter refused before initialization ends, or an inconsistent configuration found at
+  ``fmi2ExitInitializationMode`` (a singular gain matrix, an input still refused): the call
+  raises, which pythonfmu turns into ``fmi2Fatal``;
+* a value refused after initialization (a non-finite input, an invalid tunable parameter, a
+  fixed parameter changed): the value is not taken, the refusal is logged, and every
+  ``fmi2DoStep`` returns ``fmi2Discard`` until a valid value is set;
+* a step that cannot be taken (wrong communication point, non-finite result, the body on
+  the ground): ``fmi2Discard``, with a log message giving the time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
+
+#: Base-unit exponents (FMI 2.0, section 2.2.2) of every unit the FMUs use.
+UNITS: dict[str, dict[str, int]] = {
+    "s": {"s": 1},
+    "1/s": {"s": -1},
+    "m": {"m": 1},
+    "kg": {"kg": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "m/s2": {"m": 1, "s": -2},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "J": {"kg": 1, "m": 2, "s": -2},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "kg2.m4/s2": {"kg": 2, "m": 4, "s": -2},
+}
+
+Check = Callable[[float], "str | None"]
+
+
+def finite(value: float) -> str | None:
+    """Refuse NaN and infinities."""
+    return None if math.isfinite(value) else "not a finite number"
+
+
+def positive(value: float) -> str | None:
+    """Refuse values that are not finite and > 0."""
+    return finite(value) or (None if value > 0.0 else "must be > 0")
+
+
+def nonnegative(value: float) -> str | None:
+    """Refuse values that are not finite and >= 0."""
+    return finite(value) or (None if value >= 0.0 else "must be >= 0")
+
+
+@dataclass(frozen=True)
+class Var:
+    """One FMI variable of a slave, with what the model description needs to say about it.
+
+    ``depends_on``: for outputs, the inputs with direct feedthrough (``Outputs`` dependencies);
+    ``init_params``: for outputs, the parameters their initial value depends on (None: all).
+    """
+
+    name: str
+    causality: str
+    description: str
+    unit: str | None = None
+    start: float | bool | None = None
+    variability: str = "continuous"
+    check: Check | None = None
+    depends_on: tuple[str, ...] = ()
+    init_params: tuple[str, ...] | None = None
+    boolean: bool = False
+
+
+def parameter(
+    name: str, start: float, unit: str | None, description: str, check: Check = finite, tunable: bool = False
+) -> Var:
+    """A Real parameter, fixed unless ``tunable``."""
+    return Var(name, "parameter", description, unit, start, "tunable" if tunable else "fixed", check)
+
+
+def real_input(name: str, unit: str, description: str, start: float = 0.0) -> Var:
+    """A continuous Real input; non-finite values are refused."""
+    return Var(name, "input", description, unit, start, "continuous", finite)
+
+
+def output(
+    name: str,
+    unit: str | None,
+    description: str,
+    depends_on: tuple[str, ...] = (),
+    init_params: tuple[str, ...] | None = None,
+) -> Var:
+    """A continuous Real output."""
+    return Var(name, "output", description, unit, None, "continuous", None, depends_on, init_params)
+
+
+def local(name: str, unit: str, description: str) -> Var:
+    """A continuous Real local variable (internal state made visible)."""
+    return Var(name, "local", description, unit, None, "continuous")
+
+
+class WipSlave(Fmi2Slave):
+    """Base of the three FMUs: subclasses declare ``VARIABLES`` and implement the hooks.
+
+    Hooks: ``_configure()`` builds model objects from parameters and returns a reason when the
+    configuration is invalid; ``_start()`` freezes what initialization fixes; ``_advance(t, h)``
+    integrates from t to t + h and returns a failure reason or None; ``_update_outputs()``
+    evaluates the outputs at the current time from the state and the inputs last set.
+    ``STATE`` names the internal attributes that, with the variables, make the FMU state.
+    """
+
+    VARIABLES: tuple[Var, ...] = ()
+    STATE: tuple[str, ...] = ()
+    author = "wip-fmu"
+    license = "MIT"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        from .. import __version__
+
+        self.version = __version__
+        self.time = 0.0
+        self.start_time = 0.0
+        self.initialized = False
+        self.refused: dict[str, str] = {}
+        self._stale = True
+        self._vars = {var.name: var for var in self.VARIABLES}
+        for var in self.VARIABLES:
+            setattr(self, var.name, var.start if var.start is not None else (False if var.boolean else 0.0))
+            self.register_variable(self._fmi_variable(var))
+        reason = self._configure()
+        if reason:
+            raise ValueError(f"{self.modelName}: invalid default configuration: {reason}")
+
+    def _fmi_variable(self, var: Var) -> Real | Boolean:
+        kind = Boolean if var.boolean else Real
+        options: dict[str, Any] = {
+            "causality": Fmi2Causality[var.causality],
+            "variability": Fmi2Variability[var.variability],
+            "description": var.description,
+        }
+        if var.causality in ("parameter", "input"):
+            options["setter"] = partial(self._set_checked, var)
+        if var.causality in ("output", "local"):
+            options["initial"] = Fmi2Initial.calculated
+        return kind(var.name, **options)
+
+    # --- values in --------------------------------------------------------------------------
+
+    def _set_checked(self, var: Var, value: float) -> None:
+        value = bool(value) if var.boolean else float(value)
+        reason = var.check(value) if var.check else None
+        if reason is None and self.initialized and var.variability == "fixed":
+            reason = "a fixed parameter cannot change after initialization"
+        if reason is None:
+            previous = getattr(self, var.name)
+            setattr(self, var.name, value)
+            if var.causality == "parameter":
+                reason = self._configure()
+                # before initialization ends, a combination that only the full set can judge
+                # (a singular gain matrix) waits for exit_initialization_mode
+                if reason is not None and self.initialized:
+                    setattr(self, var.name, previous)
+                    self._configure()
+                else:
+                    reason = None
+        if reason is None:
+            self.refused.pop(var.name, None)
+            self._stale = True
+            return
+        message = f"{self._who()}: {var.name} = {value!r} refused at t = {self.time:.9g} s: {reason}"
+        if var.causality == "parameter" and not self.initialized:
+            self.log(message, Fmi2Status.fatal)
+            raise ValueError(message)
+        self.log(message, Fmi2Status.error)
+        self.refused[var.name] = message
+
+    def _who(self) -> str:
+        return f"{self.modelName} '{self.instance_name}'"
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        if self._stale:
+            self._update_outputs()
+            self._stale = False
+        return super().get_real(vrs)
+
+    # --- FMI calls ----------------------------------------------------------------------------
+
+    def setup_experiment(
+        self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
+    ) -> None:
+        self.start_time = self.time = float(start_time)
+
+    def exit_initialization_mode(self) -> None:
+        reason = self._configure()
+        if reason is None and self.refused:
+            reason = "; ".join(self.refused.values())
+        if reason:
+            message = f"{self._who()}: cannot initialize: {reason}"
+            self.log(message, Fmi2Status.fatal)
+            raise ValueError(message)
+        self._start()
+        self.initialized = True
+        self._update_outputs()
+        self._stale = False
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self.refused:
+            return self._discard("; ".join(self.refused.values()))
+        if abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)) + 1e-6 * step_size:
+            return self._discard(f"doStep from t = {current_time:.9g} s but the FMU is at t = {self.time:.9g} s")
+        reason = self._advance(current_time, step_size)
+        if reason is not None:
+            return self._discard(reason)
+        self.time = current_time + step_size
+        self._update_outputs()
+        self._stale = False
+        return True
+
+    def _discard(self, reason: str) -> bool:
+        self.log(f"{self._who()}: step refused at t = {self.time:.9g} s: {reason}", Fmi2Status.discard)
+        return False
+
+    # --- FMU state ----------------------------------------------------------------------------
+
+    def _get_fmu_state(self) -> dict[str, Any]:
+        names = [var.name for var in self.VARIABLES] + ["time", "start_time", "initialized", *self.STATE]
+        state = {name: getattr(self, name) for name in names}
+        state["refused"] = dict(self.refused)
+        return state
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        for name, value in state.items():
+            setattr(self, name, dict(value) if name == "refused" else value)
+        self._configure()
+        self._stale = True
+
+    # --- hooks ----------------------------------------------------------------------------------
+
+    def _configure(self) -> str | None:
+        return None
+
+    def _start(self) -> None:
+        pass
+
+    def _advance(self, t: float, h: float) -> str | None:
+        raise NotImplementedError
+
+    def _update_outputs(self) -> None:
+        raise NotImplementedError
+
+    # --- model description ----------------------------------------------------------------------
+
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        root = super().to_xml(model_options or {})
+        variables = root.find("ModelVariables")
+        index = {var.name: i + 1 for i, var in enumerate(self.VARIABLES)}
+        for element, var in zip(variables, self.VARIABLES):
+            if var.unit is not None:
+                element[0].set("unit", var.unit)
+        units = sorted({var.unit for var in self.VARIABLES if var.unit is not None})
+        definitions = Element("UnitDefinitions")
+        for unit in units:
+            SubElement(
+                SubElement(definitions, "Unit", name=unit),
+                "BaseUnit",
+                {key: str(value) for key, value in UNITS[unit].items()},
+            )
+        position = list(root).index(root.find("CoSimulation")) + 1
+        root.insert(position, definitions)
+
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        outputs = [var for var in self.VARIABLES if var.causality == "output"]
+        parameters = [var.name for var in self.VARIABLES if var.causality == "parameter"]
+        if outputs:
+            section = SubElement(structure, "Outputs")
+            for var in outputs:
+                SubElement(
+                    section,
+                    "Unknown",
+                    index=str(index[var.name]),
+                    dependencies=" ".join(str(index[name]) for name in var.depends_on),
+                )
+            section = SubElement(structure, "InitialUnknowns")
+            for var in outputs:
+                knowns = sorted(
+                    index[name]
+                    for name in (*var.depends_on, *(parameters if var.init_params is None else var.init_params))
+                )
+                SubElement(section, "Unknown", index=str(index[var.name]), dependencies=" ".join(map(str, knowns)))
+        return root

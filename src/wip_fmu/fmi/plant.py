@@ -1,0 +1,111 @@
+"""WipPlant: the wheeled inverted pendulum, eq. (1)-(3), as a co-simulation FMU."""
+
+from __future__ import annotations
+
+import math
+
+from pythonfmu import DefaultExperiment
+
+from ..model import plant
+from ..model.integrator import integrate, substep_count
+from ..model.parameters import PAPER_INITIAL_STATE, TRUE_BODY, TRUE_FRICTION, BodyWheel, Friction
+from .base import Var, WipSlave, nonnegative, output, parameter, positive, real_input
+
+STATES = ("theta_w", "theta_b", "omega_w", "omega_b")
+FEEDTHROUGH = ("u", "tau_ex")
+PHYSICAL = ("m_b", "m_w", "I_b", "I_w", "l", "r", "D_b", "D_w", "g")
+
+
+class WipPlant(WipSlave):
+    """Inputs are held over each step; RK4 substeps of at most ``max_step`` integrate it."""
+
+    description = (
+        "Wheeled inverted pendulum (rider on a unicycle), eq. (1)-(3) of the TSMC+NDO paper. "
+        "Inputs held over each communication step; fixed-step RK4 with substeps of at most "
+        "max_step. Discards the step at which |theta_b| reaches pi/2 (the body on the ground)."
+    )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.8, step_size=1e-3)
+
+    VARIABLES: tuple[Var, ...] = (
+        real_input("u", "N.m", "Motor torque between body and wheel"),
+        real_input("tau_ex", "N.m", "External disturbance torque, first row of eq. (1)"),
+        output("theta_w", "rad", "Wheel rotation angle (wheel centre at x = r theta_w)", (), ("theta_w_0",)),
+        output("theta_b", "rad", "Body pitch from the upright", (), ("theta_b_0",)),
+        output("omega_w", "rad/s", "Wheel angular velocity", (), ("omega_w_0",)),
+        output("omega_b", "rad/s", "Body pitch rate", (), ("omega_b_0",)),
+        output("alpha_w", "rad/s2", "Wheel angular acceleration with the inputs last set", FEEDTHROUGH),
+        output("alpha_b", "rad/s2", "Body pitch acceleration with the inputs last set", FEEDTHROUGH),
+        output(
+            "energy",
+            "J",
+            "Kinetic plus potential energy (constant without friction and torques)",
+            (),
+            ("theta_b_0", "omega_w_0", "omega_b_0", "m_b", "m_w", "I_b", "I_w", "l", "r", "g"),
+        ),
+        parameter("m_b", TRUE_BODY.m_b, "kg", "Body (rider and frame) mass", positive),
+        parameter("m_w", TRUE_BODY.m_w, "kg", "Wheel mass", positive),
+        parameter("I_b", TRUE_BODY.I_b, "kg.m2", "Body moment of inertia about its centre of gravity", positive),
+        parameter("I_w", TRUE_BODY.I_w, "kg.m2", "Wheel moment of inertia", positive),
+        parameter("l", TRUE_BODY.l, "m", "Axle to body centre of gravity distance", positive),
+        parameter("r", TRUE_BODY.r, "m", "Wheel radius", positive),
+        parameter("D_b", TRUE_FRICTION.D_b, "N.m.s/rad", "Viscous friction in the drive (body-wheel)", nonnegative),
+        parameter("D_w", TRUE_FRICTION.D_w, "N.m.s/rad", "Viscous friction at the ground", nonnegative),
+        parameter("g", TRUE_BODY.g, "m/s2", "Gravitational acceleration", positive),
+        parameter("theta_w_0", PAPER_INITIAL_STATE[0], "rad", "Initial wheel angle"),
+        parameter("theta_b_0", PAPER_INITIAL_STATE[1], "rad", "Initial body pitch (the paper's -10 deg)"),
+        parameter("omega_w_0", PAPER_INITIAL_STATE[2], "rad/s", "Initial wheel angular velocity"),
+        parameter("omega_b_0", PAPER_INITIAL_STATE[3], "rad/s", "Initial body pitch rate"),
+        parameter(
+            "max_step",
+            1e-3,
+            "s",
+            "Largest internal RK4 substep: the integration accuracy (global error ~ max_step^4)",
+            positive,
+        ),
+    )
+    STATE = ("fallen",)
+
+    def __init__(self, **kwargs: object) -> None:
+        self.fallen = False
+        super().__init__(**kwargs)
+
+    def _configure(self) -> str | None:
+        self._body = BodyWheel(self.m_b, self.m_w, self.I_b, self.I_w, self.l, self.r, self.g)
+        self._friction = Friction(self.D_b, self.D_w)
+        if abs(self.theta_b_0) >= 0.5 * math.pi:
+            return f"theta_b_0 = {self.theta_b_0!r} rad: the body starts on the ground (|theta_b| >= pi/2)"
+        if not self.initialized:
+            self.theta_w, self.theta_b = self.theta_w_0, self.theta_b_0
+            self.omega_w, self.omega_b = self.omega_w_0, self.omega_b_0
+        return None
+
+    def _advance(self, t: float, h: float) -> str | None:
+        if self.fallen:
+            return "the body is on the ground"
+        body, friction, u, tau_ex = self._body, self._friction, self.u, self.tau_ex
+
+        def f(_t: float, x: tuple[float, ...]) -> tuple[float, ...]:
+            return plant.derivative(body, friction, x, u, tau_ex)
+
+        state = (self.theta_w, self.theta_b, self.omega_w, self.omega_b)
+        t_end, state, fell = integrate(f, t, state, h, self.max_step, _on_ground)
+        if not all(map(math.isfinite, state)):
+            return f"the state is not finite after the step: {state}"
+        if fell:
+            # keep the last state above ground; report where the crossing lies
+            self.fallen = True
+            substep = h / substep_count(h, self.max_step)
+            return (
+                f"the body reached the ground (|theta_b| = pi/2) between t = {t_end - substep:.9g} s and {t_end:.9g} s"
+            )
+        self.theta_w, self.theta_b, self.omega_w, self.omega_b = state
+        return None
+
+    def _update_outputs(self) -> None:
+        state = (self.theta_w, self.theta_b, self.omega_w, self.omega_b)
+        self.alpha_w, self.alpha_b = plant.accelerations(self._body, self._friction, state, self.u, self.tau_ex)
+        self.energy = plant.mechanical_energy(self._body, state)
+
+
+def _on_ground(state: tuple[float, ...]) -> bool:
+    return abs(state[1]) >= 0.5 * math.pi

@@ -1,0 +1,59 @@
+"""Nonlinear disturbance observer, eq. (4)-(16) (MODEL.md).
+
+The observer uses the nominal model without friction; friction, model error and the external
+torque make up the equivalent disturbance tau_d = M_hat q'' + N_hat - tau (eq. (6)-(7)).
+"""
+
+from __future__ import annotations
+
+from .parameters import BodyWheel
+from .plant import Matrix2, Vector2, bias_forces, mass_matrix, solve2
+
+
+def gain_det(gains: Matrix2) -> float:
+    """det X of the gain matrix X = [[c1, c2], [c3, c4]] [(N.m.s/rad)^2]."""
+    (c1, c2), (c3, c4) = gains
+    return c1 * c4 - c2 * c3
+
+
+def equivalent_disturbance(nominal: BodyWheel, theta_b: float, omega_b: float, alpha: Vector2, u: float) -> Vector2:
+    """tau_d = M_hat(q) q'' + N_hat(q, q') - tau [N.m], eq. (7): what the observer estimates."""
+    (a, b), (c, d) = mass_matrix(nominal, theta_b)
+    n1, n2 = bias_forces(nominal, theta_b, omega_b)
+    return (a * alpha[0] + b * alpha[1] + n1 - u, c * alpha[0] + d * alpha[1] + n2)
+
+
+def z_derivative(
+    nominal: BodyWheel,
+    gains: Matrix2,
+    z: Vector2,
+    theta_b: float,
+    omega_w: float,
+    omega_b: float,
+    u: float,
+) -> Vector2:
+    """z' = X M_hat(q)^-1 [N_hat(q, q') - tau - X q' - z] [N.m/s], eq. (14)."""
+    (c1, c2), (c3, c4) = gains
+    n1, n2 = bias_forces(nominal, theta_b, omega_b)
+    r1 = n1 - u - (c1 * omega_w + c2 * omega_b) - z[0]
+    r2 = n2 - (c3 * omega_w + c4 * omega_b) - z[1]
+    y1, y2 = solve2(mass_matrix(nominal, theta_b), (r1, r2))
+    return (c1 * y1 + c2 * y2, c3 * y1 + c4 * y2)
+
+
+def estimate(gains: Matrix2, z: Vector2, omega_w: float, omega_b: float) -> Vector2:
+    """tau_d_hat = z + X q' [N.m], eq. (15)."""
+    (c1, c2), (c3, c4) = gains
+    return (z[0] + c1 * omega_w + c2 * omega_b, z[1] + c3 * omega_w + c4 * omega_b)
+
+
+def error_matrix(nominal: BodyWheel, gains: Matrix2, theta_b: float) -> Matrix2:
+    """L(q) = X M_hat(q)^-1, eq. (13): the estimate error obeys e' = -L e for a constant tau_d (eq. (11))."""
+    (c1, c2), (c3, c4) = gains
+    (a, b), (c, d) = mass_matrix(nominal, theta_b)
+    det = a * d - b * c
+    inv = ((d / det, -b / det), (-c / det, a / det))
+    return (
+        (c1 * inv[0][0] + c2 * inv[1][0], c1 * inv[0][1] + c2 * inv[1][1]),
+        (c3 * inv[0][0] + c4 * inv[1][0], c3 * inv[0][1] + c4 * inv[1][1]),
+    )

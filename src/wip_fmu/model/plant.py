@@ -1,0 +1,73 @@
+"""Wheeled inverted pendulum, eq. (1)-(3) in the paper's summed-rows form (MODEL.md).
+
+State ``(theta_w, theta_b, omega_w, omega_b)``: wheel angle, body pitch from the upright [rad]
+and their rates [rad/s]. Inputs: motor torque ``u`` between body and wheel [N.m] and external
+disturbance ``tau_ex`` [N.m], acting on the first row.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .parameters import BodyWheel, Friction
+
+Matrix2 = tuple[tuple[float, float], tuple[float, float]]
+Vector2 = tuple[float, float]
+State = tuple[float, float, float, float]
+
+
+def mass_matrix(body: BodyWheel, theta_b: float) -> Matrix2:
+    """M(q) of eq. (2), summed-rows form [kg.m2]."""
+    m11, m12c = body.m11, body.m12 * math.cos(theta_b)
+    return ((m11, m12c), (m11 + m12c, body.m22 + m12c))
+
+
+def mass_matrix_det(body: BodyWheel, theta_b: float) -> float:
+    """det M(q) = m11 m22 - m12^2 cos^2 q2 [kg2.m4], the same for both forms."""
+    m12c = body.m12 * math.cos(theta_b)
+    return body.m11 * body.m22 - m12c * m12c
+
+
+def bias_forces(body: BodyWheel, theta_b: float, omega_b: float) -> Vector2:
+    """N(q, q') of eq. (2) [N.m]: centrifugal and gravity terms."""
+    s = math.sin(theta_b)
+    centrifugal = -body.m12 * omega_b * omega_b * s
+    return (centrifugal, -body.G_b * s + centrifugal)
+
+
+def friction_forces(friction: Friction, omega_w: float, omega_b: float) -> Vector2:
+    """F(q') [N.m], with MODEL.md's fix of its second row."""
+    return ((friction.D_w + friction.D_b) * omega_w - friction.D_b * omega_b, friction.D_w * omega_w)
+
+
+def solve2(m: Matrix2, rhs: Vector2) -> Vector2:
+    """Solve the 2x2 system m x = rhs by Cramer's rule."""
+    (a, b), (c, d) = m
+    det = a * d - b * c
+    return ((d * rhs[0] - b * rhs[1]) / det, (a * rhs[1] - c * rhs[0]) / det)
+
+
+def accelerations(body: BodyWheel, friction: Friction, state: State, u: float, tau_ex: float) -> Vector2:
+    """(alpha_w, alpha_b) = q'' [rad/s2] from eq. (1): M q'' = tau + tau_ext - N - F."""
+    _, theta_b, omega_w, omega_b = state
+    n1, n2 = bias_forces(body, theta_b, omega_b)
+    f1, f2 = friction_forces(friction, omega_w, omega_b)
+    return solve2(mass_matrix(body, theta_b), (u + tau_ex - n1 - f1, -n2 - f2))
+
+
+def derivative(body: BodyWheel, friction: Friction, state: State, u: float, tau_ex: float) -> State:
+    """Time derivative of the state, eq. (30)-(31)."""
+    alpha_w, alpha_b = accelerations(body, friction, state, u, tau_ex)
+    return (state[2], state[3], alpha_w, alpha_b)
+
+
+def mechanical_energy(body: BodyWheel, state: State) -> float:
+    """Kinetic plus potential energy [J]; constant without friction and torques.
+
+    Uses the physical (symmetric) inertia matrix [[m11, m12 cos q2], [m12 cos q2, m22]] and the
+    potential m_b g l cos q2 of the body's centre of gravity above the axle.
+    """
+    _, theta_b, omega_w, omega_b = state
+    m12c = body.m12 * math.cos(theta_b)
+    kinetic = 0.5 * (body.m11 * omega_w**2 + 2.0 * m12c * omega_w * omega_b + body.m22 * omega_b**2)
+    return kinetic + body.G_b * math.cos(theta_b)
