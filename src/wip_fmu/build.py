@@ -29,6 +29,18 @@ class FmuSpec:
     module: str
 
 
+# pythonfmu 0.7.0's findClass executes the slave script again in the module's namespace at each
+# fmi2Instantiate and then releases one reference to that namespace that it never took: a script
+# that defines no function of its own loses its namespace at the second instance. The last line
+# keeps one reference per execution.
+SCRIPT = """\
+\"\"\"Slave script of {name}: the class lives in the bundled package {package}.\"\"\"
+
+from {package}.fmi.{module} import {name}  # noqa: F401
+
+globals().setdefault("_namespace_refs", []).append(globals())
+"""
+
 FMUS = (FmuSpec("WipPlant", "plant"), FmuSpec("WipObserver", "observer"), FmuSpec("WipController", "controller"))
 
 
@@ -69,7 +81,7 @@ def build_fmus(dest: Path) -> list[Path]:
         )
         for spec in FMUS:
             script = root / f"{spec.name.lower()}_{package[len('wipfmu_') :]}.py"
-            script.write_text(f"from {package}.fmi.{spec.module} import {spec.name}  # noqa: F401\n")
+            script.write_text(SCRIPT.format(package=package, module=spec.module, name=spec.name))
             target = dest / f"{spec.name}.fmu"
             target.unlink(missing_ok=True)
             FmuBuilder.build_FMU(

@@ -1,0 +1,200 @@
+"""One FMI 2.0 co-simulation slave on fmpy, with named access, captured logs and clear errors."""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2Boolean,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2ValueReference,
+)
+from fmpy.model_description import ModelDescription
+
+STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+_libc = ctypes.CDLL(None)
+_libc.calloc.restype = ctypes.c_void_p
+_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_libc.free.argtypes = [ctypes.c_void_p]
+
+
+class FmuError(Exception):
+    """An FMI call that failed: which instance, which call, when, the status and the FMU's log."""
+
+    def __init__(self, instance: str, call: str, time: float, status: int, log: Sequence[str]) -> None:
+        self.instance, self.call, self.time, self.status, self.log = instance, call, time, status, list(log)
+        label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
+        # pythonfmu adds its own line after the slave's message when an exception ends a call
+        own = [line for line in log if not line.startswith("Fatal py exception")]
+        detail = f": {(own or log)[-1]}" if log else ""
+        super().__init__(f"{instance}: {call} returned {label} at t = {time:.9g} s{detail}")
+
+
+class UnknownVariable(KeyError):
+    """A variable name that the FMU does not have."""
+
+    def __init__(self, instance: str, name: str) -> None:
+        super().__init__(f"{instance}: no variable named '{name}'")
+        self.message = f"{instance}: no variable named '{name}'"
+
+    def __str__(self) -> str:
+        return self.message
+
+
+class Slave:
+    """An instantiated FMU. Values are set and read by variable name; every FMI call that returns
+    error or fatal raises :class:`FmuError`; :meth:`step` returns False on discard."""
+
+    def __init__(self, fmu: str | Path, name: str, logging_on: bool = True) -> None:
+        self.path = Path(fmu)
+        self.name = name
+        self.description: ModelDescription = read_model_description(str(self.path))
+        self.variables = {v.name: v for v in self.description.modelVariables}
+        self.log: list[str] = []
+        self.time = 0.0
+        self._unzip_dir = extract(str(self.path))
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(self._callbacks))
+        except Exception:  # noqa: BLE001 - without the proxy, messages arrive unformatted
+            pass
+        self.fmu = FMU2Slave(
+            guid=self.description.guid,
+            unzipDirectory=self._unzip_dir,
+            modelIdentifier=self.description.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self._call("fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on))
+
+    def _on_log(self, _env: object, _instance: bytes, status: int, _category: bytes, message: bytes) -> None:
+        self.log.append(message.decode("utf-8", "replace"))
+
+    def _call(self, call: str, action):  # noqa: ANN001, ANN202
+        try:
+            return action()
+        except FMICallException as error:
+            raise FmuError(self.name, call, self.time, error.status, self.log) from None
+        except Exception as error:
+            if call == "fmi2Instantiate":
+                raise FmuError(self.name, call, self.time, 4, [*self.log, str(error)]) from None
+            raise
+
+    # --- variables ----------------------------------------------------------------------------
+
+    def variable(self, name: str):  # noqa: ANN201 - fmpy's ScalarVariable
+        try:
+            return self.variables[name]
+        except KeyError:
+            raise UnknownVariable(self.name, name) from None
+
+    def value_references(self, names: Iterable[str]) -> ctypes.Array:
+        refs = [self.variable(n).valueReference for n in names]
+        return (fmi2ValueReference * len(refs))(*refs)
+
+    def set(self, values: dict[str, float | bool]) -> None:
+        """Set Real and Boolean variables by name."""
+        reals = {n: v for n, v in values.items() if self.variable(n).type == "Real"}
+        booleans = {n: v for n, v in values.items() if self.variable(n).type == "Boolean"}
+        if reals:
+            refs = self.value_references(reals)
+            data = (fmi2Real * len(reals))(*reals.values())
+            self._call("fmi2SetReal", lambda: self.fmu.fmi2SetReal(self.fmu.component, refs, len(reals), data))
+        if booleans:
+            refs = self.value_references(booleans)
+            data = (fmi2Boolean * len(booleans))(*map(int, map(bool, booleans.values())))
+            self._call("fmi2SetBoolean", lambda: self.fmu.fmi2SetBoolean(self.fmu.component, refs, len(booleans), data))
+
+    def get(self, names: Sequence[str]) -> list[float]:
+        """Real values by name."""
+        refs = self.value_references(names)
+        data = (fmi2Real * len(names))()
+        self._call("fmi2GetReal", lambda: self.fmu.fmi2GetReal(self.fmu.component, refs, len(names), data))
+        return list(data)
+
+    def get_one(self, name: str) -> float:
+        return self.get([name])[0]
+
+    # --- life cycle -----------------------------------------------------------------------------
+
+    def setup(self, start_time: float = 0.0, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        self.time = start_time
+        self._call("fmi2SetupExperiment", lambda: self.fmu.setupExperiment(tolerance, start_time, stop_time))
+
+    def enter_initialization(self) -> None:
+        self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+
+    def exit_initialization(self) -> None:
+        self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
+
+    def initialize(self, start_time: float = 0.0, values: dict[str, float | bool] | None = None,
+                   stop_time: float | None = None) -> None:
+        """Set start values, set up the experiment and pass through initialization mode."""
+        if values:
+            self.set(values)
+        self.setup(start_time, stop_time)
+        self.enter_initialization()
+        self.exit_initialization()
+
+    def step(self, t: float, h: float) -> bool:
+        """doStep from ``t`` over ``h``: True when done, False on fmi2Discard."""
+        self.time = t
+        try:
+            self.fmu.doStep(t, h)
+        except FMICallException as error:
+            if error.status == 2:
+                return False
+            raise FmuError(self.name, "fmi2DoStep", t, error.status, self.log) from None
+        self.time = t + h
+        return True
+
+    # --- FMU state ------------------------------------------------------------------------------
+
+    def get_state(self) -> object:
+        return self._call("fmi2GetFMUstate", self.fmu.getFMUstate)
+
+    def set_state(self, state: object) -> None:
+        self._call("fmi2SetFMUstate", lambda: self.fmu.setFMUstate(state))
+
+    def free_state(self, state: object) -> None:
+        self._call("fmi2FreeFMUstate", lambda: self.fmu.freeFMUstate(state))
+
+    def serialize_state(self, state: object) -> bytes:
+        return self._call("fmi2SerializeFMUstate", lambda: self.fmu.serializeFMUstate(state))
+
+    def deserialize_state(self, data: bytes) -> object:
+        return self._call("fmi2DeSerializeFMUstate", lambda: self.fmu.deSerializeFMUstate(data))
+
+    # --- end --------------------------------------------------------------------------------------
+
+    def terminate(self) -> None:
+        self._call("fmi2Terminate", self.fmu.terminate)
+
+    def free(self) -> None:
+        """Free the instance and remove its extracted files; safe to call twice."""
+        if self.fmu is not None:
+            try:
+                self.fmu.freeInstance()
+            finally:
+                self.fmu = None
+                shutil.rmtree(self._unzip_dir, ignore_errors=True)
+
+    def __enter__(self) -> Slave:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.free()

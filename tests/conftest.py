@@ -1,0 +1,15 @@
+"""Shared fixtures: the FMUs built once per test session from the working tree."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from wip_fmu.build import build_fmus
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Paths of freshly built WipPlant, WipObserver and WipController FMUs, by model name."""
+    return {path.stem: path for path in build_fmus(tmp_path_factory.mktemp("fmus"))}
