@@ -12,12 +12,21 @@ from fmpy.validation import validate_fmu
 
 NAMES = ["WipPlant", "WipObserver", "WipController"]
 INTERFACE = {
-    "WipPlant": (["u", "tau_ex"], ["theta_w", "theta_b", "omega_w", "omega_b", "alpha_w", "alpha_b"],
-                 "m_b m_w I_b I_w l r D_b D_w g theta_w_0 theta_b_0 omega_w_0 omega_b_0".split()),
-    "WipObserver": (["theta_b", "omega_w", "omega_b", "u"], ["tau_d1_hat", "tau_d2_hat"],
-                    "m_b_hat m_w_hat I_b_hat I_w_hat l_hat r_hat g c1 c2 c3 c4 z1_0 z2_0".split()),
-    "WipController": (["theta_b", "omega_b", "tau_d1_hat", "tau_d2_hat"], ["u", "s", "w", "v", "e"],
-                      "m_b_hat m_w_hat I_b_hat I_w_hat l_hat r_hat g c_smc T_f phi gamma d1 d2 theta_b_desired u_max".split()),
+    "WipPlant": (
+        ["u", "tau_ex"],
+        ["theta_w", "theta_b", "omega_w", "omega_b", "alpha_w", "alpha_b"],
+        "m_b m_w I_b I_w l r D_b D_w g theta_w_0 theta_b_0 omega_w_0 omega_b_0".split(),
+    ),
+    "WipObserver": (
+        ["theta_b", "omega_w", "omega_b", "u"],
+        ["tau_d1_hat", "tau_d2_hat"],
+        "m_b_hat m_w_hat I_b_hat I_w_hat l_hat r_hat g c1 c2 c3 c4 z1_0 z2_0".split(),
+    ),
+    "WipController": (
+        ["theta_b", "omega_b", "tau_d1_hat", "tau_d2_hat"],
+        ["u", "s", "w", "v", "e"],
+        "m_b_hat m_w_hat I_b_hat I_w_hat l_hat r_hat g c_smc T_f phi gamma d1 d2 theta_b_desired u_max".split(),
+    ),
 }
 
 

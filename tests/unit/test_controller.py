@@ -39,7 +39,9 @@ def test_authors_variant_uses_halved_factors():
     assert (dv, ddv) == pytest.approx((a1 + 2 * a2 * tau + 1.5 * a3 * tau**2, 2 * a2 + 3 * a3 * tau))
 
 
-@pytest.mark.parametrize("s, phi, expected", [(0.005, 0.01, 0.5), (-0.02, 0.01, -1.0), (0.3, 0.01, 1.0), (0.0, 0.01, 0.0)])
+@pytest.mark.parametrize(
+    "s, phi, expected", [(0.005, 0.01, 0.5), (-0.02, 0.01, -1.0), (0.3, 0.01, 1.0), (0.0, 0.01, 0.0)]
+)
 def test_sat(s, phi, expected):
     assert controller.sat(s, phi) == pytest.approx(expected)
 

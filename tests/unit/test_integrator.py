@@ -24,7 +24,9 @@ def test_fourth_order():
     assert orders == pytest.approx([4.0, 4.0], abs=0.15)
 
 
-@pytest.mark.parametrize("interval, max_step, count", [(1e-3, 1e-3, 1), (1e-2, 1e-3, 10), (1.1e-3, 1e-3, 2), (1e-4, 1e-3, 1)])
+@pytest.mark.parametrize(
+    "interval, max_step, count", [(1e-3, 1e-3, 1), (1e-2, 1e-3, 10), (1.1e-3, 1e-3, 2), (1e-4, 1e-3, 1)]
+)
 def test_substep_count(interval, max_step, count):
     assert substep_count(interval, max_step) == count
 

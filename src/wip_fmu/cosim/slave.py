@@ -40,7 +40,7 @@ class FmuError(Exception):
         super().__init__(f"{instance}: {call} returned {label} at t = {time:.9g} s{detail}")
 
 
-class UnknownVariable(KeyError):
+class UnknownVariableError(KeyError):
     """A variable name that the FMU does not have."""
 
     def __init__(self, instance: str, name: str) -> None:
@@ -100,7 +100,7 @@ class Slave:
         try:
             return self.variables[name]
         except KeyError:
-            raise UnknownVariable(self.name, name) from None
+            raise UnknownVariableError(self.name, name) from None
 
     def value_references(self, names: Iterable[str]) -> ctypes.Array:
         refs = [self.variable(n).valueReference for n in names]
@@ -141,8 +141,9 @@ class Slave:
     def exit_initialization(self) -> None:
         self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
 
-    def initialize(self, start_time: float = 0.0, values: dict[str, float | bool] | None = None,
-                   stop_time: float | None = None) -> None:
+    def initialize(
+        self, start_time: float = 0.0, values: dict[str, float | bool] | None = None, stop_time: float | None = None
+    ) -> None:
         """Set start values, set up the experiment and pass through initialization mode."""
         if values:
             self.set(values)

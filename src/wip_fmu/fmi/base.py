@@ -44,6 +44,20 @@ UNITS: dict[str, dict[str, int]] = {
 
 Check = Callable[[float], "str | None"]
 
+# pythonfmu 0.7.0 releases its references to the slave, its log queue and its class once when an
+# exception ends a call and once more when the instance is freed. A slave about to raise first
+# parks extra references here, so that none of them is freed while still in use; the price is
+# that an instance that went fatal is never freed.
+_FATAL_REFS: list[object] = []
+
+
+def _raise_fatal(slave: Fmi2Slave, message: str) -> None:
+    slave.log(message, Fmi2Status.fatal)
+    _FATAL_REFS.extend(
+        (slave, slave, slave, slave.log_queue, slave.log_queue, slave.log_queue, type(slave), type(slave))
+    )
+    raise ValueError(message)
+
 
 def finite(value: float) -> str | None:
     """Refuse NaN and infinities."""
@@ -179,8 +193,7 @@ class WipSlave(Fmi2Slave):
             return
         message = f"{self._who()}: {var.name} = {value!r} refused at t = {self.time:.9g} s: {reason}"
         if var.causality == "parameter" and not self.initialized:
-            self.log(message, Fmi2Status.fatal)
-            raise ValueError(message)
+            _raise_fatal(self, message)
         self.log(message, Fmi2Status.error)
         self.refused[var.name] = message
 
@@ -205,9 +218,7 @@ class WipSlave(Fmi2Slave):
         if reason is None and self.refused:
             reason = "; ".join(self.refused.values())
         if reason:
-            message = f"{self._who()}: cannot initialize: {reason}"
-            self.log(message, Fmi2Status.fatal)
-            raise ValueError(message)
+            _raise_fatal(self, f"{self._who()}: cannot initialize: {reason}")
         self._start()
         self.initialized = True
         self._update_outputs()

@@ -1,0 +1,211 @@
+"""What every FMU promises: state rollback, independent instances, refusals, a default experiment."""
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from fmpy import simulate_fmu
+
+from wip_fmu.cosim.slave import FmuError, Slave
+
+from .helpers import run
+
+H = 1e-3
+
+
+def varying_inputs(name):
+    """Inputs that change at every step, so that held and interpolated samples matter."""
+    if name == "WipPlant":
+        return lambda k, t: {"u": 20 * math.sin(30 * t), "tau_ex": 5 * math.cos(7 * t)}
+    if name == "WipObserver":
+        return lambda k, t: {
+            "theta_b": 0.1 * math.sin(5 * t),
+            "omega_w": math.cos(3 * t),
+            "omega_b": 0.5 * math.cos(5 * t),
+            "u": 10 * math.sin(9 * t),
+        }
+    return lambda k, t: {
+        "theta_b": -0.17 + 0.3 * t,
+        "omega_b": 0.3,
+        "tau_d1_hat": 200 * math.cos(2 * t),
+        "tau_d2_hat": 5.0,
+        "theta_b_desired": 0.0 if t < 0.15 else 0.02,
+    }
+
+
+OUTPUTS = {
+    "WipPlant": ["theta_w", "theta_b", "omega_w", "omega_b", "alpha_b"],
+    "WipObserver": ["tau_d1_hat", "tau_d2_hat"],
+    "WipController": ["u", "s", "w", "v", "e"],
+}
+NAMES = list(OUTPUTS)
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("serialize", [False, True])
+def test_save_run_restore_rerun_is_identical(fmus, name, serialize):
+    inputs, outputs = varying_inputs(name), OUTPUTS[name]
+    with Slave(fmus[name], "a") as slave:
+        slave.initialize(0.0)
+        run(slave, 100, H, outputs, inputs)
+        state = slave.get_state()
+        if serialize:
+            data = slave.serialize_state(state)
+            slave.free_state(state)
+            state = slave.deserialize_state(data)
+        first = run(slave, 100, H, outputs, lambda k, t: inputs(k + 100, t), t0=0.1)
+        slave.set_state(state)
+        second = run(slave, 100, H, outputs, lambda k, t: inputs(k + 100, t), t0=0.1)
+        assert first == second
+        slave.free_state(state)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_restored_state_goes_to_another_instance(fmus, name):
+    inputs, outputs = varying_inputs(name), OUTPUTS[name]
+    with Slave(fmus[name], "a") as a, Slave(fmus[name], "b") as b:
+        a.initialize(0.0)
+        b.initialize(0.0, {"theta_b": 0.3} if name != "WipPlant" else {"theta_b_0": 0.3})
+        run(a, 50, H, outputs, inputs)
+        data = a.serialize_state(a.get_state())
+        b.set_state(b.deserialize_state(data))
+        later = lambda k, t: inputs(k + 50, t)  # noqa: E731
+        assert run(a, 50, H, outputs, later, t0=0.05) == run(b, 50, H, outputs, later, t0=0.05)
+
+
+SECOND = {
+    "WipPlant": {"theta_b_0": 0.05, "max_step": 1e-4},
+    "WipObserver": {"z1_0": 10.0, "max_step": 1e-4},
+    "WipController": {"T_f": 0.3},
+}
+
+
+def test_instances_of_all_three_are_independent(fmus):
+    configs = {0: {}, 1: SECOND}
+    solo = {}
+    for name in NAMES:
+        for i, config in configs.items():
+            with Slave(fmus[name], "solo") as slave:
+                slave.initialize(0.0, config.get(name))
+                solo[name, i] = run(slave, 50, H, OUTPUTS[name], varying_inputs(name))
+    slaves = {(name, i): Slave(fmus[name], f"{name}{i}") for name in NAMES for i in configs}
+    try:
+        for (name, i), slave in slaves.items():
+            slave.initialize(0.0, configs[i].get(name))
+        rows = {key: [] for key in slaves}
+        for k in range(50):
+            for (name, i), slave in slaves.items():
+                slave.set(varying_inputs(name)(k, k * H))
+                assert slave.step(k * H, H)
+                rows[name, i].append(slave.get(OUTPUTS[name]))
+        assert rows == solo
+        assert all(solo[name, 0] != solo[name, 1] for name in NAMES)
+    finally:
+        for slave in slaves.values():
+            slave.free()
+
+
+@pytest.mark.parametrize(
+    "name, variable",
+    [("WipPlant", "u"), ("WipPlant", "tau_ex"), ("WipObserver", "omega_b"), ("WipController", "tau_d1_hat")],
+)
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_non_finite_input_is_refused_by_a_discard(fmus, name, variable, value):
+    with Slave(fmus[name], "x") as slave:
+        slave.initialize(0.0)
+        assert slave.step(0.0, H)
+        slave.set({variable: value})
+        assert not slave.step(H, H)
+        message = slave.log[-1]
+        assert variable in message and repr(value) in message and "t = 0.001 s" in message
+        slave.set({variable: 0.0})
+        assert slave.step(H, H)
+
+
+@pytest.mark.parametrize(
+    "name, variable, value",
+    [
+        ("WipPlant", "m_b", 0.0),
+        ("WipPlant", "l", -0.87),
+        ("WipPlant", "I_b", 0.0),
+        ("WipPlant", "r", math.nan),
+        ("WipPlant", "D_w", -1.0),
+        ("WipObserver", "m_b_hat", -100.0),
+        ("WipObserver", "I_w_hat", 0.0),
+        ("WipController", "phi", 0.0),
+        ("WipController", "T_f", -0.5),
+        ("WipController", "l_hat", 0.0),
+        ("WipController", "u_max", -1.0),
+    ],
+)
+def test_invalid_parameter_is_fatal_at_the_set(fmus, name, variable, value):
+    with Slave(fmus[name], "x") as slave:
+        with pytest.raises(FmuError) as error:
+            slave.set({variable: value})
+        assert error.value.status == 4 and error.value.call == "fmi2SetReal"
+        assert f"{variable} = {value!r} refused at t = 0 s" in str(error.value)
+
+
+@pytest.mark.parametrize(
+    "values, reason", [({"c1": 0.0, "c4": 0.0}, "singular"), ({"c1": 1.0, "c2": 2.0, "c3": 2.0, "c4": 4.0}, "singular")]
+)
+def test_singular_gain_matrix_is_fatal_at_initialization(fmus, values, reason):
+    with Slave(fmus["WipObserver"], "x") as slave:
+        slave.set(values)
+        slave.setup(0.0)
+        slave.enter_initialization()
+        with pytest.raises(FmuError, match=reason) as error:
+            slave.exit_initialization()
+        assert error.value.call == "fmi2ExitInitializationMode"
+
+
+def test_start_on_the_ground_is_fatal_at_initialization(fmus):
+    with Slave(fmus["WipPlant"], "x") as slave:
+        slave.set({"theta_b_0": 1.6})
+        slave.setup(0.0)
+        slave.enter_initialization()
+        with pytest.raises(FmuError, match="on the ground"):
+            slave.exit_initialization()
+
+
+def test_tunable_parameter_refused_during_stepping(fmus):
+    with Slave(fmus["WipController"], "x") as slave:
+        slave.initialize(0.0)
+        slave.set({"u_max": -5.0})
+        assert not slave.step(0.0, H) and "u_max = -5.0 refused" in slave.log[-1]
+        slave.set({"phi": 0.02})
+        slave.set({"u_max": 5.0})
+        assert not slave.step(0.0, H) and "fixed parameter" in slave.log[-1]
+
+
+def test_wrong_communication_point_is_discarded(fmus):
+    with Slave(fmus["WipPlant"], "x") as slave:
+        slave.initialize(0.0)
+        assert not slave.step(0.5, H) and "the FMU is at t = 0 s" in slave.log[-1]
+
+
+def test_default_experiments_give_meaningful_results(fmus):
+    plant = simulate_fmu(str(fmus["WipPlant"]))
+    assert plant["time"][-1] == pytest.approx(0.8) and plant["theta_b"][-1] < 2 * plant["theta_b"][0] < 0
+    observer = simulate_fmu(str(fmus["WipObserver"]))
+    # held at the paper's tilt: the estimate tends to the gravity torque of the nominal body
+    assert observer["tau_d2_hat"][-1] == pytest.approx(100 * 9.81 * 0.7 * math.sin(0.1745), rel=0.01)
+    controller = simulate_fmu(str(fmus["WipController"]))
+    assert controller["v"][0] == pytest.approx(-0.1745) and controller["v"][-1] == 0.0
+
+
+@pytest.mark.parametrize("name, variable", [("WipPlant", "theta_b"), ("WipObserver", "tau_d2_hat"), ("WipController", "u")])
+def test_runs_in_a_python_without_site_packages(fmus, name, variable):
+    """``python -I -S``: no site-packages at all, a host made of ctypes, and the FMU still runs."""
+    script = Path(__file__).with_name("bare_host.py")
+    result = subprocess.run([sys.executable, "-I", "-S", str(script), str(fmus[name]), variable, "20", "1e-3"],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    value, modules = result.stdout.splitlines()
+    with Slave(fmus[name], "reference") as slave:
+        slave.initialize(0.0)
+        run(slave, 20, 1e-3, [variable])
+        assert float(value) == slave.get_one(variable)
+    assert not {"numpy", "scipy", "fmpy", "wip_fmu"} & set(modules.split())
