@@ -16,8 +16,13 @@ FREE = ctypes.CFUNCTYPE(None, ctypes.c_void_p)
 
 
 class Callbacks(ctypes.Structure):
-    _fields_ = [("logger", LOGGER), ("allocateMemory", ALLOC), ("freeMemory", FREE),
-                ("stepFinished", ctypes.c_void_p), ("componentEnvironment", ctypes.c_void_p)]
+    _fields_ = [
+        ("logger", LOGGER),
+        ("allocateMemory", ALLOC),
+        ("freeMemory", FREE),
+        ("stepFinished", ctypes.c_void_p),
+        ("componentEnvironment", ctypes.c_void_p),
+    ]
 
 
 def main(fmu: str, variable: str, steps: int, h: float) -> None:
@@ -29,16 +34,36 @@ def main(fmu: str, variable: str, steps: int, h: float) -> None:
     lib = ctypes.CDLL(str(root / "binaries" / "linux64" / f"{identifier}.so"))
     libc = ctypes.CDLL(None)
     libc.calloc.restype = ctypes.c_void_p
-    callbacks = Callbacks(LOGGER(lambda *args: print("log:", args[4].decode(), file=sys.stderr)),
-                          ALLOC(lambda n, s: libc.calloc(n, s)), FREE(lambda p: libc.free(ctypes.c_void_p(p))), None, None)
+    callbacks = Callbacks(
+        LOGGER(lambda *args: print("log:", args[4].decode(), file=sys.stderr)),
+        ALLOC(lambda n, s: libc.calloc(n, s)),
+        FREE(lambda p: libc.free(ctypes.c_void_p(p))),
+        None,
+        None,
+    )
     lib.fmi2Instantiate.restype = ctypes.c_void_p
-    lib.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
-                                    ctypes.POINTER(Callbacks), ctypes.c_int, ctypes.c_int]
-    c = lib.fmi2Instantiate(b"bare", 1, md.get("guid").encode(), (root / "resources").as_uri().encode(),
-                            ctypes.byref(callbacks), 0, 0)
+    lib.fmi2Instantiate.argtypes = [
+        ctypes.c_char_p,
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_char_p,
+        ctypes.POINTER(Callbacks),
+        ctypes.c_int,
+        ctypes.c_int,
+    ]
+    c = lib.fmi2Instantiate(
+        b"bare", 1, md.get("guid").encode(), (root / "resources").as_uri().encode(), ctypes.byref(callbacks), 0, 0
+    )
     assert c, "fmi2Instantiate failed"
     c = ctypes.c_void_p(c)
-    lib.fmi2SetupExperiment.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double]
+    lib.fmi2SetupExperiment.argtypes = [
+        ctypes.c_void_p,
+        ctypes.c_int,
+        ctypes.c_double,
+        ctypes.c_double,
+        ctypes.c_int,
+        ctypes.c_double,
+    ]
     lib.fmi2DoStep.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
     assert lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == 0
     assert lib.fmi2EnterInitializationMode(c) == 0 and lib.fmi2ExitInitializationMode(c) == 0

@@ -196,12 +196,18 @@ def test_default_experiments_give_meaningful_results(fmus):
     assert controller["v"][0] == pytest.approx(-0.1745) and controller["v"][-1] == 0.0
 
 
-@pytest.mark.parametrize("name, variable", [("WipPlant", "theta_b"), ("WipObserver", "tau_d2_hat"), ("WipController", "u")])
+@pytest.mark.parametrize(
+    "name, variable", [("WipPlant", "theta_b"), ("WipObserver", "tau_d2_hat"), ("WipController", "u")]
+)
 def test_runs_in_a_python_without_site_packages(fmus, name, variable):
     """``python -I -S``: no site-packages at all, a host made of ctypes, and the FMU still runs."""
     script = Path(__file__).with_name("bare_host.py")
-    result = subprocess.run([sys.executable, "-I", "-S", str(script), str(fmus[name]), variable, "20", "1e-3"],
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [sys.executable, "-I", "-S", str(script), str(fmus[name]), variable, "20", "1e-3"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 0, result.stderr
     value, modules = result.stdout.splitlines()
     with Slave(fmus[name], "reference") as slave:

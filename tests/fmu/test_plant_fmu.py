@@ -83,10 +83,13 @@ def test_readme_plant_run_with_an_input_file(fmus):
     from wip_fmu.model.parameters import TRUE_FRICTION
 
     csv = Path(__file__).parents[2] / "examples" / "plant_input.csv"
-    result = simulate_fmu(str(fmus["WipPlant"]), start_values={"theta_b_0": 0.0}, input=read_csv(str(csv)),
-                          output_interval=1e-3)
+    result = simulate_fmu(
+        str(fmus["WipPlant"]), start_values={"theta_b_0": 0.0}, input=read_csv(str(csv)), output_interval=1e-3
+    )
     for t, u, tau_ex in [(0.2, -60.0, 0.0), (0.55, 0.0, 150.0), (0.7, 0.0, 0.0)]:
         k = int(round(t / 1e-3))
         state = tuple(result[name][k] for name in STATE)
         assert result["time"][k] == pytest.approx(t)
-        assert result["alpha_w"][k] == pytest.approx(equations.accelerations(TRUE_BODY, TRUE_FRICTION, state, u, tau_ex)[0])
+        assert result["alpha_w"][k] == pytest.approx(
+            equations.accelerations(TRUE_BODY, TRUE_FRICTION, state, u, tau_ex)[0]
+        )
