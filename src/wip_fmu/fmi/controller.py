@@ -6,9 +6,8 @@ from pythonfmu import DefaultExperiment
 
 from ..model import controller
 from ..model.controller import TsmcGains
-from ..model.parameters import PAPER_INITIAL_STATE
 from .base import Var, WipSlave, nonnegative, output, parameter, positive, real_input
-from .nominal import NOMINAL_VARIABLES, nominal_body
+from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
 
 ALL_INPUTS = ("theta_b", "omega_b", "tau_d1_hat", "tau_d2_hat")
 MEASURED = ("theta_b", "omega_b")
@@ -31,8 +30,7 @@ class WipController(WipSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     VARIABLES: tuple[Var, ...] = (
-        real_input("theta_b", "rad", "Measured body pitch (start: the paper's initial tilt)", PAPER_INITIAL_STATE[1]),
-        real_input("omega_b", "rad/s", "Measured body pitch rate"),
+        *MEASURED_PITCH,
         real_input("tau_d1_hat", "N.m", "Estimated equivalent disturbance, first row"),
         real_input("tau_d2_hat", "N.m", "Estimated equivalent disturbance, second row"),
         output("u", "N.m", "Motor torque, eq. (23), limited to |u| <= u_max", ALL_INPUTS),

@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
-from ..model.parameters import NOMINAL_BODY, BodyWheel, positive_fields
-from .base import Var, parameter, positive
+from ..model.parameters import NOMINAL_BODY, PAPER_INITIAL_STATE, BodyWheel, positive_fields
+from .base import Var, parameter, positive, real_input
+
+#: The measured pitch and pitch rate, inputs of both the observer and the controller.
+MEASURED_PITCH = (
+    real_input("theta_b", "rad", "Measured body pitch (start: the paper's initial tilt)", PAPER_INITIAL_STATE[1]),
+    real_input("omega_b", "rad/s", "Measured body pitch rate"),
+)
 
 NOMINAL_VARIABLES: tuple[Var, ...] = (
     parameter("m_b_hat", NOMINAL_BODY.m_b, "kg", "Nominal body mass", positive),

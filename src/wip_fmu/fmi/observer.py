@@ -8,9 +8,8 @@ from pythonfmu import DefaultExperiment
 
 from ..model import observer
 from ..model.integrator import integrate
-from ..model.parameters import PAPER_INITIAL_STATE
 from .base import Var, WipSlave, local, output, parameter, positive, real_input
-from .nominal import NOMINAL_VARIABLES, nominal_body
+from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
 
 RATES = ("omega_w", "omega_b")
 
@@ -29,9 +28,9 @@ class WipObserver(WipSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.5, step_size=1e-3)
 
     VARIABLES: tuple[Var, ...] = (
-        real_input("theta_b", "rad", "Measured body pitch (start: the paper's initial tilt)", PAPER_INITIAL_STATE[1]),
+        MEASURED_PITCH[0],
         real_input("omega_w", "rad/s", "Measured wheel angular velocity"),
-        real_input("omega_b", "rad/s", "Measured body pitch rate"),
+        MEASURED_PITCH[1],
         real_input("u", "N.m", "Motor torque applied to the plant"),
         output("tau_d1_hat", "N.m", "Estimated equivalent disturbance, first row (eq. (15))", RATES),
         output("tau_d2_hat", "N.m", "Estimated equivalent disturbance, second row (eq. (15))", RATES),
