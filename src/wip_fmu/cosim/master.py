@@ -1,0 +1,250 @@
+"""The co-simulation master: initialization in dependency order, then Gauss-Seidel or Jacobi steps
+on an integer time base, honouring every FMU status.
+
+It follows the FMI 2.0 calling sequence: instantiate, start values, setupExperiment,
+initialization mode (inputs set and outputs read in dependency order), then per step
+set inputs -> doStep -> get outputs, never a get after a set without a doStep in between.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from fmpy.fmi2 import fmi2Real
+
+from .slave import FmuError, Slave
+from .system import Port, System
+
+#: An external input: a function of time [s] -> value, set before each step (e.g. a disturbance).
+Source = Callable[[float], float]
+
+
+@dataclass
+class Event:
+    """At ``time`` [s], before the step that starts there, set ``port`` to ``value``."""
+
+    time: float
+    port: Port
+    value: float
+
+
+@dataclass
+class Settings:
+    start: float = 0.0
+    stop: float = 10.0
+    step: float = 1e-4
+    output_interval: float | None = None  # None: every step
+    algorithm: str = "gauss-seidel"  # or "jacobi"
+
+
+@dataclass
+class Result:
+    """Recorded columns (``time`` and ``component.variable``) and how the run ended."""
+
+    columns: list[str]
+    data: np.ndarray
+    status: str  # "completed", "discarded" (a clean stop, e.g. the body on the ground), "error"
+    message: str = ""
+    stop_time: float = 0.0
+    guids: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def complete(self) -> bool:
+        return self.status == "completed"
+
+    def __getitem__(self, column: str) -> np.ndarray:
+        return self.data[:, self.columns.index(column)]
+
+
+class _Bound:
+    """One slave with its input and output value arrays prepared once."""
+
+    def __init__(self, slave: Slave, inputs: list[str], outputs: list[str]) -> None:
+        self.slave = slave
+        self.inputs, self.outputs = inputs, outputs
+        self.in_refs = slave.value_references(inputs)
+        self.out_refs = slave.value_references(outputs)
+        self.in_values = (fmi2Real * len(inputs))()
+        self.out_values = (fmi2Real * len(outputs))()
+
+    def push(self) -> None:
+        if self.inputs:
+            fmu = self.slave.fmu
+            self.slave._call(
+                "fmi2SetReal", lambda: fmu.fmi2SetReal(fmu.component, self.in_refs, len(self.inputs), self.in_values)
+            )
+
+    def pull(self) -> None:
+        if self.outputs:
+            fmu = self.slave.fmu
+            self.slave._call(
+                "fmi2GetReal", lambda: fmu.fmi2GetReal(fmu.component, self.out_refs, len(self.outputs), self.out_values)
+            )
+
+
+def simulate(
+    system: System,
+    settings: Settings,
+    sources: dict[str, Source] | None = None,
+    events: list[Event] | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> Result:
+    """Run ``system`` from ``settings.start`` to ``settings.stop``; ``sources`` maps input ports
+    (``component.variable``) to functions of time."""
+    if settings.step <= 0 or settings.stop <= settings.start:
+        raise ValueError(
+            f"need step > 0 and stop > start, got step {settings.step}, start {settings.start}, stop {settings.stop}"
+        )
+    if settings.algorithm not in ("gauss-seidel", "jacobi"):
+        raise ValueError(f"unknown algorithm '{settings.algorithm}': gauss-seidel or jacobi")
+    sources = {Port.parse(k): v for k, v in (sources or {}).items()}
+    for port in sources:
+        system.check_port(port, "input")
+    events = sorted(events or [], key=lambda e: e.time)
+    n_steps = round((settings.stop - settings.start) / settings.step)
+    every = 1 if settings.output_interval is None else max(1, round(settings.output_interval / settings.step))
+
+    # where each input's value comes from: (component index, output index) or a source
+    order = system.step_order() if settings.algorithm == "gauss-seidel" else [c.name for c in system.components]
+    by_name = {c.name: c for c in system.components}
+    links = {c.target: c.source for c in system.connections}
+    bound: dict[str, _Bound] = {}
+    slaves: list[Slave] = []
+    try:
+        for name in order:
+            slave = Slave(by_name[name].fmu, name)
+            slaves.append(slave)
+            interface = system.interfaces[name]
+            driven = [v for v in interface.inputs if Port(name, v) in links or Port(name, v) in sources]
+            bound[name] = _Bound(slave, driven, interface.outputs)
+        columns = ["time"] + [f"{n}.{o}" for n in order for o in bound[n].outputs] + [str(p) for p in sources]
+        feeds = _feeds(order, bound, links, sources)
+        rows = np.empty((n_steps // every + 1, len(columns)))
+        record = _recorder(order, bound, sources, rows)
+
+        t0 = settings.start
+        for name in order:
+            slave = bound[name].slave
+            if by_name[name].start_values:
+                slave.set(by_name[name].start_values)
+            slave.setup(t0, settings.stop)
+            slave.enter_initialization()
+        _initialize(system, bound, links, sources, t0)
+        for name in order:
+            bound[name].slave.exit_initialization()
+            bound[name].pull()
+        record(0, t0)
+
+        status, message, k, next_event = "completed", "", 0, 0
+        for k in range(n_steps):
+            t = t0 + k * settings.step
+            while next_event < len(events) and events[next_event].time <= t + 0.5 * settings.step:
+                event = events[next_event]
+                bound[event.port.component].slave.set({event.port.variable: event.value})
+                next_event += 1
+            if settings.algorithm == "jacobi":
+                for name in order:
+                    feeds[name](t)
+                    bound[name].push()
+                stepped = [bound[name].slave.step(t, settings.step) for name in order]
+                failed = [name for name, ok in zip(order, stepped) if not ok]
+                for name in order:
+                    bound[name].pull()
+            else:
+                failed = []
+                for name in order:
+                    feeds[name](t)
+                    bound[name].push()
+                    if not bound[name].slave.step(t, settings.step):
+                        failed.append(name)
+                        break
+                    bound[name].pull()
+            if failed:
+                name = failed[0]
+                status = "discarded"
+                message = (
+                    f"{name}: {bound[name].slave.log[-1] if bound[name].slave.log else 'fmi2DoStep returned discard'}"
+                )
+                break
+            if (k + 1) % every == 0:
+                record((k + 1) // every, t + settings.step)
+            if progress is not None and k % 1000 == 0:
+                progress(t)
+        else:
+            k = n_steps
+        last_row = (k if status != "completed" else n_steps) // every
+        stop_time = t0 + k * settings.step
+        return Result(
+            columns,
+            rows[: last_row + 1].copy(),
+            status,
+            message,
+            stop_time,
+            {n: bound[n].slave.description.guid for n in order},
+        )
+    except FmuError as error:
+        return Result(columns if "columns" in dir() else ["time"], np.empty((0, 1)), "error", str(error), error.time)
+    finally:
+        for slave in slaves:
+            try:
+                slave.terminate()
+            except FmuError:
+                pass
+            slave.free()
+
+
+def _feeds(order, bound, links, sources):
+    """Per component, a function of t that fills its input array from outputs and sources."""
+    feeds = {}
+    for name in order:
+        plan = []
+        for i, var in enumerate(bound[name].inputs):
+            port = Port(name, var)
+            if port in links:
+                src = links[port]
+                plan.append(
+                    (i, bound[src.component].out_values, bound[src.component].outputs.index(src.variable), None)
+                )
+            else:
+                plan.append((i, None, 0, sources[port]))
+        values = bound[name].in_values
+
+        def feed(t, plan=plan, values=values):
+            for i, array, j, fn in plan:
+                values[i] = array[j] if fn is None else fn(t)
+
+        feeds[name] = feed
+    return feeds
+
+
+def _recorder(order, bound, sources, rows):
+    arrays = [bound[n].out_values for n in order]
+    source_fns = list(sources.values())
+
+    def record(row, t):
+        values = [t]
+        for array in arrays:
+            values.extend(array)
+        values.extend(fn(t) for fn in source_fns)
+        rows[row] = values
+
+    return record
+
+
+def _initialize(system: System, bound, links, sources, t0: float) -> None:
+    """In initialization mode: set each input and read each output in dependency order."""
+    for port in system.port_order():
+        b = bound[port.component]
+        if port.variable in b.outputs:
+            value = b.slave.get_one(port.variable)
+            b.out_values[b.outputs.index(port.variable)] = value
+        elif port in links:
+            src = links[port]
+            value = bound[src.component].out_values[bound[src.component].outputs.index(src.variable)]
+            b.slave.set({port.variable: value})
+            b.in_values[b.inputs.index(port.variable)] = value
+        elif port in sources:
+            value = sources[port](t0)
+            b.slave.set({port.variable: value})

@@ -1,0 +1,171 @@
+"""A system: named FMU instances, the connections between their ports, and the order they give.
+
+Ports are ``component.variable``. The stepping order comes from the connection graph and the FMUs'
+declared output dependencies (``ModelStructure/Outputs``), never from a hand-written list.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from graphlib import CycleError, TopologicalSorter
+from pathlib import Path
+
+from fmpy import read_model_description
+
+
+class SystemConfigError(ValueError):
+    """A system that cannot be run as described: unknown port, wrong causality, algebraic loop."""
+
+
+@dataclass(frozen=True)
+class Port:
+    component: str
+    variable: str
+
+    @classmethod
+    def parse(cls, text: str) -> Port:
+        component, dot, variable = text.strip().partition(".")
+        if not dot or not component or not variable:
+            raise SystemConfigError(f"'{text}' is not a port: write component.variable")
+        return cls(component, variable)
+
+    def __str__(self) -> str:
+        return f"{self.component}.{self.variable}"
+
+
+@dataclass(frozen=True)
+class Connection:
+    source: Port
+    target: Port
+
+    @classmethod
+    def parse(cls, text: str) -> Connection:
+        source, arrow, target = text.partition("->")
+        if not arrow:
+            raise SystemConfigError(f"'{text}' is not a connection: write a.x -> b.y")
+        return cls(Port.parse(source), Port.parse(target))
+
+
+@dataclass(frozen=True)
+class Component:
+    """One FMU instance: its name in the system, the FMU file and start values for it."""
+
+    name: str
+    fmu: Path
+    start_values: dict[str, float | bool] = field(default_factory=dict)
+
+
+@dataclass
+class Interface:
+    """What the master needs of one FMU's model description."""
+
+    inputs: list[str]
+    outputs: list[str]
+    feedthrough: dict[str, list[str]]  # output -> inputs it depends on
+    variables: set[str]
+
+    @classmethod
+    def read(cls, fmu: Path) -> Interface:
+        md = read_model_description(str(fmu))
+        inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+        outputs = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+        feedthrough = {}
+        for unknown in md.outputs:
+            deps = unknown.dependencies
+            # no dependencies attribute: depends on every input (FMI 2.0, section 2.2.8)
+            feedthrough[unknown.variable.name] = (
+                inputs if deps is None else [d.name for d in deps if d.causality == "input"]
+            )
+        return cls(inputs, outputs, feedthrough, {v.name for v in md.modelVariables})
+
+
+@dataclass
+class System:
+    components: list[Component]
+    connections: list[Connection]
+    interfaces: dict[str, Interface] = field(init=False)
+
+    def __post_init__(self) -> None:
+        names = [c.name for c in self.components]
+        if len(set(names)) != len(names):
+            raise SystemConfigError(f"component names must be unique: {names}")
+        self.interfaces = {}
+        for component in self.components:
+            if not component.fmu.is_file():
+                raise SystemConfigError(f"component '{component.name}': FMU file {component.fmu} not found")
+            self.interfaces[component.name] = Interface.read(component.fmu)
+            for name in component.start_values:
+                self.check_variable(Port(component.name, name))
+        targets: dict[Port, Port] = {}
+        for connection in self.connections:
+            self.check_port(connection.source, "output")
+            self.check_port(connection.target, "input")
+            if connection.target in targets:
+                raise SystemConfigError(
+                    f"input {connection.target} has two sources: {targets[connection.target]} and {connection.source}"
+                )
+            targets[connection.target] = connection.source
+
+    def check_variable(self, port: Port) -> None:
+        if port.component not in self.interfaces:
+            raise SystemConfigError(f"unknown component '{port.component}' in {port}")
+        if port.variable not in self.interfaces[port.component].variables:
+            raise SystemConfigError(f"component '{port.component}' has no variable '{port.variable}'")
+
+    def check_port(self, port: Port, causality: str) -> None:
+        self.check_variable(port)
+        ports = (
+            self.interfaces[port.component].inputs if causality == "input" else self.interfaces[port.component].outputs
+        )
+        if port.variable not in ports:
+            raise SystemConfigError(f"{port} is not an {causality}")
+
+    def port_graph(self) -> dict[Port, set[Port]]:
+        """Each port -> the ports it needs first: an input needs its source, an output the inputs it depends on."""
+        graph: dict[Port, set[Port]] = {}
+        for name, interface in self.interfaces.items():
+            for out, deps in interface.feedthrough.items():
+                graph[Port(name, out)] = {Port(name, d) for d in deps}
+            for inp in interface.inputs:
+                graph.setdefault(Port(name, inp), set())
+        for connection in self.connections:
+            graph[connection.target].add(connection.source)
+        return graph
+
+    def port_order(self) -> list[Port]:
+        """Ports in an order where each comes after what it needs; an algebraic loop is an error."""
+        try:
+            return list(TopologicalSorter(self.port_graph()).static_order())
+        except CycleError as error:
+            loop = " -> ".join(str(p) for p in reversed(error.args[1]))
+            raise SystemConfigError(f"algebraic loop (direct feedthrough all around): {loop}") from None
+
+    def step_order(self) -> list[str]:
+        """Gauss-Seidel order of the components.
+
+        A connection a.y -> b.x is strong when b.x feeds through to an output of b that is itself
+        connected: b must then step after a. The others are weak, and are kept where they close no
+        cycle (so that b still gets fresh values when it can); the weak ones left out are where the
+        loop is cut (b uses a's value from the previous communication point).
+        """
+        self.port_order()  # an algebraic loop is reported at the port level
+        connected = {c.source for c in self.connections}
+        names = [c.name for c in self.components]
+        edges: dict[str, set[str]] = {name: set() for name in names}  # component -> its predecessors
+        weak = []
+        for connection in self.connections:
+            a, b = connection.source.component, connection.target.component
+            if a == b:
+                continue
+            feeds = self.interfaces[b].feedthrough
+            if any(connection.target.variable in feeds[out] and Port(b, out) in connected for out in feeds):
+                edges[b].add(a)
+            else:
+                weak.append((a, b))
+        for a, b in weak:
+            edges[b].add(a)
+            try:
+                TopologicalSorter(edges).prepare()
+            except CycleError:
+                edges[b].discard(a)
+        return list(TopologicalSorter(edges).static_order())

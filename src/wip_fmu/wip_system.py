@@ -1,0 +1,29 @@
+"""The default system: the paper's closed loop of plant, observer and controller (Figure 3)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .cosim.system import Component, Connection, System
+
+CONNECTIONS = (
+    "plant.theta_b -> observer.theta_b",
+    "plant.omega_w -> observer.omega_w",
+    "plant.omega_b -> observer.omega_b",
+    "controller.u -> observer.u",
+    "plant.theta_b -> controller.theta_b",
+    "plant.omega_b -> controller.omega_b",
+    "observer.tau_d1_hat -> controller.tau_d1_hat",
+    "observer.tau_d2_hat -> controller.tau_d2_hat",
+    "controller.u -> plant.u",
+)
+
+
+def wip_system(fmu_dir: Path, start_values: dict[str, dict[str, float | bool]] | None = None) -> System:
+    """Instances ``plant``, ``observer`` and ``controller`` of the FMUs in ``fmu_dir``, wired as in the paper."""
+    start_values = start_values or {}
+    files = {"plant": "WipPlant.fmu", "observer": "WipObserver.fmu", "controller": "WipController.fmu"}
+    components = [
+        Component(name, Path(fmu_dir) / file, dict(start_values.get(name, {}))) for name, file in files.items()
+    ]
+    return System(components, [Connection.parse(text) for text in CONNECTIONS])
