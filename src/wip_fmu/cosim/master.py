@@ -169,7 +169,7 @@ def simulate(
                 )
                 break
             if (k + 1) % every == 0:
-                record((k + 1) // every, t + settings.step)
+                record((k + 1) // every, t0 + (k + 1) * settings.step)
             if progress is not None and k % 1000 == 0:
                 progress(t)
         else:

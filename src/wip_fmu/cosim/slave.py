@@ -28,6 +28,20 @@ _libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
 _libc.free.argtypes = [ctypes.c_void_p]
 
 
+# fmpy's logger proxy (which formats the FMU's printf-style messages) keeps one logger for the
+# whole process, so one callback serves every slave and hands each message to the instance it names.
+_LOGS: dict[str, list[list[str]]] = {}
+
+
+def _dispatch_log(_env: object, instance: bytes, status: int, _category: bytes, message: bytes) -> None:
+    text = message.decode("utf-8", "replace") if message else ""
+    for log in _LOGS.get(instance.decode("utf-8", "replace") if instance else "", []):
+        log.append(text)
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)
+
+
 class FmuError(Exception):
     """An FMI call that failed: which instance, which call, when, the status and the FMU's log."""
 
@@ -64,7 +78,8 @@ class Slave:
         self.time = 0.0
         self._unzip_dir = extract(str(self.path))
         self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self._callbacks.logger = _LOGGER
+        _LOGS.setdefault(name, []).append(self.log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
         try:
@@ -80,9 +95,6 @@ class Slave:
             instanceName=name,
         )
         self._call("fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on))
-
-    def _on_log(self, _env: object, _instance: bytes, status: int, _category: bytes, message: bytes) -> None:
-        self.log.append(message.decode("utf-8", "replace"))
 
     def _call(self, call: str, action):  # noqa: ANN001, ANN202
         try:
@@ -192,6 +204,9 @@ class Slave:
                 self.fmu.freeInstance()
             finally:
                 self.fmu = None
+                logs = _LOGS.get(self.name, [])
+                if any(log is self.log for log in logs):
+                    logs[:] = [log for log in logs if log is not self.log]
                 shutil.rmtree(self._unzip_dir, ignore_errors=True)
 
     def __enter__(self) -> Slave:

@@ -1,0 +1,78 @@
+"""The master's rules: order and loops from declared dependencies, statuses, events, Jacobi."""
+
+import numpy as np
+import pytest
+
+from wip_fmu.cosim.master import Event, Settings, simulate
+from wip_fmu.cosim.system import Connection, Port, System, SystemConfigError
+from wip_fmu.wip_system import CONNECTIONS, wip_system
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(fmus):
+    return next(iter(fmus.values())).parent
+
+
+def test_algebraic_loop_is_reported_with_its_variables(fmu_dir):
+    system = wip_system(fmu_dir)
+    connections = [c for c in system.connections if str(c.target) != "controller.omega_b"]
+    loop = System(system.components, [*connections, Connection.parse("plant.alpha_b -> controller.omega_b")])
+    with pytest.raises(SystemConfigError, match="algebraic loop") as error:
+        loop.step_order()
+    for port in ("controller.u", "plant.u", "plant.alpha_b", "controller.omega_b"):
+        assert port in str(error.value)
+
+
+@pytest.mark.parametrize(
+    "text, reason",
+    [
+        ("plant.nope -> controller.theta_b", "no variable 'nope'"),
+        ("plant.theta_b -> plant.theta_w", "not an input"),
+        ("rover.theta_b -> controller.theta_b", "unknown component"),
+        ("plant.theta_b controller.theta_b", "not a connection"),
+    ],
+)
+def test_bad_connections_are_named(fmu_dir, text, reason):
+    system = wip_system(fmu_dir)
+    with pytest.raises(SystemConfigError, match=reason):
+        System(system.components, [Connection.parse(text)])
+
+
+def test_a_fall_stops_cleanly_and_keeps_the_results(fmu_dir):
+    system = wip_system(fmu_dir, {"controller": {"u_max": 20.0}})
+    result = simulate(system, Settings(stop=5.0, step=1e-3))
+    assert result.status == "discarded" and "plant" in result.message and "reached the ground" in result.message
+    assert 0.3 < result.stop_time < 5.0
+    assert result["time"][-1] == pytest.approx(result.stop_time, abs=1e-3)
+    assert np.all(np.abs(result["plant.theta_b"]) < np.pi / 2)
+
+
+def test_an_event_changes_a_tunable_parameter(fmu_dir):
+    system = wip_system(fmu_dir)
+    result = simulate(
+        system, Settings(stop=2.0, step=1e-3), events=[Event(1.0, Port.parse("controller.theta_b_desired"), 0.02)]
+    )
+    assert result.complete
+    t, theta_b = result["time"], result["plant.theta_b"]
+    assert abs(theta_b[t < 1.0][-1]) < 1e-3 and theta_b[-1] == pytest.approx(0.02, abs=1e-3)
+
+
+def test_initial_torque_uses_initial_state_and_estimate(fmu_dir):
+    result = simulate(wip_system(fmu_dir), Settings(stop=0.01, step=1e-3))
+    # tau_d_hat(0) = z(0) + X q'(0) = 0 and s(0) = 0: u(0) is the nominal law at the initial tilt
+    assert result["observer.tau_d1_hat"][0] == 0.0 and result["controller.s"][0] == 0.0
+    assert result["controller.u"][0] == pytest.approx(-122.42794177352255, rel=1e-12)
+
+
+def test_jacobi_runs_and_stays_close_to_gauss_seidel(fmu_dir):
+    system = wip_system(fmu_dir)
+    gs = simulate(system, Settings(stop=1.0, step=1e-4, output_interval=1e-3))
+    jacobi = simulate(system, Settings(stop=1.0, step=1e-4, output_interval=1e-3, algorithm="jacobi"))
+    assert gs.complete and jacobi.complete
+    assert np.max(np.abs(gs["plant.theta_b"] - jacobi["plant.theta_b"])) < 5e-3
+
+
+def test_integer_time_base(fmu_dir):
+    result = simulate(wip_system(fmu_dir), Settings(stop=1.0, step=0.1))
+    assert result["time"].tolist() == [k * 0.1 for k in range(11)]
+    assert len(CONNECTIONS) == 9
