@@ -112,6 +112,9 @@ def simulate(
     links = {c.target: c.source for c in system.connections}
     bound: dict[str, _Bound] = {}
     slaves: list[Slave] = []
+    columns: list[str] = ["time"]
+    rows = np.empty((0, 1))
+    recorded = 0  # rows written so far
     try:
         for name in order:
             slave = Slave(by_name[name].fmu, name)
@@ -136,6 +139,7 @@ def simulate(
             bound[name].slave.exit_initialization()
             bound[name].pull()
         record(0, t0)
+        recorded = 1
 
         status, message, k, next_event = "completed", "", 0, 0
         for k in range(n_steps):
@@ -170,22 +174,16 @@ def simulate(
                 break
             if (k + 1) % every == 0:
                 record((k + 1) // every, t0 + (k + 1) * settings.step)
+                recorded = (k + 1) // every + 1
             if progress is not None and k % 1000 == 0:
                 progress(t)
         else:
             k = n_steps
-        last_row = (k if status != "completed" else n_steps) // every
         stop_time = t0 + k * settings.step
-        return Result(
-            columns,
-            rows[: last_row + 1].copy(),
-            status,
-            message,
-            stop_time,
-            {n: bound[n].slave.description.guid for n in order},
-        )
+        guids = {n: bound[n].slave.description.guid for n in order}
+        return Result(columns, rows[:recorded].copy(), status, message, stop_time, guids)
     except FmuError as error:
-        return Result(columns if "columns" in dir() else ["time"], np.empty((0, 1)), "error", str(error), error.time)
+        return Result(columns, rows[:recorded].copy(), "error", str(error), error.time)
     finally:
         for slave in slaves:
             try:
