@@ -10,7 +10,6 @@ imported the installed ``wip_fmu`` still runs the bundled code.
 from __future__ import annotations
 
 import hashlib
-import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -93,5 +92,4 @@ def build_fmus(dest: Path) -> list[Path]:
                 canSerializeFMUstate=True,
             )
             built.append(target)
-        shutil.rmtree(bundle / "__pycache__", ignore_errors=True)
     return built

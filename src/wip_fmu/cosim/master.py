@@ -71,17 +71,11 @@ class _Bound:
 
     def push(self) -> None:
         if self.inputs:
-            fmu = self.slave.fmu
-            self.slave._call(
-                "fmi2SetReal", lambda: fmu.fmi2SetReal(fmu.component, self.in_refs, len(self.inputs), self.in_values)
-            )
+            self.slave.set_reals(self.in_refs, self.in_values)
 
     def pull(self) -> None:
         if self.outputs:
-            fmu = self.slave.fmu
-            self.slave._call(
-                "fmi2GetReal", lambda: fmu.fmi2GetReal(fmu.component, self.out_refs, len(self.outputs), self.out_values)
-            )
+            self.slave.get_reals(self.out_refs, self.out_values)
 
 
 def simulate(

@@ -94,17 +94,16 @@ class Slave:
             modelIdentifier=self.description.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        self._call("fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on))
+        try:
+            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
+            raise FmuError(self.name, "fmi2Instantiate", self.time, 4, [*self.log, str(error)]) from None
 
     def _call(self, call: str, action):  # noqa: ANN001, ANN202
         try:
             return action()
         except FMICallException as error:
             raise FmuError(self.name, call, self.time, error.status, self.log) from None
-        except Exception as error:
-            if call == "fmi2Instantiate":
-                raise FmuError(self.name, call, self.time, 4, [*self.log, str(error)]) from None
-            raise
 
     # --- variables ----------------------------------------------------------------------------
 
@@ -123,9 +122,7 @@ class Slave:
         reals = {n: v for n, v in values.items() if self.variable(n).type == "Real"}
         booleans = {n: v for n, v in values.items() if self.variable(n).type == "Boolean"}
         if reals:
-            refs = self.value_references(reals)
-            data = (fmi2Real * len(reals))(*reals.values())
-            self._call("fmi2SetReal", lambda: self.fmu.fmi2SetReal(self.fmu.component, refs, len(reals), data))
+            self.set_reals(self.value_references(reals), (fmi2Real * len(reals))(*reals.values()))
         if booleans:
             refs = self.value_references(booleans)
             data = (fmi2Boolean * len(booleans))(*map(int, map(bool, booleans.values())))
@@ -133,10 +130,23 @@ class Slave:
 
     def get(self, names: Sequence[str]) -> list[float]:
         """Real values by name."""
-        refs = self.value_references(names)
         data = (fmi2Real * len(names))()
-        self._call("fmi2GetReal", lambda: self.fmu.fmi2GetReal(self.fmu.component, refs, len(names), data))
+        self.get_reals(self.value_references(names), data)
         return list(data)
+
+    def set_reals(self, refs: ctypes.Array, values: ctypes.Array) -> None:
+        """fmi2SetReal with prepared arrays (the master's per-step path: no allocation)."""
+        try:
+            self.fmu.fmi2SetReal(self.fmu.component, refs, len(refs), values)
+        except FMICallException as error:
+            raise FmuError(self.name, "fmi2SetReal", self.time, error.status, self.log) from None
+
+    def get_reals(self, refs: ctypes.Array, values: ctypes.Array) -> None:
+        """fmi2GetReal into a prepared array."""
+        try:
+            self.fmu.fmi2GetReal(self.fmu.component, refs, len(refs), values)
+        except FMICallException as error:
+            raise FmuError(self.name, "fmi2GetReal", self.time, error.status, self.log) from None
 
     def get_one(self, name: str) -> float:
         return self.get([name])[0]

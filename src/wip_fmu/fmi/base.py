@@ -147,7 +147,6 @@ class WipSlave(Fmi2Slave):
         self.initialized = False
         self.refused: dict[str, str] = {}
         self._stale = True
-        self._vars = {var.name: var for var in self.VARIABLES}
         for var in self.VARIABLES:
             setattr(self, var.name, var.start if var.start is not None else (False if var.boolean else 0.0))
             self.register_variable(self._fmi_variable(var))
@@ -175,18 +174,19 @@ class WipSlave(Fmi2Slave):
         reason = var.check(value) if var.check else None
         if reason is None and self.initialized and var.variability == "fixed":
             reason = "a fixed parameter cannot change after initialization"
-        if reason is None:
+        if reason is None and var.causality == "input":
+            setattr(self, var.name, value)
+        elif reason is None:
             previous = getattr(self, var.name)
             setattr(self, var.name, value)
-            if var.causality == "parameter":
-                reason = self._configure()
-                # before initialization ends, a combination that only the full set can judge
-                # (a singular gain matrix) waits for exit_initialization_mode
-                if reason is not None and self.initialized:
-                    setattr(self, var.name, previous)
-                    self._configure()
-                else:
-                    reason = None
+            reason = self._configure()
+            # before initialization ends, a combination that only the full set can judge
+            # (a singular gain matrix) waits for exit_initialization_mode
+            if reason is not None and self.initialized:
+                setattr(self, var.name, previous)
+                self._configure()
+            else:
+                reason = None
         if reason is None:
             self.refused.pop(var.name, None)
             self._stale = True

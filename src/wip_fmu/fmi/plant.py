@@ -11,9 +11,7 @@ from ..model.integrator import integrate, substep_count
 from ..model.parameters import PAPER_INITIAL_STATE, TRUE_BODY, TRUE_FRICTION, BodyWheel, Friction
 from .base import Var, WipSlave, nonnegative, output, parameter, positive, real_input
 
-STATES = ("theta_w", "theta_b", "omega_w", "omega_b")
 FEEDTHROUGH = ("u", "tau_ex")
-PHYSICAL = ("m_b", "m_w", "I_b", "I_w", "l", "r", "D_b", "D_w", "g")
 
 
 class WipPlant(WipSlave):
