@@ -93,3 +93,18 @@ def build_fmus(dest: Path) -> list[Path]:
             )
             built.append(target)
     return built
+
+
+def is_current(dest: Path) -> bool:
+    """Whether ``dest`` holds the three FMUs, built from the code installed now."""
+    import zipfile
+
+    package = bundle_name()
+    for spec in FMUS:
+        try:
+            with zipfile.ZipFile(dest / f"{spec.name}.fmu") as fmu:
+                if f"resources/{package}/__init__.py" not in fmu.namelist():
+                    return False
+        except (OSError, zipfile.BadZipFile):
+            return False
+    return True

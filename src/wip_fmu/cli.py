@@ -1,10 +1,22 @@
-"""The ``wip-fmu`` command line: one function per subcommand; user errors become one line and exit 2."""
+"""The ``wip-fmu`` command line: build the FMUs, run scenarios, list them, plot results.
+
+Exit codes: 0 done (and every expectation met), 1 the run did not complete or an expectation
+failed (results are written and say why), 2 a mistake in the input (one line, nothing written).
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
+
+DEFAULT_FMU_DIR = Path("fmus")
+SCENARIO_DIR = Path("scenarios")
+
+
+class UsageError(ValueError):
+    """A user's mistake: one line, exit 2."""
 
 
 def cmd_build(args: argparse.Namespace) -> int:
@@ -15,22 +27,166 @@ def cmd_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _fmu_dir(given: str | None) -> Path:
+    """The FMU folder; the default one is (re)built when missing or built from other code."""
+    from .build import build_fmus, is_current
+
+    if given is not None:
+        return Path(given)
+    if not is_current(DEFAULT_FMU_DIR):
+        print(f"building the FMUs into {DEFAULT_FMU_DIR}/", file=sys.stderr)
+        build_fmus(DEFAULT_FMU_DIR)
+    return DEFAULT_FMU_DIR
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from . import analysis, results, scenario
+    from .cosim.master import simulate
+
+    loaded = scenario.load(args.scenario).with_settings(args.step, args.stop)
+    setup = scenario.bind(loaded, _fmu_dir(args.fmus))
+    out = Path(args.output) if args.output else Path("results") / loaded.name
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"-o {out}: exists and is not a folder")
+
+    started = time.perf_counter()
+    with Progress(setup.settings, args.quiet) as progress:
+        result = simulate(setup.system, setup.settings, setup.sources, setup.events, progress)
+    wall = time.perf_counter() - started
+
+    extra = analysis.truth_columns(result, setup)
+    metrics = analysis.metrics(result, setup, extra)
+    verdicts = analysis.verdicts(setup, result, extra)
+    columns = result.columns + list(extra)
+    data = result.data if not extra else _with_columns(result.data, extra)
+    table, summary_file = results.write(out, columns, data, results.summary(setup, result, metrics, verdicts, wall))
+
+    steps = round((result.stop_time - setup.settings.start) / setup.settings.step)
+    print(
+        f"{loaded.name}: {result.status} at t = {result.stop_time:g} s, {steps} steps of {setup.settings.step:g} s "
+        f"in {wall:.2f} s"
+    )
+    if result.message:
+        print(f"  {result.message}")
+    for verdict in verdicts:
+        print(f"  {'pass' if verdict.passed else 'FAIL'}: {verdict.expectation} ({verdict.detail})")
+    print(f"  wrote {table} and {summary_file}")
+    if args.plot:
+        from .plots import plot
+
+        for path in plot(dict(zip(columns, data.T)), out, loaded.name):
+            print(f"  figure {path}")
+    return 0 if all(v.passed for v in verdicts) and result.status != "error" else 1
+
+
+def _with_columns(data, extra):  # noqa: ANN001, ANN202
+    import numpy as np
+
+    return np.column_stack([data, *extra.values()])
+
+
+class Progress:
+    """A tqdm bar over simulated time, shown on a terminal only."""
+
+    def __init__(self, settings, quiet: bool) -> None:  # noqa: ANN001
+        self.settings, self.quiet, self.bar = settings, quiet, None
+
+    def __enter__(self):  # noqa: ANN204
+        from tqdm import tqdm
+
+        span = self.settings.stop - self.settings.start
+        self.bar = tqdm(
+            total=span,
+            unit="s",
+            disable=True if self.quiet else None,
+            leave=False,
+            bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]",
+        )
+        return self.update
+
+    def update(self, t: float) -> None:
+        self.bar.update(t - self.settings.start - self.bar.n)
+
+    def __exit__(self, *_: object) -> None:
+        self.bar.close()
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from .scenario import read_description
+
+    folder = Path(args.folder)
+    if not folder.is_dir():
+        raise UsageError(f"{folder}: no such folder")
+    files = sorted(folder.glob("*.toml"))
+    if not files:
+        raise UsageError(f"{folder}: no scenario files (*.toml)")
+    width = max(len(f.stem) for f in files)
+    for file in files:
+        print(f"{file.stem:<{width}}  {read_description(file) or '(no description)'}")
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .plots import plot
+    from .results import load_summary, read
+
+    table = Path(args.results)
+    columns = read(table)
+    summary = load_summary(table) or {}
+    title = summary.get("scenario", {}).get("name", table.parent.name)
+    for path in plot(columns, Path(args.output) if args.output else table.parent, title):
+        print(path)
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
-    main = argparse.ArgumentParser(prog="wip-fmu", description=__doc__)
+    main = argparse.ArgumentParser(
+        prog="wip-fmu", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = main.add_subparsers(dest="command", required=True)
+
     build = sub.add_parser("build", help="build WipPlant.fmu, WipObserver.fmu and WipController.fmu")
-    build.add_argument("-o", "--output", default="fmus", help="folder for the FMUs (default: fmus)")
+    build.add_argument("-o", "--output", default=str(DEFAULT_FMU_DIR), help="folder for the FMUs (default: fmus)")
     build.set_defaults(func=cmd_build)
+
+    run = sub.add_parser("run", help="run a scenario: results.csv, summary.json and, with --plot, the figures")
+    run.add_argument("scenario", help="scenario file (TOML), e.g. scenarios/paper.toml")
+    run.add_argument("-o", "--output", help="results folder (default: results/<scenario name>)")
+    run.add_argument("--step", type=float, help="communication step [s] instead of the scenario's")
+    run.add_argument("--stop", type=float, help="stop time [s] instead of the scenario's")
+    run.add_argument("--plot", action="store_true", help="also write the paper's Figures 4-8 and an overview")
+    run.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+    run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=cmd_run)
+
+    listing = sub.add_parser("list", help="the scenarios, one line each")
+    listing.add_argument("folder", nargs="?", default=str(SCENARIO_DIR), help="folder (default: scenarios)")
+    listing.set_defaults(func=cmd_list)
+
+    plotting = sub.add_parser("plot", help="the figures of a results.csv")
+    plotting.add_argument("results", help="a results.csv written by `wip-fmu run`")
+    plotting.add_argument("-o", "--output", help="folder for the figures (default: beside the table)")
+    plotting.set_defaults(func=cmd_plot)
     return main
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .cosim.system import SystemConfigError
+    from .results import ResultsError
+    from .scenario import ScenarioError
+
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except (OSError, ValueError) as error:
+    except (ScenarioError, ResultsError, SystemConfigError, UsageError) as error:
         print(f"wip-fmu {args.command}: {error}", file=sys.stderr)
         return 2
+    except OSError as error:
+        print(f"wip-fmu {args.command}: {error.filename or ''}: {error.strerror or error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"wip-fmu {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

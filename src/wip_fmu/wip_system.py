@@ -18,12 +18,14 @@ CONNECTIONS = (
     "controller.u -> plant.u",
 )
 
+#: instance name -> the FMU file built by ``wip-fmu build``
+DEFAULT_FMUS = {"plant": "WipPlant.fmu", "observer": "WipObserver.fmu", "controller": "WipController.fmu"}
+
 
 def wip_system(fmu_dir: Path, start_values: dict[str, dict[str, float | bool]] | None = None) -> System:
     """Instances ``plant``, ``observer`` and ``controller`` of the FMUs in ``fmu_dir``, wired as in the paper."""
     start_values = start_values or {}
-    files = {"plant": "WipPlant.fmu", "observer": "WipObserver.fmu", "controller": "WipController.fmu"}
     components = [
-        Component(name, Path(fmu_dir) / file, dict(start_values.get(name, {}))) for name, file in files.items()
+        Component(name, Path(fmu_dir) / file, dict(start_values.get(name, {}))) for name, file in DEFAULT_FMUS.items()
     ]
     return System(components, [Connection.parse(text) for text in CONNECTIONS])

@@ -21,16 +21,20 @@ from .system import Port, System
 Source = Callable[[float], float]
 
 
-@dataclass
+@dataclass(frozen=True)
 class Event:
-    """At ``time`` [s], before the step that starts there, set ``port`` to ``value``."""
+    """At ``time`` [s], before the step that starts there, set ``port`` to ``value``.
+
+    A parameter (or an input nothing drives) is set once. An input that a connection or a source
+    drives is overridden: it keeps ``value`` until an event with ``value`` None releases it.
+    """
 
     time: float
     port: Port
-    value: float
+    value: float | None
 
 
-@dataclass
+@dataclass(frozen=True)
 class Settings:
     start: float = 0.0
     stop: float = 10.0
@@ -117,9 +121,10 @@ def simulate(
             driven = [v for v in interface.inputs if Port(name, v) in links or Port(name, v) in sources]
             bound[name] = _Bound(slave, driven, interface.outputs)
         columns = ["time"] + [f"{n}.{o}" for n in order for o in bound[n].outputs] + [str(p) for p in sources]
-        feeds = _feeds(order, bound, links, sources)
+        overrides: dict[Port, float] = {}
+        feeds = _feeds(order, bound, links, sources, overrides)
         rows = np.empty((n_steps // every + 1, len(columns)))
-        record = _recorder(order, bound, sources, rows)
+        record = _recorder(order, bound, sources, overrides, rows)
 
         t0 = settings.start
         for name in order:
@@ -140,8 +145,15 @@ def simulate(
             t = t0 + k * settings.step
             while next_event < len(events) and events[next_event].time <= t + 0.5 * settings.step:
                 event = events[next_event]
-                bound[event.port.component].slave.set({event.port.variable: event.value})
                 next_event += 1
+                if event.port in links or event.port in sources:
+                    if event.value is None:
+                        overrides.pop(event.port, None)
+                    else:
+                        overrides[event.port] = event.value
+                    feeds = _feeds(order, bound, links, sources, overrides)
+                elif event.value is not None:
+                    bound[event.port.component].slave.set({event.port.variable: event.value})
             if settings.algorithm == "jacobi":
                 for name in order:
                     feeds[name](t)
@@ -177,7 +189,8 @@ def simulate(
         guids = {n: bound[n].slave.description.guid for n in order}
         return Result(columns, rows[:recorded].copy(), status, message, stop_time, guids)
     except FmuError as error:
-        return Result(columns, rows[:recorded].copy(), "error", str(error), error.time)
+        guids = {n: b.slave.description.guid for n, b in bound.items()}
+        return Result(columns, rows[:recorded].copy(), "error", str(error), error.time, guids)
     finally:
         for slave in slaves:
             try:
@@ -187,14 +200,16 @@ def simulate(
             slave.free()
 
 
-def _feeds(order, bound, links, sources):
-    """Per component, a function of t that fills its input array from outputs and sources."""
+def _feeds(order, bound, links, sources, overrides):
+    """Per component, a function of t that fills its input array from outputs, sources and overrides."""
     feeds = {}
     for name in order:
         plan = []
         for i, var in enumerate(bound[name].inputs):
             port = Port(name, var)
-            if port in links:
+            if port in overrides:
+                plan.append((i, None, 0, lambda _t, value=overrides[port]: value))
+            elif port in links:
                 src = links[port]
                 plan.append(
                     (i, bound[src.component].out_values, bound[src.component].outputs.index(src.variable), None)
@@ -211,15 +226,14 @@ def _feeds(order, bound, links, sources):
     return feeds
 
 
-def _recorder(order, bound, sources, rows):
+def _recorder(order, bound, sources, overrides, rows):
     arrays = [bound[n].out_values for n in order]
-    source_fns = list(sources.values())
 
     def record(row, t):
         values = [t]
         for array in arrays:
             values.extend(array)
-        values.extend(fn(t) for fn in source_fns)
+        values.extend(overrides[port] if port in overrides else fn(t) for port, fn in sources.items())
         rows[row] = values
 
     return record

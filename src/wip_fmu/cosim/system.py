@@ -55,14 +55,42 @@ class Component:
     start_values: dict[str, float | bool] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class VariableInfo:
+    """What a configuration needs to know of one model variable."""
+
+    causality: str  # parameter, calculatedParameter, input, output, local, independent
+    variability: str  # constant, fixed, tunable, discrete, continuous
+    type: str  # Real, Integer, Boolean, String, Enumeration
+    start: str | None = None  # as written in the model description
+
+    @property
+    def settable(self) -> bool:
+        """May get a start value before initialization (FMI 2.0, section 2.2.7)."""
+        return self.causality in ("parameter", "input")
+
+    @property
+    def changeable(self) -> bool:
+        """May be changed between steps: an input or a tunable parameter."""
+        return self.causality == "input" or (self.causality == "parameter" and self.variability == "tunable")
+
+    def start_value(self) -> float | bool | None:
+        if self.start is None:
+            return None
+        if self.type == "Boolean":
+            return self.start in ("true", "1")
+        return float(self.start)
+
+
 @dataclass
 class Interface:
     """What the master needs of one FMU's model description."""
 
+    model_name: str
     inputs: list[str]
     outputs: list[str]
     feedthrough: dict[str, list[str]]  # output -> inputs it depends on
-    variables: set[str]
+    variables: dict[str, VariableInfo]
 
     @classmethod
     def read(cls, fmu: Path) -> Interface:
@@ -76,7 +104,8 @@ class Interface:
             feedthrough[unknown.variable.name] = (
                 inputs if deps is None else [d.name for d in deps if d.causality == "input"]
             )
-        return cls(inputs, outputs, feedthrough, {v.name for v in md.modelVariables})
+        variables = {v.name: VariableInfo(v.causality, v.variability, v.type, v.start) for v in md.modelVariables}
+        return cls(md.modelName, inputs, outputs, feedthrough, variables)
 
 
 @dataclass

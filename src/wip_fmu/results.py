@@ -1,0 +1,136 @@
+"""Results on disk: ``results.csv`` (time and ``component.variable`` columns) and ``summary.json``.
+
+Both files are written to temporary names and moved into place together, so a folder never holds
+a half-written result or a summary of another run's table.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import platform
+from dataclasses import asdict
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .analysis import Verdict
+from .cosim.master import Result
+from .scenario import Setup
+
+RESULTS = "results.csv"
+SUMMARY = "summary.json"
+
+
+class ResultsError(ValueError):
+    """A results file that cannot be read: one line naming the file and the reason."""
+
+
+def versions() -> dict[str, str]:
+    found = {"wip-fmu": __version__, "python": platform.python_version(), "platform": platform.platform()}
+    for package in ("fmpy", "pythonfmu", "numpy", "scipy"):
+        try:
+            found[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            found[package] = "not installed"
+    return found
+
+
+def summary(setup: Setup, result: Result, metrics: dict[str, Any], verdicts: list[Verdict], wall_time: float) -> dict:
+    """What ``summary.json`` holds: how the run ended, its numbers and verdicts, and what produced it."""
+    scenario = setup.scenario
+    return {
+        "status": result.status,
+        "complete": result.complete,
+        "message": result.message,
+        "stop_time": result.stop_time,
+        "passed": all(v.passed for v in verdicts),
+        "expectations": verdicts,
+        "metrics": metrics,
+        "wall_time": wall_time,
+        "scenario": {
+            "name": scenario.name,
+            "file": scenario.path.resolve(),
+            "sha256": hashlib.sha256(scenario.path.read_bytes()).hexdigest(),
+            "description": scenario.description,
+            "settings": asdict(setup.settings),
+            "document": scenario.document,
+        },
+        "fmus": {
+            c.name: {
+                "file": c.fmu.resolve(),
+                "model": setup.system.interfaces[c.name].model_name,
+                "guid": result.guids.get(c.name),
+            }
+            for c in setup.system.components
+        },
+        "versions": versions(),
+    }
+
+
+def csv_text(columns: list[str], data: np.ndarray) -> str:
+    buffer = io.StringIO()
+    np.savetxt(buffer, data, delimiter=",", header=",".join(columns), comments="", fmt="%.12g")
+    return buffer.getvalue()
+
+
+def write(
+    folder: Path,
+    columns: list[str],
+    data: np.ndarray,
+    summary: dict[str, Any],
+) -> tuple[Path, Path]:
+    """Write ``results.csv`` and ``summary.json`` into ``folder``; the summary records the table's sha256."""
+    folder.mkdir(parents=True, exist_ok=True)
+    table = csv_text(columns, data).encode()
+    summary = {**summary, "results": {"file": RESULTS, "rows": len(data), "sha256": hashlib.sha256(table).hexdigest()}}
+    targets = (folder / RESULTS, folder / SUMMARY)
+    contents = (table, (json.dumps(summary, indent=2, default=_json_default) + "\n").encode())
+    temporary = [target.with_name(f".{target.name}.{os.getpid()}.tmp") for target in targets]
+    try:
+        for path, content in zip(temporary, contents):
+            path.write_bytes(content)
+        for path, target in zip(temporary, targets):
+            os.replace(path, target)
+    finally:
+        for path in temporary:
+            path.unlink(missing_ok=True)
+    return targets
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Verdict):
+        return asdict(value)
+    raise TypeError(f"cannot write {type(value).__name__} to JSON")
+
+
+def read(path: Path) -> dict[str, np.ndarray]:
+    """A ``results.csv`` as column name -> values."""
+    try:
+        with open(path) as file:
+            header = file.readline().strip().split(",")
+            data = np.loadtxt(file, delimiter=",", ndmin=2)
+    except FileNotFoundError:
+        raise ResultsError(f"{path}: no such results file") from None
+    except (OSError, ValueError, UnicodeDecodeError) as error:
+        raise ResultsError(f"{path}: not a results table: {error}") from None
+    if header[:1] != ["time"] or data.shape[1] != len(header):
+        raise ResultsError(f"{path}: not a results table: need a 'time' column first and one name per column")
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def load_summary(results_csv: Path) -> dict[str, Any] | None:
+    """The ``summary.json`` beside a results table, if there is one that can be read."""
+    try:
+        return json.loads((results_csv.parent / SUMMARY).read_text())
+    except (OSError, ValueError):
+        return None
