@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from wip_fmu.cosim.master import Event, Settings, simulate
-from wip_fmu.cosim.system import Connection, Port, System, SystemConfigError
+from wip_fmu.cosim.system import Component, Connection, Port, System, SystemConfigError
 from wip_fmu.wip_system import CONNECTIONS, wip_system
 
 
@@ -83,3 +83,17 @@ def test_a_refused_event_value_stops_with_its_reason(fmu_dir):
     result = simulate(wip_system(fmu_dir), Settings(stop=1.0, step=1e-3), events=[event])
     assert result.status == "discarded" and "u_max = -1.0 refused at t = 0.5 s" in result.message
     assert result.stop_time == pytest.approx(0.5) and result["time"][-1] == pytest.approx(0.5)
+
+
+def test_a_span_that_is_not_whole_steps_ends_with_a_shorter_step_at_stop(fmu_dir):
+    """The plant alone with a source: 3 ms steps to 10 ms end with a 1 ms step; the plant integrates
+    in max_step substeps whatever the step, so its state at 10 ms is that of 1 ms steps."""
+    plant = System([Component("plant", fmu_dir / "WipPlant.fmu", {"omega_b_0": 0.5})], [])
+    sources = {"plant.u": lambda t: 3.0, "plant.tau_ex": lambda t: -2.0}
+    coarse = simulate(plant, Settings(stop=0.01, step=3e-3), sources)
+    fine = simulate(plant, Settings(stop=0.01, step=1e-3), sources)
+    assert coarse.complete and coarse.stop_time == 0.01
+    assert coarse["time"].tolist() == pytest.approx([0.0, 0.003, 0.006, 0.009, 0.01], abs=1e-15)
+    assert coarse["plant.theta_b"][-1] == pytest.approx(fine["plant.theta_b"][-1], abs=1e-12)
+    with_interval = simulate(plant, Settings(stop=0.01, step=3e-3, output_interval=6e-3), sources)
+    assert with_interval["time"].tolist() == pytest.approx([0.0, 0.006, 0.01], abs=1e-15)

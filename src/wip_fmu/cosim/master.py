@@ -8,6 +8,7 @@ set inputs -> doStep -> get outputs, never a get after a set without a doStep in
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -101,7 +102,8 @@ def simulate(
     for port in sources:
         system.check_port(port, "input")
     events = sorted(events or [], key=lambda e: e.time)
-    n_steps = round((settings.stop - settings.start) / settings.step)
+    whole, last = communication_steps(settings)
+    n_steps = whole + (last > 0.0)
     every = 1 if settings.output_interval is None else max(1, round(settings.output_interval / settings.step))
 
     # where each input's value comes from: (component index, output index) or a source
@@ -123,7 +125,7 @@ def simulate(
         columns = ["time"] + [f"{n}.{o}" for n in order for o in bound[n].outputs] + [str(p) for p in sources]
         overrides: dict[Port, float] = {}
         feeds = _feeds(order, bound, links, sources, overrides)
-        rows = np.empty((n_steps // every + 1, len(columns)))
+        rows = np.empty((whole // every + 2, len(columns)))
         record = _recorder(order, bound, sources, overrides, rows)
 
         t0 = settings.start
@@ -140,9 +142,10 @@ def simulate(
         record(0, t0)
         recorded = 1
 
-        status, message, k, next_event = "completed", "", 0, 0
+        status, message, next_event, stop_time = "completed", "", 0, t0
         for k in range(n_steps):
             t = t0 + k * settings.step
+            h = settings.step if k < whole else last
             while next_event < len(events) and events[next_event].time <= t + 0.5 * settings.step:
                 event = events[next_event]
                 next_event += 1
@@ -158,7 +161,7 @@ def simulate(
                 for name in order:
                     feeds[name](t)
                     bound[name].push()
-                stepped = [bound[name].slave.step(t, settings.step) for name in order]
+                stepped = [bound[name].slave.step(t, h) for name in order]
                 failed = [name for name, ok in zip(order, stepped) if not ok]
                 for name in order:
                     bound[name].pull()
@@ -167,7 +170,7 @@ def simulate(
                 for name in order:
                     feeds[name](t)
                     bound[name].push()
-                    if not bound[name].slave.step(t, settings.step):
+                    if not bound[name].slave.step(t, h):
                         failed.append(name)
                         break
                     bound[name].pull()
@@ -178,14 +181,12 @@ def simulate(
                     f"{name}: {bound[name].slave.log[-1] if bound[name].slave.log else 'fmi2DoStep returned discard'}"
                 )
                 break
-            if (k + 1) % every == 0:
-                record((k + 1) // every, t0 + (k + 1) * settings.step)
-                recorded = (k + 1) // every + 1
+            stop_time = t0 + (k + 1) * settings.step if k < whole else settings.stop
+            if (k + 1) % every == 0 or k + 1 == n_steps:
+                record(recorded, stop_time)
+                recorded += 1
             if progress is not None and k % 1000 == 0:
                 progress(t)
-        else:
-            k = n_steps
-        stop_time = t0 + k * settings.step
         guids = {n: bound[n].slave.description.guid for n in order}
         return Result(columns, rows[:recorded].copy(), status, message, stop_time, guids)
     except FmuError as error:
@@ -198,6 +199,17 @@ def simulate(
             except FmuError:
                 pass
             slave.free()
+
+
+def communication_steps(settings: Settings) -> tuple[int, float]:
+    """How many whole steps fit from start to stop, and the length of a last, shorter step that
+    reaches stop exactly (0 when the span is a whole number of steps, to 1e-9 relative)."""
+    span = settings.stop - settings.start
+    whole = round(span / settings.step)
+    if abs(whole * settings.step - span) <= 1e-9 * span:
+        return whole, 0.0
+    whole = math.floor(span / settings.step)
+    return whole, span - whole * settings.step
 
 
 def _feeds(order, bound, links, sources, overrides):
