@@ -65,3 +65,15 @@ def test_behaviour_listed_in_model_md(runs):
     # theta_w settles at a constant (not zero), theta_w' decays
     assert abs(r["plant.omega_w"][-1]) < 0.05 * np.max(np.abs(r["plant.omega_w"]))
     assert abs(r["plant.theta_w"][-1]) > 0.1
+
+
+def test_an_observer_that_holds_its_inputs_misses_the_target(fmus, runs):
+    """The issue's warning, measured: a zero-order hold of the measured inputs loses the rates between
+    samples in X q' and ends near 1e-3 rad at 0.1 ms, ten times the interpolating observer's bound."""
+    held = wip_system(next(iter(fmus.values())).parent, {"observer": {"hold_inputs": True}})
+    result = simulate(
+        held, Settings(stop=10.0, step=1e-4, output_interval=1e-3), {"plant.tau_ex": lambda t: float(DISTURBANCE(t))}
+    )
+    error = np.max(np.abs(result["plant.theta_b"] - runs["reference"]["theta_b"]))
+    interpolated = np.max(np.abs(runs[1e-4]["plant.theta_b"] - runs["reference"]["theta_b"]))
+    assert error > 5e-4 and error > 20 * interpolated

@@ -101,6 +101,11 @@ def parameter(
     return Var(name, "parameter", description, unit, start, "tunable" if tunable else "fixed", check)
 
 
+def flag(name: str, description: str) -> Var:
+    """A fixed Boolean parameter, false by default."""
+    return Var(name, "parameter", description, None, False, "fixed", boolean=True)
+
+
 def real_input(name: str, unit: str, description: str, start: float = 0.0) -> Var:
     """A continuous Real input; non-finite values are refused."""
     return Var(name, "input", description, unit, start, "continuous", finite)

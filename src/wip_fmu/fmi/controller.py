@@ -6,7 +6,7 @@ from pythonfmu import DefaultExperiment
 
 from ..model import controller
 from ..model.controller import TsmcGains
-from .base import Var, WipSlave, nonnegative, output, parameter, positive, real_input
+from .base import Var, WipSlave, flag, nonnegative, output, parameter, positive, real_input
 from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
 
 ALL_INPUTS = ("theta_b", "omega_b", "tau_d1_hat", "tau_d2_hat")
@@ -48,15 +48,10 @@ class WipController(WipSlave):
         parameter("d2", TsmcGains.d2, "N.m", "Bound of the second estimate error, eq. (21)", nonnegative),
         parameter("theta_b_desired", 0.0, "rad", "Desired body pitch", tunable=True),
         parameter("u_max", 0.0, "N.m", "Actuator torque limit |u| <= u_max; 0: no limit", nonnegative, tunable=True),
-        Var(
+        flag(
             "authors_v",
-            "parameter",
             "Reproduce the authors' v(t): a0, a1 from the live state and v', v'' with factors 3/2 "
             "and 3 (MODEL.md, why Figure 8 differs)",
-            None,
-            False,
-            "fixed",
-            boolean=True,
         ),
     )
     STATE = ("plan_time", "plan_e", "plan_de", "planned_desired")

@@ -8,7 +8,7 @@ from pythonfmu import DefaultExperiment
 
 from ..model import observer
 from ..model.integrator import integrate
-from .base import Var, WipSlave, local, output, parameter, positive, real_input
+from .base import Var, WipSlave, flag, local, output, parameter, positive, real_input
 from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
 
 RATES = ("omega_w", "omega_b")
@@ -48,8 +48,14 @@ class WipObserver(WipSlave):
             2.5e-4,
             "s",
             "Largest internal RK4 substep: the integration accuracy (the error dynamics run "
-            "at the eigenvalues of X M_hat^-1, about 440 rad/s with the defaults)",
+            "at the eigenvalues of X M_hat^-1, about 737 and 13 rad/s with the defaults)",
             positive,
+        ),
+        flag(
+            "hold_inputs",
+            "Hold the measured inputs at the sample last set over each step instead of interpolating "
+            "from the previous one (a zero-order hold; for comparison: the X q' term then misses the "
+            "rates between samples)",
         ),
     )
     STATE = ("theta_b_prev", "omega_w_prev", "omega_b_prev")
@@ -75,7 +81,10 @@ class WipObserver(WipSlave):
 
     def _advance(self, t: float, h: float) -> str | None:
         nominal, gains, u = self._nominal, self._gains, self.u
-        theta_b0, omega_w0, omega_b0 = self.theta_b_prev, self.omega_w_prev, self.omega_b_prev
+        if self.hold_inputs:
+            theta_b0, omega_w0, omega_b0 = self.theta_b, self.omega_w, self.omega_b
+        else:
+            theta_b0, omega_w0, omega_b0 = self.theta_b_prev, self.omega_w_prev, self.omega_b_prev
         d_theta_b = (self.theta_b - theta_b0) / h
         d_omega_w = (self.omega_w - omega_w0) / h
         d_omega_b = (self.omega_b - omega_b0) / h
