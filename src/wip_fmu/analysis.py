@@ -129,7 +129,7 @@ def check(expectation: Expectation, result: Result, extra: dict[str, np.ndarray]
     text = str(expectation)
     if expectation.falls is not None:
         fell = result.status == "discarded" and "ground" in result.message
-        detail = f"status {result.status}" + (f": {result.message}" if result.message else "")
+        detail = f"status {result.status} at t = {result.stop_time:g} s"
         return Verdict(text, fell == expectation.falls, detail)
     times = result["time"]
     values = _column(result, extra, expectation.variable)

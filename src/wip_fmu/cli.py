@@ -71,12 +71,23 @@ def cmd_run(args: argparse.Namespace) -> int:
     for verdict in verdicts:
         print(f"  {'pass' if verdict.passed else 'FAIL'}: {verdict.expectation} ({verdict.detail})")
     print(f"  wrote {table} and {summary_file}")
-    if args.plot:
+    if args.plot or args.show:
         from .plots import plot
 
-        for path in plot(dict(zip(columns, data.T)), out, loaded.name):
+        figures = plot(dict(zip(columns, data.T)), out, loaded.name)
+        for path in figures:
             print(f"  figure {path}")
+        if args.show:
+            _show(figures[0])
     return 0 if all(v.passed for v in verdicts) and result.status != "error" else 1
+
+
+def _show(figure: Path) -> None:
+    """Open the overview in the desktop's viewer, where there is one."""
+    import webbrowser
+
+    if not webbrowser.open(figure.resolve().as_uri()):
+        print(f"  (no viewer to show {figure}: open it yourself)")
 
 
 def _with_columns(data, extra):  # noqa: ANN001, ANN202
@@ -155,6 +166,7 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--step", type=float, help="communication step [s] instead of the scenario's")
     run.add_argument("--stop", type=float, help="stop time [s] instead of the scenario's")
     run.add_argument("--plot", action="store_true", help="also write the paper's Figures 4-8 and an overview")
+    run.add_argument("--show", action="store_true", help="--plot, then open the overview figure")
     run.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
