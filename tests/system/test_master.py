@@ -97,3 +97,18 @@ def test_a_span_that_is_not_whole_steps_ends_with_a_shorter_step_at_stop(fmu_dir
     assert coarse["plant.theta_b"][-1] == pytest.approx(fine["plant.theta_b"][-1], abs=1e-12)
     with_interval = simulate(plant, Settings(stop=0.01, step=3e-3, output_interval=6e-3), sources)
     assert with_interval["time"].tolist() == pytest.approx([0.0, 0.006, 0.01], abs=1e-15)
+
+
+def test_progress_is_reported_in_simulated_time(fmu_dir):
+    seen = []
+    simulate(wip_system(fmu_dir), Settings(stop=0.5, step=1e-4), progress=seen.append)
+    assert seen == pytest.approx([k * 0.1 for k in range(5)])
+
+
+def test_an_undriven_input_set_by_events_matches_the_same_input_as_a_source(fmu_dir):
+    plant = System([Component("plant", fmu_dir / "WipPlant.fmu", {"theta_b_0": 0.0})], [])
+    port = Port.parse("plant.u")
+    by_events = simulate(plant, Settings(stop=0.1, step=1e-3), events=[Event(0.0, port, 5.0), Event(0.05, port, None)])
+    by_source = simulate(plant, Settings(stop=0.1, step=1e-3), {"plant.u": lambda t: 5.0 if t < 0.05 - 1e-9 else 0.0})
+    np.testing.assert_array_equal(by_events["plant.theta_b"], by_source["plant.theta_b"])
+    assert by_events["plant.omega_w"][50] != by_events["plant.omega_w"][0]

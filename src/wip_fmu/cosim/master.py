@@ -26,8 +26,9 @@ Source = Callable[[float], float]
 class Event:
     """At ``time`` [s], before the step that starts there, set ``port`` to ``value``.
 
-    A parameter (or an input nothing drives) is set once. An input that a connection or a source
-    drives is overridden: it keeps ``value`` until an event with ``value`` None releases it.
+    An input that a connection or a source drives is overridden: it keeps ``value`` until an
+    event with ``value`` None releases it. A parameter, or an input nothing drives, is set
+    (``value`` None sets such an input back to its start value).
     """
 
     time: float
@@ -155,8 +156,13 @@ def simulate(
                     else:
                         overrides[event.port] = event.value
                     feeds = _feeds(order, bound, links, sources, overrides)
-                elif event.value is not None:
-                    bound[event.port.component].slave.set({event.port.variable: event.value})
+                else:
+                    value = event.value
+                    if value is None:  # an input nothing drives, released: back to its start value
+                        value = by_name[event.port.component].start_values.get(event.port.variable)
+                        if value is None:
+                            value = system.interfaces[event.port.component].variables[event.port.variable].start_value()
+                    bound[event.port.component].slave.set({event.port.variable: value})
             if settings.algorithm == "jacobi":
                 for name in order:
                     feeds[name](t)
