@@ -278,10 +278,10 @@ def load(path: str | Path) -> Scenario:
     initial = top.table("initial")
     for key, parameter in INITIAL_KEYS.items():
         value = initial.number(key, None)
+        if key == "theta_b" and value is not None and abs(value) >= math.pi / 2:
+            raise initial.error(key, "the body starts on the ground: need |theta_b| < pi/2 rad")
         if value is not None:
             start_values.append(StartValue("plant", parameter, value, initial.key(key)))
-    if abs(dict((s.variable, s.value) for s in start_values).get("theta_b_0", 0.0)) >= math.pi / 2:
-        raise initial.error("theta_b", "the body starts on the ground: need |theta_b| < pi/2 rad")
     initial.done()
     nominal = top.table("nominal")
     for key, parameter in NOMINAL_KEYS.items():
@@ -298,11 +298,14 @@ def load(path: str | Path) -> Scenario:
         if name not in components:
             continue
         section = top.table(name)
-        for variable, value in section.rest().items():
-            key = section.key(variable)
-            if isinstance(value, dict | list | str):
-                raise ScenarioError(f"{path}: {key}: must be a number or a boolean, got {_show(value)}")
-            start_values.append(StartValue(name, variable, float(value) if not isinstance(value, bool) else value, key))
+        for variable in list(section.data):
+            if isinstance(section.data[variable], bool):
+                value = section.boolean(variable)
+            elif isinstance(section.data[variable], int | float):
+                value = section.number(variable)
+            else:
+                raise section.error(variable, f"must be a number or a boolean, got {_show(section.data[variable])}")
+            start_values.append(StartValue(name, variable, value, section.key(variable)))
     for name in top.data:
         expected = ", ".join([*SECTIONS, *sorted(components)])
         raise ScenarioError(f"{path}: {name}: unknown key (expected: {expected})")
