@@ -65,23 +65,55 @@ class Result:
 
 
 class _Bound:
-    """One slave with its input and output value arrays prepared once."""
+    """One slave on the per-step path: value references and arrays prepared once, and the FMU's
+    own fmi2SetReal, fmi2DoStep and fmi2GetReal called through ctypes, without a wrapper per call.
 
-    def __init__(self, slave: Slave, inputs: list[str], outputs: list[str]) -> None:
+    The connected outputs come first in ``outputs``: between recorded points only those are read.
+    """
+
+    def __init__(self, slave: Slave, inputs: list[str], outputs: list[str], connected: set[str]) -> None:
         self.slave = slave
-        self.inputs, self.outputs = inputs, outputs
+        self.inputs = inputs
+        self.outputs = [o for o in outputs if o in connected] + [o for o in outputs if o not in connected]
+        self.declared = [self.outputs.index(o) for o in outputs]  # the FMU's order, for the results
+        self.n_in, self.n_out, self.n_connected = len(inputs), len(outputs), len(connected)
         self.in_refs = slave.value_references(inputs)
-        self.out_refs = slave.value_references(outputs)
+        self.out_refs = slave.value_references(self.outputs)
         self.in_values = (fmi2Real * len(inputs))()
         self.out_values = (fmi2Real * len(outputs))()
+        self.plan: list[tuple[int, object, int, Source | None]] = []  # input <- (array, index) or function
+        fmu = slave.fmu
+        self.component = fmu.component
+        self._set_real = fmu._functions["fmi2SetReal"]
+        self._do_step = fmu._functions["fmi2DoStep"]
+        self._get_real = fmu._functions["fmi2GetReal"]
 
-    def push(self) -> None:
-        if self.inputs:
-            self.slave.set_reals(self.in_refs, self.in_values)
+    def push(self, t: float) -> None:
+        """Fill the inputs from their sources and set them."""
+        values = self.in_values
+        for i, array, j, fn in self.plan:
+            values[i] = array[j] if fn is None else fn(t)
+        if self.n_in:
+            status = self._set_real(self.component, self.in_refs, self.n_in, values)
+            if status > 1:
+                raise self.slave.failure("fmi2SetReal", status, t)
 
-    def pull(self) -> None:
-        if self.outputs:
-            self.slave.get_reals(self.out_refs, self.out_values)
+    def step(self, t: float, h: float) -> bool:
+        """doStep: True when done, False on discard."""
+        status = self._do_step(self.component, t, h, 1)
+        if status < 2:
+            return True
+        if status == 2:
+            return False
+        raise self.slave.failure("fmi2DoStep", status, t)
+
+    def pull(self, t: float, every_output: bool = True) -> None:
+        """Read the outputs (only the connected ones unless ``every_output``)."""
+        n = self.n_out if every_output else self.n_connected
+        if n:
+            status = self._get_real(self.component, self.out_refs, n, self.out_values)
+            if status > 1:
+                raise self.slave.failure("fmi2GetReal", status, t)
 
 
 def simulate(
@@ -122,10 +154,13 @@ def simulate(
             slaves.append(slave)
             interface = system.interfaces[name]
             driven = [v for v in interface.inputs if Port(name, v) in links or Port(name, v) in sources]
-            bound[name] = _Bound(slave, driven, interface.outputs)
-        columns = ["time"] + [f"{n}.{o}" for n in order for o in bound[n].outputs] + [str(p) for p in sources]
+            connected = {p.variable for p in links.values() if p.component == name}
+            bound[name] = _Bound(slave, driven, interface.outputs, connected)
+        columns = ["time"] + [f"{n}.{o}" for n in order for o in system.interfaces[n].outputs]
+        columns += [str(p) for p in sources]
         overrides: dict[Port, float] = {}
-        feeds = _feeds(order, bound, links, sources, overrides)
+        _plan(bound, links, sources, overrides)
+        chain = [bound[name] for name in order]
         rows = np.empty((whole // every + 2, len(columns)))
         record = _recorder(order, bound, sources, overrides, rows)
 
@@ -139,11 +174,12 @@ def simulate(
         _initialize(system, bound, links, sources, t0)
         for name in order:
             bound[name].slave.exit_initialization()
-            bound[name].pull()
+            bound[name].pull(t0)
         record(0, t0)
         recorded = 1
 
         status, message, next_event, stop_time = "completed", "", 0, t0
+        jacobi = settings.algorithm == "jacobi"
         for k in range(n_steps):
             t = t0 + k * settings.step
             h = settings.step if k < whole else last
@@ -155,7 +191,7 @@ def simulate(
                         overrides.pop(event.port, None)
                     else:
                         overrides[event.port] = event.value
-                    feeds = _feeds(order, bound, links, sources, overrides)
+                    _plan(bound, links, sources, overrides)
                 else:
                     value = event.value
                     if value is None:  # an input nothing drives, released: back to its start value
@@ -163,32 +199,29 @@ def simulate(
                         if value is None:
                             value = system.interfaces[event.port.component].variables[event.port.variable].start_value()
                     bound[event.port.component].slave.set({event.port.variable: value})
-            if settings.algorithm == "jacobi":
-                for name in order:
-                    feeds[name](t)
-                    bound[name].push()
-                stepped = [bound[name].slave.step(t, h) for name in order]
-                failed = [name for name, ok in zip(order, stepped) if not ok]
-                for name in order:
-                    bound[name].pull()
+            full = (k + 1) % every == 0 or k + 1 == n_steps
+            failed = None
+            if jacobi:
+                for b in chain:
+                    b.push(t)
+                stepped = [b.step(t, h) for b in chain]
+                failed = next((b for b, ok in zip(chain, stepped) if not ok), None)
+                for b in chain:
+                    b.pull(t, full)
             else:
-                failed = []
-                for name in order:
-                    feeds[name](t)
-                    bound[name].push()
-                    if not bound[name].slave.step(t, h):
-                        failed.append(name)
+                for b in chain:
+                    b.push(t)
+                    if not b.step(t, h):
+                        failed = b
                         break
-                    bound[name].pull()
-            if failed:
-                name = failed[0]
+                    b.pull(t, full)
+            if failed is not None:
                 status = "discarded"
-                message = (
-                    f"{name}: {bound[name].slave.log[-1] if bound[name].slave.log else 'fmi2DoStep returned discard'}"
-                )
+                log = failed.slave.log
+                message = f"{failed.slave.name}: {log[-1] if log else 'fmi2DoStep returned discard'}"
                 break
             stop_time = t0 + (k + 1) * settings.step if k < whole else settings.stop
-            if (k + 1) % every == 0 or k + 1 == n_steps:
+            if full:
                 record(recorded, stop_time)
                 recorded += 1
             if progress is not None and k % 1000 == 0:
@@ -218,39 +251,28 @@ def communication_steps(settings: Settings) -> tuple[int, float]:
     return whole, span - whole * settings.step
 
 
-def _feeds(order, bound, links, sources, overrides):
-    """Per component, a function of t that fills its input array from outputs, sources and overrides."""
-    feeds = {}
-    for name in order:
-        plan = []
-        for i, var in enumerate(bound[name].inputs):
+def _plan(bound: dict[str, _Bound], links: dict[Port, Port], sources: dict[Port, Source], overrides) -> None:
+    """Where each driven input's value comes from: an override, a connected output, or a source."""
+    for name, b in bound.items():
+        b.plan = []
+        for i, var in enumerate(b.inputs):
             port = Port(name, var)
             if port in overrides:
-                plan.append((i, None, 0, lambda _t, value=overrides[port]: value))
+                b.plan.append((i, None, 0, lambda _t, value=overrides[port]: value))
             elif port in links:
-                src = links[port]
-                plan.append(
-                    (i, bound[src.component].out_values, bound[src.component].outputs.index(src.variable), None)
-                )
+                src = bound[links[port].component]
+                b.plan.append((i, src.out_values, src.outputs.index(links[port].variable), None))
             else:
-                plan.append((i, None, 0, sources[port]))
-        values = bound[name].in_values
-
-        def feed(t, plan=plan, values=values):
-            for i, array, j, fn in plan:
-                values[i] = array[j] if fn is None else fn(t)
-
-        feeds[name] = feed
-    return feeds
+                b.plan.append((i, None, 0, sources[port]))
 
 
 def _recorder(order, bound, sources, overrides, rows):
-    arrays = [bound[n].out_values for n in order]
+    arrays = [(bound[n].out_values, bound[n].declared) for n in order]
 
     def record(row, t):
         values = [t]
-        for array in arrays:
-            values.extend(array)
+        for array, declared in arrays:
+            values.extend([array[i] for i in declared])
         values.extend(overrides[port] if port in overrides else fn(t) for port, fn in sources.items())
         rows[row] = values
 

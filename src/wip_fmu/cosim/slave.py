@@ -99,6 +99,10 @@ class Slave:
         except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
             raise FmuError(self.name, "fmi2Instantiate", self.time, 4, [*self.log, str(error)]) from None
 
+    def failure(self, call: str, status: int, time: float) -> FmuError:
+        """The error for an FMI call that returned ``status`` at ``time``."""
+        return FmuError(self.name, call, time, status, self.log)
+
     def _call(self, call: str, action):  # noqa: ANN001, ANN202
         try:
             return action()
