@@ -19,6 +19,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
+from operator import attrgetter
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
@@ -139,6 +140,8 @@ class WipSlave(Fmi2Slave):
 
     VARIABLES: tuple[Var, ...] = ()
     STATE: tuple[str, ...] = ()
+    #: outputs that ``_update_derived()`` computes, only when a get asks for one of them
+    DERIVED: frozenset[str] = frozenset()
     author = "wip-fmu"
     license = "MIT"
 
@@ -152,9 +155,13 @@ class WipSlave(Fmi2Slave):
         self.initialized = False
         self.refused: dict[str, str] = {}
         self._stale = True
+        self._derived_fresh = False
+        self._getters: dict[tuple[int, ...], tuple[Callable[[Any], list[float]], bool]] = {}
         for var in self.VARIABLES:
             setattr(self, var.name, var.start if var.start is not None else (False if var.boolean else 0.0))
             self.register_variable(self._fmi_variable(var))
+        names = {var.name: var for var in self.VARIABLES}
+        self._inputs = {vr: v.name for vr, v in self.vars.items() if names[v.name].causality == "input"}
         reason = self._configure()
         if reason:
             raise ValueError(f"{self.modelName}: invalid default configuration: {reason}")
@@ -205,11 +212,47 @@ class WipSlave(Fmi2Slave):
     def _who(self) -> str:
         return f"{self.modelName} '{self.instance_name}'"
 
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        # the per-step path: a finite value for an input is taken as it is (x - x is 0 only
+        # for a finite x); anything else goes through the checked setter
+        inputs = self._inputs
+        for vr, value in zip(vrs, values):
+            name = inputs.get(vr)
+            if name is not None and value - value == 0.0:
+                setattr(self, name, value)
+                if self.refused:
+                    self.refused.pop(name, None)
+            else:
+                super().set_real([vr], [value])
+        self._stale = True
+
     def get_real(self, vrs: list[int]) -> list[float]:
+        key = tuple(vrs)
+        found = self._getters.get(key)
+        if found is None:
+            found = self._getters[key] = self._getter(key)
+        getter, derived = found
         if self._stale:
             self._update_outputs()
             self._stale = False
-        return super().get_real(vrs)
+            self._derived_fresh = False
+        if derived and not self._derived_fresh:
+            self._update_derived()
+            self._derived_fresh = True
+        return getter(self)
+
+    def _getter(self, vrs: tuple[int, ...]) -> tuple[Callable[[Any], list[float]], bool]:
+        """A function of the slave giving the values of ``vrs``, and whether they need ``_update_derived``."""
+        names = []
+        for vr in vrs:
+            var = self.vars.get(vr)
+            if not isinstance(var, Real):
+                raise TypeError(f"Variable with valueReference={vr} is not of type Real!")
+            names.append(var.name)
+        values = attrgetter(*names) if names else (lambda _slave: ())
+        if len(names) == 1:
+            return (lambda slave: [values(slave)]), names[0] in self.DERIVED
+        return (lambda slave: list(values(slave))), not self.DERIVED.isdisjoint(names)
 
     # --- FMI calls ----------------------------------------------------------------------------
 
@@ -226,8 +269,7 @@ class WipSlave(Fmi2Slave):
             _raise_fatal(self, f"{self._who()}: cannot initialize: {reason}")
         self._start()
         self.initialized = True
-        self._update_outputs()
-        self._stale = False
+        self._stale = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self.refused:
@@ -238,8 +280,7 @@ class WipSlave(Fmi2Slave):
         if reason is not None:
             return self._discard(reason)
         self.time = current_time + step_size
-        self._update_outputs()
-        self._stale = False
+        self._stale = True  # the outputs are evaluated when they are read
         return True
 
     def _discard(self, reason: str) -> bool:
@@ -273,6 +314,9 @@ class WipSlave(Fmi2Slave):
 
     def _update_outputs(self) -> None:
         raise NotImplementedError
+
+    def _update_derived(self) -> None:
+        pass
 
     # --- model description ----------------------------------------------------------------------
 

@@ -62,6 +62,7 @@ class WipPlant(WipSlave):
         ),
     )
     STATE = ("fallen",)
+    DERIVED = frozenset(("alpha_w", "alpha_b", "energy"))
 
     def __init__(self, **kwargs: object) -> None:
         self.fallen = False
@@ -100,6 +101,9 @@ class WipPlant(WipSlave):
         return None
 
     def _update_outputs(self) -> None:
+        pass  # the state variables are the outputs
+
+    def _update_derived(self) -> None:
         state = (self.theta_w, self.theta_b, self.omega_w, self.omega_b)
         self.alpha_w, self.alpha_b = plant.accelerations(self._body, self._friction, state, self.u, self.tau_ex)
         self.energy = plant.mechanical_energy(self._body, state)
