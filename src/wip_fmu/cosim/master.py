@@ -81,7 +81,8 @@ class _Bound:
         self.out_refs = slave.value_references(self.outputs)
         self.in_values = (fmi2Real * len(inputs))()
         self.out_values = (fmi2Real * len(outputs))()
-        self.plan: list[tuple[int, object, int, Source | None]] = []  # input <- (array, index) or function
+        self.links: list[tuple[int, object, int]] = []  # input <- (output array, index)
+        self.functions: list[tuple[int, Source]] = []  # input <- a function of time
         fmu = slave.fmu
         self.component = fmu.component
         self._set_real = fmu._functions["fmi2SetReal"]
@@ -91,12 +92,29 @@ class _Bound:
     def push(self, t: float) -> None:
         """Fill the inputs from their sources and set them."""
         values = self.in_values
-        for i, array, j, fn in self.plan:
-            values[i] = array[j] if fn is None else fn(t)
+        for i, array, j in self.links:
+            values[i] = array[j]
+        for i, fn in self.functions:
+            values[i] = fn(t)
         if self.n_in:
             status = self._set_real(self.component, self.in_refs, self.n_in, values)
             if status > 1:
                 raise self.slave.failure("fmi2SetReal", status, t)
+
+    def advance(self, t: float, h: float, every_output: bool) -> bool:
+        """One Gauss-Seidel turn: :meth:`push`, :meth:`step`, :meth:`pull` in one call; False on discard."""
+        self.push(t)
+        status = self._do_step(self.component, t, h, 1)
+        if status > 1:
+            if status == 2:
+                return False
+            raise self.slave.failure("fmi2DoStep", status, t)
+        n = self.n_out if every_output else self.n_connected
+        if n:
+            status = self._get_real(self.component, self.out_refs, n, self.out_values)
+            if status > 1:
+                raise self.slave.failure("fmi2GetReal", status, t)
+        return True
 
     def step(self, t: float, h: float) -> bool:
         """doStep: True when done, False on discard."""
@@ -210,11 +228,9 @@ def simulate(
                     b.pull(t, full)
             else:
                 for b in chain:
-                    b.push(t)
-                    if not b.step(t, h):
+                    if not b.advance(t, h, full):
                         failed = b
                         break
-                    b.pull(t, full)
             if failed is not None:
                 status = "discarded"
                 log = failed.slave.log
@@ -254,16 +270,16 @@ def communication_steps(settings: Settings) -> tuple[int, float]:
 def _plan(bound: dict[str, _Bound], links: dict[Port, Port], sources: dict[Port, Source], overrides) -> None:
     """Where each driven input's value comes from: an override, a connected output, or a source."""
     for name, b in bound.items():
-        b.plan = []
+        b.links, b.functions = [], []
         for i, var in enumerate(b.inputs):
             port = Port(name, var)
             if port in overrides:
-                b.plan.append((i, None, 0, lambda _t, value=overrides[port]: value))
+                b.functions.append((i, lambda _t, value=overrides[port]: value))
             elif port in links:
                 src = bound[links[port].component]
-                b.plan.append((i, src.out_values, src.outputs.index(links[port].variable), None))
+                b.links.append((i, src.out_values, src.outputs.index(links[port].variable)))
             else:
-                b.plan.append((i, None, 0, sources[port]))
+                b.functions.append((i, sources[port]))
 
 
 def _recorder(order, bound, sources, overrides, rows):

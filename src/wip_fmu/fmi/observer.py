@@ -7,7 +7,7 @@ import math
 from pythonfmu import DefaultExperiment
 
 from ..model import observer
-from ..model.integrator import integrate
+from ..model.integrator import integrate, rk4_step_2
 from .base import Var, WipSlave, flag, local, output, parameter, positive, real_input
 from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
 
@@ -70,6 +70,7 @@ class WipObserver(WipSlave):
         except ValueError as error:
             return str(error)
         self._gains = ((self.c1, self.c2), (self.c3, self.c4))
+        self._rate = observer.z_rate(self._nominal, self._gains)
         if observer.gain_det(self._gains) == 0.0:
             return f"the gain matrix X = [[c1, c2], [c3, c4]] = {list(map(list, self._gains))} is singular"
         if not self.initialized:
@@ -80,7 +81,7 @@ class WipObserver(WipSlave):
         self.theta_b_prev, self.omega_w_prev, self.omega_b_prev = self.theta_b, self.omega_w, self.omega_b
 
     def _advance(self, t: float, h: float) -> str | None:
-        nominal, gains, u = self._nominal, self._gains, self.u
+        rate, u = self._rate, self.u
         if self.hold_inputs:
             theta_b0, omega_w0, omega_b0 = self.theta_b, self.omega_w, self.omega_b
         else:
@@ -89,19 +90,11 @@ class WipObserver(WipSlave):
         d_omega_w = (self.omega_w - omega_w0) / h
         d_omega_b = (self.omega_b - omega_b0) / h
 
-        def f(tau: float, z: tuple[float, ...]) -> tuple[float, ...]:
+        def f(tau: float, z1: float, z2: float) -> tuple[float, float]:
             dt = tau - t
-            return observer.z_derivative(
-                nominal,
-                gains,
-                z,
-                theta_b0 + d_theta_b * dt,
-                omega_w0 + d_omega_w * dt,
-                omega_b0 + d_omega_b * dt,
-                u,
-            )
+            return rate(z1, z2, theta_b0 + d_theta_b * dt, omega_w0 + d_omega_w * dt, omega_b0 + d_omega_b * dt, u)
 
-        _, z, _ = integrate(f, t, (self.z1, self.z2), h, self.max_step)
+        _, z, _ = integrate(f, t, (self.z1, self.z2), h, self.max_step, step=rk4_step_2)
         if not all(map(math.isfinite, z)):
             return f"the observer state is not finite after the step: z = {z}"
         self.z1, self.z2 = z

@@ -7,7 +7,7 @@ import math
 from pythonfmu import DefaultExperiment
 
 from ..model import plant
-from ..model.integrator import integrate, substep_count
+from ..model.integrator import integrate, rk4_step_mechanical, substep_count
 from ..model.parameters import PAPER_INITIAL_STATE, TRUE_BODY, TRUE_FRICTION, BodyWheel, Friction
 from .base import Var, WipSlave, nonnegative, output, parameter, positive, real_input
 
@@ -71,6 +71,7 @@ class WipPlant(WipSlave):
     def _configure(self) -> str | None:
         self._body = BodyWheel(self.m_b, self.m_w, self.I_b, self.I_w, self.l, self.r, self.g)
         self._friction = Friction(self.D_b, self.D_w)
+        self._accelerations = plant.accelerator(self._body, self._friction)
         if abs(self.theta_b_0) >= 0.5 * math.pi:
             return f"theta_b_0 = {self.theta_b_0!r} rad: the body starts on the ground (|theta_b| >= pi/2)"
         if not self.initialized:
@@ -81,13 +82,13 @@ class WipPlant(WipSlave):
     def _advance(self, t: float, h: float) -> str | None:
         if self.fallen:
             return "the body is on the ground"
-        body, friction, u, tau_ex = self._body, self._friction, self.u, self.tau_ex
+        accelerations, drive = self._accelerations, self.u + self.tau_ex  # inputs held over the step
 
-        def f(_t: float, x: tuple[float, ...]) -> tuple[float, ...]:
-            return plant.derivative(body, friction, x, u, tau_ex)
+        def accel(theta_b: float, omega_w: float, omega_b: float) -> tuple[float, float]:
+            return accelerations(theta_b, omega_w, omega_b, drive)
 
         state = (self.theta_w, self.theta_b, self.omega_w, self.omega_b)
-        t_end, state, fell = integrate(f, t, state, h, self.max_step, _on_ground)
+        t_end, state, fell = integrate(accel, t, state, h, self.max_step, _on_ground, rk4_step_mechanical)
         if not all(map(math.isfinite, state)):
             return f"the state is not finite after the step: {state}"
         if fell:
@@ -104,9 +105,8 @@ class WipPlant(WipSlave):
         pass  # the state variables are the outputs
 
     def _update_derived(self) -> None:
-        state = (self.theta_w, self.theta_b, self.omega_w, self.omega_b)
-        self.alpha_w, self.alpha_b = plant.accelerations(self._body, self._friction, state, self.u, self.tau_ex)
-        self.energy = plant.mechanical_energy(self._body, state)
+        self.alpha_w, self.alpha_b = self._accelerations(self.theta_b, self.omega_w, self.omega_b, self.u + self.tau_ex)
+        self.energy = plant.mechanical_energy(self._body, (self.theta_w, self.theta_b, self.omega_w, self.omega_b))
 
 
 def _on_ground(state: tuple[float, ...]) -> bool:

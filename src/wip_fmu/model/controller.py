@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from .parameters import BodyWheel
 
@@ -24,8 +25,7 @@ class TsmcGains:
     d2: float = 6.0
 
 
-@dataclass(frozen=True)
-class ControlOutput:
+class ControlOutput(NamedTuple):
     """One evaluation of the law: torque ``u`` (limited) and ``u_demand`` (unlimited) [N.m],
     sliding variable ``s`` and terminal term ``w`` [rad/s], terminal function ``v`` and error ``e`` [rad]."""
 

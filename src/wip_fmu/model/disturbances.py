@@ -144,4 +144,7 @@ class Sum:
     components: tuple[Component, ...] = ()
 
     def __call__(self, t: float) -> float:
-        return sum(component.value_at(t) for component in self.components)
+        total = 0.0
+        for component in self.components:
+            total += component.value_at(t)
+        return total

@@ -6,8 +6,11 @@ torque make up the equivalent disturbance tau_d = M_hat q'' + N_hat - tau (eq. (
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+
 from .parameters import BodyWheel
-from .plant import Matrix2, Vector2, bias_forces, mass_matrix, solve2
+from .plant import Matrix2, Vector2, bias_forces, mass_matrix
 
 
 def gain_det(gains: Matrix2) -> float:
@@ -23,6 +26,33 @@ def equivalent_disturbance(nominal: BodyWheel, theta_b: float, omega_b: float, a
     return (a * alpha[0] + b * alpha[1] + n1 - u, c * alpha[0] + d * alpha[1] + n2)
 
 
+def z_rate(
+    nominal: BodyWheel, gains: Matrix2
+) -> Callable[[float, float, float, float, float, float], Vector2]:
+    """The function ``(z1, z2, theta_b, omega_w, omega_b, u) -> z'`` [N.m/s] of eq. (14),
+    z' = X M_hat(q)^-1 [N_hat(q, q') - tau - X q' - z], for this nominal model and X.
+
+    :func:`~.plant.mass_matrix` and :func:`~.plant.bias_forces` written out, with Cramer's rule,
+    and the constants bound once: the FMU evaluates it four times per RK4 substep.
+    """
+    m11, m12, m22, G_b = nominal.m11, nominal.m12, nominal.m22, nominal.G_b
+    (c1, c2), (c3, c4) = gains
+    sin, cos = math.sin, math.cos
+
+    def rate(z1: float, z2: float, theta_b: float, omega_w: float, omega_b: float, u: float) -> Vector2:
+        s = sin(theta_b)
+        m12c = m12 * cos(theta_b)
+        n1 = -m12 * omega_b * omega_b * s
+        r1 = n1 - u - (c1 * omega_w + c2 * omega_b) - z1
+        r2 = n1 - G_b * s - (c3 * omega_w + c4 * omega_b) - z2
+        a, b, c, d = m11, m12c, m11 + m12c, m22 + m12c
+        det = a * d - b * c
+        y1, y2 = (d * r1 - b * r2) / det, (a * r2 - c * r1) / det
+        return c1 * y1 + c2 * y2, c3 * y1 + c4 * y2
+
+    return rate
+
+
 def z_derivative(
     nominal: BodyWheel,
     gains: Matrix2,
@@ -33,12 +63,7 @@ def z_derivative(
     u: float,
 ) -> Vector2:
     """z' = X M_hat(q)^-1 [N_hat(q, q') - tau - X q' - z] [N.m/s], eq. (14)."""
-    (c1, c2), (c3, c4) = gains
-    n1, n2 = bias_forces(nominal, theta_b, omega_b)
-    r1 = n1 - u - (c1 * omega_w + c2 * omega_b) - z[0]
-    r2 = n2 - (c3 * omega_w + c4 * omega_b) - z[1]
-    y1, y2 = solve2(mass_matrix(nominal, theta_b), (r1, r2))
-    return (c1 * y1 + c2 * y2, c3 * y1 + c4 * y2)
+    return z_rate(nominal, gains)(z[0], z[1], theta_b, omega_w, omega_b, u)
 
 
 def estimate(gains: Matrix2, z: Vector2, omega_w: float, omega_b: float) -> Vector2:

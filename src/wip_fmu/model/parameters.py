@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from functools import cached_property
 
 
 @dataclass(frozen=True)
@@ -22,22 +23,22 @@ class BodyWheel:
     r: float
     g: float = 9.81
 
-    @property
+    @cached_property
     def m11(self) -> float:
         """(m_b + m_w) r^2 + I_w [kg.m2], eq. (3)."""
         return (self.m_b + self.m_w) * self.r * self.r + self.I_w
 
-    @property
+    @cached_property
     def m12(self) -> float:
         """m_b l r [kg.m2], eq. (3)."""
         return self.m_b * self.l * self.r
 
-    @property
+    @cached_property
     def m22(self) -> float:
         """m_b l^2 + I_b [kg.m2], eq. (3)."""
         return self.m_b * self.l * self.l + self.I_b
 
-    @property
+    @cached_property
     def G_b(self) -> float:
         """m_b g l [N.m], eq. (3)."""
         return self.m_b * self.g * self.l

@@ -8,6 +8,7 @@ disturbance ``tau_ex`` [N.m], acting on the first row.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 from .parameters import BodyWheel, Friction
 
@@ -40,19 +41,34 @@ def friction_forces(friction: Friction, omega_w: float, omega_b: float) -> Vecto
     return ((friction.D_w + friction.D_b) * omega_w - friction.D_b * omega_b, friction.D_w * omega_w)
 
 
-def solve2(m: Matrix2, rhs: Vector2) -> Vector2:
-    """Solve the 2x2 system m x = rhs by Cramer's rule."""
-    (a, b), (c, d) = m
-    det = a * d - b * c
-    return ((d * rhs[0] - b * rhs[1]) / det, (a * rhs[1] - c * rhs[0]) / det)
+def accelerator(body: BodyWheel, friction: Friction) -> Callable[[float, float, float, float], Vector2]:
+    """The function ``(theta_b, omega_w, omega_b, drive) -> (alpha_w, alpha_b)`` [rad/s2] of eq. (1),
+    M q'' = tau + tau_ext - N - F with ``drive = u + tau_ex`` [N.m], for this body and friction.
+
+    M, N and F of :func:`mass_matrix`, :func:`bias_forces` and :func:`friction_forces` written
+    out, with Cramer's rule, and the constants bound once: the FMU evaluates it four times per RK4
+    substep.
+    """
+    m11, m12, m22, G_b = body.m11, body.m12, body.m22, body.G_b
+    D_b, D_wb, D_w = friction.D_b, friction.D_w + friction.D_b, friction.D_w
+    sin, cos = math.sin, math.cos
+
+    def accelerations(theta_b: float, omega_w: float, omega_b: float, drive: float) -> Vector2:
+        s = sin(theta_b)
+        m12c = m12 * cos(theta_b)
+        centrifugal = m12 * omega_b * omega_b * s  # -N1
+        r1 = drive + centrifugal - D_wb * omega_w + D_b * omega_b
+        r2 = G_b * s + centrifugal - D_w * omega_w
+        a, b, c, d = m11, m12c, m11 + m12c, m22 + m12c
+        det = a * d - b * c
+        return (d * r1 - b * r2) / det, (a * r2 - c * r1) / det
+
+    return accelerations
 
 
 def accelerations(body: BodyWheel, friction: Friction, state: State, u: float, tau_ex: float) -> Vector2:
     """(alpha_w, alpha_b) = q'' [rad/s2] from eq. (1): M q'' = tau + tau_ext - N - F."""
-    _, theta_b, omega_w, omega_b = state
-    n1, n2 = bias_forces(body, theta_b, omega_b)
-    f1, f2 = friction_forces(friction, omega_w, omega_b)
-    return solve2(mass_matrix(body, theta_b), (u + tau_ex - n1 - f1, -n2 - f2))
+    return accelerator(body, friction)(state[1], state[2], state[3], u + tau_ex)
 
 
 def derivative(body: BodyWheel, friction: Friction, state: State, u: float, tau_ex: float) -> State:
