@@ -71,8 +71,17 @@ def floor(steps: int = 100_000, step: float = 1e-4) -> float:
             x = (fmi2ValueReference * 1)(refs["x"])
             y = (fmi2ValueReference * 1)(refs["y"])
             value = (fmi2Real * 1)(1.0)
-            calls.append((fmu._functions["fmi2SetReal"], fmu._functions["fmi2DoStep"], fmu._functions["fmi2GetReal"],
-                          component, x, y, value))
+            calls.append(
+                (
+                    fmu._functions["fmi2SetReal"],
+                    fmu._functions["fmi2DoStep"],
+                    fmu._functions["fmi2GetReal"],
+                    component,
+                    x,
+                    y,
+                    value,
+                )
+            )
         one = ctypes.c_size_t(1)
         started = time.perf_counter()
         for k in range(steps):

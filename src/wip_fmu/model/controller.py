@@ -106,18 +106,19 @@ def control_law(
     """
     c, s2 = math.cos(theta_b), math.sin(theta_b)
     m11, m12 = nominal.m11, nominal.m12
+    c_smc = gains.c_smc
     b = m11 + m12 * c
-    det = m11 * nominal.m22 - (m12 * c) ** 2
-    w = dv + gains.c_smc * v
-    s = omega_b + gains.c_smc * e - w
-    k = switching_gain(nominal, gains, theta_b)
+    det = m11 * nominal.m22 - m12 * m12 * c * c
+    w = dv + c_smc * v
+    s = omega_b + c_smc * e - w
+    k = gains.gamma + m11 * gains.d2 + b * gains.d1  # eq. (28), as switching_gain
     u_demand = (
         m11 * nominal.G_b * s2
-        - m12 * m12 * omega_b**2 * s2 * c
+        - m12 * m12 * omega_b * omega_b * s2 * c
         + m11 * tau_d2_hat
         - b * tau_d1_hat
-        + det * (gains.c_smc * omega_b - ddv - gains.c_smc * dv)
+        + det * (c_smc * omega_b - ddv - c_smc * dv)
         + k * sat(s, gains.phi)
     ) / b
     u = max(-u_max, min(u_max, u_demand)) if u_max > 0.0 else u_demand
-    return ControlOutput(u=u, u_demand=u_demand, s=s, w=w, v=v, e=e)
+    return ControlOutput(u, u_demand, s, w, v, e)

@@ -1,0 +1,302 @@
+"""The cost of one communication step, measured in one run on one machine.
+
+    .venv/bin/python benchmarks/speed.py [--stop 10] [--repeat 3] [--fmus fmus]
+
+Prints a table (times are the best of --repeat runs; ratios are what carry across machines):
+
+- floor: three trivial pythonfmu FMUs, one fmi2SetReal + fmi2DoStep + fmi2GetReal each per step
+  through ctypes with arguments prepared once (benchmarks/floor.py), 100,000 steps;
+- our master stepping those three trivial FMUs: its own overhead;
+- our master on scenarios/paper.toml at 0.1 ms and 1 ms: wall time, us per step, ratio to the
+  floor, peak memory (RSS of a process that does only that run);
+- the same three FMUs stepped by a hand-written loop (prepared ctypes calls, no master): the least
+  any master can spend with these FMUs;
+- where the time goes: inside each FMU's set / doStep / get calls, and the master's own share;
+- the monolithic reference (scipy), for comparison;
+- libcosim (libcosimpy) and Ecos (ecospy) running the same three FMUs on paper.toml at 0.1 ms,
+  when installed (pip install -e '.[engines]').
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+import floor  # noqa: E402
+
+from wip_fmu.cosim import master  # noqa: E402
+from wip_fmu.cosim.master import Settings, simulate  # noqa: E402
+from wip_fmu.cosim.slave import Slave  # noqa: E402
+from wip_fmu.cosim.system import Component, Connection, System  # noqa: E402
+from wip_fmu.scenario import bind, load  # noqa: E402
+
+ROOT = Path(__file__).parents[1]
+PAPER = ROOT / "scenarios" / "paper.toml"
+
+
+def best(repeat: int, run) -> float:  # noqa: ANN001
+    return min(run() for _ in range(repeat))
+
+
+def timed_master(fmu_dir: Path, step: float, stop: float) -> float:
+    setup = bind(load(PAPER).with_settings(step=step, stop=stop), fmu_dir)
+    started = time.perf_counter()
+    result = simulate(setup.system, setup.settings, setup.sources, setup.events)
+    wall = time.perf_counter() - started
+    assert result.complete, result.message
+    return wall
+
+
+def child_master(fmu_dir: Path, step: float, stop: float, repeat: int) -> dict:
+    """Run in a process of its own, so that its peak RSS is this run's."""
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    wall = best(repeat, lambda: timed_master(fmu_dir, step, stop))
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return {"wall": wall, "peak_rss_mb": peak / 1024, "rss_before_mb": before / 1024}
+
+
+def master_on_floor(steps: int, repeat: int) -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = floor.build(Path(tmp))
+        system = System(
+            [Component(p.stem, p) for p in paths],
+            [Connection.parse("FloorA.y -> FloorB.x"), Connection.parse("FloorB.y -> FloorC.x")],
+        )
+        settings = Settings(stop=steps * 1e-4, step=1e-4, output_interval=1e-3)
+
+        def run() -> float:
+            started = time.perf_counter()
+            simulate(system, settings, {"FloorA.x": lambda t: 1.0})
+            return time.perf_counter() - started
+
+        return best(repeat, run) / steps * 1e6
+
+
+def direct_loop(fmu_dir: Path, step: float, stop: float, repeat: int) -> float:
+    """paper.toml's loop by hand: prepared ctypes calls in Gauss-Seidel order, no master."""
+    from fmpy.fmi2 import fmi2Real
+
+    setup = bind(load(PAPER).with_settings(step=step, stop=stop), fmu_dir)
+    tau_ex = setup.sources["plant.tau_ex"]
+    n = round(stop / step)
+
+    def run() -> float:
+        slaves = {c.name: Slave(c.fmu, c.name) for c in setup.system.components}
+        try:
+            for component in setup.system.components:
+                slave = slaves[component.name]
+                slave.set(component.start_values)
+                slave.setup(0.0, stop)
+                slave.enter_initialization()
+                slave.exit_initialization()
+
+            def prepared(name: str, inputs: list[str], outputs: list[str]):  # noqa: ANN202
+                slave = slaves[name]
+                functions = slave.fmu._functions
+                return (
+                    functions["fmi2SetReal"],
+                    functions["fmi2DoStep"],
+                    functions["fmi2GetReal"],
+                    slave.fmu.component,
+                    slave.value_references(inputs),
+                    (fmi2Real * len(inputs))(),
+                    slave.value_references(outputs),
+                    (fmi2Real * len(outputs))(),
+                )
+
+            ps, pd, pg, pc, p_in, p_iv, p_out, p_ov = prepared(
+                "plant", ["u", "tau_ex"], ["theta_b", "omega_w", "omega_b"]
+            )
+            os_, od, og, oc, o_in, o_iv, o_out, o_ov = prepared(
+                "observer", ["theta_b", "omega_w", "omega_b", "u"], ["tau_d1_hat", "tau_d2_hat"]
+            )
+            cs, cd, cg, cc, c_in, c_iv, c_out, c_ov = prepared(
+                "controller", ["theta_b", "omega_b", "tau_d1_hat", "tau_d2_hat"], ["u"]
+            )
+            cg(cc, c_out, 1, c_ov)
+            started = time.perf_counter()
+            for k in range(n):
+                t = k * step
+                u = c_ov[0]
+                p_iv[0] = u
+                p_iv[1] = tau_ex(t)
+                ps(pc, p_in, 2, p_iv)
+                pd(pc, t, step, 1)
+                pg(pc, p_out, 3, p_ov)
+                o_iv[0], o_iv[1], o_iv[2], o_iv[3] = p_ov[0], p_ov[1], p_ov[2], u
+                os_(oc, o_in, 4, o_iv)
+                od(oc, t, step, 1)
+                og(oc, o_out, 2, o_ov)
+                c_iv[0], c_iv[1], c_iv[2], c_iv[3] = p_ov[0], p_ov[2], o_ov[0], o_ov[1]
+                cs(cc, c_in, 4, c_iv)
+                cd(cc, t, step, 1)
+                cg(cc, c_out, 1, c_ov)
+            return time.perf_counter() - started
+        finally:
+            for slave in slaves.values():
+                slave.terminate()
+                slave.free()
+
+    return best(repeat, run) / n * 1e6
+
+
+def where_time_goes(fmu_dir: Path, step: float, stop: float) -> tuple[dict[tuple[str, str], float], float, float]:
+    """Time inside each FMU's FMI calls per step [us], the run's us per step, and the timer's own cost."""
+    totals: dict[tuple[str, str], float] = {}
+    clock = time.perf_counter
+    original = master._Bound.__init__
+
+    def timed(key: tuple[str, str], fn):  # noqa: ANN001, ANN202
+        totals[key] = 0.0
+
+        def call(*args):  # noqa: ANN002, ANN202
+            started = clock()
+            status = fn(*args)
+            totals[key] += clock() - started
+            return status
+
+        return call
+
+    def init(self, slave, *args) -> None:  # noqa: ANN001, ANN002
+        original(self, slave, *args)
+        for attribute, call in (("_set_real", "set"), ("_do_step", "doStep"), ("_get_real", "get")):
+            setattr(self, attribute, timed((slave.name, call), getattr(self, attribute)))
+
+    master._Bound.__init__ = init
+    try:
+        wall = timed_master(fmu_dir, step, stop)
+    finally:
+        master._Bound.__init__ = original
+    # what one timed call adds around the FMU's own time: a timed call of a function that does nothing
+    bare = lambda: 0  # noqa: E731
+    probe = timed(("probe", ""), bare)
+    started = clock()
+    for _ in range(100_000):
+        probe()
+    timed_cost = (clock() - started) / 100_000
+    started = clock()
+    for _ in range(100_000):
+        bare()
+    overhead = timed_cost - (clock() - started) / 100_000
+    totals.pop(("probe", ""))
+    n = round(stop / step)
+    return {k: v / n * 1e6 for k, v in totals.items()}, wall / n * 1e6, overhead * 1e6
+
+
+def reference_wall(stop: float) -> float:
+    import numpy as np
+
+    from wip_fmu.reference import ClosedLoop, paper_disturbance, simulate_reference
+
+    started = time.perf_counter()
+    simulate_reference(ClosedLoop(), paper_disturbance(), stop, np.arange(0.0, stop + 1e-9, 1e-3))
+    return time.perf_counter() - started
+
+
+def engine_step(fmu_dir: Path, engine: str, step: float, stop: float) -> float | str:
+    from wip_fmu import engines
+
+    setup = bind(load(PAPER).with_settings(step=step, stop=stop), fmu_dir)
+    setup.settings = replace(setup.settings, algorithm="jacobi")
+    try:
+        _, wall = engines.run(engine, setup)
+    except engines.EngineError as error:
+        return str(error)
+    return wall / round(stop / step) * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--stop", type=float, default=10.0, help="simulated time of the paper runs [s]")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--fmus", default=str(ROOT / "fmus"))
+    parser.add_argument("--child", nargs=2, metavar=("STEP", "STOP"), help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    fmu_dir = Path(args.fmus)
+    if args.child:
+        print(json.dumps(child_master(fmu_dir, float(args.child[0]), float(args.child[1]), args.repeat)))
+        return
+
+    floor_us = best(args.repeat, lambda: floor.floor(100_000))
+    rows = [("floor: 3 trivial pythonfmu FMUs, prepared ctypes calls", "", f"{floor_us:.1f}", "1.00", "")]
+    on_floor = master_on_floor(100_000, args.repeat)
+    rows.append(("our master, the 3 trivial FMUs", "", f"{on_floor:.1f}", f"{on_floor / floor_us:.2f}", ""))
+    for step in (1e-4, 1e-3):
+        out = subprocess.run(
+            [
+                sys.executable,
+                __file__,
+                "--child",
+                str(step),
+                str(args.stop),
+                "--repeat",
+                str(args.repeat),
+                "--fmus",
+                str(fmu_dir),
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        measured = json.loads(out.stdout.strip().splitlines()[-1])
+        us = measured["wall"] / round(args.stop / step) * 1e6
+        rows.append(
+            (
+                f"our master, paper.toml at {step * 1e3:g} ms",
+                f"{measured['wall']:.2f} s",
+                f"{us:.1f}",
+                f"{us / floor_us:.2f}",
+                f"{measured['peak_rss_mb']:.0f} MB",
+            )
+        )
+    direct = direct_loop(fmu_dir, 1e-4, args.stop, args.repeat)
+    rows.append(
+        (
+            "hand-written loop, the same FMUs at 0.1 ms",
+            f"{direct * args.stop / 1e-4 / 1e6:.2f} s",
+            f"{direct:.1f}",
+            f"{direct / floor_us:.2f}",
+            "",
+        )
+    )
+    wall = reference_wall(args.stop)
+    rows.append(("monolithic reference (scipy DOP853, rtol 1e-10)", f"{wall:.2f} s", "", "", ""))
+    engine_stop = min(args.stop, 1.0)
+    for engine in ("libcosim", "ecos"):
+        us = engine_step(fmu_dir, engine, 1e-4, engine_stop)
+        if isinstance(us, str):
+            rows.append((f"{engine}, paper.toml at 0.1 ms", "", "not run", "", us))
+        else:
+            rows.append(
+                (f"{engine}, paper.toml at 0.1 ms ({engine_stop:g} s)", "", f"{us:.1f}", f"{us / floor_us:.2f}", "")
+            )
+
+    print(f"{'run':<56} {'wall':>8} {'us/step':>8} {'x floor':>8}  memory")
+    for name, wall_text, us_text, ratio, extra in rows:
+        print(f"{name:<56} {wall_text:>8} {us_text:>8} {ratio:>8}  {extra}")
+
+    split, total, timer = where_time_goes(fmu_dir, 1e-4, min(args.stop, 2.0))
+    print(f"\nwhere a 0.1 ms step goes (instrumented run: {total:.1f} us/step; each timed call adds ~{timer:.2f} us)")
+    inside = 0.0
+    for (name, call), us in split.items():
+        own = max(0.0, us - timer)
+        inside += own
+        print(f"  {name:<11} {call:<7} {own:6.2f} us")
+    rest = total - inside - timer * len(split)
+    print(
+        f"  inside the FMUs {inside:.1f} us ({inside / (inside + rest):.0%}), the master's own {rest:.1f} us "
+        f"({rest / (inside + rest):.0%})"
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())
