@@ -38,6 +38,7 @@ def test_stop_condition_ends_at_the_substep():
 
 def test_written_out_forms_are_the_classical_step():
     """rk4_step_2 and rk4_step_mechanical are rk4_step with the tuples unrolled: equal to rounding."""
+
     def f2(t, x1, x2):
         return (math.sin(t) * x2 - x1, x1 * x2 + 0.3)
 

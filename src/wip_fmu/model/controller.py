@@ -52,8 +52,12 @@ def terminal_function(
     ``authors`` reproduces the authors' implementation (MODEL.md, "Why Figure 8 differs"):
     the caller passes the live error as ``e0, de0`` and the derivatives use the factors 3/2
     and 3 where the exact cubic has 3 and 6.
+
+    The terminal phase is [0, T_f): at T_f, where v'' jumps, the phase is over. Times within
+    1e-9 T_f of T_f count as T_f, so that a host whose time carries rounding (float steps
+    added up) switches at the same communication point as one that counts exactly.
     """
-    if tau < 0.0 or tau > T_f:
+    if tau < 0.0 or tau >= T_f * (1.0 - 1e-9):
         return 0.0, 0.0, 0.0
     a0, a1, a2, a3 = cubic_coefficients(e0, de0, T_f)
     v = a0 + tau * (a1 + tau * (a2 + tau * a3))

@@ -1,0 +1,66 @@
+"""Our three FMUs in two co-simulation engines we did not write, libcosim and Ecos, on paper.toml.
+
+Both engines step every FMU from the values at the start of the step (Jacobi), so the fair
+comparison is our master with algorithm = "jacobi" at the same step: the same FMUs given the same
+inputs give the same numbers up to rounding. Rounding does differ (libcosim counts time in integer
+nanoseconds, Ecos adds float steps; 1e-16 differences appear within ten steps), and this
+high-gain loop (observer gain 2000, sat(s) with phi = 0.01) amplifies it: measured, up to 1e-8 of
+each signal's range after 10 s. The tolerance, 1e-6 of the range, is well above that and far
+below the loop's own first-order error at this step (~2e-4 rad at 1 ms, ~1e-3 of theta_b's range).
+
+Ecos reads an output after it has already set the targets' inputs for the next step, so an
+output that depends on inputs (controller.u, the estimates) shows the law with the new inputs:
+those are compared in libcosim only, whose observer reads before the transfer.
+"""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wip_fmu import engines
+from wip_fmu.cosim.master import simulate
+from wip_fmu.reference import ClosedLoop, paper_disturbance, simulate_reference
+from wip_fmu.scenario import bind, load
+
+PAPER = Path(__file__).parents[2] / "scenarios" / "paper.toml"
+
+
+@pytest.fixture(scope="module")
+def jacobi(fmus):
+    """paper.toml over 10 s at 1 ms, Jacobi, run by our master."""
+    setup = bind(load(PAPER).with_settings(step=1e-3), next(iter(fmus.values())).parent)
+    setup.settings = replace(setup.settings, algorithm="jacobi")
+    return setup, simulate(setup.system, setup.settings, setup.sources, setup.events)
+
+
+@pytest.mark.parametrize("engine", engines.ENGINES)
+def test_engine_matches_our_jacobi_master(engine, jacobi):
+    setup, ours = jacobi
+    theirs, _ = engines.run(engine, setup)
+    assert ours.complete
+    np.testing.assert_allclose(theirs["time"], ours["time"][1:], atol=1e-9)
+    columns = ["plant.theta_w", "plant.theta_b", "plant.omega_w", "plant.omega_b"]
+    if engine == "libcosim":
+        columns += ["observer.tau_d1_hat", "observer.tau_d2_hat", "controller.u", "controller.s"]
+    for column in columns:
+        scale = float(np.ptp(ours[column]))
+        assert np.max(np.abs(theirs[column] - ours[column][1:])) < 1e-6 * scale, column
+
+
+def test_the_jacobi_loop_is_the_papers_loop(jacobi):
+    """Independently of any master: the Jacobi run stays within the issue's 1 ms bound of the reference."""
+    _, ours = jacobi
+    reference = simulate_reference(ClosedLoop(), paper_disturbance(), 10.0, ours["time"])
+    assert np.max(np.abs(ours["plant.theta_b"] - reference["theta_b"])) < 2e-3
+
+
+def test_events_are_refused_by_name(fmus, tmp_path):
+    scenario = tmp_path / "event.toml"
+    scenario.write_text(
+        "[simulation]\nstop = 0.1\nstep = 1e-3\n[[event]]\ntime = 0.05\nset = 'controller.u_max'\nvalue = 9.0\n"
+    )
+    setup = bind(load(scenario), next(iter(fmus.values())).parent)
+    with pytest.raises(engines.EngineError, match="events are not carried over"):
+        engines.run("ecos", setup)
