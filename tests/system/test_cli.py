@@ -32,7 +32,7 @@ def paper_run(fmu_dir, tmp_path_factory):
             "-o",
             str(out),
             "--step",
-            "1e-3",
+            "1e-4",
             "--stop",
             "1.5",
             "--plot",
@@ -61,7 +61,7 @@ def test_run_writes_the_table_the_summary_and_the_figures(paper_run, fmu_dir):
     assert columns["time"][-1] == pytest.approx(1.5) and len(columns["time"]) == 1501
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["complete"] and summary["passed"]
-    assert summary["scenario"]["settings"]["step"] == 1e-3 and summary["scenario"]["name"] == "paper"
+    assert summary["scenario"]["settings"]["step"] == 1e-4 and summary["scenario"]["name"] == "paper"
     assert summary["results"]["sha256"] == hashlib.sha256((out / "results.csv").read_bytes()).hexdigest()
     for name, model in (("plant", "WipPlant"), ("observer", "WipObserver"), ("controller", "WipController")):
         assert summary["fmus"][name]["guid"] == read_model_description(f"{fmu_dir}/{model}.fmu").guid
@@ -83,14 +83,14 @@ def test_run_prints_the_verdicts(fmu_dir, tmp_path, capsys):
             "--stop",
             "0.7",
             "--step",
-            "1e-3",
+            "1e-4",
             "--fmus",
             fmu_dir,
             "-q",
         ]
     )
     printed = capsys.readouterr().out
-    assert "paper: completed at t = 0.7 s, 700 steps" in printed
+    assert "paper: completed at t = 0.7 s, 7000 steps" in printed
     assert "pass: does not fall" in printed and "pass: |plant.theta_b| <= 0.0002 for t >= 0.6 s" in printed
 
 
