@@ -10,11 +10,14 @@ imported the installed ``wip_fmu`` still runs the bundled code.
 from __future__ import annotations
 
 import hashlib
+import json
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from . import __version__
+from .model.disturbances import Sum, to_data
 
 PACKAGE_DIR = Path(__file__).parent
 BUNDLED = ("model", "fmi")
@@ -32,15 +35,28 @@ class FmuSpec:
 # fmi2Instantiate and then releases one reference to that namespace that it never took: a script
 # that defines no function of its own loses its namespace at the second instance. The last line
 # keeps one reference per execution.
+# All pythonfmu FMUs of a process share sys.modules: when an FMU built from the same code ran
+# before and its extracted folder is gone (fmpy removes it when the FMU is freed), the bundle in
+# sys.modules points at nothing, and a module it had not loaded yet cannot be found. The script
+# then forgets that bundle and imports the one in its own resources.
 SCRIPT = """\
 \"\"\"Slave script of {name}: the class lives in the bundled package {package}.\"\"\"
 
-from {package}.fmi.{module} import {name}  # noqa: F401
+import os
+import sys
+
+if not all(os.path.isdir(path) for path in getattr(sys.modules.get("{package}"), "__path__", ())):
+    for _module in [m for m in sys.modules if m == "{package}" or m.startswith("{package}.")]:
+        del sys.modules[_module]
+
+from {package}.fmi.{module} import {name}  # noqa: E402, F401
 
 globals().setdefault("_namespace_refs", []).append(globals())
 """
 
 FMUS = (FmuSpec("WipPlant", "plant"), FmuSpec("WipObserver", "observer"), FmuSpec("WipController", "controller"))
+#: built per scenario by the exports, with the scenario's disturbance in its resources
+DISTURBANCE = FmuSpec("WipDisturbance", "disturbance")
 
 
 def bundle_sources() -> dict[str, bytes]:
@@ -61,14 +77,16 @@ def bundle_name(files: dict[str, bytes] | None = None) -> str:
     return f"wipfmu_{digest.hexdigest()[:12]}"
 
 
-def build_fmus(dest: Path) -> list[Path]:
-    """Write ``WipPlant.fmu``, ``WipObserver.fmu`` and ``WipController.fmu`` into ``dest``."""
+def build_fmus(dest: Path, specs: tuple[FmuSpec, ...] = FMUS, resources: dict[str, bytes] | None = None) -> list[Path]:
+    """Write ``WipPlant.fmu``, ``WipObserver.fmu`` and ``WipController.fmu`` (or ``specs``) into
+    ``dest``; ``resources`` are extra files (name -> content) for the FMUs' resources folder."""
     from pythonfmu.builder import FmuBuilder
 
     dest.mkdir(parents=True, exist_ok=True)
     files = bundle_sources()
     package = bundle_name(files)
     built = []
+    _forget(package)  # an earlier build or run in this process may have left it pointing at nothing
     with tempfile.TemporaryDirectory(prefix="wipfmu_build_") as tmp:
         root = Path(tmp)
         bundle = root / package
@@ -78,7 +96,11 @@ def build_fmus(dest: Path) -> list[Path]:
         (bundle / "__init__.py").write_text(
             f'"""wip-fmu {__version__}, bundled into the FMUs."""\n\n__version__ = "{__version__}"\n'
         )
-        for spec in FMUS:
+        extra = []
+        for name, content in (resources or {}).items():
+            (root / name).write_bytes(content)
+            extra.append(root / name)
+        for spec in specs:
             script = root / f"{spec.name.lower()}_{package[len('wipfmu_') :]}.py"
             script.write_text(SCRIPT.format(package=package, module=spec.module, name=spec.name))
             target = dest / f"{spec.name}.fmu"
@@ -86,13 +108,27 @@ def build_fmus(dest: Path) -> list[Path]:
             FmuBuilder.build_FMU(
                 script,
                 dest=target,
-                project_files=[bundle],
+                project_files=[bundle, *extra],
                 canHandleVariableCommunicationStepSize=True,
                 canGetAndSetFMUstate=True,
                 canSerializeFMUstate=True,
             )
             built.append(target)
+        _forget(package)  # pythonfmu imported it from this temporary folder to write the model descriptions
     return built
+
+
+def _forget(package: str) -> None:
+    for name in [m for m in sys.modules if m == package or m.startswith(f"{package}.")]:
+        del sys.modules[name]
+
+
+def build_disturbance_fmu(dest: Path, total: Sum) -> Path:
+    """``WipDisturbance.fmu`` in ``dest``, whose output ``tau_ex`` is ``total`` (a scenario's disturbance)."""
+    from .fmi.disturbance import DEFINITION
+
+    definition = json.dumps(to_data(total), indent=1).encode()
+    return build_fmus(dest, (DISTURBANCE,), {DEFINITION: definition})[0]
 
 
 def is_current(dest: Path) -> bool:

@@ -122,6 +122,27 @@ class Progress:
         self.bar.close()
 
 
+def _bound(args: argparse.Namespace):  # noqa: ANN202
+    from . import scenario
+
+    loaded = scenario.load(args.scenario).with_settings(args.step, args.stop)
+    return scenario.bind(loaded, _fmu_dir(args.fmus))
+
+
+def cmd_export_ssp(args: argparse.Namespace) -> int:
+    from .export import export_ssp
+
+    print(export_ssp(_bound(args), Path(args.output)))
+    return 0
+
+
+def cmd_export_container(args: argparse.Namespace) -> int:
+    from .export import export_container
+
+    print(export_container(_bound(args), Path(args.output)))
+    return 0
+
+
 def cmd_list(args: argparse.Namespace) -> int:
     from .scenario import read_description
 
@@ -171,6 +192,18 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
 
+    for name, func, suffix, what in (
+        ("export-ssp", cmd_export_ssp, ".ssp", "an SSP 1.0 package of the scenario (SystemStructure.ssd, the FMUs)"),
+        ("export-container", cmd_export_container, ".fmu", "one container FMU of the scenario's closed loop"),
+    ):
+        export = sub.add_parser(name, help=what)
+        export.add_argument("scenario", help="scenario file (TOML)")
+        export.add_argument("-o", "--output", required=True, help=f"the file to write (FILE{suffix})")
+        export.add_argument("--step", type=float, help="communication step [s] instead of the scenario's")
+        export.add_argument("--stop", type=float, help="stop time [s] instead of the scenario's")
+        export.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+        export.set_defaults(func=func)
+
     listing = sub.add_parser("list", help="the scenarios, one line each")
     listing.add_argument("folder", nargs="?", default=str(SCENARIO_DIR), help="folder (default: scenarios)")
     listing.set_defaults(func=cmd_list)
@@ -184,13 +217,14 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from .cosim.system import SystemConfigError
+    from .export import ExportError
     from .results import ResultsError
     from .scenario import ScenarioError
 
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, ResultsError, SystemConfigError, UsageError) as error:
+    except (ScenarioError, ResultsError, SystemConfigError, ExportError, UsageError) as error:
         print(f"wip-fmu {args.command}: {error}", file=sys.stderr)
         return 2
     except OSError as error:

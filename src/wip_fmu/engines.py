@@ -176,3 +176,39 @@ def run(engine: str, setup: Setup) -> tuple[dict[str, np.ndarray], float]:
     columns = {"time": data[:, 0]}
     columns.update({str(p): data[:, i + 1] for i, p in enumerate(ports)})
     return columns, wall
+
+
+def run_ssp(engine: str, package: Path, step: float, steps: int, parameter_set: str, ports: list[str]) -> np.ndarray:
+    """Run an SSP package (``wip-fmu export-ssp``) in ``engine`` for ``steps`` steps of ``step`` [s]:
+    the values of ``ports`` (``component.variable``) after each step, one row per step."""
+    ports_ = [Port.parse(p) for p in ports]
+    rows = []
+    if engine == "libcosim":
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        from libcosimpy.CosimObserver import CosimObserver
+
+        log_output_level(CosimLogLevel.ERROR)
+        execution = CosimExecution.from_ssp_file(str(package), round(step * 1e9))
+        index = {info.name.decode(): info.index for info in execution.slave_infos()}
+        refs = {name: {v.name.decode(): v.reference for v in execution.slave_variables(i)} for name, i in index.items()}
+        observer = CosimObserver.create_last_value()
+        execution.add_observer(observer)
+        for _ in range(steps):
+            if not execution.step():
+                raise EngineError("libcosim: a step failed")
+            rows.append(
+                [observer.last_real_values(index[p.component], [refs[p.component][p.variable]])[0] for p in ports_]
+            )
+    elif engine == "ecos":
+        from ecospy import EcosSimulation
+
+        with EcosSimulation(ssp_path=str(package), step_size=step) as simulation:
+            simulation.init(parameter_set=parameter_set)
+            for _ in range(steps):
+                simulation.step(1)
+                rows.append([simulation.get_real(_ecos_name(p)) for p in ports_])
+            simulation.terminate()
+    else:
+        raise EngineError(f"unknown engine '{engine}': {', '.join(ENGINES)}")
+    return np.array(rows)

@@ -215,3 +215,17 @@ def test_runs_in_a_python_without_site_packages(fmus, name, variable):
         run(slave, 20, 1e-3, [variable])
         assert float(value) == slave.get_one(variable)
     assert not {"numpy", "scipy", "fmpy", "wip_fmu"} & set(modules.split())
+
+
+def test_fmus_run_one_after_another_in_one_fresh_process(fmus, tmp_path):
+    """fmpy deletes an FMU's extracted folder when it frees it; the next FMU built from the same
+    code must still load its own modules (all pythonfmu FMUs share one sys.modules)."""
+    script = tmp_path / "sequence.py"
+    order = ["WipPlant", "WipObserver", "WipController", "WipPlant"]
+    script.write_text(
+        "import sys\nfrom fmpy import simulate_fmu\n"
+        + "".join(f"simulate_fmu({str(fmus[name])!r}, stop_time=0.01)\nprint({name!r})\n" for name in order)
+    )
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == order

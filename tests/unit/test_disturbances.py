@@ -80,3 +80,22 @@ def test_sum_adds_its_components():
     for t in (0.5, 1.5, 2.5):
         assert total(t) == pytest.approx(sum(p.value_at(t) for p in parts))
     assert dist.Sum()(1.0) == 0.0
+
+
+def test_plain_data_gives_back_the_same_disturbance():
+    import json
+
+    total = dist.Sum(
+        (
+            dist.Sine(3.0, 2.0, 0.5, 1.0),
+            dist.Step(1.0, 2.0),
+            dist.Pulse(1.0, 0.5, 3.0),
+            dist.Ramp(0.0, 1.0, 2.0),
+            dist.Chirp(1.0, 0.1, 2.0, 0.0, 3.0),
+            dist.Noise(2.0, 5.0, 11),
+            dist.Table((0.0, 1.0, 1.0), (0.0, 1.0, -1.0)),
+        )
+    )
+    again = dist.from_data(json.loads(json.dumps(dist.to_data(total))))
+    assert again == total
+    assert [again(t) for t in (0.3, 1.0, 1.7, 2.9)] == [total(t) for t in (0.3, 1.0, 1.7, 2.9)]

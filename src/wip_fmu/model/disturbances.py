@@ -10,7 +10,7 @@ from __future__ import annotations
 import bisect
 import math
 import random
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 
 @dataclass(frozen=True)
@@ -148,3 +148,31 @@ class Sum:
         for component in self.components:
             total += component.value_at(t)
         return total
+
+
+KINDS: dict[str, type] = {
+    "sine": Sine,
+    "step": Step,
+    "pulse": Pulse,
+    "ramp": Ramp,
+    "chirp": Chirp,
+    "noise": Noise,
+    "table": Table,
+}
+
+
+def to_data(total: Sum) -> list[dict[str, object]]:
+    """The components as plain data (JSON): ``kind`` and the fields that define each."""
+    names = {cls: kind for kind, cls in KINDS.items()}
+    return [
+        {"kind": names[type(c)], **{f.name: getattr(c, f.name) for f in fields(c) if f.init}} for c in total.components
+    ]
+
+
+def from_data(data: list[dict[str, object]]) -> Sum:
+    """The inverse of :func:`to_data`."""
+    components = []
+    for entry in data:
+        values = {k: tuple(v) if isinstance(v, list) else v for k, v in entry.items() if k != "kind"}
+        components.append(KINDS[str(entry["kind"])](**values))
+    return Sum(tuple(components))

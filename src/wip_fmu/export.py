@@ -1,0 +1,205 @@
+"""A bound scenario handed to other tools: an SSP 1.0 package, or one container FMU of the loop.
+
+Both carry the scenario's disturbance as a ``WipDisturbance`` FMU built from the same code as the
+master's sources (``wip_fmu.model.disturbances``), its definition in the FMU's resources: a sum
+of sines, noise and CSV tables does not fit in scalar parameters, and a host then needs nothing
+but FMI to reproduce it. Start values (initial state, true and nominal models, gains) go in as
+SSP parameter bindings, or as the container's start values.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, indent, register_namespace, tostring
+
+from .build import build_disturbance_fmu
+from .cosim.system import Connection, Port
+from .model.disturbances import Sum
+from .scenario import Setup
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+DISTURBANCE = "disturbance"
+for prefix, uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP)):
+    register_namespace(prefix, uri)
+
+
+class ExportError(ValueError):
+    """A scenario that cannot be exported as asked: one line saying why."""
+
+
+def _disturbance_source(setup: Setup) -> Sum | None:
+    """The disturbance to build into an FMU: only ``plant.tau_ex`` can be driven (one FMU, one port)."""
+    ports = list(setup.sources)
+    if setup.events:
+        raise ExportError(f"{setup.scenario.path}: events cannot be exported (other tools have no such notion)")
+    if not ports:
+        return None
+    if ports != ["plant.tau_ex"]:
+        raise ExportError(f"{setup.scenario.path}: only a disturbance on plant.tau_ex can be exported, not {ports}")
+    if DISTURBANCE in setup.system.interfaces:
+        raise ExportError(f"{setup.scenario.path}: a component is already named '{DISTURBANCE}'")
+    return setup.sources["plant.tau_ex"]
+
+
+def _members(setup: Setup, work: Path) -> tuple[dict[str, Path], list[Connection]]:
+    """Component -> FMU file (with the disturbance FMU, if any) and the connections (with its own)."""
+    fmus = {c.name: Path(c.fmu) for c in setup.system.components}
+    connections = list(setup.system.connections)
+    total = _disturbance_source(setup)
+    if total is not None:
+        fmus[DISTURBANCE] = build_disturbance_fmu(work, total)
+        connections.append(Connection(Port(DISTURBANCE, "tau_ex"), Port("plant", "tau_ex")))
+    return fmus, connections
+
+
+def _q(namespace: str, tag: str) -> str:
+    return f"{{{namespace}}}{tag}"
+
+
+def _value(parent: Element, value: float | bool) -> None:
+    if isinstance(value, bool):
+        SubElement(parent, _q(SSV, "Boolean"), value="true" if value else "false")
+    else:
+        SubElement(parent, _q(SSV, "Real"), value=repr(float(value)))
+
+
+def system_structure(setup: Setup, resources: dict[str, str], connections: list[Connection]) -> bytes:
+    """``SystemStructure.ssd`` for ``setup``: the components (``resources``: name -> path in the
+    package), their connectors, their start values as inline parameter bindings (one parameter set
+    per component, all named after the scenario), the connections and the default experiment."""
+    name = setup.scenario.name
+    root = Element(_q(SSD, "SystemStructureDescription"), version="1.0", name=name)
+    system = SubElement(root, _q(SSD, "System"), name=name, description=setup.scenario.description)
+    elements = SubElement(system, _q(SSD, "Elements"))
+    starts = {c.name: c.start_values for c in setup.system.components}
+    interfaces = dict(setup.system.interfaces)
+    for component, source in resources.items():
+        element = SubElement(
+            elements, _q(SSD, "Component"), name=component, source=source, type="application/x-fmu-sharedlibrary"
+        )
+        connectors = SubElement(element, _q(SSD, "Connectors"))
+        inputs, outputs = (
+            (interfaces[component].inputs, interfaces[component].outputs)
+            if component in interfaces
+            else ([], ["tau_ex"])
+        )
+        for kind, names in (("input", inputs), ("output", outputs)):
+            for variable in names:
+                connector = SubElement(connectors, _q(SSD, "Connector"), name=variable, kind=kind)
+                SubElement(connector, _q(SSC, "Real"))
+        if starts.get(component):
+            bindings = SubElement(element, _q(SSD, "ParameterBindings"))
+            values = SubElement(SubElement(bindings, _q(SSD, "ParameterBinding")), _q(SSD, "ParameterValues"))
+            parameter_set = SubElement(values, _q(SSV, "ParameterSet"), version="1.0", name=name)
+            parameters = SubElement(parameter_set, _q(SSV, "Parameters"))
+            for variable, value in starts[component].items():
+                _value(SubElement(parameters, _q(SSV, "Parameter"), name=variable), value)
+    wires = SubElement(system, _q(SSD, "Connections"))
+    for connection in connections:
+        SubElement(
+            wires,
+            _q(SSD, "Connection"),
+            startElement=connection.source.component,
+            startConnector=connection.source.variable,
+            endElement=connection.target.component,
+            endConnector=connection.target.variable,
+        )
+    settings = setup.settings
+    experiment = SubElement(
+        root, _q(SSD, "DefaultExperiment"), startTime=repr(settings.start), stopTime=repr(settings.stop)
+    )
+    annotation = SubElement(
+        SubElement(experiment, _q(SSD, "Annotations")), _q(SSC, "Annotation"), type="com.opensimulationplatform"
+    )
+    SubElement(
+        SubElement(annotation, _q(OSP, "Algorithm")), _q(OSP, "FixedStepAlgorithm"), baseStepSize=repr(settings.step)
+    )
+    indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"
+
+
+def export_ssp(setup: Setup, target: Path) -> Path:
+    """Write the SSP 1.0 package of ``setup`` to ``target`` (``SystemStructure.ssd`` and ``resources/``)."""
+    with tempfile.TemporaryDirectory(prefix="wipfmu_ssp_") as tmp:
+        fmus, connections = _members(setup, Path(tmp))
+        resources: dict[str, str] = {}
+        by_content: dict[str, str] = {}  # one copy of an FMU that several components use
+        for component, fmu in fmus.items():
+            digest = hashlib.sha256(fmu.read_bytes()).hexdigest()
+            resources[component] = by_content.setdefault(digest, f"resources/{component}.fmu")
+        ssd = system_structure(setup, resources, connections)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        partial = target.with_name(f".{target.name}.tmp")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as package:
+            package.writestr("SystemStructure.ssd", ssd)
+            written = set()
+            for component, entry in resources.items():
+                if entry not in written:
+                    package.write(fmus[component], entry)
+                    written.add(entry)
+        partial.replace(target)
+    return target
+
+
+def export_container(setup: Setup, target: Path) -> Path:
+    """One FMU of the whole loop (fmu-manipulation-toolbox's container, stepped sequentially in the
+    Gauss-Seidel order of our master) that exposes every component output as ``component.variable``."""
+    try:
+        from fmu_manipulation_toolbox.assembly import Assembly
+    except ImportError as error:
+        raise ExportError(f"fmu-manipulation-toolbox is not installed ({error})") from None
+    with tempfile.TemporaryDirectory(prefix="wipfmu_container_") as tmp:
+        work = Path(tmp)
+        fmus, connections = _members(setup, work / "disturbance")
+        order = ([DISTURBANCE] if DISTURBANCE in fmus else []) + setup.system.step_order()
+        files = {}
+        for component in order:
+            # the container names its internal links after the embedded file: keep those apart
+            # from the outputs it exposes as component.variable
+            files[component] = f"{component}_{fmus[component].stem}.fmu"
+            shutil.copy(fmus[component], work / files[component])
+        interfaces = setup.system.interfaces
+        description = {
+            "name": target.name,
+            "step_size": setup.settings.step,
+            "mt": False,
+            "sequential": True,
+            "auto_link": False,
+            "auto_input": False,
+            "auto_output": False,
+            "auto_parameter": False,
+            "fmu": [files[c] for c in order],
+            "link": [
+                [files[c.source.component], c.source.variable, files[c.target.component], c.target.variable]
+                for c in connections
+            ],
+            "output": [[files[c], o, f"{c}.{o}"] for c in order if c in interfaces for o in interfaces[c].outputs],
+            "start": [
+                [files[c.name], name, _start_text(value)]
+                for c in setup.system.components
+                for name, value in c.start_values.items()
+            ],
+        }
+        (work / "container.json").write_text(json.dumps(description, indent=1))
+        assembly = Assembly(work / "container.json", fmu_directory=work)
+        assembly.make_fmu()
+        built = work / target.name
+        if not built.is_file():
+            raise ExportError(f"fmucontainer wrote no {built.name}")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(built, target)
+    return target
+
+
+def _start_text(value: float | bool) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(float(value))

@@ -1,0 +1,45 @@
+"""WipDisturbance: a scenario's external torque as an FMU output, for hosts without our master."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from pythonfmu import DefaultExperiment
+
+from ..model import disturbances
+from .base import Var, WipSlave, output
+
+DEFINITION = "disturbance.json"
+
+
+class WipDisturbance(WipSlave):
+    """Output ``tau_ex`` at each communication point t is the disturbance at t: the sum of the
+    components (model/disturbances.py) defined in ``resources/disturbance.json``, written by
+    ``wip-fmu export-ssp`` from a scenario. A master that sets the plant's input from it before
+    each step gives the plant what our master's source gives it: tau_ex(t) held over the step."""
+
+    description = (
+        "External disturbance torque tau_ex(t) of a wip-fmu scenario: a sum of sines, steps, pulses, "
+        "ramps, chirps, band-limited noise and tables, defined in resources/disturbance.json."
+    )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+    VARIABLES: tuple[Var, ...] = (
+        output("tau_ex", "N.m", "External disturbance torque at the communication point", ()),
+    )
+
+    def _configure(self) -> str | None:
+        path = Path(self.resources) / DEFINITION
+        try:
+            self._total = disturbances.from_data(json.loads(path.read_text())) if path.is_file() else None
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            return f"cannot read {path}: {error}"
+        if self._total is None:
+            self._total = disturbances.Sum()
+        return None
+
+    def _advance(self, t: float, h: float) -> str | None:
+        return None
+
+    def _update_outputs(self) -> None:
+        self.tau_ex = self._total(self.time)

@@ -1,0 +1,110 @@
+"""The loop handed to other tools: the disturbance FMU, the SSP package run by libcosim and Ecos,
+the container FMU run by fmpy; each against our master on paper.toml at 1 ms for 10 s."""
+
+import zipfile
+from dataclasses import replace
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from fmpy.ssp.ssd import read_ssd
+
+from wip_fmu import engines
+from wip_fmu.build import build_disturbance_fmu
+from wip_fmu.cli import main
+from wip_fmu.cosim.master import simulate
+from wip_fmu.export import SSD, SSV, export_container, export_ssp
+from wip_fmu.model import disturbances as dist
+from wip_fmu.scenario import bind, load
+
+SCENARIOS = Path(__file__).parents[2] / "scenarios"
+STATES = ["plant.theta_w", "plant.theta_b", "plant.omega_w", "plant.omega_b"]
+
+
+@pytest.fixture(scope="module")
+def paper(fmus):
+    setup = bind(load(SCENARIOS / "paper.toml").with_settings(step=1e-3), next(iter(fmus.values())).parent)
+    gauss_seidel = simulate(setup.system, setup.settings, setup.sources, setup.events)
+    jacobi = simulate(setup.system, replace(setup.settings, algorithm="jacobi"), setup.sources, setup.events)
+    return setup, gauss_seidel, jacobi
+
+
+@pytest.fixture(scope="module")
+def package(paper, tmp_path_factory):
+    return export_ssp(paper[0], tmp_path_factory.mktemp("ssp") / "paper.ssp")
+
+
+def test_the_disturbance_fmu_gives_the_disturbance_at_each_point(tmp_path):
+    total = dist.Sum((dist.Sine(10.0, 2.0, 0.3), dist.Pulse(0.4, 0.2, 5.0), dist.Noise(1.0, 3.0, 5)))
+    fmu = build_disturbance_fmu(tmp_path, total)
+    result = simulate_fmu(str(fmu), stop_time=1.0, step_size=0.01, output_interval=0.01, validate=True)
+    np.testing.assert_allclose(result["tau_ex"], [total(t) for t in result["time"]], rtol=1e-12, atol=1e-12)
+
+
+def test_the_package_is_valid_ssp_and_holds_the_scenario(package, paper):
+    setup = paper[0]
+    read_ssd(str(package), validate=True)  # fmpy checks SystemStructure.ssd against the SSP 1.0 schema
+    with zipfile.ZipFile(package) as archive:
+        names = set(archive.namelist())
+        root = ElementTree.fromstring(archive.read("SystemStructure.ssd"))
+    assert {
+        "SystemStructure.ssd",
+        "resources/plant.fmu",
+        "resources/observer.fmu",
+        "resources/controller.fmu",
+        "resources/disturbance.fmu",
+    } <= names
+    bound = {}
+    for component in root.iter(f"{{{SSD}}}Component"):
+        for parameter in component.iter(f"{{{SSV}}}Parameter"):
+            value = parameter[0].get("value")
+            bound[(component.get("name"), parameter.get("name"))] = value
+    for start in setup.scenario.start_values:
+        assert float(bound[(start.component, start.variable)]) == start.value
+    wires = {
+        (c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
+        for c in root.iter(f"{{{SSD}}}Connection")
+    }
+    assert ("disturbance", "tau_ex", "plant", "tau_ex") in wires and ("controller", "u", "plant", "u") in wires
+    experiment = root.find(f"{{{SSD}}}DefaultExperiment")
+    assert float(experiment.get("stopTime")) == 10.0
+
+
+@pytest.mark.parametrize("engine", engines.ENGINES)
+def test_the_package_runs_in_another_engine_as_in_our_jacobi_master(engine, package, paper):
+    """The engine sets up everything from the package alone (FMUs, parameter bindings, the
+    disturbance FMU, connections). Tolerance as in test_engines.py: 1e-6 of each state's range."""
+    _, _, jacobi = paper
+    theirs = engines.run_ssp(engine, package, 1e-3, 10_000, "paper", STATES)
+    for i, column in enumerate(STATES):
+        assert np.max(np.abs(theirs[:, i] - jacobi[column][1:])) < 1e-6 * np.ptp(jacobi[column]), column
+
+
+def test_the_container_fmu_runs_in_fmpy_as_our_gauss_seidel_master(paper, tmp_path):
+    """Stepped sequentially in our Gauss-Seidel order. fmucontainer initializes the embedded FMUs
+    without exchanging values around the loop (it warns so); on paper.toml that changes nothing
+    at t = 0 (the controller's start input is the paper's tilt), and the results agree to 1e-6 rad."""
+    setup, gauss_seidel, _ = paper
+    fmu = export_container(setup, tmp_path / "loop.fmu")
+    result = simulate_fmu(
+        str(fmu), stop_time=10.0, step_size=1e-3, output_interval=1e-3, validate=True, output=STATES + ["controller.u"]
+    )
+    assert len(result) == len(gauss_seidel["time"])
+    assert result["controller.u"][0] == pytest.approx(gauss_seidel["controller.u"][0], rel=1e-12)
+    assert np.max(np.abs(result["plant.theta_b"] - gauss_seidel["plant.theta_b"])) < 1e-6
+
+
+def test_what_cannot_be_exported_is_one_line_and_exit_2(fmus, tmp_path, capsys):
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    code = main(["export-ssp", str(SCENARIOS / "saturation.toml"), "-o", str(tmp_path / "s.ssp"), "--fmus", fmu_dir])
+    assert code == 2 and "events cannot be exported" in capsys.readouterr().err
+    assert not (tmp_path / "s.ssp").exists()
+    other = tmp_path / "other.toml"
+    other.write_text(
+        "[system]\ndisconnect = ['controller.u -> observer.u']\n"
+        "[[disturbance]]\nkind = 'step'\ntime = 0.0\nvalue = 1.0\ninput = 'observer.u'\n"
+    )
+    code = main(["export-container", str(other), "-o", str(tmp_path / "o.fmu"), "--fmus", fmu_dir])
+    assert code == 2 and "only a disturbance on plant.tau_ex" in capsys.readouterr().err
