@@ -108,3 +108,17 @@ def test_what_cannot_be_exported_is_one_line_and_exit_2(fmus, tmp_path, capsys):
     )
     code = main(["export-container", str(other), "-o", str(tmp_path / "o.fmu"), "--fmus", fmu_dir])
     assert code == 2 and "only a disturbance on plant.tau_ex" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("engine", engines.ENGINES)
+def test_the_packages_parameter_bindings_are_applied(engine, fmus, tmp_path):
+    """heavy_mismatch.toml changes the true plant (120 kg, 1.0 m): a host that ignored the bindings
+    would simulate Table 2's rider and miss our master's run by far more than the tolerance."""
+    setup = bind(
+        load(SCENARIOS / "heavy_mismatch.toml").with_settings(step=1e-3, stop=2.0), next(iter(fmus.values())).parent
+    )
+    jacobi = simulate(setup.system, replace(setup.settings, algorithm="jacobi"), setup.sources, setup.events)
+    package = export_ssp(setup, tmp_path / "heavy.ssp")
+    theirs = engines.run_ssp(engine, package, 1e-3, 2_000, "heavy_mismatch", STATES)
+    for i, column in enumerate(STATES):
+        assert np.max(np.abs(theirs[:, i] - jacobi[column][1:])) < 1e-6 * np.ptp(jacobi[column]), column
