@@ -161,3 +161,45 @@ def verdicts(setup: Setup, result: Result, extra: dict[str, np.ndarray]) -> list
     if not any(e.falls is not None for e in expectations):
         expectations.insert(0, Expectation("(implied)", falls=False))
     return [check(e, result, extra) for e in expectations]
+
+
+def reference_error(result: Result, setup: Setup) -> float | None:
+    """max |theta_b - theta_b of the monolithic continuous-time reference| over the run [rad]: what
+    sampling costs. None unless the system is the paper's loop of our three FMUs (one nominal
+    model, the exact design: no authors' v(t), no input hold, no events, only tau_ex disturbed)."""
+    from .model.controller import TsmcGains
+    from .reference import ClosedLoop, simulate_reference
+
+    models = {name: interface.model_name for name, interface in setup.system.interfaces.items()}
+    if models != {"plant": "WipPlant", "observer": "WipObserver", "controller": "WipController"}:
+        return None
+    if setup.events or set(setup.sources) - {"plant.tau_ex"} or not len(result["time"]):
+        return None
+    plant_, observer_, controller_ = (setup.parameters(n) for n in ("plant", "observer", "controller"))
+    nominal = _body(observer_, "_hat")
+    if nominal != _body(controller_, "_hat") or controller_["authors_v"] or observer_["hold_inputs"]:
+        return None
+    loop = ClosedLoop(
+        body=_body(plant_),
+        friction=Friction(float(plant_["D_b"]), float(plant_["D_w"])),
+        nominal=nominal,
+        gains=TsmcGains(*(float(controller_[k]) for k in ("c_smc", "T_f", "phi", "gamma", "d1", "d2"))),
+        observer_gains=(
+            (float(observer_["c1"]), float(observer_["c2"])),
+            (float(observer_["c3"]), float(observer_["c4"])),
+        ),
+        initial_state=tuple(float(plant_[k]) for k in ("theta_w_0", "theta_b_0", "omega_w_0", "omega_b_0")),
+        z0=(float(observer_["z1_0"]), float(observer_["z2_0"])),
+        theta_b_desired=float(controller_["theta_b_desired"]),
+        u_max=float(controller_["u_max"]),
+    )
+    start = setup.settings.start
+    tau_ex = setup.sources.get("plant.tau_ex")
+    times = result["time"] - start
+    try:
+        reference = simulate_reference(
+            loop, (lambda t: tau_ex(t + start)) if tau_ex else (lambda t: 0.0), float(times[-1]), times
+        )
+    except RuntimeError:
+        return None
+    return float(np.max(np.abs(result["plant.theta_b"] - reference["theta_b"])))

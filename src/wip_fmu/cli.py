@@ -143,6 +143,52 @@ def cmd_export_container(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from . import sweep as sweeps
+    from .plots import sweep_figures
+
+    loaded = sweeps.load(args.sweep)
+    fmu_dir = _fmu_dir(args.fmus or loaded.fmus)
+    out = Path(args.output) if args.output else Path("results") / f"sweep_{loaded.path.stem}"
+    total = len(loaded.runs())
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="run", disable=True if args.quiet else None)
+
+    def progress(done: int, _total: int) -> None:
+        bar.update(done - bar.n)
+
+    started = time.perf_counter()
+    if args.scheduler:
+        try:
+            from dask.distributed import Client, as_completed
+        except ImportError:
+            raise UsageError("--scheduler needs dask.distributed: pip install -e '.[cluster]'") from None
+        try:
+            client = Client(args.scheduler, timeout=10)
+        except OSError as error:
+            raise UsageError(f"--scheduler {args.scheduler}: cannot connect: {error}") from None
+        with client:
+            table = sweeps.execute(loaded, out, fmu_dir, lambda fn, *a: client.submit(fn, *a, pure=False), progress,
+                                   as_completed)
+    else:
+        with sweeps.local_executor(args.workers) as pool:
+            table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress)
+    bar.close()
+    rows = sweeps.read_rows(out)
+    counts: dict[str, int] = {}
+    for row in rows:
+        key = "fell" if row["fell"] == "True" else row["status"]
+        counts[key] = counts.get(key, 0) + 1
+    summary = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+    wall = time.perf_counter() - started
+    print(f"{loaded.path.stem}: {len(rows)} of {total} runs in {out} ({summary}); {wall:.1f} s")
+    print(f"  wrote {table}")
+    for path in sweep_figures(rows, [p.key for p in loaded.parameters], out, loaded.path.stem):
+        print(f"  figure {path}")
+    return 0
+
+
 def cmd_list(args: argparse.Namespace) -> int:
     from .scenario import read_description
 
@@ -204,6 +250,15 @@ def parser() -> argparse.ArgumentParser:
         export.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
         export.set_defaults(func=func)
 
+    sweep = sub.add_parser("sweep", help="many runs of a scenario with values varied (grid or Monte Carlo)")
+    sweep.add_argument("sweep", help="sweep file (TOML), e.g. sweeps/sampling_rate.toml")
+    sweep.add_argument("-o", "--output", help="results folder (default: results/sweep_<name>); reruns resume there")
+    sweep.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    sweep.add_argument("--scheduler", help="a Dask scheduler address, tcp://host:port, instead of local workers")
+    sweep.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+    sweep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(func=cmd_sweep)
+
     listing = sub.add_parser("list", help="the scenarios, one line each")
     listing.add_argument("folder", nargs="?", default=str(SCENARIO_DIR), help="folder (default: scenarios)")
     listing.set_defaults(func=cmd_list)
@@ -220,11 +275,12 @@ def main(argv: list[str] | None = None) -> int:
     from .export import ExportError
     from .results import ResultsError
     from .scenario import ScenarioError
+    from .sweep import SweepError
 
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, ResultsError, SystemConfigError, ExportError, UsageError) as error:
+    except (ScenarioError, ResultsError, SystemConfigError, ExportError, SweepError, UsageError) as error:
         print(f"wip-fmu {args.command}: {error}", file=sys.stderr)
         return 2
     except OSError as error:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,4 +88,94 @@ def plot(columns: dict[str, np.ndarray], folder: Path, title: str = "") -> list[
             continue
         grid[-1].set_xlabel("time [s]")
         written.append(_save(figure, folder / f"{stem}.png", f"{prefix}{caption}"))
+    return written
+
+
+def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, title: str = "") -> list[Path]:
+    """Figures of a sweep's ``runs.csv`` rows: with one swept key, each metric against it; with two
+    or more, a success map over the first two (held up / fell / invalid, colour = max |theta_b| after
+    T_f); and the distribution of each metric over the runs that completed."""
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    def column(name: str, subset: list[dict[str, str]]) -> np.ndarray:
+        return np.array([float(r[name]) if r.get(name) not in (None, "") else np.nan for r in subset])
+
+    done = [r for r in rows if r["status"] == "completed"]
+    metrics = (
+        [
+            m
+            for m in (
+                "max_abs_theta_b_after_T_f",
+                "settling_time",
+                "max_abs_u",
+                "rms_tau_d1_error_after_T_f",
+                "reference_error",
+                "wall_time",
+            )
+            if np.isfinite(column(m, done)).any()
+        ]
+        if done
+        else []
+    )
+    if len(keys) == 1:
+        key = keys[0]
+        figure = Figure(figsize=(8, 2.2 * max(1, len(metrics)) + 0.8), layout="constrained")
+        grid = figure.subplots(max(1, len(metrics)), 1, sharex=True, squeeze=False)[:, 0]
+        x = column(key, rows)
+        fell = np.array([r["fell"] == "True" for r in rows])
+        for axes, metric in zip(grid, metrics):
+            order = np.argsort(x)
+            axes.plot(x[order], column(metric, rows)[order], "o-", markersize=3, label="held up")
+            if fell.any():
+                for xf in x[fell]:
+                    axes.axvline(xf, color="tab:red", alpha=0.3)
+            axes.set_ylabel(metric)
+            axes.grid(True, alpha=0.3)
+            positive = column(metric, rows)[np.isfinite(column(metric, rows))]
+            if positive.size and np.all(positive > 0) and positive.max() / positive.min() > 50:
+                axes.set_yscale("log")
+        grid[-1].set_xlabel(key + ("   (red: the body fell)" if fell.any() else ""))
+        if x.size and np.all(x > 0) and x.max() / x.min() > 50:
+            grid[-1].set_xscale("log")
+        written.append(_save(figure, folder / "sweep_metrics.png", f"{title}: metrics against {key}"))
+    else:
+        x, y = column(keys[0], rows), column(keys[1], rows)
+        figure = Figure(figsize=(7, 5.5), layout="constrained")
+        axes = figure.subplots()
+        status = np.array([r["status"] for r in rows])
+        held = status == "completed"
+        score = column("max_abs_theta_b_after_T_f", rows)
+        if held.any():
+            points = axes.scatter(
+                x[held],
+                y[held],
+                c=np.log10(np.maximum(score[held], 1e-12)),
+                cmap="viridis",
+                marker="o",
+                label="held up",
+            )
+            figure.colorbar(points, ax=axes, label="log10 max |theta_b| after T_f [rad]")
+        fell = np.array([r["fell"] == "True" for r in rows])
+        if fell.any():
+            axes.scatter(x[fell], y[fell], marker="x", color="tab:red", label="fell")
+        other = ~held & ~fell
+        if other.any():
+            axes.scatter(x[other], y[other], marker="s", color="grey", label="error or invalid")
+        axes.set_xlabel(keys[0])
+        axes.set_ylabel(keys[1])
+        axes.legend(loc="best", fontsize="small")
+        axes.grid(True, alpha=0.3)
+        written.append(_save(figure, folder / "success_map.png", f"{title}: where the controller holds"))
+    if metrics and len(done) > 1:
+        figure = Figure(figsize=(10, 2.6 * math.ceil(len(metrics) / 2) + 0.6), layout="constrained")
+        grid = figure.subplots(math.ceil(len(metrics) / 2), 2, squeeze=False).ravel()
+        for axes, metric in zip(grid, metrics):
+            values = column(metric, done)
+            axes.hist(values[np.isfinite(values)], bins=min(30, max(5, len(done) // 3)))
+            axes.set_xlabel(metric)
+            axes.grid(True, alpha=0.3)
+        for axes in grid[len(metrics) :]:
+            axes.set_visible(False)
+        written.append(_save(figure, folder / "distributions.png", f"{title}: metrics over {len(done)} runs that held"))
     return written

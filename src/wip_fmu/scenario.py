@@ -8,6 +8,7 @@ The keys are documented in ``scenarios/README.md``.
 
 from __future__ import annotations
 
+import copy
 import csv
 import math
 import tomllib
@@ -254,6 +255,12 @@ def load(path: str | Path) -> Scenario:
         raise ScenarioError(f"{path}: cannot read: {error.strerror}") from None
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{path}: not valid TOML: {error}") from None
+    return from_document(document, path)
+
+
+def from_document(document: dict[str, Any], path: Path) -> Scenario:
+    """Check a scenario given as the TOML document of ``path`` (relative files are found from there)."""
+    document = copy.deepcopy(document)
     top = _Table(path, document, "")
     description = top.string("description", "")
     settings = _settings(top.table("simulation"))

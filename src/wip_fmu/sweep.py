@@ -1,0 +1,318 @@
+"""Sweeps: many runs of one base scenario with some of its values changed, in parallel.
+
+A sweep file (TOML, keys in ``sweeps/README.md``) names a base scenario and the values to vary,
+by their scenario keys (``plant.m_b``, ``initial.theta_b``, ``simulation.step``,
+``disturbance[1].gravity_fraction``, ...): a grid (every combination) or a Monte Carlo sample
+(seeded). Each run is a row of ``runs.csv``: its values, its status and its metrics, written as
+it finishes, so that a stopped sweep resumes where it was. Runs go to local worker processes or to
+a Dask cluster through the same ``submit`` / ``as_completed`` path.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import hashlib
+import itertools
+import json
+import math
+import os
+import re
+import time
+import tomllib
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .scenario import ScenarioError, _Table, from_document
+
+RUNS = "runs.csv"
+DEFINITION = "sweep.json"
+METRICS = (
+    "max_abs_theta_b_after_T_f",
+    "settling_time",
+    "max_abs_u",
+    "boundary_layer_time",
+    "rms_tau_d1_error_after_T_f",
+    "rms_tau_d2_error_after_T_f",
+    "reference_error",
+    "wall_time",
+)
+_KEY = re.compile(r"^[A-Za-z_]\w*(\[\d+\])?(\.[A-Za-z_]\w*(\[\d+\])?)*$")
+
+
+class SweepError(ValueError):
+    """A sweep that cannot run as written: one line naming the file, the key and the reason."""
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One swept scenario key, with its grid values or its Monte Carlo distribution."""
+
+    key: str
+    values: tuple[float, ...] = ()
+    uniform: tuple[float, float] | None = None
+    normal: tuple[float, float] | None = None
+    log: bool = False  # a uniform distribution of the logarithm
+
+
+@dataclass(frozen=True)
+class Sweep:
+    path: Path
+    description: str
+    scenario: Path
+    document: dict[str, Any]  # the base scenario's TOML
+    mode: str  # "grid" or "monte-carlo"
+    parameters: tuple[Parameter, ...]
+    samples: int
+    seed: int
+    reference: bool  # compute each run's difference from the monolithic reference
+    fmus: str | None
+
+    @property
+    def digest(self) -> str:
+        """What identifies the sweep's runs: the base scenario and the sweep definition."""
+        text = json.dumps(
+            [self.document, self.mode, [p.__dict__ for p in self.parameters], self.samples, self.seed, self.reference],
+            sort_keys=True,
+            default=str,
+        )
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def runs(self) -> list[dict[str, float]]:
+        """Every run's values, in order: the grid's combinations or the seeded sample."""
+        if self.mode == "grid":
+            keys = [p.key for p in self.parameters]
+            return [dict(zip(keys, combo)) for combo in itertools.product(*(p.values for p in self.parameters))]
+        rng = np.random.default_rng(self.seed)
+        draws = {}
+        for p in self.parameters:
+            if p.normal is not None:
+                draws[p.key] = rng.normal(p.normal[0], p.normal[1], self.samples)
+            elif p.log:
+                draws[p.key] = np.exp(rng.uniform(math.log(p.uniform[0]), math.log(p.uniform[1]), self.samples))
+            else:
+                draws[p.key] = rng.uniform(p.uniform[0], p.uniform[1], self.samples)
+        return [{key: float(values[i]) for key, values in draws.items()} for i in range(self.samples)]
+
+
+def load(path: str | Path) -> Sweep:
+    """Read and check a sweep file and its base scenario (every run's scenario is checked as it is made)."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as file:
+            document = tomllib.load(file)
+    except FileNotFoundError:
+        raise SweepError(f"{path}: no such sweep file") from None
+    except tomllib.TOMLDecodeError as error:
+        raise SweepError(f"{path}: not valid TOML: {error}") from None
+    try:
+        top = _Table(path, document, "")
+        description = top.string("description", "")
+        scenario = (path.parent / top.string("scenario")).resolve()
+        mode = top.string("mode", "grid", ("grid", "monte-carlo"))
+        samples = top.integer("samples", 0, minimum=0)
+        seed = top.integer("seed", 0)
+        reference = top.boolean("reference", False)
+        fmus = top.string("fmus", None)
+        parameters = tuple(_parameter(t, mode) for t in top.tables("parameter"))
+        top.done()
+    except ScenarioError as error:
+        raise SweepError(str(error)) from None
+    if not parameters:
+        raise SweepError(f"{path}: parameter: give at least one [[parameter]]")
+    if mode == "monte-carlo" and samples < 1:
+        raise SweepError(f"{path}: samples: a Monte Carlo sweep needs samples >= 1")
+    try:
+        with open(scenario, "rb") as file:
+            base = tomllib.load(file)
+    except FileNotFoundError:
+        raise SweepError(f"{path}: scenario: no such scenario file {scenario}") from None
+    except tomllib.TOMLDecodeError as error:
+        raise SweepError(f"{path}: scenario: {scenario} is not valid TOML: {error}") from None
+    sweep = Sweep(
+        path,
+        description,
+        scenario,
+        base,
+        mode,
+        parameters,
+        samples,
+        seed,
+        reference,
+        None if fmus is None else str((path.parent / fmus).resolve()),
+    )
+    first = sweep.runs()[0]
+    try:
+        from_document(with_values(base, first, path), scenario)
+    except (ScenarioError, SweepError) as error:
+        raise SweepError(f"{path}: the first run does not make a valid scenario: {error}") from None
+    return sweep
+
+
+def _parameter(table: _Table, mode: str) -> Parameter:
+    key = table.string("key")
+    if not _KEY.match(key):
+        raise table.error("key", f"'{key}' is not a scenario key (write table.key or list[n].key)")
+    if mode == "grid":
+        if table.has("values") == table.has("start"):
+            raise table.error(None, "give values = [...] or start, stop and count")
+        if table.has("values"):
+            raw = table._take("values", None)
+            if (
+                not isinstance(raw, list)
+                or not raw
+                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in raw)
+            ):
+                raise table.error("values", "must be a non-empty list of numbers")
+            values = tuple(float(v) for v in raw)
+        else:
+            start, stop = table.number("start"), table.number("stop")
+            count = table.integer("count", minimum=2)
+            log = table.boolean("log", False)
+            if log and (start <= 0 or stop <= 0):
+                raise table.error("log", "a logarithmic range needs start and stop > 0")
+            values = tuple(np.geomspace(start, stop, count) if log else np.linspace(start, stop, count))
+        table.done()
+        return Parameter(key, values=values)
+    if table.has("uniform") == table.has("normal"):
+        raise table.error(None, "give uniform = [low, high] or normal = [mean, std]")
+    kind = "uniform" if table.has("uniform") else "normal"
+    pair = table._take(kind, None)
+    if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(v, int | float) for v in pair)):
+        raise table.error(kind, "must be two numbers")
+    log = table.boolean("log", False)
+    table.done()
+    low, high = float(pair[0]), float(pair[1])
+    if kind == "uniform" and not low < high:
+        raise table.error(kind, f"needs low < high, got {low:g}, {high:g}")
+    if kind == "normal" and high <= 0:
+        raise table.error(kind, f"needs std > 0, got {high:g}")
+    if log and (kind != "uniform" or low <= 0):
+        raise table.error("log", "a logarithmic distribution needs uniform bounds > 0")
+    return Parameter(key, **{kind: (low, high)}, log=log)
+
+
+def with_values(document: dict[str, Any], values: dict[str, float], where: Path) -> dict[str, Any]:
+    """A copy of the scenario ``document`` with each key of ``values`` set (tables made as needed)."""
+    document = copy.deepcopy(document)
+    for key, value in values.items():
+        node: Any = document
+        parts = key.split(".")
+        for i, part in enumerate(parts):
+            name, _, index = part.partition("[")
+            last = i == len(parts) - 1
+            if index:
+                items = node.get(name)
+                n = int(index[:-1])
+                if not isinstance(items, list) or not 1 <= n <= len(items):
+                    raise SweepError(f"{where}: parameter {key}: the scenario has no {name}[{n}]")
+                if last:
+                    raise SweepError(f"{where}: parameter {key}: a value must name a key inside {name}[{n}]")
+                node = items[n - 1]
+            elif last:
+                node[name] = value
+            else:
+                node = node.setdefault(name, {})
+                if not isinstance(node, dict):
+                    raise SweepError(f"{where}: parameter {key}: {name} is not a table")
+    simulation = document.get("simulation", {})
+    if "simulation.step" in values and simulation.get("output_interval", math.inf) < values["simulation.step"]:
+        del simulation["output_interval"]  # as `wip-fmu run --step`: an interval finer than the step is dropped
+    return document
+
+
+def run_one(document: dict[str, Any], scenario_path: str, fmu_dir: str, reference: bool) -> dict[str, Any]:
+    """One run in a worker: the scenario, the master, the metrics. Never raises for a run that fails:
+    the row says what happened."""
+    from . import analysis
+    from .cosim.master import simulate
+    from .scenario import bind
+
+    started = time.perf_counter()
+    try:
+        setup = bind(from_document(document, Path(scenario_path)), Path(fmu_dir))
+        result = simulate(setup.system, setup.settings, setup.sources, setup.events)
+    except Exception as error:  # noqa: BLE001 - a row, not a crashed sweep
+        return {
+            "status": "invalid",
+            "message": str(error).replace("\n", " "),
+            "wall_time": time.perf_counter() - started,
+        }
+    wall = time.perf_counter() - started
+    extra = analysis.truth_columns(result, setup)
+    row: dict[str, Any] = {"status": result.status, "message": result.message, "wall_time": wall}
+    row.update(analysis.metrics(result, setup, extra))
+    if reference and result.complete:
+        row["reference_error"] = analysis.reference_error(result, setup)
+    return row
+
+
+def read_rows(folder: Path) -> list[dict[str, str]]:
+    try:
+        with open(folder / RUNS, newline="") as file:
+            return list(csv.DictReader(file))
+    except FileNotFoundError:
+        return []
+
+
+def execute(
+    sweep: Sweep,
+    folder: Path,
+    fmu_dir: Path,
+    submit: Callable[..., Future],
+    progress: Callable[[int, int], None] | None = None,
+    wait: Callable[[list[Future]], Iterator[Future]] = as_completed,
+) -> Path:
+    """Run every run of ``sweep`` not yet in ``folder/runs.csv``, appending rows as runs finish."""
+    folder.mkdir(parents=True, exist_ok=True)
+    definition = folder / DEFINITION
+    if definition.exists():
+        previous = json.loads(definition.read_text()).get("digest")
+        if previous != sweep.digest:
+            raise SweepError(f"{folder}: holds the runs of another sweep (digest {previous}); use another folder")
+    else:
+        definition.write_text(
+            json.dumps(
+                {"digest": sweep.digest, "sweep": str(sweep.path), "scenario": str(sweep.scenario), "mode": sweep.mode},
+                indent=1,
+            )
+            + "\n"
+        )
+    runs = sweep.runs()
+    keys = [p.key for p in sweep.parameters]
+    columns = ["run", *keys, "status", "fell", "stop_time", *METRICS, "message"]
+    done = {int(row["run"]) for row in read_rows(folder) if row.get("run", "").isdigit()}
+    todo = [i for i in range(len(runs)) if i not in done]
+    new_file = not (folder / RUNS).exists()
+    with open(folder / RUNS, "a", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=columns, extrasaction="ignore")
+        if new_file:
+            writer.writeheader()
+        futures = {}
+        for i in todo:
+            document = with_values(sweep.document, runs[i], sweep.path)
+            futures[submit(run_one, document, str(sweep.scenario), str(fmu_dir), sweep.reference)] = i
+        finished = len(done)
+        if progress:
+            progress(finished, len(runs))
+        for future in wait(list(futures)):
+            i = futures[future]
+            row = {"run": i, **runs[i], **future.result()}
+            writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+            file.flush()
+            finished += 1
+            if progress:
+                progress(finished, len(runs))
+    return folder / RUNS
+
+
+def local_executor(workers: int | None = None) -> ProcessPoolExecutor:
+    """Worker processes started fresh (spawn): each loads the FMUs in a clean interpreter."""
+    import multiprocessing
+
+    return ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=multiprocessing.get_context("spawn"))
