@@ -169,8 +169,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         except OSError as error:
             raise UsageError(f"--scheduler {args.scheduler}: cannot connect: {error}") from None
         with client:
-            table = sweeps.execute(loaded, out, fmu_dir, lambda fn, *a: client.submit(fn, *a, pure=False), progress,
-                                   as_completed)
+            table = sweeps.execute(
+                loaded, out, fmu_dir, lambda fn, *a: client.submit(fn, *a, pure=False), progress, as_completed
+            )
     else:
         with sweeps.local_executor(args.workers) as pool:
             table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress)

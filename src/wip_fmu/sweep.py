@@ -268,7 +268,17 @@ def execute(
     progress: Callable[[int, int], None] | None = None,
     wait: Callable[[list[Future]], Iterator[Future]] = as_completed,
 ) -> Path:
-    """Run every run of ``sweep`` not yet in ``folder/runs.csv``, appending rows as runs finish."""
+    """Run every run of ``sweep`` not yet in ``folder/runs.csv``, appending rows as runs finish.
+
+    The first run is bound to the FMUs first, so that a key the FMUs do not have is one error
+    before anything runs, not a sweep of invalid rows."""
+    from .scenario import bind
+
+    runs = sweep.runs()
+    try:
+        bind(from_document(with_values(sweep.document, runs[0], sweep.path), sweep.scenario), fmu_dir)
+    except ScenarioError as error:
+        raise SweepError(f"{sweep.path}: the first run does not make a valid scenario: {error}") from None
     folder.mkdir(parents=True, exist_ok=True)
     definition = folder / DEFINITION
     if definition.exists():
@@ -283,7 +293,6 @@ def execute(
             )
             + "\n"
         )
-    runs = sweep.runs()
     keys = [p.key for p in sweep.parameters]
     columns = ["run", *keys, "status", "fell", "stop_time", *METRICS, "message"]
     done = {int(row["run"]) for row in read_rows(folder) if row.get("run", "").isdigit()}
