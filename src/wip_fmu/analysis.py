@@ -106,6 +106,7 @@ def metrics(result: Result, setup: Setup, extra: dict[str, np.ndarray]) -> dict[
         "stop_time": result.stop_time,
         "max_abs_theta_b": _max_abs(theta_b, times >= times[0]) if len(times) else None,
         "max_abs_theta_b_after_T_f": _max_abs(theta_b, after_tf),
+        "max_abs_theta_b_after_1s": _max_abs(theta_b, times >= setup.settings.start + 1.0),
         "settling_time": None if theta_b is None else _entry_time(times, np.abs(theta_b) < SETTLED),
         "max_abs_u": _max_abs(u, times >= times[0]) if len(times) else None,
         "boundary_layer_time": None if s is None or phi is None else _entry_time(times, np.abs(s) <= float(phi)),

@@ -54,7 +54,12 @@ from {package}.fmi.{module} import {name}  # noqa: E402, F401
 globals().setdefault("_namespace_refs", []).append(globals())
 """
 
-FMUS = (FmuSpec("WipPlant", "plant"), FmuSpec("WipObserver", "observer"), FmuSpec("WipController", "controller"))
+FMUS = (
+    FmuSpec("WipPlant", "plant"),
+    FmuSpec("WipObserver", "observer"),
+    FmuSpec("WipController", "controller"),
+    FmuSpec("WipLqr", "lqr"),
+)
 #: built per scenario by the exports, with the scenario's disturbance in its resources
 DISTURBANCE = FmuSpec("WipDisturbance", "disturbance")
 

@@ -140,32 +140,49 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
             grid[-1].set_xscale("log")
         written.append(_save(figure, folder / "sweep_metrics.png", f"{title}: metrics against {key}"))
     else:
-        x, y = column(keys[0], rows), column(keys[1], rows)
-        figure = Figure(figsize=(7, 5.5), layout="constrained")
-        axes = figure.subplots()
-        status = np.array([r["status"] for r in rows])
-        held = status == "completed"
-        score = column("max_abs_theta_b_after_T_f", rows)
-        if held.any():
-            points = axes.scatter(
-                x[held],
-                y[held],
-                c=np.log10(np.maximum(score[held], 1e-12)),
-                cmap="viridis",
-                marker="o",
-                label="held up",
-            )
-            figure.colorbar(points, ax=axes, label="log10 max |theta_b| after T_f [rad]")
-        fell = np.array([r["fell"] == "True" for r in rows])
-        if fell.any():
-            axes.scatter(x[fell], y[fell], marker="x", color="tab:red", label="fell")
-        other = ~held & ~fell
-        if other.any():
-            axes.scatter(x[other], y[other], marker="s", color="grey", label="error or invalid")
-        axes.set_xlabel(keys[0])
-        axes.set_ylabel(keys[1])
-        axes.legend(loc="best", fontsize="small")
-        axes.grid(True, alpha=0.3)
+        facets: dict[tuple[str, ...], list[dict[str, str]]] = {}
+        for row in rows:
+            facets.setdefault(tuple(row[k] for k in keys[2:]), []).append(row)
+        n = len(facets)
+        cols = min(n, 2)
+        figure = Figure(figsize=(6.5 * cols, 5.0 * math.ceil(n / cols)), layout="constrained")
+        grid = figure.subplots(math.ceil(n / cols), cols, squeeze=False).ravel()
+        scores = column("max_abs_theta_b_after_1s", [r for r in rows if r["status"] == "completed"])
+        finite = scores[np.isfinite(scores) & (scores > 0)]
+        low, high = (np.log10(finite.min()), np.log10(finite.max())) if finite.size else (-6.0, 0.0)
+        points = None
+        for axes, (label, subset) in zip(grid, sorted(facets.items())):
+            x, y = column(keys[0], subset), column(keys[1], subset)
+            status = np.array([r["status"] for r in subset])
+            fell = np.array([r["fell"] == "True" for r in subset])
+            held = status == "completed"
+            score = column("max_abs_theta_b_after_1s", subset)
+            if held.any():
+                points = axes.scatter(
+                    x[held],
+                    y[held],
+                    c=np.log10(np.maximum(score[held], 1e-12)),
+                    cmap="viridis",
+                    vmin=low,
+                    vmax=high,
+                    s=60,
+                    marker="o",
+                    label="held up",
+                )
+            if fell.any():
+                axes.scatter(x[fell], y[fell], marker="x", s=60, color="tab:red", label="fell")
+            other = ~held & ~fell
+            if other.any():
+                axes.scatter(x[other], y[other], marker="s", color="grey", label="error or invalid")
+            axes.set_xlabel(keys[0])
+            axes.set_ylabel(keys[1])
+            axes.set_title(", ".join(f"{k} = {v}" for k, v in zip(keys[2:], label)), fontsize="small")
+            axes.legend(loc="best", fontsize="small")
+            axes.grid(True, alpha=0.3)
+        for axes in grid[n:]:
+            axes.set_visible(False)
+        if points is not None:
+            figure.colorbar(points, ax=list(grid[:n]), label="log10 max |theta_b| after 1 s [rad]")
         written.append(_save(figure, folder / "success_map.png", f"{title}: where the controller holds"))
     if metrics and len(done) > 1:
         figure = Figure(figsize=(10, 2.6 * math.ceil(len(metrics) / 2) + 0.6), layout="constrained")

@@ -17,17 +17,20 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .cosim.master import Event, Settings
 from .cosim.system import Component, Connection, Interface, Port, System, SystemConfigError
 from .model import disturbances as dist
-from .wip_system import CONNECTIONS, DEFAULT_FMUS
+from .wip_system import CONNECTIONS, DEFAULT_FMUS, LQR_CONNECTIONS, LQR_FMUS
 
 #: [initial] key -> the plant parameter it sets
 INITIAL_KEYS = {"theta_w": "theta_w_0", "theta_b": "theta_b_0", "omega_w": "omega_w_0", "omega_b": "omega_b_0"}
 #: [nominal] key -> the observer's and controller's parameter it sets
 NOMINAL_KEYS = {k: f"{k}_hat" for k in ("m_b", "m_w", "I_b", "I_w", "l", "r")} | {"g": "g"}
 NOMINAL_TARGETS = ("observer", "controller")
-SECTIONS = ("description", "simulation", "system", "initial", "nominal", "disturbance", "event", "expect")
+SECTIONS = ("description", "simulation", "system", "initial", "nominal", "lqr", "disturbance", "event", "expect")
+CONTROLLERS = ("tsmc", "lqr")
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
 
@@ -212,6 +215,8 @@ class Scenario:
     events: tuple[EventSpec, ...]
     expectations: tuple[Expectation, ...]
     document: dict[str, Any]  # the TOML as read, for the summary
+    controller: str = "tsmc"  # or "lqr": WipLqr in the controller's place
+    lqr_weights: tuple[tuple[float, ...], float] | None = None  # (Q diagonal, R) of [lqr]
 
     @property
     def name(self) -> str:
@@ -271,6 +276,7 @@ def from_document(document: dict[str, Any], path: Path) -> Scenario:
     for name in added:
         if name in SECTIONS or not name.isidentifier():
             raise system.error(f"fmus.{name}", "a component name must be an identifier and not a section name")
+    controller = system.string("controller", "tsmc", CONTROLLERS)
     connect = system.strings("connect")
     disconnect = system.strings("disconnect")
     for key, texts in (("connect", connect), ("disconnect", disconnect)):
@@ -297,6 +303,10 @@ def from_document(document: dict[str, Any], path: Path) -> Scenario:
             start_values += [StartValue(c, parameter, value, nominal.key(key)) for c in NOMINAL_TARGETS]
     nominal.done()
 
+    lqr = top.table("lqr")
+    lqr_weights = _lqr_weights(lqr) if lqr.data else None
+    if lqr_weights is not None and controller != "lqr":
+        raise lqr.error(None, 'weights for an LQR, but [system] controller is not "lqr"')
     disturbances = tuple(_disturbance(t) for t in top.tables("disturbance"))
     events = tuple(_event(t, settings) for t in top.tables("event"))
     expectations = tuple(_expectation(t) for t in top.tables("expect"))
@@ -329,7 +339,24 @@ def from_document(document: dict[str, Any], path: Path) -> Scenario:
         events,
         expectations,
         document,
+        controller,
+        lqr_weights,
     )
+
+
+def _lqr_weights(table: _Table) -> tuple[tuple[float, ...], float]:
+    from .lqr import Q_DEFAULT, R_DEFAULT
+
+    q = table._take("q", list(Q_DEFAULT))
+    if not (
+        isinstance(q, list)
+        and len(q) == 4
+        and all(isinstance(v, int | float) and not isinstance(v, bool) and v >= 0 for v in q)
+    ):
+        raise table.error("q", "must be four numbers >= 0: the weights of theta_w, theta_b, omega_w, omega_b")
+    r = table.number("r", R_DEFAULT, minimum=0.0, above=True)
+    table.done()
+    return tuple(float(v) for v in q), r
 
 
 def _settings(table: _Table) -> Settings:
@@ -515,11 +542,35 @@ class Setup:
         return values
 
 
+def _lqr_start_values(scenario: Scenario, given: list[StartValue]) -> list[StartValue]:
+    """With the LQR as controller: [nominal] goes to the observer and to the gains (scipy's Riccati
+    solver, ``wip_fmu.lqr``), which become the controller's k1..k4 unless [controller] gives them."""
+    from dataclasses import replace as replaced
+
+    from .lqr import Q_DEFAULT, R_DEFAULT, gains
+    from .model.parameters import NOMINAL_BODY
+
+    nominal = {s.variable: s.value for s in given if s.component == "controller" and s.key.startswith("nominal.")}
+    kept = [s for s in given if not (s.component == "controller" and s.key.startswith("nominal."))]
+    body = replaced(NOMINAL_BODY, **{name.removesuffix("_hat"): float(v) for name, v in nominal.items()})
+    q, r = scenario.lqr_weights or (Q_DEFAULT, R_DEFAULT)
+    try:
+        k = gains(body, q, r)
+    except (ValueError, np.linalg.LinAlgError) as error:
+        raise ScenarioError(f"{scenario.path}: lqr: no LQR for these weights: {error}") from None
+    explicit = {s.variable for s in kept if s.component == "controller"}
+    for i, value in enumerate(k, start=1):
+        if f"k{i}" not in explicit:
+            kept.append(StartValue("controller", f"k{i}", value, f"lqr (k{i} from the Riccati equation)"))
+    return kept
+
+
 def bind(scenario: Scenario, fmu_dir: Path) -> Setup:
     """Check ``scenario`` against the FMUs (those it names, the others from ``fmu_dir``) and build the system."""
     file = scenario.path
-    names = [*DEFAULT_FMUS, *scenario.added]
-    fmus = {name: scenario.fmus.get(name, Path(fmu_dir) / DEFAULT_FMUS.get(name, "")) for name in names}
+    defaults = LQR_FMUS if scenario.controller == "lqr" else DEFAULT_FMUS
+    names = [*defaults, *scenario.added]
+    fmus = {name: scenario.fmus.get(name, Path(fmu_dir) / defaults.get(name, "")) for name in names}
     for name, fmu in fmus.items():
         if not fmu.is_file():
             raise ScenarioError(f"{file}: system: FMU of '{name}' not found: {fmu} (run `wip-fmu build`)")
@@ -544,7 +595,10 @@ def bind(scenario: Scenario, fmu_dir: Path) -> Setup:
             raise ScenarioError(f"{file}: {key}: {port} is an {info.causality}, not an input")
 
     start_values: dict[str, dict[str, float | bool]] = {name: {} for name in names}
-    for start in scenario.start_values:
+    given = list(scenario.start_values)
+    if scenario.controller == "lqr":
+        given = _lqr_start_values(scenario, given)
+    for start in given:
         port = Port(start.component, start.variable)
         check(start.key, port, "settable")
         kind = interfaces[start.component].variables[start.variable].type
@@ -552,7 +606,7 @@ def bind(scenario: Scenario, fmu_dir: Path) -> Setup:
             raise ScenarioError(f"{file}: {start.key}: {port} is a {kind}, got {start.value!r}")
         start_values[start.component][start.variable] = start.value
 
-    connections = list(CONNECTIONS)
+    connections = list(LQR_CONNECTIONS if scenario.controller == "lqr" else CONNECTIONS)
     for text in scenario.disconnect:
         wanted = Connection.parse(text)
         kept = [c for c in connections if Connection.parse(c) != wanted]

@@ -34,6 +34,7 @@ RUNS = "runs.csv"
 DEFINITION = "sweep.json"
 METRICS = (
     "max_abs_theta_b_after_T_f",
+    "max_abs_theta_b_after_1s",
     "settling_time",
     "max_abs_u",
     "boundary_layer_time",
@@ -54,7 +55,7 @@ class Parameter:
     """One swept scenario key, with its grid values or its Monte Carlo distribution."""
 
     key: str
-    values: tuple[float, ...] = ()
+    values: tuple[float | str, ...] = ()
     uniform: tuple[float, float] | None = None
     normal: tuple[float, float] | None = None
     log: bool = False  # a uniform distribution of the logarithm
@@ -83,7 +84,7 @@ class Sweep:
         )
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
-    def runs(self) -> list[dict[str, float]]:
+    def runs(self) -> list[dict[str, float | str]]:
         """Every run's values, in order: the grid's combinations or the seeded sample."""
         if self.mode == "grid":
             keys = [p.key for p in self.parameters]
@@ -163,13 +164,13 @@ def _parameter(table: _Table, mode: str) -> Parameter:
             raise table.error(None, "give values = [...] or start, stop and count")
         if table.has("values"):
             raw = table._take("values", None)
-            if (
-                not isinstance(raw, list)
-                or not raw
-                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in raw)
-            ):
-                raise table.error("values", "must be a non-empty list of numbers")
-            values = tuple(float(v) for v in raw)
+            numbers = isinstance(raw, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in raw)
+            words = isinstance(raw, list) and all(isinstance(v, str) for v in raw)
+            if not raw or not (numbers or words):
+                raise table.error(
+                    "values", "must be a non-empty list of numbers (or of strings, for a key such as system.controller)"
+                )
+            values = tuple(float(v) for v in raw) if numbers else tuple(raw)
         else:
             start, stop = table.number("start"), table.number("stop")
             count = table.integer("count", minimum=2)
@@ -197,9 +198,11 @@ def _parameter(table: _Table, mode: str) -> Parameter:
     return Parameter(key, **{kind: (low, high)}, log=log)
 
 
-def with_values(document: dict[str, Any], values: dict[str, float], where: Path) -> dict[str, Any]:
-    """A copy of the scenario ``document`` with each key of ``values`` set (tables made as needed)."""
+def with_values(document: dict[str, Any], values: dict[str, float | str], where: Path) -> dict[str, Any]:
+    """A copy of the scenario ``document`` with each key of ``values`` set (tables made as needed),
+    without its expectations: a sweep compares runs by their metrics."""
     document = copy.deepcopy(document)
+    document.pop("expect", None)
     for key, value in values.items():
         node: Any = document
         parts = key.split(".")

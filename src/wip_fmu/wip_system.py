@@ -21,6 +21,18 @@ CONNECTIONS = (
 #: instance name -> the FMU file built by ``wip-fmu build``
 DEFAULT_FMUS = {"plant": "WipPlant.fmu", "observer": "WipObserver.fmu", "controller": "WipController.fmu"}
 
+#: the linear baseline in the controller's place: state feedback from the plant; the observer
+#: still runs (its estimates are recorded) but nothing uses them
+LQR_FMUS = {**DEFAULT_FMUS, "controller": "WipLqr.fmu"}
+LQR_CONNECTIONS = (
+    *CONNECTIONS[:4],
+    "plant.theta_w -> controller.theta_w",
+    "plant.theta_b -> controller.theta_b",
+    "plant.omega_w -> controller.omega_w",
+    "plant.omega_b -> controller.omega_b",
+    "controller.u -> plant.u",
+)
+
 
 def wip_system(fmu_dir: Path, start_values: dict[str, dict[str, float | bool]] | None = None) -> System:
     """Instances ``plant``, ``observer`` and ``controller`` of the FMUs in ``fmu_dir``, wired as in the paper."""

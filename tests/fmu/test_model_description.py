@@ -10,7 +10,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-NAMES = ["WipPlant", "WipObserver", "WipController"]
+NAMES = ["WipPlant", "WipObserver", "WipController", "WipLqr"]
 INTERFACE = {
     "WipPlant": (
         ["u", "tau_ex"],
@@ -27,6 +27,7 @@ INTERFACE = {
         ["u", "s", "w", "v", "e"],
         "m_b_hat m_w_hat I_b_hat I_w_hat l_hat r_hat g c_smc T_f phi gamma d1 d2 theta_b_desired u_max".split(),
     ),
+    "WipLqr": (["theta_w", "theta_b", "omega_w", "omega_b"], ["u", "u_demand"], "k1 k2 k3 k4 u_max".split()),
 }
 
 
