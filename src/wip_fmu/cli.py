@@ -185,7 +185,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - started
     print(f"{loaded.path.stem}: {len(rows)} of {total} runs in {out} ({summary}); {wall:.1f} s")
     print(f"  wrote {table}")
-    for path in sweep_figures(rows, [p.key for p in loaded.parameters], out, loaded.path.stem):
+    varied = [p.key for p in loaded.parameters if len({r[p.key] for r in rows}) > 1] or [loaded.parameters[0].key]
+    for path in sweep_figures(rows, varied, out, loaded.path.stem):
         print(f"  figure {path}")
     return 0
 

@@ -91,6 +91,13 @@ def plot(columns: dict[str, np.ndarray], folder: Path, title: str = "") -> list[
     return written
 
 
+def _short(value: str) -> str:
+    try:
+        return f"{float(value):.3g}"
+    except ValueError:
+        return value
+
+
 def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, title: str = "") -> list[Path]:
     """Figures of a sweep's ``runs.csv`` rows: with one swept key, each metric against it; with two
     or more, a success map over the first two (held up / fell / invalid, colour = max |theta_b| after
@@ -176,7 +183,9 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
                 axes.scatter(x[other], y[other], marker="s", color="grey", label="error or invalid")
             axes.set_xlabel(keys[0])
             axes.set_ylabel(keys[1])
-            axes.set_title(", ".join(f"{k} = {v}" for k, v in zip(keys[2:], label)), fontsize="small")
+            axes.set_title(
+                ", ".join(f"{k.split('.')[-1]} = {_short(v)}" for k, v in zip(keys[2:], label)), fontsize="small"
+            )
             axes.legend(loc="best", fontsize="small")
             axes.grid(True, alpha=0.3)
         for axes in grid[n:]:
