@@ -173,8 +173,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 loaded, out, fmu_dir, lambda fn, *a: client.submit(fn, *a, pure=False), progress, as_completed
             )
     else:
-        with sweeps.local_executor(args.workers) as pool:
+        pool = sweeps.local_executor(args.workers)
+        try:
             table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress)
+        except BaseException:  # Ctrl-C included: the rows so far are on disk; drop the runs not started
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
     bar.close()
     rows = sweeps.read_rows(out)
     counts: dict[str, int] = {}
