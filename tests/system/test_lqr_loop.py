@@ -1,6 +1,5 @@
 """The LQR baseline in the loop, selected in a scenario, against the linear model it was designed on."""
 
-
 import numpy as np
 import pytest
 from scipy.linalg import expm
