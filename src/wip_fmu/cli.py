@@ -1,4 +1,5 @@
-"""The ``wip-fmu`` command line: build the FMUs, run scenarios, list them, plot results.
+"""The ``wip-fmu`` command line: build the FMUs; run, list and plot scenarios; sweep them; export
+them for other tools (SSP, container FMU).
 
 Exit codes: 0 done (and every expectation met), 1 the run did not complete or an expectation
 failed (results are written and say why), 2 a mistake in the input (one line, nothing written).
@@ -290,6 +291,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, ResultsError, SystemConfigError, ExportError, SweepError, UsageError) as error:
         print(f"wip-fmu {args.command}: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader of our output went away (`| head`): nothing to report
+        return 0
     except OSError as error:
         print(f"wip-fmu {args.command}: {error.filename or ''}: {error.strerror or error}", file=sys.stderr)
         return 2

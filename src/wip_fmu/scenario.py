@@ -248,19 +248,22 @@ def read_description(path: Path) -> str:
     return description if isinstance(description, str) else ""
 
 
-def load(path: str | Path) -> Scenario:
-    """Read and check a scenario file (without the FMUs: see :func:`bind`)."""
-    path = Path(path)
+def read_toml(path: Path, kind: str = "scenario") -> dict[str, Any]:
+    """The TOML document of a ``kind`` file; a missing, unreadable or invalid file is a ScenarioError."""
     try:
         with open(path, "rb") as file:
-            document = tomllib.load(file)
+            return tomllib.load(file)
     except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
+        raise ScenarioError(f"{path}: no such {kind} file") from None
     except OSError as error:
         raise ScenarioError(f"{path}: cannot read: {error.strerror}") from None
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{path}: not valid TOML: {error}") from None
-    return from_document(document, path)
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and check a scenario file (without the FMUs: see :func:`bind`)."""
+    return from_document(read_toml(Path(path)), Path(path))
 
 
 def from_document(document: dict[str, Any], path: Path) -> Scenario:

@@ -19,7 +19,6 @@ import math
 import os
 import re
 import time
-import tomllib
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -28,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .scenario import ScenarioError, _Table, from_document
+from .scenario import ScenarioError, _Table, from_document, read_toml
 
 RUNS = "runs.csv"
 DEFINITION = "sweep.json"
@@ -105,14 +104,7 @@ def load(path: str | Path) -> Sweep:
     """Read and check a sweep file and its base scenario (every run's scenario is checked as it is made)."""
     path = Path(path)
     try:
-        with open(path, "rb") as file:
-            document = tomllib.load(file)
-    except FileNotFoundError:
-        raise SweepError(f"{path}: no such sweep file") from None
-    except tomllib.TOMLDecodeError as error:
-        raise SweepError(f"{path}: not valid TOML: {error}") from None
-    try:
-        top = _Table(path, document, "")
+        top = _Table(path, read_toml(path, "sweep"), "")
         description = top.string("description", "")
         scenario = (path.parent / top.string("scenario")).resolve()
         mode = top.string("mode", "grid", ("grid", "monte-carlo"))
@@ -129,12 +121,9 @@ def load(path: str | Path) -> Sweep:
     if mode == "monte-carlo" and samples < 1:
         raise SweepError(f"{path}: samples: a Monte Carlo sweep needs samples >= 1")
     try:
-        with open(scenario, "rb") as file:
-            base = tomllib.load(file)
-    except FileNotFoundError:
-        raise SweepError(f"{path}: scenario: no such scenario file {scenario}") from None
-    except tomllib.TOMLDecodeError as error:
-        raise SweepError(f"{path}: scenario: {scenario} is not valid TOML: {error}") from None
+        base = read_toml(scenario)
+    except ScenarioError as error:
+        raise SweepError(f"{path}: scenario: {error}") from None
     sweep = Sweep(
         path,
         description,
