@@ -16,7 +16,7 @@ M11, M12, M22, GB = (MB + MW) * R**2 + IW, MB * L * R, MB * L**2 + IB, MB * G * 
 def law(t, theta_b, omega_b, tau1, tau2, e0, de0, desired=0.0):
     e = theta_b - desired
     a2, a3 = -3 * e0 / TF**2 - 2 * de0 / TF, 2 * e0 / TF**3 + de0 / TF**2
-    if t <= TF:
+    if t < TF:  # the terminal phase is [0, T_f)
         v, dv, ddv = e0 + de0 * t + a2 * t**2 + a3 * t**3, de0 + 2 * a2 * t + 3 * a3 * t**2, 2 * a2 + 6 * a3 * t
     else:
         v = dv = ddv = 0.0
