@@ -41,7 +41,7 @@ class ScenarioError(ValueError):
 _MISSING: Any = object()
 
 
-class _Table:
+class TomlTable:
     """One TOML table and its dotted path: typed reads, then :meth:`done` rejects what is left."""
 
     def __init__(self, file: Path, data: dict[str, Any], where: str) -> None:
@@ -54,7 +54,8 @@ class _Table:
     def error(self, name: str | None, reason: str) -> ScenarioError:
         return ScenarioError(f"{self.file}: {self.key(name) if name else self.where}: {reason}")
 
-    def _take(self, name: str, default: Any) -> Any:
+    def raw(self, name: str, default: Any) -> Any:
+        """The value as written (no type check), or ``default``; missing and required is an error."""
         self.known.append(name)
         if name not in self.data:
             if default is _MISSING:
@@ -66,7 +67,7 @@ class _Table:
         return name in self.data
 
     def number(self, name: str, default: Any = _MISSING, minimum: float | None = None, above: bool = False) -> Any:
-        value = self._take(name, default)
+        value = self.raw(name, default)
         if value is default:
             return value
         if isinstance(value, bool) or not isinstance(value, int | float):
@@ -79,7 +80,7 @@ class _Table:
         return value
 
     def integer(self, name: str, default: Any = _MISSING, minimum: int | None = None) -> Any:
-        value = self._take(name, default)
+        value = self.raw(name, default)
         if value is default:
             return value
         if isinstance(value, bool) or not isinstance(value, int):
@@ -89,7 +90,7 @@ class _Table:
         return value
 
     def string(self, name: str, default: Any = _MISSING, choices: tuple[str, ...] | None = None) -> Any:
-        value = self._take(name, default)
+        value = self.raw(name, default)
         if value is default:
             return value
         if not isinstance(value, str):
@@ -99,28 +100,28 @@ class _Table:
         return value
 
     def boolean(self, name: str, default: Any = _MISSING) -> Any:
-        value = self._take(name, default)
+        value = self.raw(name, default)
         if value is not default and not isinstance(value, bool):
             raise self.error(name, f"must be true or false, got {_show(value)}")
         return value
 
     def strings(self, name: str) -> tuple[str, ...]:
-        value = self._take(name, [])
+        value = self.raw(name, [])
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
             raise self.error(name, f"must be a list of strings, got {_show(value)}")
         return tuple(value)
 
-    def table(self, name: str) -> _Table:
-        value = self._take(name, {})
+    def table(self, name: str) -> TomlTable:
+        value = self.raw(name, {})
         if not isinstance(value, dict):
             raise self.error(name, f"must be a table, got {_show(value)}")
-        return _Table(self.file, value, self.key(name))
+        return TomlTable(self.file, value, self.key(name))
 
-    def tables(self, name: str) -> list[_Table]:
-        value = self._take(name, [])
+    def tables(self, name: str) -> list[TomlTable]:
+        value = self.raw(name, [])
         if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
             raise self.error(name, f"must be an array of tables ([[{name}]]), got {_show(value)}")
-        return [_Table(self.file, v, f"{self.key(name)}[{i + 1}]") for i, v in enumerate(value)]
+        return [TomlTable(self.file, v, f"{self.key(name)}[{i + 1}]") for i, v in enumerate(value)]
 
     def rest(self) -> dict[str, Any]:
         """The keys not read yet (and forget them)."""
@@ -269,7 +270,7 @@ def load(path: str | Path) -> Scenario:
 def from_document(document: dict[str, Any], path: Path) -> Scenario:
     """Check a scenario given as the TOML document of ``path`` (relative files are found from there)."""
     document = copy.deepcopy(document)
-    top = _Table(path, document, "")
+    top = TomlTable(path, document, "")
     description = top.string("description", "")
     settings = _settings(top.table("simulation"))
 
@@ -347,10 +348,10 @@ def from_document(document: dict[str, Any], path: Path) -> Scenario:
     )
 
 
-def _lqr_weights(table: _Table) -> tuple[tuple[float, ...], float]:
+def _lqr_weights(table: TomlTable) -> tuple[tuple[float, ...], float]:
     from .lqr import Q_DEFAULT, R_DEFAULT
 
-    q = table._take("q", list(Q_DEFAULT))
+    q = table.raw("q", list(Q_DEFAULT))
     if not (
         isinstance(q, list)
         and len(q) == 4
@@ -362,7 +363,7 @@ def _lqr_weights(table: _Table) -> tuple[tuple[float, ...], float]:
     return tuple(float(v) for v in q), r
 
 
-def _settings(table: _Table) -> Settings:
+def _settings(table: TomlTable) -> Settings:
     defaults = Settings()
     start = table.number("start", defaults.start)
     stop = table.number("stop", defaults.stop)
@@ -379,7 +380,7 @@ def _settings(table: _Table) -> Settings:
     return Settings(start, stop, step, interval, algorithm)
 
 
-def _fmu_path(table: _Table, key: str, name: str, value: Any) -> Path:
+def _fmu_path(table: TomlTable, key: str, name: str, value: Any) -> Path:
     if not isinstance(value, str):
         raise table.error(f"{key}.{name}", f"must be the path of an FMU, got {_show(value)}")
     path = (table.file.parent / value).resolve()
@@ -388,7 +389,7 @@ def _fmu_path(table: _Table, key: str, name: str, value: Any) -> Path:
     return path
 
 
-def _port(table: _Table, name: str, default: Any = _MISSING) -> Port:
+def _port(table: TomlTable, name: str, default: Any = _MISSING) -> Port:
     text = table.string(name, default)
     try:
         return Port.parse(text)
@@ -396,7 +397,7 @@ def _port(table: _Table, name: str, default: Any = _MISSING) -> Port:
         raise table.error(name, str(error)) from None
 
 
-def _disturbance(table: _Table) -> DisturbanceSpec:
+def _disturbance(table: TomlTable) -> DisturbanceSpec:
     kinds = ("sine", "step", "pulse", "ramp", "chirp", "noise", "table")
     kind = table.string("kind", choices=kinds)
     port = _port(table, "input", "plant.tau_ex")
@@ -454,7 +455,7 @@ def _disturbance(table: _Table) -> DisturbanceSpec:
     return DisturbanceSpec(port, component, table.where)
 
 
-def _csv_table(table: _Table, name: str, column: str | None) -> dist.Table:
+def _csv_table(table: TomlTable, name: str, column: str | None) -> dist.Table:
     """A table disturbance from a CSV file: a header row, time [s] in the first column."""
     path = (table.file.parent / name).resolve()
     where = f"{table.file}: {table.key('file')}"
@@ -493,7 +494,7 @@ def _csv_table(table: _Table, name: str, column: str | None) -> dist.Table:
         raise ScenarioError(f"{where}: {path}: {error}") from None
 
 
-def _event(table: _Table, settings: Settings) -> EventSpec:
+def _event(table: TomlTable, settings: Settings) -> EventSpec:
     time = table.number("time")
     if not settings.start <= time < settings.stop:
         raise table.error("time", f"must be in the run [{settings.start:g}, {settings.stop:g}) s, got {time:g}")
@@ -504,7 +505,7 @@ def _event(table: _Table, settings: Settings) -> EventSpec:
     return EventSpec(time, port, value, duration, table.where)
 
 
-def _expectation(table: _Table) -> Expectation:
+def _expectation(table: TomlTable) -> Expectation:
     if table.has("falls"):
         falls = table.boolean("falls")
         table.done()

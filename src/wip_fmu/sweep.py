@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .scenario import ScenarioError, _Table, from_document, read_toml
+from .scenario import ScenarioError, TomlTable, from_document, read_toml
 
 RUNS = "runs.csv"
 DEFINITION = "sweep.json"
@@ -104,7 +104,7 @@ def load(path: str | Path) -> Sweep:
     """Read and check a sweep file and its base scenario (every run's scenario is checked as it is made)."""
     path = Path(path)
     try:
-        top = _Table(path, read_toml(path, "sweep"), "")
+        top = TomlTable(path, read_toml(path, "sweep"), "")
         description = top.string("description", "")
         scenario = (path.parent / top.string("scenario")).resolve()
         mode = top.string("mode", "grid", ("grid", "monte-carlo"))
@@ -144,7 +144,7 @@ def load(path: str | Path) -> Sweep:
     return sweep
 
 
-def _parameter(table: _Table, mode: str) -> Parameter:
+def _parameter(table: TomlTable, mode: str) -> Parameter:
     key = table.string("key")
     if not _KEY.match(key):
         raise table.error("key", f"'{key}' is not a scenario key (write table.key or list[n].key)")
@@ -152,7 +152,7 @@ def _parameter(table: _Table, mode: str) -> Parameter:
         if table.has("values") == table.has("start"):
             raise table.error(None, "give values = [...] or start, stop and count")
         if table.has("values"):
-            raw = table._take("values", None)
+            raw = table.raw("values", None)
             numbers = isinstance(raw, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in raw)
             words = isinstance(raw, list) and all(isinstance(v, str) for v in raw)
             if not raw or not (numbers or words):
@@ -172,7 +172,7 @@ def _parameter(table: _Table, mode: str) -> Parameter:
     if table.has("uniform") == table.has("normal"):
         raise table.error(None, "give uniform = [low, high] or normal = [mean, std]")
     kind = "uniform" if table.has("uniform") else "normal"
-    pair = table._take(kind, None)
+    pair = table.raw(kind, None)
     if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(v, int | float) for v in pair)):
         raise table.error(kind, "must be two numbers")
     log = table.boolean("log", False)
