@@ -1,7 +1,7 @@
 """Sweeps run for real: local workers, rows for runs that fall or fail, resuming, a Dask cluster."""
 
 import csv
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 import pytest
@@ -138,3 +138,23 @@ def test_a_dask_cluster_runs_the_same_sweep(sweep_path, fmu_dir, tmp_path):
     assert code == 0
     keys = ["run", "status", "stop_time", "max_abs_u", "reference_error"]
     assert [[r[k] for k in keys] for r in rows_of(out)] == [[r[k] for k in keys] for r in rows_of(local)]
+
+
+def test_an_interrupted_sweep_keeps_its_finished_rows(sweep_path, fmu_dir, tmp_path):
+    """Ctrl-C while waiting: the rows written so far stay; a rerun does only the rest."""
+    out = tmp_path / "out"
+    sweep = sweeps.load(sweep_path)
+
+    def interrupted(futures):
+        for i, future in enumerate(as_completed(futures)):
+            if i == 2:
+                raise KeyboardInterrupt
+            yield future
+
+    with ThreadPoolExecutor(1) as pool, pytest.raises(KeyboardInterrupt):
+        sweeps.execute(sweep, out, fmu_dir, pool.submit, wait=interrupted)
+    assert len(rows_of(out)) == 2
+    submitted = []
+    with ThreadPoolExecutor(1) as pool:
+        sweeps.execute(sweep, out, fmu_dir, lambda fn, *a: submitted.append(a) or pool.submit(fn, *a))
+    assert len(submitted) == 2 and len(rows_of(out)) == 4
