@@ -64,9 +64,10 @@ def truth_columns(result: Result, setup: Setup) -> dict[str, np.ndarray]:
     u = input_series(result, setup, Port("plant", "u"))
     tau_ex = input_series(result, setup, Port("plant", "tau_ex"))
     states = np.column_stack([result[f"plant.{n}"] for n in ("theta_w", "theta_b", "omega_w", "omega_b")])
+    accelerations = plant.accelerator(body, friction)
     tau_d = np.empty((len(states), 2))
     for i, state in enumerate(states):
-        alpha = plant.accelerations(body, friction, tuple(state), u[i], tau_ex[i])
+        alpha = accelerations(state[1], state[2], state[3], u[i] + tau_ex[i])
         tau_d[i] = observer.equivalent_disturbance(nominal, state[1], state[3], alpha, u[i])
     return {TRUTH[0]: tau_d[:, 0], TRUTH[1]: tau_d[:, 1]}
 

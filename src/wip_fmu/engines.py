@@ -28,7 +28,7 @@ class EngineError(RuntimeError):
 
 
 class _Engine:
-    """What the shared loop needs of an engine."""
+    """What the shared loop needs of an engine: set an input, step, read outputs, close."""
 
     def set_real(self, port: Port, value: float) -> None:
         raise NotImplementedError
@@ -43,49 +43,70 @@ class _Engine:
         pass
 
 
+def _libcosimpy():  # noqa: ANN202 - the module, imported when asked for
+    try:
+        import libcosimpy.CosimExecution
+        import libcosimpy.CosimLogging
+        import libcosimpy.CosimManipulator
+        import libcosimpy.CosimObserver
+        import libcosimpy.CosimSlave
+    except ImportError as error:
+        raise EngineError(f"libcosim: libcosimpy is not installed ({error})") from None
+    libcosimpy.CosimLogging.log_output_level(libcosimpy.CosimLogging.CosimLogLevel.ERROR)
+    return libcosimpy
+
+
+def _nanoseconds(step: float) -> int:
+    step_ns = round(step * 1e9)
+    if abs(step_ns * 1e-9 - step) > 1e-15:
+        raise EngineError(f"libcosim: the step {step:g} s is not a whole number of nanoseconds")
+    return step_ns
+
+
 class _Libcosim(_Engine):
-    def __init__(self, setup: Setup) -> None:
-        try:
-            from libcosimpy.CosimExecution import CosimExecution
-            from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-            from libcosimpy.CosimManipulator import CosimManipulator
-            from libcosimpy.CosimObserver import CosimObserver
-            from libcosimpy.CosimSlave import CosimLocalSlave
-        except ImportError as error:
-            raise EngineError(f"libcosim: libcosimpy is not installed ({error})") from None
-        log_output_level(CosimLogLevel.ERROR)
-        step_ns = round(setup.settings.step * 1e9)
-        if abs(step_ns * 1e-9 - setup.settings.step) > 1e-15:
-            raise EngineError(f"libcosim: the step {setup.settings.step:g} s is not a whole number of nanoseconds")
-        self.execution = CosimExecution.from_step_size(step_ns)
-        self._slaves = []  # libcosim keeps raw pointers: the Python objects must outlive the execution
-        self.index, self.refs = {}, {}
+    """A libcosim execution with its slaves in place; inputs set through an override manipulator,
+    outputs read from a last-value observer."""
+
+    def __init__(self, execution, keep: list | None = None) -> None:  # noqa: ANN001
+        lib = _libcosimpy()
+        self.execution = execution
+        self._keep = keep or []  # libcosim holds raw pointers: the Python slaves must outlive it
+        self.index = {info.name.decode(): info.index for info in execution.slave_infos()}
+        self.refs = {
+            name: {v.name.decode(): v.reference for v in execution.slave_variables(i)} for name, i in self.index.items()
+        }
+        self.observer = lib.CosimObserver.CosimObserver.create_last_value()
+        self.manipulator = lib.CosimManipulator.CosimManipulator.create_override()
+        execution.add_observer(self.observer)
+        execution.add_manipulator(self.manipulator)
+
+    @classmethod
+    def from_setup(cls, setup: Setup) -> _Libcosim:
+        lib = _libcosimpy()
+        execution = lib.CosimExecution.CosimExecution.from_step_size(_nanoseconds(setup.settings.step))
+        slaves, index = [], {}
         for component in setup.system.components:
-            slave = CosimLocalSlave(str(Path(component.fmu).resolve()), component.name)
-            self._slaves.append(slave)
-            self.index[component.name] = self.execution.add_local_slave(slave)
-            self.refs[component.name] = {
-                v.name.decode(): v.reference for v in self.execution.slave_variables(self.index[component.name])
-            }
+            slave = lib.CosimSlave.CosimLocalSlave(str(Path(component.fmu).resolve()), component.name)
+            slaves.append(slave)
+            index[component.name] = execution.add_local_slave(slave)
+        engine = cls(execution, slaves)
+        for component in setup.system.components:
             for name, value in component.start_values.items():
-                setter = (
-                    self.execution.boolean_initial_value
-                    if isinstance(value, bool)
-                    else self.execution.real_initial_value
-                )
-                setter(self.index[component.name], self.refs[component.name][name], value)
+                setter = execution.boolean_initial_value if isinstance(value, bool) else execution.real_initial_value
+                setter(index[component.name], engine.refs[component.name][name], value)
         for connection in setup.system.connections:
             a, b = connection.source, connection.target
-            self.execution.connect_real_variables(
-                self.index[a.component],
-                self.refs[a.component][a.variable],
-                self.index[b.component],
-                self.refs[b.component][b.variable],
-            )
-        self.observer = CosimObserver.create_last_value()
-        self.manipulator = CosimManipulator.create_override()
-        self.execution.add_observer(self.observer)
-        self.execution.add_manipulator(self.manipulator)
+            execution.connect_real_variables(
+                index[a.component], engine.refs[a.component][a.variable],
+                index[b.component], engine.refs[b.component][b.variable],
+            )  # fmt: skip
+        return engine
+
+    @classmethod
+    def from_ssp(cls, package: Path, step: float, parameter_set: str) -> _Libcosim:
+        # libcosim applies each component's first parameter set: our exports name them all alike
+        lib = _libcosimpy()
+        return cls(lib.CosimExecution.CosimExecution.from_ssp_file(str(package), _nanoseconds(step)))
 
     def set_real(self, port: Port, value: float) -> None:
         self.manipulator.slave_real_values(
@@ -103,27 +124,49 @@ class _Libcosim(_Engine):
             raise EngineError("libcosim: a step failed (cosim_execution_step returned an error)")
 
 
+def _ecospy():  # noqa: ANN202
+    try:
+        import ecospy
+    except (ImportError, OSError) as error:  # OSError: libtbb.so.12 missing
+        raise EngineError(f"ecos: ecospy cannot be loaded ({error})") from None
+    return ecospy
+
+
 class _Ecos(_Engine):
-    def __init__(self, setup: Setup) -> None:
-        try:
-            from ecospy import EcosSimulation, EcosSimulationStructure
-        except (ImportError, OSError) as error:  # OSError: libtbb.so.12 missing
-            raise EngineError(f"ecos: ecospy cannot be loaded ({error})") from None
-        self.structure = EcosSimulationStructure()
+    """An initialized Ecos simulation; variables named ``component::variable``."""
+
+    def __init__(self, simulation, start: float, parameter_set: str | None, structure=None) -> None:  # noqa: ANN001
+        self.simulation, self.structure = simulation, structure
+        # without a parameter set named here, Ecos applies none
+        self.simulation.init(start, parameter_set)
+
+    @classmethod
+    def from_setup(cls, setup: Setup) -> _Ecos:
+        ecospy = _ecospy()
+        structure = ecospy.EcosSimulationStructure()
         parameters: dict[str, float | bool] = {}
         for component in setup.system.components:
-            self.structure.add_model(component.name, Path(component.fmu).resolve())
+            structure.add_model(component.name, Path(component.fmu).resolve())
             for name, value in component.start_values.items():
                 parameters[f"{component.name}::{name}"] = value if isinstance(value, bool) else float(value)
         for connection in setup.system.connections:
-            self.structure.make_real_connection(_ecos_name(connection.source), _ecos_name(connection.target))
+            structure.make_real_connection(_ecos_name(connection.source), _ecos_name(connection.target))
         if parameters:
-            self.structure.add_parameter_set("scenario", parameters)
+            structure.add_parameter_set("scenario", parameters)
         try:
-            self.simulation = EcosSimulation(structure=self.structure, step_size=setup.settings.step)
+            simulation = ecospy.EcosSimulation(structure=structure, step_size=setup.settings.step)
         except Exception as error:  # noqa: BLE001 - ecospy raises a plain Exception
             raise EngineError(f"ecos: {error}") from None
-        self.simulation.init(setup.settings.start, "scenario" if parameters else None)
+        return cls(simulation, setup.settings.start, "scenario" if parameters else None, structure)
+
+    @classmethod
+    def from_ssp(cls, package: Path, step: float, parameter_set: str) -> _Ecos:
+        ecospy = _ecospy()
+        try:
+            simulation = ecospy.EcosSimulation(ssp_path=str(package), step_size=step)
+        except Exception as error:  # noqa: BLE001
+            raise EngineError(f"ecos: {error}") from None
+        return cls(simulation, 0.0, parameter_set)
 
     def set_real(self, port: Port, value: float) -> None:
         self.simulation.set_real(_ecos_name(port), value)
@@ -137,18 +180,47 @@ class _Ecos(_Engine):
     def close(self) -> None:
         self.simulation.terminate()
         self.simulation.free()
-        self.structure.free()
+        if self.structure is not None:
+            self.structure.free()
 
 
 def _ecos_name(port: Port) -> str:
     return f"{port.component}::{port.variable}"
 
 
+def _engine_class(engine: str) -> type[_Libcosim] | type[_Ecos]:
+    if engine not in ENGINES:
+        raise EngineError(f"unknown engine '{engine}': {', '.join(ENGINES)}")
+    return _Libcosim if engine == "libcosim" else _Ecos
+
+
+def _stepped(
+    instance: _Engine,
+    steps: int,
+    ports: list[Port],
+    every: int = 1,
+    times: Callable[[int], float] = float,
+    sources: list[tuple[Port, Callable[[float], float]]] = (),
+) -> np.ndarray:
+    """The shared loop: sources set before each step (at its start time), then the step; ``ports``
+    read every ``every`` steps. One row per read: the end time of the step, then the values."""
+    rows = []
+    try:
+        for k in range(steps):
+            for port, fn in sources:
+                instance.set_real(port, fn(times(k)))
+            instance.step()
+            if (k + 1) % every == 0:
+                rows.append([times(k + 1), *instance.get_reals(ports)])
+    finally:
+        instance.close()
+    return np.array(rows)
+
+
 def run(engine: str, setup: Setup) -> tuple[dict[str, np.ndarray], float]:
     """Run ``setup`` in ``engine`` (``libcosim`` or ``ecos``): the recorded columns (``time``, from
     the first output point on, and each component's outputs) and the wall time of the stepping loop [s]."""
-    if engine not in ENGINES:
-        raise EngineError(f"unknown engine '{engine}': {', '.join(ENGINES)}")
+    cls = _engine_class(engine)
     if setup.events:
         raise EngineError(f"{engine}: scenario events are not carried over to other engines")
     settings = setup.settings
@@ -157,22 +229,11 @@ def run(engine: str, setup: Setup) -> tuple[dict[str, np.ndarray], float]:
         raise EngineError(f"{engine}: the span is not a whole number of steps of {settings.step:g} s")
     every = 1 if settings.output_interval is None else max(1, round(settings.output_interval / settings.step))
     ports = [Port(c.name, o) for c in setup.system.components for o in setup.system.interfaces[c.name].outputs]
-    sources: list[tuple[Port, Callable[[float], float]]] = [(Port.parse(p), fn) for p, fn in setup.sources.items()]
-    instance = (_Libcosim if engine == "libcosim" else _Ecos)(setup)
-    try:
-        rows = []
-        started = time.perf_counter()
-        for k in range(whole):
-            t = settings.start + k * settings.step
-            for port, fn in sources:
-                instance.set_real(port, fn(t))
-            instance.step()
-            if (k + 1) % every == 0:
-                rows.append([settings.start + (k + 1) * settings.step, *instance.get_reals(ports)])
-        wall = time.perf_counter() - started
-    finally:
-        instance.close()
-    data = np.array(rows)
+    sources = [(Port.parse(p), fn) for p, fn in setup.sources.items()]
+    instance = cls.from_setup(setup)
+    started = time.perf_counter()
+    data = _stepped(instance, whole, ports, every, lambda k: settings.start + k * settings.step, sources)
+    wall = time.perf_counter() - started
     columns = {"time": data[:, 0]}
     columns.update({str(p): data[:, i + 1] for i, p in enumerate(ports)})
     return columns, wall
@@ -181,34 +242,5 @@ def run(engine: str, setup: Setup) -> tuple[dict[str, np.ndarray], float]:
 def run_ssp(engine: str, package: Path, step: float, steps: int, parameter_set: str, ports: list[str]) -> np.ndarray:
     """Run an SSP package (``wip-fmu export-ssp``) in ``engine`` for ``steps`` steps of ``step`` [s]:
     the values of ``ports`` (``component.variable``) after each step, one row per step."""
-    ports_ = [Port.parse(p) for p in ports]
-    rows = []
-    if engine == "libcosim":
-        from libcosimpy.CosimExecution import CosimExecution
-        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-        from libcosimpy.CosimObserver import CosimObserver
-
-        log_output_level(CosimLogLevel.ERROR)
-        execution = CosimExecution.from_ssp_file(str(package), round(step * 1e9))
-        index = {info.name.decode(): info.index for info in execution.slave_infos()}
-        refs = {name: {v.name.decode(): v.reference for v in execution.slave_variables(i)} for name, i in index.items()}
-        observer = CosimObserver.create_last_value()
-        execution.add_observer(observer)
-        for _ in range(steps):
-            if not execution.step():
-                raise EngineError("libcosim: a step failed")
-            rows.append(
-                [observer.last_real_values(index[p.component], [refs[p.component][p.variable]])[0] for p in ports_]
-            )
-    elif engine == "ecos":
-        from ecospy import EcosSimulation
-
-        with EcosSimulation(ssp_path=str(package), step_size=step) as simulation:
-            simulation.init(parameter_set=parameter_set)
-            for _ in range(steps):
-                simulation.step(1)
-                rows.append([simulation.get_real(_ecos_name(p)) for p in ports_])
-            simulation.terminate()
-    else:
-        raise EngineError(f"unknown engine '{engine}': {', '.join(ENGINES)}")
-    return np.array(rows)
+    instance = _engine_class(engine).from_ssp(package, step, parameter_set)
+    return _stepped(instance, steps, [Port.parse(p) for p in ports])[:, 1:]

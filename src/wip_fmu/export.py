@@ -64,11 +64,11 @@ def _q(namespace: str, tag: str) -> str:
     return f"{{{namespace}}}{tag}"
 
 
-def _value(parent: Element, value: float | bool) -> None:
+def _value_text(value: float | bool) -> str:
+    """A start value as SSP and fmucontainer write it: true/false, or the float's repr."""
     if isinstance(value, bool):
-        SubElement(parent, _q(SSV, "Boolean"), value="true" if value else "false")
-    else:
-        SubElement(parent, _q(SSV, "Real"), value=repr(float(value)))
+        return "true" if value else "false"
+    return repr(float(value))
 
 
 def system_structure(setup: Setup, resources: dict[str, str], connections: list[Connection]) -> bytes:
@@ -101,7 +101,10 @@ def system_structure(setup: Setup, resources: dict[str, str], connections: list[
             parameter_set = SubElement(values, _q(SSV, "ParameterSet"), version="1.0", name=name)
             parameters = SubElement(parameter_set, _q(SSV, "Parameters"))
             for variable, value in starts[component].items():
-                _value(SubElement(parameters, _q(SSV, "Parameter"), name=variable), value)
+                kind = "Boolean" if isinstance(value, bool) else "Real"
+                SubElement(
+                    SubElement(parameters, _q(SSV, "Parameter"), name=variable), _q(SSV, kind), value=_value_text(value)
+                )
     wires = SubElement(system, _q(SSD, "Connections"))
     for connection in connections:
         SubElement(
@@ -183,7 +186,7 @@ def export_container(setup: Setup, target: Path) -> Path:
             ],
             "output": [[files[c], o, f"{c}.{o}"] for c in order if c in interfaces for o in interfaces[c].outputs],
             "start": [
-                [files[c.name], name, _start_text(value)]
+                [files[c.name], name, _value_text(value)]
                 for c in setup.system.components
                 for name, value in c.start_values.items()
             ],
@@ -197,9 +200,3 @@ def export_container(setup: Setup, target: Path) -> Path:
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(built, target)
     return target
-
-
-def _start_text(value: float | bool) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return repr(float(value))

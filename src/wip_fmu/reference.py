@@ -47,41 +47,44 @@ def simulate_reference(
     """Integrate the closed loop; returns the state, the estimates and u at ``times``."""
     e0 = loop.initial_state[1] - loop.theta_b_desired
     de0 = loop.initial_state[3]
+    accelerations = plant.accelerator(loop.body, loop.friction)
+    z_rate = observer.z_rate(loop.nominal, loop.observer_gains)
+    T_f = loop.gains.T_f
+    # the terminal phase is [0, T_f); the first piece ends at T_f and takes the cubic's left limit there
+    last_of_first = T_f * (1.0 - 2e-9)
 
-    def law(t, x):
+    def law(t, x, first):
         theta_w, theta_b, omega_w, omega_b, z1, z2 = x
         tau_hat = observer.estimate(loop.observer_gains, (z1, z2), omega_w, omega_b)
-        v, dv, ddv = controller.terminal_function(t, e0, de0, loop.gains.T_f)
+        v, dv, ddv = controller.terminal_function(min(t, last_of_first) if first else t, e0, de0, T_f)
         out = controller.control_law(
             loop.nominal, loop.gains, theta_b, omega_b, *tau_hat, theta_b - loop.theta_b_desired, v, dv, ddv, loop.u_max
         )
         return out, tau_hat
 
-    def rhs(t, x):
-        out, _ = law(t, x)
-        state = tuple(x[:4])
-        dq = plant.derivative(loop.body, loop.friction, state, out.u, tau_ex(t))
-        dz = observer.z_derivative(loop.nominal, loop.observer_gains, (x[4], x[5]), x[1], x[2], x[3], out.u)
-        return [*dq, *dz]
+    def rhs(t, x, first):
+        out, _ = law(t, x, first)
+        alpha = accelerations(x[1], x[2], x[3], out.u + tau_ex(t))
+        return [x[2], x[3], *alpha, *z_rate(x[4], x[5], x[1], x[2], x[3], out.u)]
 
     # v'' jumps at T_f: integrate the two pieces apart so the solver does not straddle it
-    pieces = [(0.0, min(loop.gains.T_f, t_end)), (loop.gains.T_f, t_end)] if t_end > loop.gains.T_f else [(0.0, t_end)]
+    pieces = [(0.0, min(T_f, t_end), True), (T_f, t_end, False)] if t_end > T_f else [(0.0, t_end, True)]
     x0 = [*loop.initial_state, *loop.z0]
     solutions = []
-    for a, b in pieces:
-        sol = solve_ivp(rhs, (a, b), x0, method="DOP853", rtol=rtol, atol=atol, dense_output=True)
+    for a, b, first in pieces:
+        sol = solve_ivp(rhs, (a, b), x0, args=(first,), method="DOP853", rtol=rtol, atol=atol, dense_output=True)
         if not sol.success:
             raise RuntimeError(f"reference integration failed: {sol.message}")
-        solutions.append(sol)
+        solutions.append((sol, first))
         x0 = sol.y[:, -1]
     names = ["theta_w", "theta_b", "omega_w", "omega_b", "z1", "z2"]
     out = {name: np.empty(len(times)) for name in [*names, "u", "s", "tau_d1_hat", "tau_d2_hat"]}
     for i, t in enumerate(times):
-        sol = solutions[0] if t <= loop.gains.T_f or len(solutions) == 1 else solutions[1]
+        sol, first = solutions[0] if t < T_f or len(solutions) == 1 else solutions[1]
         x = sol.sol(t)
         for name, value in zip(names, x):
             out[name][i] = value
-        law_out, tau_hat = law(t, x)
+        law_out, tau_hat = law(t, x, first)
         out["u"][i], out["s"][i] = law_out.u, law_out.s
         out["tau_d1_hat"][i], out["tau_d2_hat"][i] = tau_hat
     return out

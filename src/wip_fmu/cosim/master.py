@@ -157,7 +157,6 @@ def simulate(
     n_steps = whole + (last > 0.0)
     every = 1 if settings.output_interval is None else max(1, round(settings.output_interval / settings.step))
 
-    # where each input's value comes from: (component index, output index) or a source
     order = system.step_order() if settings.algorithm == "gauss-seidel" else [c.name for c in system.components]
     by_name = {c.name: c for c in system.components}
     links = {c.target: c.source for c in system.connections}

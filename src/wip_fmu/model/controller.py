@@ -75,8 +75,12 @@ def sat(s: float, phi: float) -> float:
 
 def switching_gain(nominal: BodyWheel, gains: TsmcGains, theta_b: float) -> float:
     """K = gamma + m11_hat d2 + (m11_hat + m12_hat cos q2) d1 [kg2.m4/s2], eq. (28)."""
-    b = nominal.m11 + nominal.m12 * math.cos(theta_b)
-    return gains.gamma + nominal.m11 * gains.d2 + b * gains.d1
+    return _switching_gain(gains, nominal.m11, nominal.m11 + nominal.m12 * math.cos(theta_b))
+
+
+def _switching_gain(gains: TsmcGains, m11: float, b: float) -> float:
+    """eq. (28) with b = m11_hat + m12_hat cos q2 already at hand."""
+    return gains.gamma + m11 * gains.d2 + b * gains.d1
 
 
 def body_acceleration(
@@ -115,7 +119,7 @@ def control_law(
     det = m11 * nominal.m22 - m12 * m12 * c * c
     w = dv + c_smc * v
     s = omega_b + c_smc * e - w
-    k = gains.gamma + m11 * gains.d2 + b * gains.d1  # eq. (28), as switching_gain
+    k = _switching_gain(gains, m11, b)
     u_demand = (
         m11 * nominal.G_b * s2
         - m12 * m12 * omega_b * omega_b * s2 * c

@@ -36,18 +36,13 @@ def bias_forces(body: BodyWheel, theta_b: float, omega_b: float) -> Vector2:
     return (centrifugal, -body.G_b * s + centrifugal)
 
 
-def friction_forces(friction: Friction, omega_w: float, omega_b: float) -> Vector2:
-    """F(q') [N.m], with MODEL.md's fix of its second row."""
-    return ((friction.D_w + friction.D_b) * omega_w - friction.D_b * omega_b, friction.D_w * omega_w)
-
-
 def accelerator(body: BodyWheel, friction: Friction) -> Callable[[float, float, float, float], Vector2]:
     """The function ``(theta_b, omega_w, omega_b, drive) -> (alpha_w, alpha_b)`` [rad/s2] of eq. (1),
     M q'' = tau + tau_ext - N - F with ``drive = u + tau_ex`` [N.m], for this body and friction.
 
-    M, N and F of :func:`mass_matrix`, :func:`bias_forces` and :func:`friction_forces` written
-    out, with Cramer's rule, and the constants bound once: the FMU evaluates it four times per RK4
-    substep.
+    M of :func:`mass_matrix`, N of :func:`bias_forces` and F(q') = [(D_w + D_b) q1' - D_b q2',
+    D_w q1'] (MODEL.md's fix of its second row) written out, with Cramer's rule, and the constants
+    bound once: the FMU evaluates it four times per RK4 substep.
     """
     m11, m12, m22, G_b = body.m11, body.m12, body.m22, body.G_b
     D_b, D_wb, D_w = friction.D_b, friction.D_w + friction.D_b, friction.D_w
