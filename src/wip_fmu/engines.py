@@ -10,6 +10,8 @@ its outputs are read every output interval. Events are not carried over (an erro
 
 from __future__ import annotations
 
+import ctypes
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -124,7 +126,18 @@ class _Libcosim(_Engine):
             raise EngineError("libcosim: a step failed (cosim_execution_step returned an error)")
 
 
+def tbb_library() -> Path | None:
+    """libtbb.so.12 of the ``tbb`` wheel (in this environment's ``lib/``), which ecospy needs."""
+    path = Path(sys.prefix) / "lib" / "libtbb.so.12"
+    return path if path.is_file() else None
+
+
 def _ecospy():  # noqa: ANN202
+    # ecospy's library needs libtbb.so.12 but names no path for it: one loaded first, globally,
+    # is found by its name, so the tbb wheel serves where Debian's libtbb12 is not installed
+    tbb = tbb_library()
+    if tbb is not None:
+        ctypes.CDLL(str(tbb), mode=ctypes.RTLD_GLOBAL)
     try:
         import ecospy
     except (ImportError, OSError) as error:  # OSError: libtbb.so.12 missing

@@ -153,8 +153,10 @@ def export_ssp(setup: Setup, target: Path) -> Path:
 
 
 def export_container(setup: Setup, target: Path) -> Path:
-    """One FMU of the whole loop (fmu-manipulation-toolbox's container, stepped sequentially in the
-    Gauss-Seidel order of our master) that exposes every component output as ``component.variable``."""
+    """One FMU of the whole loop (fmu-manipulation-toolbox's container, its FMUs stepped side by side
+    on the values of the last point: our master's Jacobi) that exposes every component output as
+    ``component.variable``. (A sequential container would set each FMU's inputs just before its
+    step, which FMI 2.0 reads as the inputs at the step's start, not its end.)"""
     try:
         from fmu_manipulation_toolbox.assembly import Assembly
     except ImportError as error:
@@ -174,7 +176,7 @@ def export_container(setup: Setup, target: Path) -> Path:
             "name": target.name,
             "step_size": setup.settings.step,
             "mt": False,
-            "sequential": True,
+            "sequential": False,
             "auto_link": False,
             "auto_input": False,
             "auto_output": False,

@@ -112,15 +112,19 @@ def test_instances_of_all_three_are_independent(fmus):
     [("WipPlant", "u"), ("WipPlant", "tau_ex"), ("WipObserver", "omega_b"), ("WipController", "tau_d1_hat")],
 )
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
-def test_non_finite_input_is_refused_by_a_discard(fmus, name, variable, value):
+def test_non_finite_input_is_an_error_and_a_saved_state_recovers(fmus, name, variable, value):
     with Slave(fmus[name], "x") as slave:
         slave.initialize(0.0)
         assert slave.step(0.0, H)
-        slave.set({variable: value})
-        assert not slave.step(H, H)
-        message = slave.log[-1]
-        assert variable in message and repr(value) in message and "t = 0.001 s" in message
-        slave.set({variable: 0.0})
+        saved = slave.get_state()
+        with pytest.raises(FmuError) as error:
+            slave.set({variable: value})
+        assert error.value.status == 3 and error.value.call == "fmi2SetReal"
+        assert f"fmi2SetReal: {variable} = {value!r} refused at t = 0.001 s" in str(error.value)
+        # FMI 2.0 after fmi2Error: no step, but a state saved before brings the instance back
+        with pytest.raises(FmuError, match="not allowed in state Error"):
+            slave.step(H, H)
+        slave.set_state(saved)
         assert slave.step(H, H)
 
 
@@ -140,28 +144,28 @@ def test_non_finite_input_is_refused_by_a_discard(fmus, name, variable, value):
         ("WipController", "u_max", -1.0),
     ],
 )
-def test_invalid_parameter_is_fatal_at_the_set(fmus, name, variable, value):
+def test_invalid_parameter_is_an_error_at_the_set(fmus, name, variable, value):
     with Slave(fmus[name], "x") as slave:
         with pytest.raises(FmuError) as error:
             slave.set({variable: value})
-        assert error.value.status == 4 and error.value.call == "fmi2SetReal"
+        assert error.value.status == 3 and error.value.call == "fmi2SetReal"
         assert f"{variable} = {value!r} refused at t = 0 s" in str(error.value)
 
 
 @pytest.mark.parametrize(
     "values, reason", [({"c1": 0.0, "c4": 0.0}, "singular"), ({"c1": 1.0, "c2": 2.0, "c3": 2.0, "c4": 4.0}, "singular")]
 )
-def test_singular_gain_matrix_is_fatal_at_initialization(fmus, values, reason):
+def test_singular_gain_matrix_is_an_error_at_initialization(fmus, values, reason):
     with Slave(fmus["WipObserver"], "x") as slave:
         slave.set(values)
         slave.setup(0.0)
         slave.enter_initialization()
         with pytest.raises(FmuError, match=reason) as error:
             slave.exit_initialization()
-        assert error.value.call == "fmi2ExitInitializationMode"
+        assert error.value.call == "fmi2ExitInitializationMode" and error.value.status == 3
 
 
-def test_start_on_the_ground_is_fatal_at_initialization(fmus):
+def test_start_on_the_ground_is_an_error_at_initialization(fmus):
     with Slave(fmus["WipPlant"], "x") as slave:
         slave.set({"theta_b_0": 1.6})
         slave.setup(0.0)
@@ -170,20 +174,23 @@ def test_start_on_the_ground_is_fatal_at_initialization(fmus):
             slave.exit_initialization()
 
 
-def test_tunable_parameter_refused_during_stepping(fmus):
+@pytest.mark.parametrize(
+    "values, reason",
+    [({"u_max": -5.0}, "u_max = -5.0 refused at t = 0 s: must be >= 0"), ({"phi": 0.02}, "fixed parameter")],
+)
+def test_parameter_refused_during_stepping(fmus, values, reason):
     with Slave(fmus["WipController"], "x") as slave:
         slave.initialize(0.0)
-        slave.set({"u_max": -5.0})
-        assert not slave.step(0.0, H) and "u_max = -5.0 refused" in slave.log[-1]
-        slave.set({"phi": 0.02})
-        slave.set({"u_max": 5.0})
-        assert not slave.step(0.0, H) and "fixed parameter" in slave.log[-1]
+        with pytest.raises(FmuError, match=reason) as error:
+            slave.set(values)
+        assert error.value.status == 3
 
 
-def test_wrong_communication_point_is_discarded(fmus):
+def test_wrong_communication_point_is_an_error(fmus):
     with Slave(fmus["WipPlant"], "x") as slave:
         slave.initialize(0.0)
-        assert not slave.step(0.5, H) and "the FMU is at t = 0 s" in slave.log[-1]
+        with pytest.raises(FmuError, match="currentCommunicationPoint = 0.5 s refused: the FMU is at t = 0 s"):
+            slave.step(0.5, H)
 
 
 def test_default_experiments_give_meaningful_results(fmus):

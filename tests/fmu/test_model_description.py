@@ -85,7 +85,8 @@ def test_plant_states_depend_on_no_input(fmus):
 
 
 def test_observer_and_controller_feedthrough(fmus):
-    assert dependencies(fmus, "WipObserver")["tau_d1_hat"] == ["omega_b", "omega_w"]
+    # the step under way ends on the samples at the output's time: all three measured inputs feed through
+    assert dependencies(fmus, "WipObserver")["tau_d1_hat"] == ["omega_b", "omega_w", "theta_b"]
     assert dependencies(fmus, "WipController")["u"] == sorted(["theta_b", "omega_b", "tau_d1_hat", "tau_d2_hat"])
 
 

@@ -24,6 +24,8 @@ def test_estimate_converges_to_a_constant_disturbance(fmus):
         h, errors = 1e-3, {}
         for k in range(1, 401):
             assert slave.step((k - 1) * h, h)
+            # the samples at t = k h (the same pose): set before the outputs at t are read
+            slave.set({"theta_b": theta_b, "omega_w": 0.0, "omega_b": 0.0})
             if k % 40 == 0:
                 t = k * h
                 expected = (np.eye(2) - expm(-l_matrix * t)) @ tau_d
@@ -38,3 +40,27 @@ def test_rates_enter_the_estimate_directly(fmus):
     with Slave(fmus["WipObserver"], "observer") as slave:
         slave.initialize(0.0, {"theta_b": 0.0, "omega_w": 0.5, "omega_b": -0.25, "c2": 100.0})
         assert slave.get(["tau_d1_hat", "tau_d2_hat"]) == pytest.approx([2000 * 0.5 - 100 * 0.25, -2000 * 0.25])
+
+
+def test_outputs_read_before_the_samples_are_set_extrapolate_the_estimate(fmus):
+    """A Jacobi host reads at t before it sets the samples at t: it gets the estimate at t - h
+    extrapolated linearly from t - 2h, and the next doStep still integrates on the true samples."""
+    with Slave(fmus["WipObserver"], "jacobi") as jacobi, Slave(fmus["WipObserver"], "ordered") as ordered:
+        h, estimates = 1e-3, []
+        samples = lambda t: {  # noqa: E731
+            "theta_b": 0.1 * math.sin(5 * t),
+            "omega_w": math.cos(3 * t),
+            "omega_b": 0.5 * math.cos(5 * t),
+        }
+        for slave in (jacobi, ordered):
+            slave.initialize(0.0, {**samples(0.0), "u": 3.0})
+        for k in range(1, 6):
+            t = k * h
+            jacobi.step(t - h, h), ordered.step(t - h, h)
+            early = jacobi.get(["tau_d1_hat", "tau_d2_hat"])
+            jacobi.set(samples(t)), ordered.set(samples(t))
+            estimates.append(ordered.get(["tau_d1_hat", "tau_d2_hat"]))
+            if k >= 3:
+                prediction = [2 * a - b for a, b in zip(estimates[-2], estimates[-3])]
+                assert early == pytest.approx(prediction, rel=1e-12)
+            assert jacobi.get(["tau_d1_hat", "tau_d2_hat"]) == pytest.approx(estimates[-1], rel=1e-12)

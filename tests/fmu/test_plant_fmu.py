@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from wip_fmu.cosim.slave import Slave
+from wip_fmu.cosim.slave import FmuError, Slave
 from wip_fmu.model.parameters import TRUE_BODY
 
 from .helpers import run
@@ -71,7 +71,9 @@ def test_fall_is_a_clean_discard_with_its_time(plant):
     assert 0.5 < t < 1.5
     assert "reached the ground" in plant.log[-1] and f"{t:.9g}" in plant.log[-1]
     assert abs(plant.get_one("theta_b")) < math.pi / 2
-    assert not plant.step(t, h) and "on the ground" in plant.log[-1]
+    # FMI 2.0: after a discarded step the slave is in StepFailed, where doStep is not allowed
+    with pytest.raises(FmuError, match="fmi2DoStep: not allowed in state StepFailed"):
+        plant.step(t, h)
 
 
 def test_readme_plant_run_with_an_input_file(fmus):

@@ -82,18 +82,18 @@ def test_the_package_runs_in_another_engine_as_in_our_jacobi_master(engine, pack
         assert np.max(np.abs(theirs[:, i] - jacobi[column][1:])) < 1e-6 * np.ptp(jacobi[column]), column
 
 
-def test_the_container_fmu_runs_in_fmpy_as_our_gauss_seidel_master(paper, tmp_path):
-    """Stepped sequentially in our Gauss-Seidel order. fmucontainer initializes the embedded FMUs
-    without exchanging values around the loop (it warns so); on paper.toml that changes nothing
-    at t = 0 (the controller's start input is the paper's tilt), and the results agree to 1e-6 rad."""
-    setup, gauss_seidel, _ = paper
+def test_the_container_fmu_runs_in_fmpy_as_our_jacobi_master(paper, tmp_path):
+    """Its FMUs stepped side by side on the values of the last point. fmucontainer initializes the
+    embedded FMUs without exchanging values around the loop (it warns so); on paper.toml that
+    changes nothing at t = 0 (the controller's start input is the paper's tilt)."""
+    setup, _, jacobi = paper
     fmu = export_container(setup, tmp_path / "loop.fmu")
     result = simulate_fmu(
         str(fmu), stop_time=10.0, step_size=1e-3, output_interval=1e-3, validate=True, output=STATES + ["controller.u"]
     )
-    assert len(result) == len(gauss_seidel["time"])
-    assert result["controller.u"][0] == pytest.approx(gauss_seidel["controller.u"][0], rel=1e-12)
-    assert np.max(np.abs(result["plant.theta_b"] - gauss_seidel["plant.theta_b"])) < 1e-6
+    assert len(result) == len(jacobi["time"])
+    assert result["controller.u"][0] == pytest.approx(jacobi["controller.u"][0], rel=1e-12)
+    assert np.max(np.abs(result["plant.theta_b"] - jacobi["plant.theta_b"])) < 1e-6
 
 
 def test_what_cannot_be_exported_is_one_line_and_exit_2(fmus, tmp_path, capsys):

@@ -81,7 +81,7 @@ def test_integer_time_base(fmu_dir):
 def test_a_refused_event_value_stops_with_its_reason(fmu_dir):
     event = Event(0.5, Port.parse("controller.u_max"), -1.0)
     result = simulate(wip_system(fmu_dir), Settings(stop=1.0, step=1e-3), events=[event])
-    assert result.status == "discarded" and "u_max = -1.0 refused at t = 0.5 s" in result.message
+    assert result.status == "error" and "u_max = -1.0 refused at t = 0.5 s" in result.message
     assert result.stop_time == pytest.approx(0.5) and result["time"][-1] == pytest.approx(0.5)
 
 

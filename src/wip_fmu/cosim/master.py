@@ -2,12 +2,19 @@
 on an integer time base, honouring every FMU status.
 
 It follows the FMI 2.0 calling sequence: instantiate, start values, setupExperiment,
-initialization mode (inputs set and outputs read in dependency order), then per step
-set inputs -> doStep -> get outputs, never a get after a set without a doStep in between.
+initialization mode (inputs set and outputs read in dependency order), then per step:
+
+* ``gauss-seidel``: every FMU steps from t to t + h on the inputs it was given at t, then the
+  values at t + h are exchanged in the dependency order of the ports (an output is read after
+  the inputs it depends on are set), so each input at t + h is the value of its source at
+  t + h, direct feedthrough included;
+* ``jacobi``: every input is set from the outputs read at the last point, every FMU steps,
+  every output is read (what libcosim and Ecos do).
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -68,13 +75,15 @@ class _Bound:
     """One slave on the per-step path: value references and arrays prepared once, and the FMU's
     own fmi2SetReal, fmi2DoStep and fmi2GetReal called through ctypes, without a wrapper per call.
 
-    The connected outputs come first in ``outputs``: between recorded points only those are read.
+    ``inputs`` and ``outputs`` come in exchange order (see :func:`_exchange_plan`), the connected
+    outputs first: between recorded points only those are read. ``links`` and ``functions``
+    say where each input's value comes from (:func:`_plan`).
     """
 
-    def __init__(self, slave: Slave, inputs: list[str], outputs: list[str], connected: set[str]) -> None:
+    def __init__(self, slave: Slave, inputs: list[str], outputs: list[str], connected: list[str]) -> None:
         self.slave = slave
         self.inputs = inputs
-        self.outputs = [o for o in outputs if o in connected] + [o for o in outputs if o not in connected]
+        self.outputs = connected + [o for o in outputs if o not in connected]
         self.declared = [self.outputs.index(o) for o in outputs]  # the FMU's order, for the results
         self.n_in, self.n_out, self.n_connected = len(inputs), len(outputs), len(connected)
         self.in_refs = slave.value_references(inputs)
@@ -90,7 +99,7 @@ class _Bound:
         self._get_real = fmu._functions["fmi2GetReal"]
 
     def push(self, t: float) -> None:
-        """Fill the inputs from their sources and set them."""
+        """Fill all the inputs from their sources and set them."""
         values = self.in_values
         for i, array, j in self.links:
             values[i] = array[j]
@@ -100,21 +109,6 @@ class _Bound:
             status = self._set_real(self.component, self.in_refs, self.n_in, values)
             if status > 1:
                 raise self.slave.failure("fmi2SetReal", status, t)
-
-    def advance(self, t: float, h: float, every_output: bool) -> bool:
-        """One Gauss-Seidel turn: :meth:`push`, :meth:`step`, :meth:`pull` in one call; False on discard."""
-        self.push(t)
-        status = self._do_step(self.component, t, h, 1)
-        if status > 1:
-            if status == 2:
-                return False
-            raise self.slave.failure("fmi2DoStep", status, t)
-        n = self.n_out if every_output else self.n_connected
-        if n:
-            status = self._get_real(self.component, self.out_refs, n, self.out_values)
-            if status > 1:
-                raise self.slave.failure("fmi2GetReal", status, t)
-        return True
 
     def step(self, t: float, h: float) -> bool:
         """doStep: True when done, False on discard."""
@@ -132,6 +126,73 @@ class _Bound:
             status = self._get_real(self.component, self.out_refs, n, self.out_values)
             if status > 1:
                 raise self.slave.failure("fmi2GetReal", status, t)
+
+    def pull_rest(self, t: float) -> None:
+        """Read the outputs that nothing is connected to."""
+        n = self.n_out - self.n_connected
+        if n:
+            refs, values = _view(self.out_refs, self.n_connected, n), _view(self.out_values, self.n_connected, n)
+            status = self._get_real(self.component, refs, n, values)
+            if status > 1:
+                raise self.slave.failure("fmi2GetReal", status, t)
+
+
+def _view(array: ctypes.Array, start: int, n: int) -> ctypes.Array:
+    """``array[start:start + n]`` as a ctypes array sharing its memory."""
+    return (array._type_ * n).from_buffer(array, start * ctypes.sizeof(array._type_))
+
+
+class _Exchange:
+    """The values at one communication point, moved in the dependency order of the ports: one
+    fmi2SetReal or fmi2GetReal per run of consecutive ports of one slave."""
+
+    def __init__(self, runs: list[tuple[_Bound, str, int, int]]) -> None:
+        self.runs = runs
+        self.calls: list[tuple] = []
+
+    def plan(self) -> None:
+        """Bind each run to its slave's arrays and sources (again after :func:`_plan`)."""
+        self.calls = []
+        for b, kind, start, n in self.runs:
+            if kind == "get":
+                self.calls.append((b, False, _view(b.out_refs, start, n), _view(b.out_values, start, n), n, (), ()))
+            else:
+                links = [(i - start, array, j) for i, array, j in b.links if start <= i < start + n]
+                functions = [(i - start, fn) for i, fn in b.functions if start <= i < start + n]
+                values = _view(b.in_values, start, n)
+                self.calls.append((b, True, _view(b.in_refs, start, n), values, n, links, functions))
+
+    def __call__(self, t: float) -> None:
+        for b, is_set, refs, values, n, links, functions in self.calls:
+            if is_set:
+                for i, array, j in links:
+                    values[i] = array[j]
+                for i, fn in functions:
+                    values[i] = fn(t)
+                status = b._set_real(b.component, refs, n, values)
+                if status > 1:
+                    raise b.slave.failure("fmi2SetReal", status, t)
+            else:
+                status = b._get_real(b.component, refs, n, values)
+                if status > 1:
+                    raise b.slave.failure("fmi2GetReal", status, t)
+
+
+def _exchange_order(system: System, driven: dict[str, set[str]], connected: set[Port]) -> list[Port]:
+    """The ports an exchange moves (driven inputs, connected outputs), in dependency order."""
+    return [port for port in system.port_order() if port.variable in driven[port.component] or port in connected]
+
+
+def _runs(order: list[Port], outputs: dict[str, list[str]]) -> list[tuple[str, str, list[str]]]:
+    """Consecutive ports of one component and one kind, merged: (component, get/set, variables)."""
+    runs: list[tuple[str, str, list[str]]] = []
+    for port in order:
+        kind = "get" if port.variable in outputs[port.component] else "set"
+        if runs and runs[-1][0] == port.component and runs[-1][1] == kind:
+            runs[-1][2].append(port.variable)
+        else:
+            runs.append((port.component, kind, [port.variable]))
+    return runs
 
 
 def simulate(
@@ -166,17 +227,25 @@ def simulate(
     rows = np.empty((0, 1))
     recorded = 0  # rows written so far
     try:
+        driven = {n: {v for v in system.interfaces[n].inputs if Port(n, v) in links | sources} for n in order}
+        outputs = {n: system.interfaces[n].outputs for n in order}
+        runs = _runs(_exchange_order(system, driven, set(links.values())), outputs)
         for name in order:
             slave = Slave(by_name[name].fmu, name)
             slaves.append(slave)
-            interface = system.interfaces[name]
-            driven = [v for v in interface.inputs if Port(name, v) in links or Port(name, v) in sources]
-            connected = {p.variable for p in links.values() if p.component == name}
-            bound[name] = _Bound(slave, driven, interface.outputs, connected)
+            ins = [v for component, kind, variables in runs if component == name and kind == "set" for v in variables]
+            outs = [v for component, kind, variables in runs if component == name and kind == "get" for v in variables]
+            bound[name] = _Bound(slave, ins, outputs[name], outs)
+        exchange = _Exchange([])
+        for name, kind, variables in runs:
+            b = bound[name]
+            start = (b.inputs if kind == "set" else b.outputs).index(variables[0])
+            exchange.runs.append((b, kind, start, len(variables)))
         columns = ["time"] + [f"{n}.{o}" for n in order for o in system.interfaces[n].outputs]
         columns += [str(p) for p in sources]
         overrides: dict[Port, float] = {}
         _plan(bound, links, sources, overrides)
+        exchange.plan()
         chain = [bound[name] for name in order]
         rows = np.empty((whole // every + 2, len(columns)))
         record = _recorder(order, bound, sources, overrides, rows)
@@ -188,7 +257,7 @@ def simulate(
                 slave.set(by_name[name].start_values)
             slave.setup(t0, settings.stop)
             slave.enter_initialization()
-        _initialize(system, bound, links, sources, t0)
+        exchange(t0)  # in initialization mode: the same dependency order
         for name in order:
             bound[name].slave.exit_initialization()
             bound[name].pull(t0)
@@ -200,6 +269,7 @@ def simulate(
         for k in range(n_steps):
             t = t0 + k * settings.step
             h = settings.step if k < whole else last
+            replanned: set[str] = set()
             while next_event < len(events) and events[next_event].time <= t + 0.5 * settings.step:
                 event = events[next_event]
                 next_event += 1
@@ -209,33 +279,48 @@ def simulate(
                     else:
                         overrides[event.port] = event.value
                     _plan(bound, links, sources, overrides)
+                    exchange.plan()
+                    replanned.add(event.port.component)
                 else:
                     value = event.value
                     if value is None:  # an input nothing drives, released: back to its start value
                         value = by_name[event.port.component].start_values.get(event.port.variable)
                         if value is None:
                             value = system.interfaces[event.port.component].variables[event.port.variable].start_value()
-                    bound[event.port.component].slave.set({event.port.variable: value})
+                    slave = bound[event.port.component].slave
+                    slave.time = t
+                    slave.set({event.port.variable: value})
             full = (k + 1) % every == 0 or k + 1 == n_steps
+            t_next = t0 + (k + 1) * settings.step if k < whole else settings.stop
             failed = None
             if jacobi:
                 for b in chain:
                     b.push(t)
-                stepped = [b.step(t, h) for b in chain]
-                failed = next((b for b, ok in zip(chain, stepped) if not ok), None)
                 for b in chain:
-                    b.pull(t, full)
-            else:
-                for b in chain:
-                    if not b.advance(t, h, full):
+                    if not b.step(t, h):
                         failed = b
                         break
+                if failed is None:
+                    for b in chain:
+                        b.pull(t_next, full)
+            else:
+                for name in replanned:  # an override that starts or ends at t
+                    bound[name].push(t)
+                for b in chain:
+                    if not b.step(t, h):
+                        failed = b
+                        break
+                if failed is None:
+                    exchange(t_next)
+                    if full:
+                        for b in chain:
+                            b.pull_rest(t_next)
             if failed is not None:
                 status = "discarded"
                 log = failed.slave.log
                 message = f"{failed.slave.name}: {log[-1] if log else 'fmi2DoStep returned discard'}"
                 break
-            stop_time = t0 + (k + 1) * settings.step if k < whole else settings.stop
+            stop_time = t_next
             if full:
                 record(recorded, stop_time)
                 recorded += 1
@@ -292,20 +377,3 @@ def _recorder(order, bound, sources, overrides, rows):
         rows[row] = values
 
     return record
-
-
-def _initialize(system: System, bound, links, sources, t0: float) -> None:
-    """In initialization mode: set each input and read each output in dependency order."""
-    for port in system.port_order():
-        b = bound[port.component]
-        if port.variable in b.outputs:
-            value = b.slave.get_one(port.variable)
-            b.out_values[b.outputs.index(port.variable)] = value
-        elif port in links:
-            src = links[port]
-            value = bound[src.component].out_values[bound[src.component].outputs.index(src.variable)]
-            b.slave.set({port.variable: value})
-            b.in_values[b.inputs.index(port.variable)] = value
-        elif port in sources:
-            value = sources[port](t0)
-            b.slave.set({port.variable: value})

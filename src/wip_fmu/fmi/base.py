@@ -1,24 +1,24 @@
 """Shared pythonfmu slave: declared variables, checked setters, FMU state and a complete
 model description (units, dependencies, InitialUnknowns).
 
-Status of each refusal (pythonfmu can return no fmi2Error):
+The FMUs run on wip-fmu's own FMI runtime (``native/fmi2_runtime.c``), which holds the FMI 2.0
+state machine and turns what the slave does into statuses:
 
-* a parameter refused before initialization ends, or an inconsistent configuration found at
-  ``fmi2ExitInitializationMode`` (a singular gain matrix, an input still refused): the call
-  raises, which pythonfmu turns into ``fmi2Fatal``;
-* a value refused after initialization (a non-finite input, an invalid tunable parameter, a
-  fixed parameter changed): the value is not taken, the refusal is logged, and every
-  ``fmi2DoStep`` returns ``fmi2Discard`` until a valid value is set;
-* a step that cannot be taken (wrong communication point, non-finite result, the body on
-  the ground): ``fmi2Discard``, with a log message giving the time.
+* a refusal (:class:`RefusedCallError`: a value out of range, a value set on an output or a fixed
+  parameter after initialization, an unknown value reference, a wrong communication point, a
+  configuration that cannot initialize, a state that fails the checks of the values it holds)
+  is ``fmi2Error``: nothing of the refused call is taken, and its message names the call, the
+  variable and the value;
+* a step that cannot be taken (a non-finite result, the body on the ground): ``do_step``
+  returns False, which is ``fmi2Discard``, with a log message giving the time.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import partial
 from operator import attrgetter
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
@@ -46,19 +46,11 @@ UNITS: dict[str, dict[str, int]] = {
 
 Check = Callable[[float], "str | None"]
 
-# pythonfmu 0.7.0 releases its references to the slave, its log queue and its class once when an
-# exception ends a call and once more when the instance is freed. A slave about to raise first
-# parks extra references here, so that none of them is freed while still in use; the price is
-# that an instance that went fatal is never freed.
-_FATAL_REFS: list[object] = []
 
+class RefusedCallError(ValueError):
+    """A call the slave does not carry out; the runtime answers it with ``fmi2Error``."""
 
-def _raise_fatal(slave: Fmi2Slave, message: str) -> None:
-    slave.log(message, Fmi2Status.fatal)
-    _FATAL_REFS.extend(
-        (slave, slave, slave, slave.log_queue, slave.log_queue, slave.log_queue, type(slave), type(slave))
-    )
-    raise ValueError(message)
+    fmi2_status = int(Fmi2Status.error)
 
 
 def finite(value: float) -> str | None:
@@ -154,7 +146,6 @@ class WipSlave(Fmi2Slave):
         self.time = 0.0
         self.start_time = 0.0
         self.initialized = False
-        self.refused: dict[str, str] = {}
         self._stale = True
         self._derived_fresh = False
         self._getters: dict[tuple[int, ...], tuple[Callable[[Any], list[float]], bool]] = {}
@@ -162,10 +153,11 @@ class WipSlave(Fmi2Slave):
             setattr(self, var.name, var.start if var.start is not None else (False if var.boolean else 0.0))
             self.register_variable(self._fmi_variable(var))
         names = {var.name: var for var in self.VARIABLES}
-        self._inputs = {vr: v.name for vr, v in self.vars.items() if names[v.name].causality == "input"}
+        self._declared = {vr: names[v.name] for vr, v in self.vars.items()}
+        self._inputs = {vr: var.name for vr, var in self._declared.items() if var.causality == "input"}
         reason = self._configure()
         if reason:
-            raise ValueError(f"{self.modelName}: invalid default configuration: {reason}")
+            raise RefusedCallError(f"{self.modelName}: invalid default configuration: {reason}")
 
     def _fmi_variable(self, var: Var) -> Real | Boolean:
         kind = Boolean if var.boolean else Real
@@ -174,22 +166,29 @@ class WipSlave(Fmi2Slave):
             "variability": Fmi2Variability[var.variability],
             "description": var.description,
         }
-        if var.causality in ("parameter", "input"):
-            options["setter"] = partial(self._set_checked, var)
         if var.causality in ("output", "local"):
             options["initial"] = Fmi2Initial.calculated
         return kind(var.name, **options)
 
     # --- values in --------------------------------------------------------------------------
 
-    def _set_checked(self, var: Var, value: float) -> None:
-        value = bool(value) if var.boolean else float(value)
+    def _set_checked(self, call: str, vr: int, value: object, boolean: bool) -> None:
+        """Set one variable by the rules of FMI 2.0 and its own check, or raise a :class:`RefusedCallError`."""
+        var = self._declared.get(vr)
+        if var is None:
+            raise RefusedCallError(f"{self._who()}: {call}: no variable has value reference {vr}")
+        if var.boolean != boolean:
+            kind = "Boolean" if var.boolean else "Real"
+            raise RefusedCallError(f"{self._who()}: {call}: {var.name} (value reference {vr}) is a {kind}")
+        if var.causality not in ("parameter", "input"):
+            raise RefusedCallError(
+                f"{self._who()}: {call}: {var.name} is an {var.causality}: only inputs and parameters are set"
+            )
+        value = bool(value) if boolean else float(value)
         reason = var.check(value) if var.check else None
         if reason is None and self.initialized and var.variability == "fixed":
             reason = "a fixed parameter cannot change after initialization"
-        if reason is None and var.causality == "input":
-            setattr(self, var.name, value)
-        elif reason is None:
+        if reason is None and var.causality == "parameter":
             previous = getattr(self, var.name)
             setattr(self, var.name, value)
             reason = self._configure()
@@ -200,15 +199,12 @@ class WipSlave(Fmi2Slave):
                 self._configure()
             else:
                 reason = None
-        if reason is None:
-            self.refused.pop(var.name, None)
-            self._stale = True
-            return
-        message = f"{self._who()}: {var.name} = {value!r} refused at t = {self.time:.9g} s: {reason}"
-        if var.causality == "parameter" and not self.initialized:
-            _raise_fatal(self, message)
-        self.log(message, Fmi2Status.error)
-        self.refused[var.name] = message
+        if reason is not None:
+            raise RefusedCallError(
+                f"{self._who()}: {call}: {var.name} = {value!r} refused at t = {self.time:.9g} s: {reason}"
+            )
+        setattr(self, var.name, value)
+        self._stale = True
 
     def _who(self) -> str:
         return f"{self.modelName} '{self.instance_name}'"
@@ -221,11 +217,42 @@ class WipSlave(Fmi2Slave):
             name = inputs.get(vr)
             if name is not None and value - value == 0.0:
                 setattr(self, name, value)
-                if self.refused:
-                    self.refused.pop(name, None)
             else:
-                super().set_real([vr], [value])
+                self._set_checked("fmi2SetReal", vr, value, False)
         self._stale = True
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        for vr, value in zip(vrs, values):
+            self._set_checked("fmi2SetBoolean", vr, value, True)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        raise RefusedCallError(
+            f"{self._who()}: fmi2SetInteger: this FMU has no Integer variables (value references {vrs})"
+        )
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        raise RefusedCallError(
+            f"{self._who()}: fmi2SetString: this FMU has no String variables (value references {vrs})"
+        )
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        raise RefusedCallError(
+            f"{self._who()}: fmi2GetInteger: this FMU has no Integer variables (value references {vrs})"
+        )
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        raise RefusedCallError(
+            f"{self._who()}: fmi2GetString: this FMU has no String variables (value references {vrs})"
+        )
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        names = []
+        for vr in vrs:
+            var = self._declared.get(vr)
+            if var is None or not var.boolean:
+                raise RefusedCallError(f"{self._who()}: fmi2GetBoolean: value reference {vr} is no Boolean variable")
+            names.append(var.name)
+        return [bool(getattr(self, name)) for name in names]
 
     def get_real(self, vrs: list[int]) -> list[float]:
         key = tuple(vrs)
@@ -246,11 +273,11 @@ class WipSlave(Fmi2Slave):
         """A function of the slave giving the values of ``vrs``, and whether they need ``_update_derived``."""
         names = []
         for vr in vrs:
-            var = self.vars.get(vr)
-            if not isinstance(var, Real):
-                raise TypeError(f"Variable with valueReference={vr} is not of type Real!")
+            var = self._declared.get(vr)
+            if var is None or var.boolean:
+                raise RefusedCallError(f"{self._who()}: fmi2GetReal: value reference {vr} is no Real variable")
             names.append(var.name)
-        values = attrgetter(*names) if names else (lambda _slave: ())
+        values = attrgetter(*names)
         if len(names) == 1:
             return (lambda slave: [values(slave)]), names[0] in self.DERIVED
         return (lambda slave: list(values(slave))), not self.DERIVED.isdisjoint(names)
@@ -264,43 +291,87 @@ class WipSlave(Fmi2Slave):
 
     def exit_initialization_mode(self) -> None:
         reason = self._configure()
-        if reason is None and self.refused:
-            reason = "; ".join(self.refused.values())
         if reason:
-            _raise_fatal(self, f"{self._who()}: cannot initialize: {reason}")
+            raise RefusedCallError(f"{self._who()}: fmi2ExitInitializationMode: cannot initialize: {reason}")
         self._start()
         self.initialized = True
         self._stale = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.refused:
-            return self._discard("; ".join(self.refused.values()))
         if abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)) + 1e-6 * step_size:
-            return self._discard(f"doStep from t = {current_time:.9g} s but the FMU is at t = {self.time:.9g} s")
+            raise RefusedCallError(
+                f"{self._who()}: fmi2DoStep: currentCommunicationPoint = {current_time:.17g} s refused: "
+                f"the FMU is at t = {self.time:.17g} s"
+            )
         reason = self._advance(current_time, step_size)
         if reason is not None:
-            return self._discard(reason)
+            self.log(f"{self._who()}: step refused at t = {self.time:.9g} s: {reason}", Fmi2Status.discard)
+            return False
         self.time = current_time + step_size
         self._stale = True  # the outputs are evaluated when they are read
         return True
 
-    def _discard(self, reason: str) -> bool:
-        self.log(f"{self._who()}: step refused at t = {self.time:.9g} s: {reason}", Fmi2Status.discard)
-        return False
-
     # --- FMU state ----------------------------------------------------------------------------
 
+    def _state_names(self) -> list[str]:
+        return [var.name for var in self.VARIABLES] + ["time", "start_time", "initialized", *self.STATE]
+
     def _get_fmu_state(self) -> dict[str, Any]:
-        names = [var.name for var in self.VARIABLES] + ["time", "start_time", "initialized", *self.STATE]
-        state = {name: getattr(self, name) for name in names}
-        state["refused"] = dict(self.refused)
-        return state
+        return {name: getattr(self, name) for name in self._state_names()}
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        """Restore a state, all or nothing: one that fails the checks of its values is refused."""
+        self._check_state("fmi2SetFMUstate", state)
+        previous = self._get_fmu_state()
         for name, value in state.items():
-            setattr(self, name, dict(value) if name == "refused" else value)
-        self._configure()
+            setattr(self, name, value)
+        reason = self._configure()
+        if reason is not None:
+            for name, value in previous.items():
+                setattr(self, name, value)
+            self._configure()
+            raise RefusedCallError(f"{self._who()}: fmi2SetFMUstate: state refused: {reason}")
         self._stale = True
+
+    def _check_state(self, call: str, state: object) -> None:
+        """Refuse a state that has other keys than this FMU's, values of another type, or values
+        that the variables' own checks refuse."""
+        if not isinstance(state, dict):
+            raise RefusedCallError(
+                f"{self._who()}: {call}: a state is a mapping of names to values, not {type(state).__name__}"
+            )
+        names = self._state_names()
+        unknown, missing = sorted(set(state) - set(names)), sorted(set(names) - set(state))
+        if unknown or missing:
+            raise RefusedCallError(
+                f"{self._who()}: {call}: state refused: unknown keys {unknown}, missing keys {missing}"
+            )
+        checks = {var.name: var for var in self.VARIABLES}
+        for name in names:
+            value, current = state[name], getattr(self, name)
+            if isinstance(current, bool) != isinstance(value, bool) or not isinstance(value, int | float):
+                raise RefusedCallError(
+                    f"{self._who()}: {call}: state refused: {name} = {value!r} is not a {type(current).__name__}"
+                )
+            var = checks.get(name)
+            reason = var.check(value) if var is not None and var.check else None
+            if reason is None and not isinstance(value, bool) and not math.isfinite(value):
+                reason = "not a finite number"
+            if reason is not None:
+                raise RefusedCallError(f"{self._who()}: {call}: state refused: {name} = {value!r}: {reason}")
+
+    def _fmu_state_to_bytes(self, state: dict[str, Any]) -> bytes:
+        return json.dumps(state, allow_nan=False).encode("utf-8")
+
+    def _fmu_state_from_bytes(self, data: bytes) -> dict[str, Any]:
+        try:
+            state = json.loads(data.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError) as error:
+            raise RefusedCallError(
+                f"{self._who()}: fmi2DeSerializeFMUstate: not a serialized state of this FMU: {error}"
+            ) from None
+        self._check_state("fmi2DeSerializeFMUstate", state)
+        return state
 
     # --- hooks ----------------------------------------------------------------------------------
 

@@ -11,19 +11,24 @@ from ..model.integrator import integrate, rk4_step_2
 from .base import Var, WipSlave, flag, local, output, parameter, positive, real_input
 from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
 
-RATES = ("omega_w", "omega_b")
+MEASURED = ("theta_b", "omega_w", "omega_b")
 
 
 class WipObserver(WipSlave):
-    """Over a step from t to t + h the measured theta_b, omega_w, omega_b are interpolated
-    linearly from the previous sample to the sample last set (taken at t + h, as a
-    Gauss-Seidel master sets them after the plant's step), and u is held (the torque the
-    plant saw). The X q' term of eq. (14) needs those rates between samples."""
+    """Inputs set before ``doStep(t, h)`` are the samples at t, as FMI 2.0 defines them. The
+    integration of eq. (12) over [t, t + h] needs the measured theta_b, omega_w, omega_b
+    between the samples at t and t + h, so it ends when the sample at t + h is known: the
+    outputs at t + h (and the next ``doStep``) integrate from the samples at t to the inputs
+    then set, interpolated linearly, with u held at its value at t (the torque the plant saw).
+    The X q' term of eq. (14) needs those rates between samples. So tau_d_hat at t + h depends
+    on the inputs at t + h (declared as direct feedthrough), and every host that sets inputs
+    before it reads the outputs that depend on them gets the same answer, whatever its order."""
 
     description = (
         "Nonlinear disturbance observer of the equivalent disturbance tau_d (eq. (4)-(16)). "
-        "Measured inputs interpolated between the previous and the last sample, u held; "
-        "fixed-step RK4 with substeps of at most max_step."
+        "Measured inputs interpolated linearly between the samples at the start and the end of "
+        "each step (the outputs at t depend on the inputs at t), u held; fixed-step RK4 with "
+        "substeps of at most max_step."
     )
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.5, step_size=1e-3)
 
@@ -32,8 +37,8 @@ class WipObserver(WipSlave):
         real_input("omega_w", "rad/s", "Measured wheel angular velocity"),
         MEASURED_PITCH[1],
         real_input("u", "N.m", "Motor torque applied to the plant"),
-        output("tau_d1_hat", "N.m", "Estimated equivalent disturbance, first row (eq. (15))", RATES),
-        output("tau_d2_hat", "N.m", "Estimated equivalent disturbance, second row (eq. (15))", RATES),
+        output("tau_d1_hat", "N.m", "Estimated equivalent disturbance, first row (eq. (15))", MEASURED),
+        output("tau_d2_hat", "N.m", "Estimated equivalent disturbance, second row (eq. (15))", MEASURED),
         local("z1", "N.m", "Observer state z1 (eq. (12))"),
         local("z2", "N.m", "Observer state z2 (eq. (12))"),
         *NOMINAL_VARIABLES,
@@ -53,16 +58,31 @@ class WipObserver(WipSlave):
         ),
         flag(
             "hold_inputs",
-            "Hold the measured inputs at the sample last set over each step instead of interpolating "
-            "from the previous one (a zero-order hold; for comparison: the X q' term then misses the "
-            "rates between samples)",
+            "Hold the measured inputs at their samples at the start of each step instead of "
+            "interpolating to the samples at its end (a zero-order hold; for comparison: the X q' term "
+            "then misses the rates between samples)",
         ),
     )
-    STATE = ("theta_b_prev", "omega_w_prev", "omega_b_prev")
+    #: the step under way: z, the inputs and the estimate at its start, its length (0: none),
+    #: whether a measured input was set since it began (its end samples are known), and the
+    #: estimate one step earlier (0: none)
+    STATE = (
+        *("z1_from", "z2_from", "theta_b_from", "omega_w_from", "omega_b_from", "u_from", "h_from", "end_set"),
+        *("tau_d1_from", "tau_d2_from", "tau_d1_before", "tau_d2_before", "h_before"),
+    )
 
     def __init__(self, **kwargs: object) -> None:
-        self.theta_b_prev = self.omega_w_prev = self.omega_b_prev = 0.0
+        self.z1_from = self.z2_from = self.h_from = self.h_before = 0.0
+        self.theta_b_from = self.omega_w_from = self.omega_b_from = self.u_from = 0.0
+        self.tau_d1_from = self.tau_d2_from = self.tau_d1_before = self.tau_d2_before = 0.0
+        self.end_set = False
         super().__init__(**kwargs)
+        self._measured = frozenset(vr for vr, name in self._inputs.items() if name in MEASURED)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        super().set_real(vrs, values)
+        if not self.end_set and not self._measured.isdisjoint(vrs):
+            self.end_set = True
 
     def _configure(self) -> str | None:
         try:
@@ -74,33 +94,65 @@ class WipObserver(WipSlave):
         if observer.gain_det(self._gains) == 0.0:
             return f"the gain matrix X = [[c1, c2], [c3, c4]] = {list(map(list, self._gains))} is singular"
         if not self.initialized:
-            self.z1, self.z2 = self.z1_0, self.z2_0
+            self.z1 = self.z1_from = self.z1_0
+            self.z2 = self.z2_from = self.z2_0
         return None
 
     def _start(self) -> None:
-        self.theta_b_prev, self.omega_w_prev, self.omega_b_prev = self.theta_b, self.omega_w, self.omega_b
+        self.h_from = self.h_before = 0.0
 
     def _advance(self, t: float, h: float) -> str | None:
-        rate, u = self._rate, self.u
-        if self.hold_inputs:
-            theta_b0, omega_w0, omega_b0 = self.theta_b, self.omega_w, self.omega_b
-        else:
-            theta_b0, omega_w0, omega_b0 = self.theta_b_prev, self.omega_w_prev, self.omega_b_prev
-        d_theta_b = (self.theta_b - theta_b0) / h
-        d_omega_w = (self.omega_w - omega_w0) / h
-        d_omega_b = (self.omega_b - omega_b0) / h
-
-        def f(tau: float, z1: float, z2: float) -> tuple[float, float]:
-            dt = tau - t
-            return rate(z1, z2, theta_b0 + d_theta_b * dt, omega_w0 + d_omega_w * dt, omega_b0 + d_omega_b * dt, u)
-
-        _, z, _ = integrate(f, t, (self.z1, self.z2), h, self.max_step, step=rk4_step_2)
-        if not all(map(math.isfinite, z)):
-            return f"the observer state is not finite after the step: z = {z}"
-        self.z1, self.z2 = z
-        self.theta_b_prev, self.omega_w_prev, self.omega_b_prev = self.theta_b, self.omega_w, self.omega_b
+        if self.h_from > 0.0 and (self._stale or not self.end_set):
+            # the step under way ends on the inputs present now (unless the outputs just did that)
+            self.z1, self.z2 = self._integrate(self.theta_b, self.omega_w, self.omega_b)
+        elif self.h_from == 0.0:
+            self.z1, self.z2 = self.z1_from, self.z2_from
+        if not all(map(math.isfinite, (self.z1, self.z2))):
+            return f"the observer state is not finite: z = {(self.z1, self.z2)}"
+        self.tau_d1_before, self.tau_d2_before, self.h_before = self.tau_d1_from, self.tau_d2_from, self.h_from
+        self.tau_d1_from, self.tau_d2_from = observer.estimate(
+            self._gains, (self.z1, self.z2), self.omega_w, self.omega_b
+        )
+        self.z1_from, self.z2_from, self.u_from = self.z1, self.z2, self.u
+        self.theta_b_from, self.omega_w_from, self.omega_b_from = self.theta_b, self.omega_w, self.omega_b
+        self.h_from, self.end_set = h, False
+        if self.hold_inputs:  # the step can be taken now: its inputs are those at t
+            self.z1_from, self.z2_from = self._integrate(self.theta_b, self.omega_w, self.omega_b)
+            self.h_from = 0.0
         return None
 
+    def _integrate(self, theta_b1: float, omega_w1: float, omega_b1: float) -> tuple[float, float]:
+        """z at the end of the step under way, the measured inputs linear from its start to these."""
+        rate, u, h = self._rate, self.u_from, self.h_from
+        theta_b0, omega_w0, omega_b0 = self.theta_b_from, self.omega_w_from, self.omega_b_from
+        d_theta_b, d_omega_w, d_omega_b = (
+            (theta_b1 - theta_b0) / h,
+            (omega_w1 - omega_w0) / h,
+            (omega_b1 - omega_b0) / h,
+        )
+
+        def f(dt: float, z1: float, z2: float) -> tuple[float, float]:  # dt: time into the step [s]
+            return rate(z1, z2, theta_b0 + d_theta_b * dt, omega_w0 + d_omega_w * dt, omega_b0 + d_omega_b * dt, u)
+
+        _, z, _ = integrate(f, 0.0, (self.z1_from, self.z2_from), h, self.max_step, step=rk4_step_2)
+        return z
+
     def _update_outputs(self) -> None:
-        z = (self.z1, self.z2)
-        self.tau_d1_hat, self.tau_d2_hat = observer.estimate(self._gains, z, self.omega_w, self.omega_b)
+        if self.h_from > 0.0 and not self.end_set:
+            # read before the samples at the end of the step are set (a Jacobi host reads, then
+            # sets): the estimate at the start of the step, extrapolated from the one before
+            # (held after the first step); z stays the one at the start of the step
+            self.z1, self.z2 = self.z1_from, self.z2_from
+            self.tau_d1_hat, self.tau_d2_hat = self.tau_d1_from, self.tau_d2_from
+            if self.h_before > 0.0:
+                ratio = self.h_from / self.h_before
+                self.tau_d1_hat += ratio * (self.tau_d1_from - self.tau_d1_before)
+                self.tau_d2_hat += ratio * (self.tau_d2_from - self.tau_d2_before)
+            return
+        if self.h_from > 0.0:
+            self.z1, self.z2 = self._integrate(self.theta_b, self.omega_w, self.omega_b)
+        else:
+            self.z1, self.z2 = self.z1_from, self.z2_from
+        self.tau_d1_hat, self.tau_d2_hat = observer.estimate(
+            self._gains, (self.z1, self.z2), self.omega_w, self.omega_b
+        )
