@@ -1,0 +1,146 @@
+"""The FMUs in hosts other than our master: a C program with no Python in it, other Python
+interpreters, every misuse in a fresh process, and reproducible builds."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+
+from wip_fmu.build import RUNTIME_CONFIG, build_disturbance_fmu, build_fmus
+from wip_fmu.cosim.slave import Slave
+from wip_fmu.model import disturbances
+
+from .helpers import run
+from .misuse_host import CASES
+
+HERE = Path(__file__).parent
+OUTPUTS = {"WipPlant": "theta_b", "WipObserver": "tau_d2_hat", "WipController": "u", "WipLqr": "u"}
+STEPS, H = 20, 1e-3
+
+
+@pytest.fixture(scope="module")
+def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        pytest.skip("no C compiler to build the C host")
+    target = tmp_path_factory.mktemp("c_host") / "c_host"
+    subprocess.run([compiler, "-O1", "-o", str(target), str(HERE / "native" / "c_host.c"), "-ldl"], check=True)
+    return target
+
+
+def extract(fmu: Path, folder: Path) -> tuple[Path, str, str]:
+    """The FMU unpacked into ``folder``: its binary, resources URI and GUID."""
+    zipfile.ZipFile(fmu).extractall(folder)
+    md = read_model_description(str(fmu))
+    binary = folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    return binary, (folder / "resources").as_uri(), md.guid
+
+
+def value_reference(fmu: Path, name: str) -> int:
+    return next(v.valueReference for v in read_model_description(str(fmu)).modelVariables if v.name == name)
+
+
+def in_c_host(c_host: Path, fmu: Path, folder: Path, env: dict[str, str] | None = None, guid: str | None = None):
+    binary, resources, own = extract(fmu, folder)
+    ref = value_reference(fmu, OUTPUTS[fmu.stem])
+    command = [str(c_host), str(binary), resources, guid or own, str(ref), str(STEPS), str(H)]
+    # no Python in the process and nothing preloaded: only PATH is passed on
+    return subprocess.run(
+        command, capture_output=True, text=True, timeout=120, env={"PATH": "/usr/bin:/bin", **(env or {})}
+    )
+
+
+def reference_value(fmu: Path) -> float:  # noqa: D103
+    with Slave(fmu, "reference") as slave:
+        slave.initialize(0.0)
+        run(slave, STEPS, H, [OUTPUTS[fmu.stem]])
+        return slave.get_one(OUTPUTS[fmu.stem])
+
+
+def test_without_a_python_to_load_instantiate_says_what_it_tried(fmus, c_host, tmp_path):
+    fmu = tmp_path / "WipPlant.fmu"
+    with zipfile.ZipFile(fmus["WipPlant"]) as source, zipfile.ZipFile(fmu, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == RUNTIME_CONFIG:
+                lines = [line for line in data.decode().splitlines() if not line.startswith("libpython=")]
+                data = "\n".join([*lines, "libpython=/nowhere/libpython3.11.so.1.0", ""]).encode()
+            target.writestr(item, data)
+    done = in_c_host(c_host, fmu, tmp_path / "x")
+    assert done.returncode == 3  # fmi2Instantiate returned NULL
+    assert "WIP_FMU_LIBPYTHON (not set)" in done.stderr and "/nowhere/libpython3.11.so.1.0" in done.stderr
+    assert "Set WIP_FMU_LIBPYTHON" in done.stderr
+
+
+def test_a_wrong_guid_is_refused(fmus, c_host, tmp_path):
+    done = in_c_host(c_host, fmus["WipPlant"], tmp_path, guid="{00000000-0000-0000-0000-000000000000}")
+    assert done.returncode == 3 and "fmuGUID '{00000000-0000-0000-0000-000000000000}' refused" in done.stderr
+
+
+def _interpreter(version: str) -> str | None:
+    """A python3.x: pyenv's build (libpython shared) if there is one, else the one on PATH."""
+    found = sorted((Path.home() / ".pyenv" / "versions").glob(f"{version}.*/bin/python{version}"))
+    return str(found[-1]) if found else shutil.which(f"python{version}")
+
+
+INTERPRETERS = {
+    "python3.11 (Debian, static)": "/usr/bin/python3.11",
+    "python3.12": _interpreter("3.12"),
+    "python3.13": _interpreter("3.13"),
+    "this Python": sys.executable,
+}
+
+
+@pytest.mark.parametrize("label", list(INTERPRETERS))
+def test_runs_in_other_python_interpreters(fmus, label):
+    """A ctypes host (bare_host.py) in each interpreter: the FMU uses the interpreter it finds."""
+    python = INTERPRETERS[label]
+    if not python or not Path(python).exists():
+        pytest.skip(f"{label} is not installed here")
+    probe = subprocess.run([python, "-c", "import sys; print(sys.version_info >= (3, 11))"], capture_output=True)
+    if probe.returncode != 0 or probe.stdout.strip() != b"True":
+        pytest.skip(f"{label} does not run or is older than 3.11")
+    for name in ("WipPlant", "WipObserver"):
+        done = subprocess.run(
+            [python, "-I", "-S", str(HERE / "bare_host.py"), str(fmus[name]), OUTPUTS[name], str(STEPS), str(H)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert done.returncode == 0, done.stderr
+        assert float(done.stdout.splitlines()[0]) == reference_value(fmus[name])
+
+
+NAMES = list(OUTPUTS)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_misuse_is_refused_and_never_crashes_the_host(fmus, case):
+    """Each case 50 times in one fresh process, on one of the four FMUs in turn."""
+    fmu = fmus[NAMES[list(CASES).index(case) % len(NAMES)]]
+    done = subprocess.run(
+        [sys.executable, str(HERE / "misuse_host.py"), str(fmu), case, "50"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-3000:]
+
+
+def test_two_builds_are_byte_identical(fmus, tmp_path):
+    again = {path.stem: path.read_bytes() for path in build_fmus(tmp_path)}
+    assert again == {name: path.read_bytes() for name, path in fmus.items()}
+
+
+def test_the_guid_changes_exactly_when_the_fmu_does(tmp_path):
+    one = build_disturbance_fmu(tmp_path / "a", disturbances.Sum((disturbances.Step(1.0, 2.0),)))
+    same = build_disturbance_fmu(tmp_path / "b", disturbances.Sum((disturbances.Step(1.0, 2.0),)))
+    other = build_disturbance_fmu(tmp_path / "c", disturbances.Sum((disturbances.Step(1.0, 3.0),)))
+    guid = {p.parent.name: read_model_description(str(p)).guid for p in (one, same, other)}
+    assert guid["a"] == guid["b"] != guid["c"]
