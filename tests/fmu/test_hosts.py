@@ -63,6 +63,13 @@ def reference_value(fmu: Path) -> float:  # noqa: D103
         return slave.get_one(OUTPUTS[fmu.stem])
 
 
+@pytest.mark.parametrize("name", list(OUTPUTS))
+def test_runs_in_a_c_host_without_python(fmus, c_host, tmp_path, name):
+    done = in_c_host(c_host, fmus[name], tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert float(done.stdout) == reference_value(fmus[name])
+
+
 def test_without_a_python_to_load_instantiate_says_what_it_tried(fmus, c_host, tmp_path):
     fmu = tmp_path / "WipPlant.fmu"
     with zipfile.ZipFile(fmus["WipPlant"]) as source, zipfile.ZipFile(fmu, "w") as target:
@@ -76,6 +83,12 @@ def test_without_a_python_to_load_instantiate_says_what_it_tried(fmus, c_host, t
     assert done.returncode == 3  # fmi2Instantiate returned NULL
     assert "WIP_FMU_LIBPYTHON (not set)" in done.stderr and "/nowhere/libpython3.11.so.1.0" in done.stderr
     assert "Set WIP_FMU_LIBPYTHON" in done.stderr
+    # and the variable it names is what points it elsewhere
+    library = Path(sys.base_prefix) / "lib" / f"libpython{sys.version_info.major}.{sys.version_info.minor}.so.1.0"
+    if not library.is_file():
+        pytest.skip(f"{library} not found: this Python has no shared libpython")
+    done = in_c_host(c_host, fmu, tmp_path / "y", {"WIP_FMU_LIBPYTHON": str(library)})
+    assert done.returncode == 0, done.stderr
 
 
 def test_a_wrong_guid_is_refused(fmus, c_host, tmp_path):

@@ -36,6 +36,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <wchar.h>
 #include <sys/types.h>
 
 #define EXPORT __attribute__((visibility("default")))
@@ -146,6 +147,44 @@ static int resolve(void *handle, char *missing, size_t size) {
     return 1;
 }
 
+/* Before a libpython we loaded starts: its home, the prefix it was installed with, found from where
+ * the library lies (<home>/lib/libpython3.x.so or <home>/lib/<multiarch>/libpython3.x.so), so that
+ * the interpreter does not take the standard library of whatever `python3` the host's PATH holds.
+ * An explicit PYTHONHOME wins. */
+static void set_home(void *handle) {
+    static char home[4096];
+    static wchar_t *wide_home;
+    const char *set = getenv("PYTHONHOME");
+    if (set && *set) return;
+    void (*set_python_home)(const wchar_t *) = (void (*)(const wchar_t *))dlsym(handle, "Py_SetPythonHome");
+    wchar_t *(*decode)(const char *, size_t *) = (wchar_t * (*)(const char *, size_t *)) dlsym(handle, "Py_DecodeLocale");
+    const char *(*version)(void) = (const char *(*)(void))dlsym(handle, "Py_GetVersion");
+    Dl_info info;
+    if (!set_python_home || !decode || !version || !dladdr((void *)py.Py_IsInitialized, &info) || !info.dli_fname)
+        return;
+    int major = 0, minor = 0;
+    if (sscanf(version(), "%d.%d", &major, &minor) != 2) return;
+    char dir[4096];
+    snprintf(dir, sizeof dir, "%s", info.dli_fname);
+    char *slash = strrchr(dir, '/');
+    if (!slash) return;
+    *slash = '\0';
+    const char *ups[] = {"/..", "/../.."};
+    for (int i = 0; i < 2; i++) {
+        char landmark[8400], up[8200];
+        snprintf(up, sizeof up, "%s%s", dir, ups[i]);
+        if (!realpath(up, home)) continue;
+        snprintf(landmark, sizeof landmark, "%s/lib/python%d.%d/os.py", home, major, minor);
+        FILE *f = fopen(landmark, "r");
+        if (f) {
+            fclose(f);
+            wide_home = decode(home, NULL); /* kept: Python keeps the pointer */
+            if (wide_home) set_python_home(wide_home);
+            return;
+        }
+    }
+}
+
 static void start_interpreter(void) {
     if (!py.Py_IsInitialized()) {
         py.Py_InitializeEx(0); /* 0: leave the host's signal handlers alone */
@@ -182,6 +221,7 @@ static int try_library(const char *path, size_t *used) {
         note(used, "; %s (no %s: not a libpython)", path, missing);
         return 0;
     }
+    if (!py.Py_IsInitialized()) set_home(handle);
     return 1;
 }
 
