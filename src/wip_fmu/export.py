@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import shutil
 import tempfile
 import zipfile
@@ -200,5 +201,20 @@ def export_container(setup: Setup, target: Path) -> Path:
         if not built.is_file():
             raise ExportError(f"fmucontainer wrote no {built.name}")
         target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy(built, target)
+        _with_experiment(built, target, setup.settings.start, setup.settings.stop)
     return target
+
+
+def _with_experiment(source: Path, target: Path, start: float, stop: float) -> None:
+    """Copy the container FMU with the scenario's start and stop time in its DefaultExperiment
+    (fmucontainer takes the largest of the embedded FMUs' stop times)."""
+    with zipfile.ZipFile(source) as archive:
+        entries = [(info, archive.read(info)) for info in archive.infolist()]
+    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
+        for info, data in entries:
+            if info.filename == "modelDescription.xml":
+                xml = data.decode("utf-8")
+                xml = re.sub(r'(<DefaultExperiment\b[^>]*?) startTime="[^"]*"', rf'\1 startTime="{start!r}"', xml)
+                xml = re.sub(r'(<DefaultExperiment\b[^>]*?) stopTime="[^"]*"', rf'\1 stopTime="{stop!r}"', xml)
+                data = xml.encode("utf-8")
+            archive.writestr(info, data)

@@ -1,6 +1,8 @@
 """The loop handed to other tools: the disturbance FMU, the SSP package run by libcosim and Ecos,
 the container FMU run by fmpy; each against our master on paper.toml at 1 ms for 10 s."""
 
+import csv
+import subprocess
 import zipfile
 from dataclasses import replace
 from pathlib import Path
@@ -8,7 +10,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
-from fmpy import simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 from fmpy.ssp.ssd import read_ssd
 
 from wip_fmu import engines
@@ -122,3 +124,34 @@ def test_the_packages_parameter_bindings_are_applied(engine, fmus, tmp_path):
     theirs = engines.run_ssp(engine, package, 1e-3, 2_000, "heavy_mismatch", STATES)
     for i, column in enumerate(STATES):
         assert np.max(np.abs(theirs[:, i] - jacobi[column][1:])) < 1e-6 * np.ptp(jacobi[column]), column
+
+
+def test_the_container_takes_the_scenarios_stop_time(fmus, tmp_path):
+    setup = bind(load(SCENARIOS / "paper.toml").with_settings(stop=3.7), next(iter(fmus.values())).parent)
+    experiment = read_model_description(str(export_container(setup, tmp_path / "loop.fmu"))).defaultExperiment
+    assert (float(experiment.startTime), float(experiment.stopTime)) == (0.0, 3.7)
+
+
+def test_the_ecos_command_line_runs_the_package_without_python(package, tmp_path):
+    """The ``ecos`` program of the ecospy wheel (native, no Python in its process, nothing
+    preloaded) gives ecospy's answer on the exported package."""
+    try:
+        folder = Path(engines._ecospy().__file__).parent / "binaries"
+    except engines.EngineError as error:
+        pytest.skip(str(error))
+    for name in ("ecos", "proxyfmu"):
+        (folder / name).chmod(0o755)
+    env = {"PATH": "/usr/bin:/bin"}
+    if engines.tbb_library() is not None:  # the ecos program's own libtbb, from the tbb wheel
+        env["LD_LIBRARY_PATH"] = str(engines.tbb_library().parent)
+    command = [str(folder / "ecos"), "simulate", "--path", str(package), "--stepSize", "0.001"]
+    command += ["--stopTime", "2.0005", "--parameterSet", "paper"]  # ecos adds float steps: half a step more
+    done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    with open(tmp_path / "paper.csv") as file:
+        rows = list(csv.reader(file, skipinitialspace=True))
+    column = rows[0].index("plant::theta_b[REAL]")
+    theta_b = np.array([float(row[column]) for row in rows[1:]])
+    ours = engines.run_ssp("ecos", package, 1e-3, 2_000, "paper", ["plant.theta_b"])[:, 0]
+    # the CSV holds six decimals: agreement to its rounding
+    assert len(theta_b) == 2_001 and np.max(np.abs(theta_b[1:] - ours)) <= 5.0001e-7
