@@ -107,7 +107,12 @@ def system_structure(setup: Setup, resources: dict[str, str], connections: list[
                     SubElement(parameters, _q(SSV, "Parameter"), name=variable), _q(SSV, kind), value=_value_text(value)
                 )
     wires = SubElement(system, _q(SSD, "Connections"))
-    for connection in connections:
+    # listed by target in the reverse of the Gauss-Seidel order (controller, observer, plant): a
+    # host that gets and sets connection by connection in this order (sofirpy) reads the torque
+    # after the controller's inputs are set, and cuts the loop at the estimates, which the observer
+    # extrapolates when read before its new samples (see the README, "Traps, for any host")
+    rank = {name: i for i, name in enumerate(reversed(setup.system.step_order()))}
+    for connection in sorted(connections, key=lambda c: rank.get(c.target.component, -1)):
         SubElement(
             wires,
             _q(SSD, "Connection"),

@@ -50,10 +50,12 @@ def test_engine_matches_our_jacobi_master(engine, jacobi):
 
 
 def test_the_jacobi_loop_is_the_papers_loop(jacobi):
-    """Independently of any master: the Jacobi run stays within the issue's 1 ms bound of the reference."""
+    """Independently of any master: the Jacobi run (what libcosim and Ecos do, which the test above
+    ties to it) stays within 1e-3 rad of the continuous reference at 1 ms (7.6e-4 measured)."""
     _, ours = jacobi
+    assert ours.complete
     reference = simulate_reference(ClosedLoop(), paper_disturbance(), 10.0, ours["time"])
-    assert np.max(np.abs(ours["plant.theta_b"] - reference["theta_b"])) < 2e-3
+    assert np.max(np.abs(ours["plant.theta_b"] - reference["theta_b"])) < 1e-3
 
 
 def test_events_are_refused_by_name(fmus, tmp_path):
