@@ -1,6 +1,7 @@
-"""The FMI call floor: three trivial pythonfmu FMUs (one input, one output), one fmi2SetReal,
-fmi2DoStep and fmi2GetReal each per step, through the FMU libraries' functions called with
-ctypes and arguments prepared once. No master can step three pythonfmu FMUs for less."""
+"""The FMI call floor: three trivial pythonfmu FMUs (one input, one output) on the FMUs' runtime
+(``wip_fmu.native``, as ours), one fmi2SetReal, fmi2DoStep and fmi2GetReal each per step, through
+the FMU libraries' functions called with ctypes and arguments prepared once. No master can step
+three such FMUs for less. ``--pythonfmu`` measures pythonfmu's own binary instead."""
 
 from __future__ import annotations
 
@@ -34,24 +35,32 @@ class {name}(Fmi2Slave):
 NAMES = ("FloorA", "FloorB", "FloorC")  # one script name each: pythonfmu FMUs share one sys.modules
 
 
-def build(dest: Path) -> list[Path]:
+def build(dest: Path, runtime: bool = True) -> list[Path]:
+    """The three trivial FMUs, on our runtime (or pythonfmu's binary)."""
     from pythonfmu.builder import FmuBuilder
 
+    from wip_fmu.build import finish_fmu
+    from wip_fmu.native import compile_runtime
+
+    binary = compile_runtime() if runtime else b""
     paths = []
     with tempfile.TemporaryDirectory() as tmp:
         for name in NAMES:
             script = Path(tmp) / f"{name.lower()}.py"
             script.write_text(SCRIPT.format(name=name))
-            FmuBuilder.build_FMU(script, dest=dest)
+            draft = Path(tmp) / f"{name}.fmu"
+            FmuBuilder.build_FMU(script, dest=draft if runtime else dest)
+            if runtime:
+                finish_fmu(draft, dest / f"{name}.fmu", name, binary)
             paths.append(dest / f"{name}.fmu")
     return paths
 
 
-def floor(steps: int = 100_000, step: float = 1e-4) -> float:
+def floor(steps: int = 100_000, step: float = 1e-4, runtime: bool = True) -> float:
     """Microseconds per step of the three trivial FMUs."""
     with tempfile.TemporaryDirectory() as tmp:
         slaves = []
-        for path in build(Path(tmp)):
+        for path in build(Path(tmp), runtime):
             md = read_model_description(str(path))
             fmu = FMU2Slave(
                 guid=md.guid,
@@ -98,4 +107,7 @@ def floor(steps: int = 100_000, step: float = 1e-4) -> float:
 
 
 if __name__ == "__main__":
-    print(f"floor: {floor():.2f} us per step")
+    import sys
+
+    ours = "--pythonfmu" not in sys.argv
+    print(f"floor ({'our runtime' if ours else 'pythonfmu 0.7.0 binary'}): {floor(runtime=ours):.2f} us per step")

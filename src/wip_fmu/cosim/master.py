@@ -92,6 +92,8 @@ class _Bound:
         self.out_values = (fmi2Real * len(outputs))()
         self.links: list[tuple[int, object, int]] = []  # input <- (output array, index)
         self.functions: list[tuple[int, Source]] = []  # input <- a function of time
+        rest = len(outputs) - len(connected)
+        self._rest = (_view(self.out_refs, len(connected), rest), _view(self.out_values, len(connected), rest), rest)
         fmu = slave.fmu
         self.component = fmu.component
         self._set_real = fmu._functions["fmi2SetReal"]
@@ -129,9 +131,8 @@ class _Bound:
 
     def pull_rest(self, t: float) -> None:
         """Read the outputs that nothing is connected to."""
-        n = self.n_out - self.n_connected
+        refs, values, n = self._rest
         if n:
-            refs, values = _view(self.out_refs, self.n_connected, n), _view(self.out_values, self.n_connected, n)
             status = self._get_real(self.component, refs, n, values)
             if status > 1:
                 raise self.slave.failure("fmi2GetReal", status, t)
@@ -155,27 +156,23 @@ class _Exchange:
         self.calls = []
         for b, kind, start, n in self.runs:
             if kind == "get":
-                self.calls.append((b, False, _view(b.out_refs, start, n), _view(b.out_values, start, n), n, (), ()))
+                refs, values = _view(b.out_refs, start, n), _view(b.out_values, start, n)
+                self.calls.append((b._get_real, b.component, refs, n, values, (), (), b, "fmi2GetReal"))
             else:
                 links = [(i - start, array, j) for i, array, j in b.links if start <= i < start + n]
                 functions = [(i - start, fn) for i, fn in b.functions if start <= i < start + n]
-                values = _view(b.in_values, start, n)
-                self.calls.append((b, True, _view(b.in_refs, start, n), values, n, links, functions))
+                refs, values = _view(b.in_refs, start, n), _view(b.in_values, start, n)
+                self.calls.append((b._set_real, b.component, refs, n, values, links, functions, b, "fmi2SetReal"))
 
     def __call__(self, t: float) -> None:
-        for b, is_set, refs, values, n, links, functions in self.calls:
-            if is_set:
-                for i, array, j in links:
-                    values[i] = array[j]
-                for i, fn in functions:
-                    values[i] = fn(t)
-                status = b._set_real(b.component, refs, n, values)
-                if status > 1:
-                    raise b.slave.failure("fmi2SetReal", status, t)
-            else:
-                status = b._get_real(b.component, refs, n, values)
-                if status > 1:
-                    raise b.slave.failure("fmi2GetReal", status, t)
+        for function, component, refs, n, values, links, functions, b, name in self.calls:
+            for i, array, j in links:
+                values[i] = array[j]
+            for i, fn in functions:
+                values[i] = fn(t)
+            status = function(component, refs, n, values)
+            if status > 1:
+                raise b.slave.failure(name, status, t)
 
 
 def _exchange_order(system: System, driven: dict[str, set[str]], connected: set[Port]) -> list[Port]:

@@ -162,12 +162,38 @@ class System:
         return graph
 
     def port_order(self) -> list[Port]:
-        """Ports in an order where each comes after what it needs; an algebraic loop is an error."""
+        """Ports in an order where each comes after what it needs, the ports of one component and
+        one kind (inputs or outputs) kept together where the order allows, so that a master moves
+        them in one call; an algebraic loop is an error."""
+        sorter = TopologicalSorter(self.port_graph())
         try:
-            return list(TopologicalSorter(self.port_graph()).static_order())
+            sorter.prepare()
         except CycleError as error:
             loop = " -> ".join(str(p) for p in reversed(error.args[1]))
             raise SystemConfigError(f"algebraic loop (direct feedthrough all around): {loop}") from None
+
+        def group(port: Port) -> tuple[str, bool]:
+            return port.component, port.variable in self.interfaces[port.component].outputs
+
+        left: dict[tuple[str, bool], int] = {}  # ports of each group not yet placed
+        for port in self.port_graph():
+            left[group(port)] = left.get(group(port), 0) + 1
+        order: list[Port] = []
+        ready: list[Port] = []
+        while sorter.is_active():
+            ready += sorter.get_ready()
+            groups: dict[tuple[str, bool], list[Port]] = {}
+            for port in ready:
+                groups.setdefault(group(port), []).append(port)
+            # a group with all its ports ready first (one call moves them all), outputs before
+            # inputs (reading unlocks more), then the largest
+            current = min(groups, key=lambda g: (len(groups[g]) < left[g], not g[1], -len(groups[g])))
+            batch = groups[current]
+            left[current] -= len(batch)
+            ready = [p for p in ready if group(p) != current]
+            order += batch
+            sorter.done(*batch)
+        return order
 
     def step_order(self) -> list[str]:
         """Gauss-Seidel order of the components.

@@ -75,14 +75,15 @@ class WipObserver(WipSlave):
         self.z1_from = self.z2_from = self.h_from = self.h_before = 0.0
         self.theta_b_from = self.omega_w_from = self.omega_b_from = self.u_from = 0.0
         self.tau_d1_from = self.tau_d2_from = self.tau_d1_before = self.tau_d2_before = 0.0
-        self.end_set = False
+        self.end_set = self._z_fresh = False
         super().__init__(**kwargs)
         self._measured = frozenset(vr for vr, name in self._inputs.items() if name in MEASURED)
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         super().set_real(vrs, values)
-        if not self.end_set and not self._measured.isdisjoint(vrs):
+        if not self._measured.isdisjoint(vrs):
             self.end_set = True
+            self._z_fresh = False  # z at the end of the step under way needs these samples
 
     def _configure(self) -> str | None:
         try:
@@ -93,6 +94,7 @@ class WipObserver(WipSlave):
         self._rate = observer.z_rate(self._nominal, self._gains)
         if observer.gain_det(self._gains) == 0.0:
             return f"the gain matrix X = [[c1, c2], [c3, c4]] = {list(map(list, self._gains))} is singular"
+        self._z_fresh = False
         if not self.initialized:
             self.z1 = self.z1_from = self.z1_0
             self.z2 = self.z2_from = self.z2_0
@@ -102,20 +104,23 @@ class WipObserver(WipSlave):
         self.h_from = self.h_before = 0.0
 
     def _advance(self, t: float, h: float) -> str | None:
-        if self.h_from > 0.0 and (self._stale or not self.end_set):
-            # the step under way ends on the inputs present now (unless the outputs just did that)
-            self.z1, self.z2 = self._integrate(self.theta_b, self.omega_w, self.omega_b)
-        elif self.h_from == 0.0:
-            self.z1, self.z2 = self.z1_from, self.z2_from
+        self.tau_d1_before, self.tau_d2_before, self.h_before = self.tau_d1_from, self.tau_d2_from, self.h_from
+        if self.h_from > 0.0 and self.end_set and self._z_fresh:
+            # the outputs were just evaluated on the samples present now: z and the estimate at t
+            self.tau_d1_from, self.tau_d2_from = self.tau_d1_hat, self.tau_d2_hat
+        else:
+            # the step under way ends on the inputs present now
+            if self.h_from > 0.0:
+                self.z1, self.z2 = self._integrate(self.theta_b, self.omega_w, self.omega_b)
+            else:
+                self.z1, self.z2 = self.z1_from, self.z2_from
+            z = (self.z1, self.z2)
+            self.tau_d1_from, self.tau_d2_from = observer.estimate(self._gains, z, self.omega_w, self.omega_b)
         if not all(map(math.isfinite, (self.z1, self.z2))):
             return f"the observer state is not finite: z = {(self.z1, self.z2)}"
-        self.tau_d1_before, self.tau_d2_before, self.h_before = self.tau_d1_from, self.tau_d2_from, self.h_from
-        self.tau_d1_from, self.tau_d2_from = observer.estimate(
-            self._gains, (self.z1, self.z2), self.omega_w, self.omega_b
-        )
         self.z1_from, self.z2_from, self.u_from = self.z1, self.z2, self.u
         self.theta_b_from, self.omega_w_from, self.omega_b_from = self.theta_b, self.omega_w, self.omega_b
-        self.h_from, self.end_set = h, False
+        self.h_from, self.end_set, self._z_fresh = h, False, False
         if self.hold_inputs:  # the step can be taken now: its inputs are those at t
             self.z1_from, self.z2_from = self._integrate(self.theta_b, self.omega_w, self.omega_b)
             self.h_from = 0.0
@@ -150,7 +155,9 @@ class WipObserver(WipSlave):
                 self.tau_d2_hat += ratio * (self.tau_d2_from - self.tau_d2_before)
             return
         if self.h_from > 0.0:
-            self.z1, self.z2 = self._integrate(self.theta_b, self.omega_w, self.omega_b)
+            if not self._z_fresh:
+                self.z1, self.z2 = self._integrate(self.theta_b, self.omega_w, self.omega_b)
+                self._z_fresh = True
         else:
             self.z1, self.z2 = self.z1_from, self.z2_from
         self.tau_d1_hat, self.tau_d2_hat = observer.estimate(

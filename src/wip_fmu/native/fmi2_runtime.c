@@ -311,6 +311,14 @@ typedef struct SavedState {
     struct SavedState *next;
 } SavedState;
 
+/* The Python lists of value references last used (a master passes the same arrays at every step). */
+#define VR_CACHE 8
+typedef struct {
+    size_t n;
+    fmi2ValueReference *vr;
+    PyObject *list;
+} VrList;
+
 typedef struct {
     fmi2CallbackFunctions callbacks;
     char *name;
@@ -323,6 +331,9 @@ typedef struct {
     int mode;
     double time;
     PyObject *cls, *slave, *log_queue;
+    PyObject *set_real, *get_real, *do_step; /* the slave's bound methods on the per-step path */
+    VrList vr_lists[VR_CACHE];
+    int vr_next;
     PyObject *strings; /* the values of the last fmi2GetString, kept alive until the next */
     SavedState *states;
 } Instance;
@@ -499,6 +510,30 @@ static int uri_to_path(const char *uri, char *out, size_t size) {
 
 /* --- Python helpers (all with the GIL) ----------------------------------------------------------- */
 
+static PyObject *vr_list(const fmi2ValueReference vr[], size_t nvr);
+
+/* A new reference to a list of `vr`, from the cache when the same references came before. */
+static PyObject *cached_vr_list(Instance *c, const fmi2ValueReference vr[], size_t nvr) {
+    for (int i = 0; i < VR_CACHE; i++) {
+        VrList *e = &c->vr_lists[i];
+        if (e->list && e->n == nvr && memcmp(e->vr, vr, nvr * sizeof *vr) == 0) {
+            py.Py_IncRef(e->list);
+            return e->list;
+        }
+    }
+    PyObject *list = vr_list(vr, nvr);
+    fmi2ValueReference *copy = list ? malloc(nvr * sizeof *vr) : NULL;
+    if (!copy) return list;
+    VrList *e = &c->vr_lists[c->vr_next];
+    c->vr_next = (c->vr_next + 1) % VR_CACHE;
+    if (e->list) py.Py_DecRef(e->list);
+    free(e->vr);
+    memcpy(copy, vr, nvr * sizeof *vr);
+    e->n = nvr, e->vr = copy, e->list = list;
+    py.Py_IncRef(list);
+    return list;
+}
+
 static PyObject *vr_list(const fmi2ValueReference vr[], size_t nvr) {
     PyObject *list = py.PyList_New((Py_ssize_t)nvr);
     if (!list) return NULL;
@@ -536,6 +571,25 @@ static PyObject *call(PyObject *target, const char *method, int n, ...) {
     return result;
 }
 
+/* method(*args) with a new tuple of the (stolen) arguments; NULL with the exception set. */
+static PyObject *call_bound(PyObject *method, int n, PyObject *a, PyObject *b) {
+    PyObject *args = py.PyTuple_New(n);
+    int ok = args && a && (n < 2 || b);
+    if (ok) {
+        py.PyTuple_SetItem(args, 0, a), a = NULL;
+        if (n > 1) py.PyTuple_SetItem(args, 1, b), b = NULL;
+    }
+    if (a) py.Py_DecRef(a);
+    if (b) py.Py_DecRef(b);
+    if (!ok) {
+        if (args) py.Py_DecRef(args);
+        return NULL;
+    }
+    PyObject *result = py.PyObject_CallObject(method, args);
+    py.Py_DecRef(args);
+    return result;
+}
+
 /* Call a method with no result of interest; its status. */
 static fmi2Status call_void(Instance *c, const char *fmi_call, PyObject *result) {
     if (!result) return failed(c, fmi_call);
@@ -557,6 +611,15 @@ static void forget_states(Instance *c) {
 }
 
 static void drop_slave(Instance *c) {
+    for (int i = 0; i < VR_CACHE; i++) {
+        if (c->vr_lists[i].list) py.Py_DecRef(c->vr_lists[i].list);
+        free(c->vr_lists[i].vr);
+        c->vr_lists[i].list = NULL, c->vr_lists[i].vr = NULL, c->vr_lists[i].n = 0;
+    }
+    if (c->set_real) py.Py_DecRef(c->set_real);
+    if (c->get_real) py.Py_DecRef(c->get_real);
+    if (c->do_step) py.Py_DecRef(c->do_step);
+    c->set_real = c->get_real = c->do_step = NULL;
     if (c->strings) py.Py_DecRef(c->strings);
     if (c->log_queue) py.Py_DecRef(c->log_queue);
     if (c->slave) py.Py_DecRef(c->slave);
@@ -595,7 +658,10 @@ static int make_slave(Instance *c) {
     if (!c->slave) return 0;
     c->log_queue = py.PyObject_GetAttrString(c->slave, "log_queue");
     if (!c->log_queue) py.PyErr_Clear(); /* a slave without a queue logs nothing */
-    return 1;
+    c->set_real = py.PyObject_GetAttrString(c->slave, "set_real");
+    c->get_real = py.PyObject_GetAttrString(c->slave, "get_real");
+    c->do_step = py.PyObject_GetAttrString(c->slave, "do_step");
+    return c->set_real && c->get_real && c->do_step;
 }
 
 static void free_instance_memory(Instance *c) {
@@ -795,8 +861,10 @@ static fmi2Status set_values(Instance *c, const char *fmi_call, const char *meth
             values = NULL;
         }
     }
-    PyObject *refs = vr_list(vr, nvr);
-    fmi2Status status = call_void(c, fmi_call, call(c->slave, method, 2, refs, values));
+    PyObject *refs = cached_vr_list(c, vr, nvr);
+    PyObject *result = strcmp(method, "set_real") == 0 ? call_bound(c->set_real, 2, refs, values)
+                                                        : call(c->slave, method, 2, refs, values);
+    fmi2Status status = call_void(c, fmi_call, result);
     py.PyGILState_Release(gil);
     return settle(c, status);
 }
@@ -847,7 +915,9 @@ EXPORT fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReferenc
 static fmi2Status get_values(Instance *c, const char *fmi_call, const char *method, const fmi2ValueReference vr[],
                              size_t nvr, int (*store)(Instance *, PyObject *, void *, size_t), void *value) {
     int gil = py.PyGILState_Ensure();
-    PyObject *result = call(c->slave, method, 1, vr_list(vr, nvr));
+    PyObject *refs = cached_vr_list(c, vr, nvr);
+    PyObject *result = strcmp(method, "get_real") == 0 ? call_bound(c->get_real, 1, refs, NULL)
+                                                        : call(c->slave, method, 1, refs);
     fmi2Status status = fmi2OK;
     if (!result) {
         status = failed(c, fmi_call);
@@ -955,8 +1025,8 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicat
         return settle(c, fmi2Error);
     }
     int gil = py.PyGILState_Ensure();
-    PyObject *result = call(c->slave, "do_step", 2, py.PyFloat_FromDouble(currentCommunicationPoint),
-                            py.PyFloat_FromDouble(communicationStepSize));
+    PyObject *result = call_bound(c->do_step, 2, py.PyFloat_FromDouble(currentCommunicationPoint),
+                                  py.PyFloat_FromDouble(communicationStepSize));
     fmi2Status status;
     if (!result) {
         status = failed(c, "fmi2DoStep");
