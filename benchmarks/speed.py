@@ -82,7 +82,8 @@ def master_on_floor(steps: int, repeat: int) -> float:
 
 
 def direct_loop(fmu_dir: Path, step: float, stop: float, repeat: int) -> float:
-    """paper.toml's loop by hand: prepared ctypes calls in Gauss-Seidel order, no master."""
+    """paper.toml's loop by hand: prepared ctypes calls in the master's Gauss-Seidel order (every FMU
+    steps, then the values at t + h move in port order), no master."""
     from fmpy.fmi2 import fmi2Real
 
     setup = bind(load(PAPER).with_settings(step=step, stop=stop), fmu_dir)
@@ -123,23 +124,28 @@ def direct_loop(fmu_dir: Path, step: float, stop: float, repeat: int) -> float:
                 "controller", ["theta_b", "omega_b", "tau_d1_hat", "tau_d2_hat"], ["u"]
             )
             cg(cc, c_out, 1, c_ov)
+            one = (fmi2Real * 1)()
+            o_u = slaves["observer"].value_references(["u"])
             started = time.perf_counter()
+            p_iv[0], p_iv[1] = c_ov[0], tau_ex(0.0)
+            ps(pc, p_in, 2, p_iv)
             for k in range(n):
-                t = k * step
-                u = c_ov[0]
-                p_iv[0] = u
-                p_iv[1] = tau_ex(t)
-                ps(pc, p_in, 2, p_iv)
+                t, t_next = k * step, (k + 1) * step
                 pd(pc, t, step, 1)
-                pg(pc, p_out, 3, p_ov)
-                o_iv[0], o_iv[1], o_iv[2], o_iv[3] = p_ov[0], p_ov[1], p_ov[2], u
-                os_(oc, o_in, 4, o_iv)
                 od(oc, t, step, 1)
+                cd(cc, t, step, 1)
+                # the exchange at t + h, in port order (as the master's Gauss-Seidel)
+                pg(pc, p_out, 3, p_ov)
+                o_iv[0], o_iv[1], o_iv[2] = p_ov[0], p_ov[1], p_ov[2]
+                os_(oc, o_in, 3, o_iv)
                 og(oc, o_out, 2, o_ov)
                 c_iv[0], c_iv[1], c_iv[2], c_iv[3] = p_ov[0], p_ov[2], o_ov[0], o_ov[1]
                 cs(cc, c_in, 4, c_iv)
-                cd(cc, t, step, 1)
                 cg(cc, c_out, 1, c_ov)
+                p_iv[0], p_iv[1] = c_ov[0], tau_ex(t_next)
+                ps(pc, p_in, 2, p_iv)
+                one[0] = c_ov[0]
+                os_(oc, o_u, 1, one)
             return time.perf_counter() - started
         finally:
             for slave in slaves.values():

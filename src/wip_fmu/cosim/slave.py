@@ -48,9 +48,7 @@ class FmuError(Exception):
     def __init__(self, instance: str, call: str, time: float, status: int, log: Sequence[str]) -> None:
         self.instance, self.call, self.time, self.status, self.log = instance, call, time, status, list(log)
         label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
-        # pythonfmu adds its own line after the slave's message when an exception ends a call
-        own = [line for line in log if not line.startswith("Fatal py exception")]
-        detail = f": {(own or log)[-1]}" if log else ""
+        detail = f": {log[-1]}" if log else ""
         super().__init__(f"{instance}: {call} returned {label} at t = {time:.9g} s{detail}")
 
 

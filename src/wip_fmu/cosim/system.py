@@ -196,12 +196,11 @@ class System:
         return order
 
     def step_order(self) -> list[str]:
-        """Gauss-Seidel order of the components.
+        """The components in the order values flow through them (the results' columns, the exports).
 
         A connection a.y -> b.x is strong when b.x feeds through to an output of b that is itself
-        connected: b must then step after a. The others are weak, and are kept where they close no
-        cycle (so that b still gets fresh values when it can); the weak ones left out are where the
-        loop is cut (b uses a's value from the previous communication point).
+        connected: b must then come after a. The others are weak, and are kept where they close no
+        cycle; the weak ones left out are where the loop is cut.
         """
         self.port_order()  # an algebraic loop is reported at the port level
         connected = {c.source for c in self.connections}
