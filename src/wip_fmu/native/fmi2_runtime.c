@@ -878,26 +878,17 @@ static PyObject *make_string(const void *v, size_t i) {
     return py.PyUnicode_FromString(s);
 }
 
-EXPORT fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                              const fmi2Real value[]) {
-    BEGIN("fmi2SetReal", S_SETTABLE)
-    CHECK_ARRAYS("fmi2SetReal")
-    return set_values(c, "fmi2SetReal", "set_real", vr, nvr, make_real, value);
-}
-
-EXPORT fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                                 const fmi2Integer value[]) {
-    BEGIN("fmi2SetInteger", S_SETTABLE)
-    CHECK_ARRAYS("fmi2SetInteger")
-    return set_values(c, "fmi2SetInteger", "set_integer", vr, nvr, make_integer, value);
-}
-
-EXPORT fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                                 const fmi2Boolean value[]) {
-    BEGIN("fmi2SetBoolean", S_SETTABLE)
-    CHECK_ARRAYS("fmi2SetBoolean")
-    return set_values(c, "fmi2SetBoolean", "set_boolean", vr, nvr, make_boolean, value);
-}
+/* fmi2SetReal, fmi2SetInteger, fmi2SetBoolean: the guard, then the slave's set_<kind>. */
+#define SETTER(Kind, type, method, make)                                                          \
+    EXPORT fmi2Status fmi2Set##Kind(fmi2Component component, const fmi2ValueReference vr[], size_t nvr, \
+                                    const type value[]) {                                         \
+        BEGIN("fmi2Set" #Kind, S_SETTABLE)                                                        \
+        CHECK_ARRAYS("fmi2Set" #Kind)                                                             \
+        return set_values(c, "fmi2Set" #Kind, method, vr, nvr, make, value);                      \
+    }
+SETTER(Real, fmi2Real, "set_real", make_real)
+SETTER(Integer, fmi2Integer, "set_integer", make_integer)
+SETTER(Boolean, fmi2Boolean, "set_boolean", make_boolean)
 
 EXPORT fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                                 const fmi2String value[]) {
@@ -976,25 +967,17 @@ static int store_string(Instance *c, PyObject *item, void *v, size_t i) {
     return 1;
 }
 
-EXPORT fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    BEGIN("fmi2GetReal", S_GETTABLE)
-    CHECK_ARRAYS("fmi2GetReal")
-    return get_values(c, "fmi2GetReal", "get_real", vr, nvr, store_real, value);
-}
-
-EXPORT fmi2Status fmi2GetInteger(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                                 fmi2Integer value[]) {
-    BEGIN("fmi2GetInteger", S_GETTABLE)
-    CHECK_ARRAYS("fmi2GetInteger")
-    return get_values(c, "fmi2GetInteger", "get_integer", vr, nvr, store_integer, value);
-}
-
-EXPORT fmi2Status fmi2GetBoolean(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                                 fmi2Boolean value[]) {
-    BEGIN("fmi2GetBoolean", S_GETTABLE)
-    CHECK_ARRAYS("fmi2GetBoolean")
-    return get_values(c, "fmi2GetBoolean", "get_boolean", vr, nvr, store_boolean, value);
-}
+/* fmi2GetReal, fmi2GetInteger, fmi2GetBoolean: the guard, then the slave's get_<kind>. */
+#define GETTER(Kind, type, method, store)                                                         \
+    EXPORT fmi2Status fmi2Get##Kind(fmi2Component component, const fmi2ValueReference vr[], size_t nvr, \
+                                    type value[]) {                                               \
+        BEGIN("fmi2Get" #Kind, S_GETTABLE)                                                        \
+        CHECK_ARRAYS("fmi2Get" #Kind)                                                             \
+        return get_values(c, "fmi2Get" #Kind, method, vr, nvr, store, value);                     \
+    }
+GETTER(Real, fmi2Real, "get_real", store_real)
+GETTER(Integer, fmi2Integer, "get_integer", store_integer)
+GETTER(Boolean, fmi2Boolean, "get_boolean", store_boolean)
 
 EXPORT fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                                 fmi2String value[]) {
@@ -1076,55 +1059,44 @@ EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component component, const fm
     return settle(c, fmi2Error);
 }
 
-#define STATUS_MODES (S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
+/* The guard of the fmi2Get*Status functions: the state, the pointer, and the one status kind
+ * each defines (fmi2GetIntegerStatus defines none). */
+#define BEGIN_STATUS(call, expected)                                                              \
+    BEGIN(call, S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)                                   \
+    if (!value) {                                                                                 \
+        logf_(c, fmi2Error, "%s: value is NULL", call);                                           \
+        return settle(c, fmi2Error);                                                              \
+    }                                                                                             \
+    if ((int)s != (expected)) {                                                                   \
+        logf_(c, fmi2Discard, "%s: status kind %d is not defined for it", call, (int)s);          \
+        return fmi2Discard;                                                                       \
+    }
 
 EXPORT fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind s, fmi2Status *value) {
-    BEGIN("fmi2GetStatus", STATUS_MODES)
-    if (!value) return fmi2Error;
-    if (s != fmi2DoStepStatus) {
-        logf_(c, fmi2Discard, "fmi2GetStatus: status kind %d is not defined for fmi2GetStatus", (int)s);
-        return fmi2Discard;
-    }
+    BEGIN_STATUS("fmi2GetStatus", fmi2DoStepStatus)
     *value = c->mode == S_STEP_FAILED ? fmi2Discard : fmi2OK;
     return fmi2OK;
 }
 
 EXPORT fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2StatusKind s, fmi2Real *value) {
-    BEGIN("fmi2GetRealStatus", STATUS_MODES)
-    if (!value) return fmi2Error;
-    if (s != fmi2LastSuccessfulTime) {
-        logf_(c, fmi2Discard, "fmi2GetRealStatus: status kind %d is not defined for fmi2GetRealStatus", (int)s);
-        return fmi2Discard;
-    }
+    BEGIN_STATUS("fmi2GetRealStatus", fmi2LastSuccessfulTime)
     *value = c->time;
     return fmi2OK;
 }
 
 EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2StatusKind s, fmi2Integer *value) {
-    (void)value;
-    BEGIN("fmi2GetIntegerStatus", STATUS_MODES)
-    logf_(c, fmi2Discard, "fmi2GetIntegerStatus: status kind %d is not defined for fmi2GetIntegerStatus", (int)s);
+    BEGIN_STATUS("fmi2GetIntegerStatus", -1)
     return fmi2Discard;
 }
 
 EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s, fmi2Boolean *value) {
-    BEGIN("fmi2GetBooleanStatus", STATUS_MODES)
-    if (!value) return fmi2Error;
-    if (s != fmi2Terminated) {
-        logf_(c, fmi2Discard, "fmi2GetBooleanStatus: status kind %d is not defined for fmi2GetBooleanStatus", (int)s);
-        return fmi2Discard;
-    }
+    BEGIN_STATUS("fmi2GetBooleanStatus", fmi2Terminated)
     *value = c->mode == S_STEP_FAILED; /* a discarded step: the slave cannot go on */
     return fmi2OK;
 }
 
 EXPORT fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s, fmi2String *value) {
-    BEGIN("fmi2GetStringStatus", STATUS_MODES)
-    if (!value) return fmi2Error;
-    if (s != fmi2PendingStatus) {
-        logf_(c, fmi2Discard, "fmi2GetStringStatus: status kind %d is not defined for fmi2GetStringStatus", (int)s);
-        return fmi2Discard;
-    }
+    BEGIN_STATUS("fmi2GetStringStatus", fmi2PendingStatus)
     *value = "";
     return fmi2OK;
 }
@@ -1155,6 +1127,19 @@ static SavedState *new_state(Instance *c, PyObject *value, int mode) {
     return s;
 }
 
+/* With the GIL: a new saved state of `value` (stolen) in *FMUstate. */
+static fmi2Status hand_out(Instance *c, const char *call, PyObject *value, int mode, fmi2FMUstate *FMUstate) {
+    SavedState *s = new_state(c, value, mode);
+    if (!s) {
+        py.Py_DecRef(value);
+        logf_(c, fmi2Error, "%s: out of memory", call);
+        return fmi2Error;
+    }
+    *FMUstate = s;
+    drain_log(c);
+    return fmi2OK;
+}
+
 #define KNOWN_STATE(call, state)                                                                  \
     SavedState *saved = find_state(c, state);                                                     \
     if (!saved) {                                                                                 \
@@ -1180,15 +1165,7 @@ EXPORT fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *FMUstat
         reuse->value = value, reuse->bytes = NULL, reuse->mode = c->mode;
         drain_log(c);
     } else {
-        SavedState *s = new_state(c, value, c->mode);
-        if (!s) {
-            py.Py_DecRef(value);
-            logf_(c, fmi2Error, "fmi2GetFMUstate: out of memory");
-            status = fmi2Error;
-        } else {
-            *FMUstate = s;
-            drain_log(c);
-        }
+        status = hand_out(c, "fmi2GetFMUstate", value, c->mode, FMUstate);
     }
     py.PyGILState_Release(gil);
     return settle(c, status);
@@ -1299,15 +1276,7 @@ EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byt
     if (!value) {
         status = failed(c, "fmi2DeSerializeFMUstate");
     } else {
-        SavedState *s = new_state(c, value, 0);
-        if (!s) {
-            py.Py_DecRef(value);
-            logf_(c, fmi2Error, "fmi2DeSerializeFMUstate: out of memory");
-            status = fmi2Error;
-        } else {
-            *FMUstate = s;
-            drain_log(c);
-        }
+        status = hand_out(c, "fmi2DeSerializeFMUstate", value, 0, FMUstate);
     }
     py.PyGILState_Release(gil);
     return settle(c, status);
