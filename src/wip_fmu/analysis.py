@@ -129,6 +129,8 @@ class Verdict:
 def check(expectation: Expectation, result: Result, extra: dict[str, np.ndarray]) -> Verdict:
     """Whether the run meets ``expectation``; ``detail`` gives the value that decided it."""
     text = str(expectation)
+    if result.status == "error":  # a run that went wrong decides nothing
+        return Verdict(text, False, f"undecided: status error at t = {result.stop_time:g} s")
     if expectation.falls is not None:
         fell = result.status == "discarded" and "ground" in result.message
         detail = f"status {result.status} at t = {result.stop_time:g} s"

@@ -12,11 +12,13 @@ import sys
 import time
 from pathlib import Path
 
+from .errors import InputError
+
 DEFAULT_FMU_DIR = Path("fmus")
 SCENARIO_DIR = Path("scenarios")
 
 
-class UsageError(ValueError):
+class UsageError(InputError):
     """A user's mistake: one line, exit 2."""
 
 
@@ -279,16 +281,10 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .cosim.system import SystemConfigError
-    from .export import ExportError
-    from .results import ResultsError
-    from .scenario import ScenarioError
-    from .sweep import SweepError
-
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, ResultsError, SystemConfigError, ExportError, SweepError, UsageError) as error:
+    except InputError as error:
         print(f"wip-fmu {args.command}: {error}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader of our output went away (`| head`): nothing to report

@@ -20,6 +20,7 @@ from xml.etree.ElementTree import Element, SubElement, indent, register_namespac
 
 from .build import build_disturbance_fmu
 from .cosim.system import Connection, Port
+from .errors import InputError
 from .model.disturbances import Sum
 from .scenario import Setup
 
@@ -32,7 +33,7 @@ for prefix, uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP)):
     register_namespace(prefix, uri)
 
 
-class ExportError(ValueError):
+class ExportError(InputError):
     """A scenario that cannot be exported as asked: one line saying why."""
 
 

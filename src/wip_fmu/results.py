@@ -21,13 +21,14 @@ import numpy as np
 from . import __version__
 from .analysis import Verdict
 from .cosim.master import Result
+from .errors import InputError
 from .scenario import Setup
 
 RESULTS = "results.csv"
 SUMMARY = "summary.json"
 
 
-class ResultsError(ValueError):
+class ResultsError(InputError):
     """A results file that cannot be read: one line naming the file and the reason."""
 
 

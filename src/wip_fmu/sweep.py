@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import InputError
 from .scenario import ScenarioError, TomlTable, from_document, read_toml
 
 RUNS = "runs.csv"
@@ -45,7 +46,7 @@ METRICS = (
 _KEY = re.compile(r"^[A-Za-z_]\w*(\[\d+\])?(\.[A-Za-z_]\w*(\[\d+\])?)*$")
 
 
-class SweepError(ValueError):
+class SweepError(InputError):
     """A sweep that cannot run as written: one line naming the file, the key and the reason."""
 
 
@@ -103,19 +104,16 @@ class Sweep:
 def load(path: str | Path) -> Sweep:
     """Read and check a sweep file and its base scenario (every run's scenario is checked as it is made)."""
     path = Path(path)
-    try:
-        top = TomlTable(path, read_toml(path, "sweep"), "")
-        description = top.string("description", "")
-        scenario = (path.parent / top.string("scenario")).resolve()
-        mode = top.string("mode", "grid", ("grid", "monte-carlo"))
-        samples = top.integer("samples", 0, minimum=0)
-        seed = top.integer("seed", 0)
-        reference = top.boolean("reference", False)
-        fmus = top.string("fmus", None)
-        parameters = tuple(_parameter(t, mode) for t in top.tables("parameter"))
-        top.done()
-    except ScenarioError as error:
-        raise SweepError(str(error)) from None
+    top = TomlTable(path, read_toml(path, "sweep"), "")
+    description = top.string("description", "")
+    scenario = (path.parent / top.string("scenario")).resolve()
+    mode = top.string("mode", "grid", ("grid", "monte-carlo"))
+    samples = top.integer("samples", 0, minimum=0)
+    seed = top.integer("seed", 0)
+    reference = top.boolean("reference", False)
+    fmus = top.string("fmus", None)
+    parameters = tuple(_parameter(t, mode) for t in top.tables("parameter"))
+    top.done()
     if not parameters:
         raise SweepError(f"{path}: parameter: give at least one [[parameter]]")
     if mode == "monte-carlo" and samples < 1:

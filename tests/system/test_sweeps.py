@@ -107,7 +107,9 @@ def test_a_run_that_fails_is_a_row_and_an_unknown_key_is_one_error(fmu_dir, tmp_
         sweeps.execute(sweeps.load(path), tmp_path / "out", fmu_dir, pool.submit)
     rows = rows_of(tmp_path / "out")
     assert rows[0]["status"] == "completed"
-    assert rows[1]["status"] == "error" and "m_b = -5.0 refused" in rows[1]["message"]
+    # the FMU refuses the value when the run is bound, before it runs
+    assert rows[1]["status"] == "invalid" and "plant.m_b: " in rows[1]["message"]
+    assert "m_b = -5.0 refused" in rows[1]["message"]
     path.write_text(f'scenario = "{SCENARIO}"\n[[parameter]]\nkey = "plant.mass"\nvalues = [1.0]\n')
     assert main(["sweep", str(path), "-o", str(tmp_path / "out2"), "--fmus", str(fmu_dir), "-q"]) == 2
     err = capsys.readouterr().err

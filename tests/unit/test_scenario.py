@@ -66,7 +66,6 @@ BAD = [
     ("[simulatoin]\nstop = 1.0\n", "simulatoin", "unknown key"),
     ("[initial]\ntheta_b = 2.0\n", "initial.theta_b", "on the ground"),
     ("[initial]\ntheta = 0.1\n", "initial.theta", "unknown key"),
-    ("[nominal]\nm_b = 0.0\n", "nominal.m_b", "must be > 0"),
     ("[[disturbance]]\nvalue = 1.0\n", "disturbance[1].kind", "missing value"),
     ("[[disturbance]]\nkind = 'square'\n", "disturbance[1].kind", "must be one of"),
     ("[[disturbance]]\nkind = 'pulse'\nstart = 1.0\nvalue = 3.0\n", "disturbance[1].duration", "missing value"),

@@ -5,7 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wip_fmu.sweep import SweepError, load, with_values
+from wip_fmu.errors import InputError
+from wip_fmu.sweep import load, with_values
 
 SCENARIO = Path(__file__).parents[2] / "scenarios" / "paper.toml"
 
@@ -83,7 +84,7 @@ def test_values_are_set_at_their_keys():
 )
 def test_bad_sweep_files_are_one_line(tmp_path, text, reason):
     path = sweep_file(tmp_path, text)
-    with pytest.raises(SweepError) as error:
+    with pytest.raises(InputError) as error:  # what the command line answers with exit 2
         load(path)
     assert reason in str(error.value) and "\n" not in str(error.value) and str(path) in str(error.value)
 

@@ -12,8 +12,10 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
+from ..errors import InputError
 
-class SystemConfigError(ValueError):
+
+class SystemConfigError(InputError):
     """A system that cannot be run as described: unknown port, wrong causality, algebraic loop."""
 
 

@@ -1,0 +1,185 @@
+"""Binding: a scenario checked against its FMUs and built into the :class:`Setup` the master runs."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..cosim.master import Event, Settings
+from ..cosim.system import Component, Connection, Interface, Port, System, SystemConfigError
+from ..model import disturbances as dist
+from ..wip_system import CONNECTIONS, DEFAULT_FMUS, LQR_CONNECTIONS, LQR_FMUS
+from .reader import ScenarioError
+from .specs import Scenario, StartValue
+
+
+@dataclass
+class Setup:
+    """A scenario bound to FMUs: everything the master needs, checked."""
+
+    scenario: Scenario
+    system: System
+    settings: Settings
+    sources: dict[str, Callable[[float], float]]
+    events: list[Event]
+
+    def parameters(self, component: str) -> dict[str, float | bool]:
+        """The component's parameter values for this run: the FMU's start values and the scenario's."""
+        info = self.system.interfaces[component].variables
+        values = {name: v.start_value() for name, v in info.items() if v.causality == "parameter"}
+        values.update(next(c for c in self.system.components if c.name == component).start_values)
+        return values
+
+
+def _lqr_start_values(scenario: Scenario, given: list[StartValue]) -> list[StartValue]:
+    """With the LQR as controller: [nominal] goes to the observer and to the gains (scipy's Riccati
+    solver, ``wip_fmu.lqr``), which become the controller's k1..k4 unless [controller] gives them."""
+    from dataclasses import replace as replaced
+
+    from ..lqr import Q_DEFAULT, R_DEFAULT, gains
+    from ..model.parameters import NOMINAL_BODY
+
+    nominal = {s.variable: s.value for s in given if s.component == "controller" and s.key.startswith("nominal.")}
+    kept = [s for s in given if not (s.component == "controller" and s.key.startswith("nominal."))]
+    body = replaced(NOMINAL_BODY, **{name.removesuffix("_hat"): float(v) for name, v in nominal.items()})
+    q, r = scenario.lqr_weights or (Q_DEFAULT, R_DEFAULT)
+    try:
+        k = gains(body, q, r)
+    except (ValueError, np.linalg.LinAlgError) as error:
+        raise ScenarioError(f"{scenario.path}: lqr: no LQR for these weights: {error}") from None
+    explicit = {s.variable for s in kept if s.component == "controller"}
+    for i, value in enumerate(k, start=1):
+        if f"k{i}" not in explicit:
+            kept.append(StartValue("controller", f"k{i}", value, f"lqr (k{i} from the Riccati equation)"))
+    return kept
+
+
+def bind(scenario: Scenario, fmu_dir: Path) -> Setup:
+    """Check ``scenario`` against the FMUs (those it names, the others from ``fmu_dir``) and build the system."""
+    file = scenario.path
+    defaults = LQR_FMUS if scenario.controller == "lqr" else DEFAULT_FMUS
+    names = [*defaults, *scenario.added]
+    fmus = {name: scenario.fmus.get(name, Path(fmu_dir) / defaults.get(name, "")) for name in names}
+    for name, fmu in fmus.items():
+        if not fmu.is_file():
+            raise ScenarioError(f"{file}: system: FMU of '{name}' not found: {fmu} (run `wip-fmu build`)")
+    try:
+        interfaces = {name: Interface.read(fmu) for name, fmu in fmus.items()}
+    except Exception as error:  # fmpy raises several kinds on a broken FMU
+        raise ScenarioError(f"{file}: system: cannot read a model description: {error}") from None
+
+    def check(key: str, port: Port, need: str) -> None:
+        if port.component not in interfaces:
+            raise ScenarioError(f"{file}: {key}: unknown component '{port.component}' (have: {', '.join(names)})")
+        info = interfaces[port.component].variables.get(port.variable)
+        model = interfaces[port.component].model_name
+        if info is None:
+            raise ScenarioError(f"{file}: {key}: {model} ('{port.component}') has no variable '{port.variable}'")
+        if need == "settable" and not info.settable:
+            raise ScenarioError(f"{file}: {key}: {port} is an {info.causality}, not a parameter or an input")
+        if need == "changeable" and not info.changeable:
+            kind = f"a {info.variability} {info.causality}"
+            raise ScenarioError(f"{file}: {key}: {port} is {kind}: events change inputs and tunable parameters")
+        if need == "input" and info.causality != "input":
+            raise ScenarioError(f"{file}: {key}: {port} is an {info.causality}, not an input")
+
+    start_values: dict[str, dict[str, float | bool]] = {name: {} for name in names}
+    keys: dict[Port, str] = {}  # where the scenario gave each start value
+    given = list(scenario.start_values)
+    if scenario.controller == "lqr":
+        given = _lqr_start_values(scenario, given)
+    for start in given:
+        port = Port(start.component, start.variable)
+        check(start.key, port, "settable")
+        kind = interfaces[start.component].variables[start.variable].type
+        if (kind == "Boolean") != isinstance(start.value, bool):
+            raise ScenarioError(f"{file}: {start.key}: {port} is a {kind}, got {start.value!r}")
+        start_values[start.component][start.variable] = start.value
+        keys[port] = start.key
+
+    connections = list(LQR_CONNECTIONS if scenario.controller == "lqr" else CONNECTIONS)
+    for text in scenario.disconnect:
+        wanted = Connection.parse(text)
+        kept = [c for c in connections if Connection.parse(c) != wanted]
+        if len(kept) == len(connections):
+            raise ScenarioError(f"{file}: system.disconnect: '{text}' is not one of the default connections")
+        connections = kept
+    connections += scenario.connect
+    try:
+        system = System(
+            [Component(name, fmus[name], start_values[name]) for name in names],
+            [Connection.parse(text) for text in connections],
+        )
+        system.port_order()
+    except SystemConfigError as error:
+        raise ScenarioError(f"{file}: system: {error}") from None
+    targets = {c.target for c in system.connections}
+
+    setup = Setup(scenario, system, scenario.settings, {}, [])
+    components: dict[Port, list[dist.Component]] = {}
+    for spec in scenario.disturbances:
+        check(f"{spec.key}.input", spec.port, "input")
+        if spec.port in targets:
+            raise ScenarioError(f"{file}: {spec.key}.input: {spec.port} is already driven by a connection")
+        component = spec.component
+        if component is None:  # a sine in units of the plant's gravity torque m_b g l
+            plant = setup.parameters("plant")
+            try:
+                torque = float(plant["m_b"]) * float(plant["g"]) * float(plant["l"])
+            except KeyError:
+                raise ScenarioError(
+                    f"{file}: {spec.key}.gravity_fraction: the plant has no m_b, g and l; give amplitude instead"
+                ) from None
+            component = dist.Sine(spec.gravity_fraction * torque, **spec.sine)
+        components.setdefault(spec.port, []).append(component)
+    setup.sources = {str(port): dist.Sum(tuple(parts)) for port, parts in components.items()}
+
+    for spec in scenario.events:
+        check(f"{spec.key}.set", spec.port, "changeable")
+        if spec.duration is not None and interfaces[spec.port.component].variables[spec.port.variable].causality != (
+            "input"
+        ):
+            raise ScenarioError(f"{file}: {spec.key}.duration: only an input override has a duration")
+        setup.events.append(Event(spec.time, spec.port, spec.value))
+        if spec.duration is not None:
+            setup.events.append(Event(spec.time + spec.duration, spec.port, None))
+
+    recorded = {f"{n}.{o}" for n in names for o in interfaces[n].outputs} | set(setup.sources)
+    for expectation in scenario.expectations:
+        if expectation.variable is not None and expectation.variable not in recorded:
+            raise ScenarioError(
+                f"{file}: {expectation.key}.variable: '{expectation.variable}' is not recorded "
+                "(outputs of the components and the disturbed inputs are)"
+            )
+    _offer_values(setup, keys)
+    return setup
+
+
+def _offer_values(setup: Setup, keys: dict[Port, str]) -> None:
+    """Give every value the run will set to the FMU it is for, before anything runs: its start
+    values, its initialization, its events' values. Each FMU refuses what its own rules refuse
+    (the rules live in the FMUs only), and the refusal names the scenario's key."""
+    from ..cosim.slave import FmuError, Slave
+
+    file, settings = setup.scenario.path, setup.settings
+    for component in setup.system.components:
+        events = [e for e in setup.scenario.events if e.port.component == component.name]
+        with Slave(component.fmu, component.name) as slave:
+            key = component.name
+            try:
+                for variable, value in component.start_values.items():
+                    key = keys.get(Port(component.name, variable), f"{component.name}.{variable}")
+                    slave.set({variable: value})
+                key = component.name
+                slave.setup(settings.start, settings.stop)
+                slave.enter_initialization()
+                slave.exit_initialization()
+                for event in sorted(events, key=lambda e: e.time):
+                    key, slave.time = f"{event.key}.value", event.time
+                    slave.set({event.port.variable: event.value})
+            except FmuError as error:
+                reason = error.log[-1] if error.log else str(error)
+                raise ScenarioError(f"{file}: {key}: {reason}") from None

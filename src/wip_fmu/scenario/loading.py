@@ -1,0 +1,294 @@
+"""Loading: a scenario file checked alone (keys, types, ranges, the CSV tables) into a :class:`Scenario`."""
+
+from __future__ import annotations
+
+import copy
+import csv
+import math
+from pathlib import Path
+from typing import Any
+
+from ..cosim.master import Settings
+from ..cosim.system import Connection, Port, SystemConfigError
+from ..model import disturbances as dist
+from ..wip_system import DEFAULT_FMUS
+from .reader import MISSING, ScenarioError, TomlTable, read_toml, show
+from .specs import (
+    ALGORITHMS,
+    CONTROLLERS,
+    INITIAL_KEYS,
+    NOMINAL_KEYS,
+    NOMINAL_TARGETS,
+    SECTIONS,
+    DisturbanceSpec,
+    EventSpec,
+    Expectation,
+    Scenario,
+    StartValue,
+)
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and check a scenario file (without the FMUs: see :func:`bind`)."""
+    return from_document(read_toml(Path(path)), Path(path))
+
+
+def from_document(document: dict[str, Any], path: Path) -> Scenario:
+    """Check a scenario given as the TOML document of ``path`` (relative files are found from there)."""
+    document = copy.deepcopy(document)
+    top = TomlTable(path, document, "")
+    description = top.string("description", "")
+    settings = _settings(top.table("simulation"))
+
+    system = top.table("system")
+    fmus = {name: _fmu_path(system, "fmus", name, value) for name, value in system.table("fmus").rest().items()}
+    added = tuple(name for name in fmus if name not in DEFAULT_FMUS)
+    for name in added:
+        if name in SECTIONS or not name.isidentifier():
+            raise system.error(f"fmus.{name}", "a component name must be an identifier and not a section name")
+    controller = system.string("controller", "tsmc", CONTROLLERS)
+    connect = system.strings("connect")
+    disconnect = system.strings("disconnect")
+    for key, texts in (("connect", connect), ("disconnect", disconnect)):
+        for text in texts:
+            try:
+                Connection.parse(text)
+            except SystemConfigError as error:
+                raise system.error(key, str(error)) from None
+    system.done()
+
+    start_values: list[StartValue] = []
+    initial = top.table("initial")
+    for key, parameter in INITIAL_KEYS.items():
+        value = initial.number(key, None)
+        if key == "theta_b" and value is not None and abs(value) >= math.pi / 2:
+            raise initial.error(key, "the body starts on the ground: need |theta_b| < pi/2 rad")
+        if value is not None:
+            start_values.append(StartValue("plant", parameter, value, initial.key(key)))
+    initial.done()
+    nominal = top.table("nominal")
+    for key, parameter in NOMINAL_KEYS.items():
+        value = nominal.number(key, None)  # the FMUs judge the value (binding)
+        if value is not None:
+            start_values += [StartValue(c, parameter, value, nominal.key(key)) for c in NOMINAL_TARGETS]
+    nominal.done()
+
+    lqr = top.table("lqr")
+    lqr_weights = _lqr_weights(lqr) if lqr.data else None
+    if lqr_weights is not None and controller != "lqr":
+        raise lqr.error(None, 'weights for an LQR, but [system] controller is not "lqr"')
+    disturbances = tuple(_disturbance(t) for t in top.tables("disturbance"))
+    events = tuple(_event(t, settings) for t in top.tables("event"))
+    expectations = tuple(_expectation(t) for t in top.tables("expect"))
+    components = set(DEFAULT_FMUS) | set(added)
+    for name in list(top.data):
+        if name not in components:
+            continue
+        section = top.table(name)
+        for variable in list(section.data):
+            if isinstance(section.data[variable], bool):
+                value = section.boolean(variable)
+            elif isinstance(section.data[variable], int | float):
+                value = section.number(variable)
+            else:
+                raise section.error(variable, f"must be a number or a boolean, got {show(section.data[variable])}")
+            start_values.append(StartValue(name, variable, value, section.key(variable)))
+    for name in top.data:
+        expected = ", ".join([*SECTIONS, *sorted(components)])
+        raise ScenarioError(f"{path}: {name}: unknown key (expected: {expected})")
+    return Scenario(
+        path,
+        description,
+        settings,
+        fmus,
+        added,
+        connect,
+        disconnect,
+        tuple(start_values),
+        disturbances,
+        events,
+        expectations,
+        document,
+        controller,
+        lqr_weights,
+    )
+
+
+def _lqr_weights(table: TomlTable) -> tuple[tuple[float, ...], float]:
+    from ..lqr import Q_DEFAULT, R_DEFAULT
+
+    q = table.raw("q", list(Q_DEFAULT))
+    if not (
+        isinstance(q, list)
+        and len(q) == 4
+        and all(isinstance(v, int | float) and not isinstance(v, bool) and v >= 0 for v in q)
+    ):
+        raise table.error("q", "must be four numbers >= 0: the weights of theta_w, theta_b, omega_w, omega_b")
+    r = table.number("r", R_DEFAULT, minimum=0.0, above=True)
+    table.done()
+    return tuple(float(v) for v in q), r
+
+
+def _settings(table: TomlTable) -> Settings:
+    defaults = Settings()
+    start = table.number("start", defaults.start)
+    stop = table.number("stop", defaults.stop)
+    step = table.number("step", defaults.step, minimum=0.0, above=True)
+    interval = table.number("output_interval", None, minimum=0.0, above=True)
+    algorithm = table.string("algorithm", defaults.algorithm, ALGORITHMS)
+    table.done()
+    if stop <= start:
+        raise table.error("stop", f"must be after start ({start:g} s), got {stop:g}")
+    if step > stop - start:
+        raise table.error("step", f"is longer than the run ({stop - start:g} s), got {step:g}")
+    if interval is not None and interval < step:
+        raise table.error("output_interval", f"must be >= step ({step:g} s), got {interval:g}")
+    return Settings(start, stop, step, interval, algorithm)
+
+
+def _fmu_path(table: TomlTable, key: str, name: str, value: Any) -> Path:
+    if not isinstance(value, str):
+        raise table.error(f"{key}.{name}", f"must be the path of an FMU, got {show(value)}")
+    path = (table.file.parent / value).resolve()
+    if not path.is_file():
+        raise table.error(f"{key}.{name}", f"FMU file {path} not found")
+    return path
+
+
+def _port(table: TomlTable, name: str, default: Any = MISSING) -> Port:
+    text = table.string(name, default)
+    try:
+        return Port.parse(text)
+    except SystemConfigError as error:
+        raise table.error(name, str(error)) from None
+
+
+def _disturbance(table: TomlTable) -> DisturbanceSpec:
+    kinds = ("sine", "step", "pulse", "ramp", "chirp", "noise", "table")
+    kind = table.string("kind", choices=kinds)
+    port = _port(table, "input", "plant.tau_ex")
+    component: dist.Component | None = None
+    gravity_fraction = None
+    if kind == "sine":
+        if table.has("amplitude") == table.has("gravity_fraction"):
+            raise table.error(None, "give one of amplitude [N.m] and gravity_fraction (of the plant's m_b g l)")
+        if table.has("omega") == table.has("frequency"):
+            raise table.error(None, "give one of omega [rad/s] and frequency [Hz]")
+        amplitude = table.number("amplitude", None)
+        gravity_fraction = table.number("gravity_fraction", None)
+        omega = table.number("omega", None, minimum=0.0)
+        frequency = table.number("frequency", None, minimum=0.0)
+        sine = {
+            "omega": omega if omega is not None else 2.0 * math.pi * frequency,
+            "phase": table.number("phase", 0.0),
+            "offset": table.number("offset", 0.0),
+        }
+        table.done()
+        if amplitude is None:
+            return DisturbanceSpec(port, None, table.where, gravity_fraction, sine)
+        component = dist.Sine(amplitude, **sine)
+    elif kind == "step":
+        component = dist.Step(table.number("time"), table.number("value"))
+    elif kind == "pulse":
+        component = dist.Pulse(
+            table.number("start"), table.number("duration", minimum=0.0, above=True), table.number("value")
+        )
+    elif kind == "ramp":
+        start = table.number("start")
+        slope = table.number("slope")
+        end = table.number("end", None)
+        if end is not None and end <= start:
+            raise table.error("end", f"must be after start ({start:g} s), got {end:g}")
+        component = dist.Ramp(start, slope, end)
+    elif kind == "chirp":
+        component = dist.Chirp(
+            table.number("amplitude"),
+            table.number("f0", minimum=0.0),
+            table.number("f1", minimum=0.0),
+            table.number("start", 0.0),
+            table.number("duration", minimum=0.0, above=True),
+        )
+    elif kind == "noise":
+        component = dist.Noise(
+            table.number("std", minimum=0.0),
+            table.number("bandwidth", minimum=0.0, above=True),
+            table.integer("seed"),
+            table.integer("lines", 64, minimum=1),
+        )
+    else:
+        component = _csv_table(table, table.string("file"), table.string("column", None))
+    table.done()
+    return DisturbanceSpec(port, component, table.where)
+
+
+def _csv_table(table: TomlTable, name: str, column: str | None) -> dist.Table:
+    """A table disturbance from a CSV file: a header row, time [s] in the first column."""
+    path = (table.file.parent / name).resolve()
+    where = f"{table.file}: {table.key('file')}"
+    try:
+        with open(path, newline="") as file:
+            rows = list(csv.reader(file))
+    except FileNotFoundError:
+        raise ScenarioError(f"{where}: CSV file {path} not found") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ScenarioError(f"{where}: cannot read {path}: {error}") from None
+    if len(rows) < 2:
+        raise ScenarioError(f"{where}: {path} needs a header row and at least one data row")
+    header = [h.strip() for h in rows[0]]
+    if column is None:
+        if len(header) < 2:
+            raise ScenarioError(f"{where}: {path} needs a time column and a value column")
+        index = 1
+    elif column in header[1:]:
+        index = header.index(column)
+    else:
+        raise ScenarioError(f"{table.file}: {table.key('column')}: {path} has no column '{column}'")
+    times, values = [], []
+    for line, row in enumerate(rows[1:], start=2):
+        if not row:
+            continue
+        try:
+            times.append(float(row[0]))
+            values.append(float(row[index]))
+        except (ValueError, IndexError):
+            raise ScenarioError(f"{where}: {path}, line {line}: not a number in column 1 or {index + 1}") from None
+        if not (math.isfinite(times[-1]) and math.isfinite(values[-1])):
+            raise ScenarioError(f"{where}: {path}, line {line}: values must be finite")
+    try:
+        return dist.Table(tuple(times), tuple(values))
+    except ValueError as error:
+        raise ScenarioError(f"{where}: {path}: {error}") from None
+
+
+def _event(table: TomlTable, settings: Settings) -> EventSpec:
+    time = table.number("time")
+    if not settings.start <= time < settings.stop:
+        raise table.error("time", f"must be in the run [{settings.start:g}, {settings.stop:g}) s, got {time:g}")
+    port = _port(table, "set")
+    value = table.number("value")
+    duration = table.number("duration", None, minimum=0.0, above=True)
+    table.done()
+    return EventSpec(time, port, value, duration, table.where)
+
+
+def _expectation(table: TomlTable) -> Expectation:
+    if table.has("falls"):
+        falls = table.boolean("falls")
+        table.done()
+        return Expectation(table.where, falls=falls)
+    variable = table.string("variable")
+    expectation = Expectation(
+        table.where,
+        variable=variable,
+        after=table.number("after", None),
+        before=table.number("before", None),
+        max_abs=table.number("max_abs", None, minimum=0.0),
+        max=table.number("max", None),
+        min=table.number("min", None),
+    )
+    table.done()
+    if expectation.max_abs is None and expectation.max is None and expectation.min is None:
+        raise table.error(None, "give at least one of max_abs, max, min (or falls = true/false instead)")
+    if expectation.after is not None and expectation.before is not None and expectation.before < expectation.after:
+        raise table.error("before", f"must be >= after ({expectation.after:g} s)")
+    return expectation

@@ -1,0 +1,138 @@
+"""The TOML reader of scenario and sweep files: typed reads with one-line ``FILE: key: reason`` errors."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+
+
+class ScenarioError(InputError):
+    """A scenario that cannot be run as written: one line naming the file, the key and the reason."""
+
+
+MISSING: Any = object()
+
+
+class TomlTable:
+    """One TOML table and its dotted path: typed reads, then :meth:`done` rejects what is left."""
+
+    def __init__(self, file: Path, data: dict[str, Any], where: str) -> None:
+        self.file, self.data, self.where = file, dict(data), where
+        self.known: list[str] = []
+
+    def key(self, name: str) -> str:
+        return f"{self.where}.{name}" if self.where else name
+
+    def error(self, name: str | None, reason: str) -> ScenarioError:
+        return ScenarioError(f"{self.file}: {self.key(name) if name else self.where}: {reason}")
+
+    def raw(self, name: str, default: Any) -> Any:
+        """The value as written (no type check), or ``default``; missing and required is an error."""
+        self.known.append(name)
+        if name not in self.data:
+            if default is MISSING:
+                raise self.error(name, "missing value")
+            return default
+        return self.data.pop(name)
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def number(self, name: str, default: Any = MISSING, minimum: float | None = None, above: bool = False) -> Any:
+        value = self.raw(name, default)
+        if value is default:
+            return value
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(name, f"must be a number, got {show(value)}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.error(name, f"must be finite, got {value}")
+        if minimum is not None and (value <= minimum if above else value < minimum):
+            raise self.error(name, f"must be {'>' if above else '>='} {minimum:g}, got {value:g}")
+        return value
+
+    def integer(self, name: str, default: Any = MISSING, minimum: int | None = None) -> Any:
+        value = self.raw(name, default)
+        if value is default:
+            return value
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(name, f"must be an integer, got {show(value)}")
+        if minimum is not None and value < minimum:
+            raise self.error(name, f"must be >= {minimum}, got {value}")
+        return value
+
+    def string(self, name: str, default: Any = MISSING, choices: tuple[str, ...] | None = None) -> Any:
+        value = self.raw(name, default)
+        if value is default:
+            return value
+        if not isinstance(value, str):
+            raise self.error(name, f"must be a string, got {show(value)}")
+        if choices is not None and value not in choices:
+            raise self.error(name, f"must be one of {', '.join(choices)}, got '{value}'")
+        return value
+
+    def boolean(self, name: str, default: Any = MISSING) -> Any:
+        value = self.raw(name, default)
+        if value is not default and not isinstance(value, bool):
+            raise self.error(name, f"must be true or false, got {show(value)}")
+        return value
+
+    def strings(self, name: str) -> tuple[str, ...]:
+        value = self.raw(name, [])
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise self.error(name, f"must be a list of strings, got {show(value)}")
+        return tuple(value)
+
+    def table(self, name: str) -> TomlTable:
+        value = self.raw(name, {})
+        if not isinstance(value, dict):
+            raise self.error(name, f"must be a table, got {show(value)}")
+        return TomlTable(self.file, value, self.key(name))
+
+    def tables(self, name: str) -> list[TomlTable]:
+        value = self.raw(name, [])
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise self.error(name, f"must be an array of tables ([[{name}]]), got {show(value)}")
+        return [TomlTable(self.file, v, f"{self.key(name)}[{i + 1}]") for i, v in enumerate(value)]
+
+    def rest(self) -> dict[str, Any]:
+        """The keys not read yet (and forget them)."""
+        rest, self.data = self.data, {}
+        return rest
+
+    def done(self) -> None:
+        for name in self.data:
+            expected = f" (expected: {', '.join(self.known)})" if self.known else ""
+            raise self.error(name, f"unknown key{expected}")
+
+
+def show(value: Any) -> str:
+    kind = {bool: "a boolean", str: "a string", list: "a list", dict: "a table"}.get(type(value))
+    return f"{kind} {value!r}" if kind and not isinstance(value, list | dict) else kind or repr(value)
+
+
+def read_description(path: Path) -> str:
+    """The scenario's one-line ``description`` ('' when the file has none or cannot be read)."""
+    try:
+        with open(path, "rb") as file:
+            description = tomllib.load(file).get("description", "")
+    except (OSError, tomllib.TOMLDecodeError):
+        return ""
+    return description if isinstance(description, str) else ""
+
+
+def read_toml(path: Path, kind: str = "scenario") -> dict[str, Any]:
+    """The TOML document of a ``kind`` file; a missing, unreadable or invalid file is a ScenarioError."""
+    try:
+        with open(path, "rb") as file:
+            return tomllib.load(file)
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such {kind} file") from None
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot read: {error.strerror}") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{path}: not valid TOML: {error}") from None

@@ -1,0 +1,122 @@
+"""What a checked scenario file holds: frozen specs, before any FMU is involved."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from ..cosim.master import Settings
+from ..cosim.system import Port
+from ..model import disturbances as dist
+from .reader import ScenarioError
+
+#: [initial] key -> the plant parameter it sets
+INITIAL_KEYS = {"theta_w": "theta_w_0", "theta_b": "theta_b_0", "omega_w": "omega_w_0", "omega_b": "omega_b_0"}
+#: [nominal] key -> the observer's and controller's parameter it sets
+NOMINAL_KEYS = {k: f"{k}_hat" for k in ("m_b", "m_w", "I_b", "I_w", "l", "r")} | {"g": "g"}
+NOMINAL_TARGETS = ("observer", "controller")
+SECTIONS = ("description", "simulation", "system", "initial", "nominal", "lqr", "disturbance", "event", "expect")
+CONTROLLERS = ("tsmc", "lqr")
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+
+@dataclass(frozen=True)
+class StartValue:
+    """A value set before initialization; ``key`` is where the scenario file gave it."""
+
+    component: str
+    variable: str
+    value: float | bool
+    key: str
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    """One disturbance component on an input port; ``gravity_fraction`` amplitudes are resolved at binding."""
+
+    port: Port
+    component: dist.Component | None
+    key: str
+    gravity_fraction: float | None = None
+    sine: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class EventSpec:
+    time: float
+    port: Port
+    value: float
+    duration: float | None
+    key: str
+
+
+@dataclass(frozen=True)
+class Expectation:
+    """A check on the run: ``falls`` (True or False), or bounds on one recorded column over a window."""
+
+    key: str
+    falls: bool | None = None
+    variable: str | None = None
+    after: float | None = None
+    before: float | None = None
+    max_abs: float | None = None
+    max: float | None = None
+    min: float | None = None
+
+    def __str__(self) -> str:
+        if self.falls is not None:
+            return "falls" if self.falls else "does not fall"
+        window = []
+        if self.after is not None:
+            window.append(f"t >= {self.after:g} s")
+        if self.before is not None:
+            window.append(f"t <= {self.before:g} s")
+        bounds = []
+        if self.max_abs is not None:
+            bounds.append(f"|{self.variable}| <= {self.max_abs:g}")
+        if self.min is not None:
+            bounds.append(f"{self.variable} >= {self.min:g}")
+        if self.max is not None:
+            bounds.append(f"{self.variable} <= {self.max:g}")
+        return " and ".join(bounds) + (f" for {' and '.join(window)}" if window else "")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A scenario file, checked: what to simulate, with what, and what to expect."""
+
+    path: Path
+    description: str
+    settings: Settings
+    fmus: dict[str, Path]  # component -> FMU file given in the scenario (others: the built ones)
+    added: tuple[str, ...]
+    connect: tuple[str, ...]
+    disconnect: tuple[str, ...]
+    start_values: tuple[StartValue, ...]
+    disturbances: tuple[DisturbanceSpec, ...]
+    events: tuple[EventSpec, ...]
+    expectations: tuple[Expectation, ...]
+    document: dict[str, Any]  # the TOML as read, for the summary
+    controller: str = "tsmc"  # or "lqr": WipLqr in the controller's place
+    lqr_weights: tuple[tuple[float, ...], float] | None = None  # (Q diagonal, R) of [lqr]
+
+    @property
+    def name(self) -> str:
+        return self.path.stem
+
+    def with_settings(self, step: float | None = None, stop: float | None = None) -> Scenario:
+        """The scenario with a communication step or stop time from the command line."""
+        settings = self.settings
+        if step is not None:
+            if not (math.isfinite(step) and step > 0):
+                raise ScenarioError(f"--step: must be > 0, got {step:g}")
+            settings = replace(settings, step=step)
+            if settings.output_interval is not None and settings.output_interval < step:
+                settings = replace(settings, output_interval=None)
+        if stop is not None:
+            if not (math.isfinite(stop) and stop > settings.start):
+                raise ScenarioError(f"--stop: must be after the start time {settings.start:g} s, got {stop:g}")
+            settings = replace(settings, stop=stop)
+        return replace(self, settings=settings)
