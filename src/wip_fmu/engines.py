@@ -240,7 +240,7 @@ def run(engine: str, setup: Setup) -> tuple[dict[str, np.ndarray], float]:
     whole, last = communication_steps(settings)
     if last:
         raise EngineError(f"{engine}: the span is not a whole number of steps of {settings.step:g} s")
-    every = 1 if settings.output_interval is None else max(1, round(settings.output_interval / settings.step))
+    every = settings.every
     ports = [Port(c.name, o) for c in setup.system.components for o in setup.system.interfaces[c.name].outputs]
     sources = [(Port.parse(p), fn) for p, fn in setup.sources.items()]
     instance = cls.from_setup(setup)

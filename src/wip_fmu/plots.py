@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from .scenario.reader import is_number
+
 
 @dataclass(frozen=True)
 class Panel:
@@ -108,6 +110,20 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
     def column(name: str, subset: list[dict[str, str]]) -> np.ndarray:
         return np.array([float(r[name]) if r.get(name) not in (None, "") else np.nan for r in subset])
 
+    # a swept key of words (system.controller) is an axis of categories, in the order they come
+    categories = {
+        k: list(dict.fromkeys(r[k] for r in rows)) for k in keys if not all(is_number(r[k]) for r in rows)
+    }
+
+    def positions(name: str, subset: list[dict[str, str]]) -> np.ndarray:
+        if name in categories:
+            return np.array([float(categories[name].index(r[name])) for r in subset])
+        return column(name, subset)
+
+    def label_axis(axis, name: str) -> None:  # noqa: ANN001 - a matplotlib Axis
+        if name in categories:
+            axis.set_ticks(range(len(categories[name])), categories[name])
+
     done = [r for r in rows if r["status"] == "completed"]
     metrics = (
         [
@@ -129,7 +145,7 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
         key = keys[0]
         figure = Figure(figsize=(8, 2.2 * max(1, len(metrics)) + 0.8), layout="constrained")
         grid = figure.subplots(max(1, len(metrics)), 1, sharex=True, squeeze=False)[:, 0]
-        x = column(key, rows)
+        x = positions(key, rows)
         fell = np.array([r["fell"] == "True" for r in rows])
         for axes, metric in zip(grid, metrics):
             order = np.argsort(x)
@@ -143,7 +159,8 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
             if positive.size and np.all(positive > 0) and positive.max() / positive.min() > 50:
                 axes.set_yscale("log")
         grid[-1].set_xlabel(key + ("   (red: the body fell)" if fell.any() else ""))
-        if x.size and np.all(x > 0) and x.max() / x.min() > 50:
+        label_axis(grid[-1].xaxis, key)
+        if key not in categories and x.size and np.all(x > 0) and x.max() / x.min() > 50:
             grid[-1].set_xscale("log")
         written.append(_save(figure, folder / "sweep_metrics.png", f"{title}: metrics against {key}"))
     else:
@@ -159,7 +176,8 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
         low, high = (np.log10(finite.min()), np.log10(finite.max())) if finite.size else (-6.0, 0.0)
         points = None
         for axes, (label, subset) in zip(grid, sorted(facets.items())):
-            x, y = column(keys[0], subset), column(keys[1], subset)
+            x, y = positions(keys[0], subset), positions(keys[1], subset)
+            label_axis(axes.xaxis, keys[0]), label_axis(axes.yaxis, keys[1])
             status = np.array([r["status"] for r in subset])
             fell = np.array([r["fell"] == "True" for r in subset])
             held = status == "completed"

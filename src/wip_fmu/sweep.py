@@ -46,6 +46,10 @@ METRICS = (
 _KEY = re.compile(r"^[A-Za-z_]\w*(\[\d+\])?(\.[A-Za-z_]\w*(\[\d+\])?)*$")
 
 
+#: the most runs a sweep may have (grid points or Monte Carlo samples)
+MAX_RUNS = 10**6
+
+
 class SweepError(InputError):
     """A sweep that cannot run as written: one line naming the file, the key and the reason."""
 
@@ -108,14 +112,21 @@ def load(path: str | Path) -> Sweep:
     description = top.string("description", "")
     scenario = (path.parent / top.string("scenario")).resolve()
     mode = top.string("mode", "grid", ("grid", "monte-carlo"))
-    samples = top.integer("samples", 0, minimum=0)
-    seed = top.integer("seed", 0)
+    samples = top.integer("samples", 0, minimum=0, maximum=MAX_RUNS)
+    seed = top.integer("seed", 0, minimum=0)
     reference = top.boolean("reference", False)
     fmus = top.string("fmus", None)
     parameters = tuple(_parameter(t, mode) for t in top.tables("parameter"))
     top.done()
     if not parameters:
         raise SweepError(f"{path}: parameter: give at least one [[parameter]]")
+    keys = [p.key for p in parameters]
+    for n, key in enumerate(keys, start=1):
+        if key in keys[: n - 1]:
+            raise SweepError(f"{path}: parameter[{n}].key: {key} is already swept by parameter[{keys.index(key) + 1}]")
+    if mode == "grid" and math.prod(len(p.values) for p in parameters) > MAX_RUNS:
+        count = math.prod(len(p.values) for p in parameters)
+        raise SweepError(f"{path}: parameter: the grid has {count:.3g} runs; the limit is {MAX_RUNS:.0e}")
     if mode == "monte-carlo" and samples < 1:
         raise SweepError(f"{path}: samples: a Monte Carlo sweep needs samples >= 1")
     try:
@@ -158,9 +169,11 @@ def _parameter(table: TomlTable, mode: str) -> Parameter:
                     "values", "must be a non-empty list of numbers (or of strings, for a key such as system.controller)"
                 )
             values = tuple(float(v) for v in raw) if numbers else tuple(raw)
+            if numbers and not all(map(math.isfinite, values)):
+                raise table.error("values", f"must be finite numbers, got {list(raw)}")
         else:
             start, stop = table.number("start"), table.number("stop")
-            count = table.integer("count", minimum=2)
+            count = table.integer("count", minimum=2, maximum=MAX_RUNS)
             log = table.boolean("log", False)
             if log and (start <= 0 or stop <= 0):
                 raise table.error("log", "a logarithmic range needs start and stop > 0")
@@ -171,13 +184,16 @@ def _parameter(table: TomlTable, mode: str) -> Parameter:
         raise table.error(None, "give uniform = [low, high] or normal = [mean, std]")
     kind = "uniform" if table.has("uniform") else "normal"
     pair = table.raw(kind, None)
-    if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(v, int | float) for v in pair)):
-        raise table.error(kind, "must be two numbers")
+    numbers = isinstance(pair, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in pair)
+    if not (numbers and len(pair) == 2 and all(math.isfinite(v) for v in pair)):
+        raise table.error(kind, f"must be two finite numbers, got {pair!r}")
     log = table.boolean("log", False)
     table.done()
     low, high = float(pair[0]), float(pair[1])
     if kind == "uniform" and not low < high:
         raise table.error(kind, f"needs low < high, got {low:g}, {high:g}")
+    if not math.isfinite(high - low):
+        raise table.error(kind, f"spans more than a float holds: {low:g}, {high:g}")
     if kind == "normal" and high <= 0:
         raise table.error(kind, f"needs std > 0, got {high:g}")
     if log and (kind != "uniform" or low <= 0):
@@ -211,8 +227,10 @@ def with_values(document: dict[str, Any], values: dict[str, float | str], where:
                 if not isinstance(node, dict):
                     raise SweepError(f"{where}: parameter {key}: {name} is not a table")
     simulation = document.get("simulation", {})
-    if "simulation.step" in values and simulation.get("output_interval", math.inf) < values["simulation.step"]:
-        del simulation["output_interval"]  # as `wip-fmu run --step`: an interval finer than the step is dropped
+    step, interval = values.get("simulation.step"), simulation.get("output_interval")
+    numbers = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (step, interval))
+    if numbers and interval < step:  # as `wip-fmu run --step`: an interval finer than the step is dropped
+        del simulation["output_interval"]
     return document
 
 

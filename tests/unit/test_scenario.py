@@ -56,7 +56,7 @@ def write(tmp_path, text, name="s.toml"):
 
 BAD = [
     ("[simulation]\nstep = -1e-3\n", "simulation.step", "must be > 0"),
-    ("[simulation]\nstart = 2.0\nstop = 1.0\n", "simulation.stop", "must be after start"),
+    ("[simulation]\nstart = 2.0\nstop = 1.0\n", "simulation.stop", "must be after the start"),
     ("[simulation]\nstop = '10'\n", "simulation.stop", "must be a number, got a string"),
     ("[simulation]\nstep = true\n", "simulation.step", "must be a number, got a boolean"),
     ("[simulation]\nstep = 1e-3\nouput_interval = 1e-2\n", "simulation.ouput_interval", "unknown key"),

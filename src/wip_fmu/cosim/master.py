@@ -17,7 +17,7 @@ from __future__ import annotations
 import ctypes
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from fmpy.fmi2 import fmi2Real
@@ -43,13 +43,51 @@ class Event:
     value: float | None
 
 
+ALGORITHMS = ("gauss-seidel", "jacobi")
+#: the most communication steps a run may take (about an hour at 35 us per step)
+MAX_STEPS = 10**8
+
+
 @dataclass(frozen=True)
 class Settings:
+    """When and how a run steps: times in s. :meth:`problem` holds every rule they must meet."""
+
     start: float = 0.0
     stop: float = 10.0
     step: float = 1e-4
     output_interval: float | None = None  # None: every step
     algorithm: str = "gauss-seidel"  # or "jacobi"
+
+    def problem(self) -> tuple[str, str] | None:
+        """The first rule these settings break, as (field, reason), or None."""
+        if self.algorithm not in ALGORITHMS:
+            return "algorithm", f"must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}"
+        for name in ("start", "stop", "step"):
+            if not math.isfinite(getattr(self, name)):
+                return name, f"must be finite, got {getattr(self, name)}"
+        if self.stop <= self.start:
+            return "stop", f"must be after the start ({self.start:g} s), got {self.stop:g}"
+        if not self.step > 0:
+            return "step", f"must be > 0, got {self.step:g}"
+        if self.step > self.stop - self.start:
+            return "step", f"is longer than the run ({self.stop - self.start:g} s), got {self.step:g}"
+        steps = (self.stop - self.start) / self.step
+        if not steps <= MAX_STEPS:
+            return "step", f"{self.step:g} s makes {steps:.3g} steps from start to stop; the limit is {MAX_STEPS:.0e}"
+        interval = self.output_interval
+        if interval is not None and not (math.isfinite(interval) and interval >= self.step):
+            return "output_interval", f"must be >= step ({self.step:g} s), got {self.output_interval:g}"
+        return None
+
+    def with_step(self, step: float) -> Settings:
+        """These settings with another step; an output interval finer than it is dropped (every step)."""
+        interval = self.output_interval if self.output_interval is None or self.output_interval >= step else None
+        return replace(self, step=step, output_interval=interval)
+
+    @property
+    def every(self) -> int:
+        """Steps between recorded points."""
+        return 1 if self.output_interval is None else max(1, round(self.output_interval / self.step))
 
 
 @dataclass
@@ -201,19 +239,16 @@ def simulate(
 ) -> Result:
     """Run ``system`` from ``settings.start`` to ``settings.stop``; ``sources`` maps input ports
     (``component.variable``) to functions of time."""
-    if settings.step <= 0 or settings.stop <= settings.start:
-        raise ValueError(
-            f"need step > 0 and stop > start, got step {settings.step}, start {settings.start}, stop {settings.stop}"
-        )
-    if settings.algorithm not in ("gauss-seidel", "jacobi"):
-        raise ValueError(f"unknown algorithm '{settings.algorithm}': gauss-seidel or jacobi")
+    problem = settings.problem()
+    if problem is not None:
+        raise ValueError(f"settings: {problem[0]}: {problem[1]}")
     sources = {Port.parse(k): v for k, v in (sources or {}).items()}
     for port in sources:
         system.check_port(port, "input")
     events = sorted(events or [], key=lambda e: e.time)
     whole, last = communication_steps(settings)
     n_steps = whole + (last > 0.0)
-    every = 1 if settings.output_interval is None else max(1, round(settings.output_interval / settings.step))
+    every = settings.every
 
     order = system.step_order() if settings.algorithm == "gauss-seidel" else [c.name for c in system.components]
     by_name = {c.name: c for c in system.components}

@@ -26,6 +26,8 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
+from ..model.integrator import MAX_SUBSTEPS
+
 #: Base-unit exponents (FMI 2.0, section 2.2.2) of every unit the FMUs use.
 UNITS: dict[str, dict[str, int]] = {
     "s": {"s": 1},
@@ -302,6 +304,13 @@ class WipSlave(Fmi2Slave):
             raise RefusedCallError(
                 f"{self._who()}: fmi2DoStep: currentCommunicationPoint = {current_time:.17g} s refused: "
                 f"the FMU is at t = {self.time:.17g} s"
+            )
+        max_step = getattr(self, "max_step", None)
+        if max_step is not None and not step_size / max_step <= MAX_SUBSTEPS:
+            raise RefusedCallError(
+                f"{self._who()}: fmi2DoStep: communicationStepSize = {step_size:g} s refused: it needs "
+                f"{step_size / max_step:.3g} substeps of at most max_step = {max_step:g} s; the limit is "
+                f"{MAX_SUBSTEPS:.0e} per step"
             )
         reason = self._advance(current_time, step_size)
         if reason is not None:

@@ -8,6 +8,10 @@ from collections.abc import Callable, Sequence
 Derivative = Callable[[float, tuple[float, ...]], Sequence[float]]
 
 
+#: the most substeps one communication step may take (a bound on the time one call can run)
+MAX_SUBSTEPS = 10**6
+
+
 def substep_count(interval: float, max_step: float) -> int:
     """Number of equal substeps of at most ``max_step`` [s] that cover ``interval`` [s].
 

@@ -160,8 +160,9 @@ def bind(scenario: Scenario, fmu_dir: Path) -> Setup:
 
 def _offer_values(setup: Setup, keys: dict[Port, str]) -> None:
     """Give every value the run will set to the FMU it is for, before anything runs: its start
-    values, its initialization, its events' values. Each FMU refuses what its own rules refuse
-    (the rules live in the FMUs only), and the refusal names the scenario's key."""
+    values, its initialization, one step of the run's step size, its events' values. Each FMU
+    refuses what its own rules refuse (the rules live in the FMUs only), and the refusal names the
+    scenario's key."""
     from ..cosim.slave import FmuError, Slave
 
     file, settings = setup.scenario.path, setup.settings
@@ -177,6 +178,8 @@ def _offer_values(setup: Setup, keys: dict[Port, str]) -> None:
                 slave.setup(settings.start, settings.stop)
                 slave.enter_initialization()
                 slave.exit_initialization()
+                key = "simulation.step"  # one step: the FMU's limits on a step (a discard is no mistake)
+                slave.step(settings.start, settings.step)
                 for event in sorted(events, key=lambda e: e.time):
                     key, slave.time = f"{event.key}.value", event.time
                     slave.set({event.port.variable: event.value})

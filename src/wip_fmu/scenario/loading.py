@@ -8,13 +8,12 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ..cosim.master import Settings
+from ..cosim.master import ALGORITHMS, Settings
 from ..cosim.system import Connection, Port, SystemConfigError
 from ..model import disturbances as dist
 from ..wip_system import DEFAULT_FMUS
-from .reader import MISSING, ScenarioError, TomlTable, read_toml, show
+from .reader import MISSING, ScenarioError, TomlTable, is_number, read_toml, show
 from .specs import (
-    ALGORITHMS,
     CONTROLLERS,
     INITIAL_KEYS,
     NOMINAL_KEYS,
@@ -133,17 +132,15 @@ def _settings(table: TomlTable) -> Settings:
     defaults = Settings()
     start = table.number("start", defaults.start)
     stop = table.number("stop", defaults.stop)
-    step = table.number("step", defaults.step, minimum=0.0, above=True)
-    interval = table.number("output_interval", None, minimum=0.0, above=True)
+    step = table.number("step", defaults.step)
+    interval = table.number("output_interval", None)
     algorithm = table.string("algorithm", defaults.algorithm, ALGORITHMS)
     table.done()
-    if stop <= start:
-        raise table.error("stop", f"must be after start ({start:g} s), got {stop:g}")
-    if step > stop - start:
-        raise table.error("step", f"is longer than the run ({stop - start:g} s), got {step:g}")
-    if interval is not None and interval < step:
-        raise table.error("output_interval", f"must be >= step ({step:g} s), got {interval:g}")
-    return Settings(start, stop, step, interval, algorithm)
+    settings = Settings(start, stop, step, interval, algorithm)
+    problem = settings.problem()
+    if problem is not None:
+        raise table.error(*problem)
+    return settings
 
 
 def _fmu_path(table: TomlTable, key: str, name: str, value: Any) -> Path:
@@ -213,7 +210,7 @@ def _disturbance(table: TomlTable) -> DisturbanceSpec:
             table.number("std", minimum=0.0),
             table.number("bandwidth", minimum=0.0, above=True),
             table.integer("seed"),
-            table.integer("lines", 64, minimum=1),
+            table.integer("lines", 64, minimum=1, maximum=MAX_NOISE_LINES),
         )
     else:
         component = _csv_table(table, table.string("file"), table.string("column", None))
@@ -221,20 +218,31 @@ def _disturbance(table: TomlTable) -> DisturbanceSpec:
     return DisturbanceSpec(port, component, table.where)
 
 
+#: the most sine lines of a band-limited noise (its cost per evaluation grows with them)
+MAX_NOISE_LINES = 4096
+#: the largest CSV table read
+MAX_TABLE_BYTES = 64 << 20
+
+
 def _csv_table(table: TomlTable, name: str, column: str | None) -> dist.Table:
     """A table disturbance from a CSV file: a header row, time [s] in the first column."""
     path = (table.file.parent / name).resolve()
     where = f"{table.file}: {table.key('file')}"
     try:
-        with open(path, newline="") as file:
-            rows = list(csv.reader(file))
+        with open(path, "rb") as file:
+            data = file.read(MAX_TABLE_BYTES + 1)
+        if len(data) > MAX_TABLE_BYTES:
+            raise ScenarioError(f"{where}: {path} is larger than {MAX_TABLE_BYTES >> 20} MiB")
+        rows = list(csv.reader(data.decode("utf-8").splitlines()))
     except FileNotFoundError:
         raise ScenarioError(f"{where}: CSV file {path} not found") from None
-    except (OSError, UnicodeDecodeError) as error:
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
         raise ScenarioError(f"{where}: cannot read {path}: {error}") from None
     if len(rows) < 2:
         raise ScenarioError(f"{where}: {path} needs a header row and at least one data row")
     header = [h.strip() for h in rows[0]]
+    if header and is_number(header[0]):
+        raise ScenarioError(f"{where}: {path}: the first row must be a header (column names), got {rows[0]}")
     if column is None:
         if len(header) < 2:
             raise ScenarioError(f"{where}: {path} needs a time column and a value column")

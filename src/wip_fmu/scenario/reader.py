@@ -55,7 +55,9 @@ class TomlTable:
             raise self.error(name, f"must be {'>' if above else '>='} {minimum:g}, got {value:g}")
         return value
 
-    def integer(self, name: str, default: Any = MISSING, minimum: int | None = None) -> Any:
+    def integer(
+        self, name: str, default: Any = MISSING, minimum: int | None = None, maximum: int | None = None
+    ) -> Any:
         value = self.raw(name, default)
         if value is default:
             return value
@@ -63,6 +65,8 @@ class TomlTable:
             raise self.error(name, f"must be an integer, got {show(value)}")
         if minimum is not None and value < minimum:
             raise self.error(name, f"must be >= {minimum}, got {value}")
+        if maximum is not None and value > maximum:
+            raise self.error(name, f"must be <= {maximum}, got {value}")
         return value
 
     def string(self, name: str, default: Any = MISSING, choices: tuple[str, ...] | None = None) -> Any:
@@ -110,6 +114,15 @@ class TomlTable:
             raise self.error(name, f"unknown key{expected}")
 
 
+def is_number(text: str) -> bool:
+    """Whether ``text`` reads as a number (a CSV cell, a runs.csv value)."""
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def show(value: Any) -> str:
     kind = {bool: "a boolean", str: "a string", list: "a list", dict: "a table"}.get(type(value))
     return f"{kind} {value!r}" if kind and not isinstance(value, list | dict) else kind or repr(value)
@@ -118,9 +131,8 @@ def show(value: Any) -> str:
 def read_description(path: Path) -> str:
     """The scenario's one-line ``description`` ('' when the file has none or cannot be read)."""
     try:
-        with open(path, "rb") as file:
-            description = tomllib.load(file).get("description", "")
-    except (OSError, tomllib.TOMLDecodeError):
+        description = _parse(path).get("description", "")
+    except (OSError, ValueError, RecursionError):
         return ""
     return description if isinstance(description, str) else ""
 
@@ -128,11 +140,36 @@ def read_description(path: Path) -> str:
 def read_toml(path: Path, kind: str = "scenario") -> dict[str, Any]:
     """The TOML document of a ``kind`` file; a missing, unreadable or invalid file is a ScenarioError."""
     try:
-        with open(path, "rb") as file:
-            return tomllib.load(file)
+        return _parse(path)
     except FileNotFoundError:
         raise ScenarioError(f"{path}: no such {kind} file") from None
     except OSError as error:
-        raise ScenarioError(f"{path}: cannot read: {error.strerror}") from None
+        raise ScenarioError(f"{path}: cannot read: {error.strerror or error}") from None
+    except UnicodeDecodeError as error:
+        raise ScenarioError(f"{path}: not UTF-8 text: byte {error.start} is {error.object[error.start]:#04x}") from None
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{path}: not valid TOML: {error}") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: not valid TOML: arrays or tables nested too deeply") from None
+
+
+#: the largest scenario or sweep file read (a table of samples belongs in a CSV file)
+MAX_FILE_BYTES = 1 << 20
+#: the deepest nesting of arrays and tables read
+MAX_DEPTH = 16
+
+
+def _parse(path: Path) -> dict[str, Any]:
+    with open(path, "rb") as file:
+        data = file.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        raise ScenarioError(f"{path}: larger than {MAX_FILE_BYTES >> 20} MiB: not a scenario or sweep file")
+    document = tomllib.loads(data.decode("utf-8"))
+    stack = [(document, 1)]
+    while stack:  # no key of ours is nested deeper; what is would overflow the copies made later
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ScenarioError(f"{path}: arrays or tables nested more than {MAX_DEPTH} deep")
+        children = node.values() if isinstance(node, dict) else node
+        stack += [(child, depth + 1) for child in children if isinstance(child, dict | list)]
+    return document

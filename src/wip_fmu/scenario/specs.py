@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -19,7 +18,6 @@ NOMINAL_KEYS = {k: f"{k}_hat" for k in ("m_b", "m_w", "I_b", "I_w", "l", "r")} |
 NOMINAL_TARGETS = ("observer", "controller")
 SECTIONS = ("description", "simulation", "system", "initial", "nominal", "lqr", "disturbance", "event", "expect")
 CONTROLLERS = ("tsmc", "lqr")
-ALGORITHMS = ("gauss-seidel", "jacobi")
 
 
 @dataclass(frozen=True)
@@ -107,16 +105,15 @@ class Scenario:
         return self.path.stem
 
     def with_settings(self, step: float | None = None, stop: float | None = None) -> Scenario:
-        """The scenario with a communication step or stop time from the command line."""
+        """The scenario with a communication step or stop time from the command line (an output
+        interval finer than a new step is dropped)."""
         settings = self.settings
         if step is not None:
-            if not (math.isfinite(step) and step > 0):
-                raise ScenarioError(f"--step: must be > 0, got {step:g}")
-            settings = replace(settings, step=step)
-            if settings.output_interval is not None and settings.output_interval < step:
-                settings = replace(settings, output_interval=None)
+            settings = settings.with_step(step)
         if stop is not None:
-            if not (math.isfinite(stop) and stop > settings.start):
-                raise ScenarioError(f"--stop: must be after the start time {settings.start:g} s, got {stop:g}")
             settings = replace(settings, stop=stop)
+        problem = settings.problem()
+        if problem is not None:
+            option = {"stop": "--stop"}.get(problem[0], "--step" if step is not None else "--stop")
+            raise ScenarioError(f"{option}: {problem[1]}")
         return replace(self, settings=settings)
