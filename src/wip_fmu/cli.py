@@ -49,8 +49,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     loaded = scenario.load(args.scenario).with_settings(args.step, args.stop)
     setup = scenario.bind(loaded, _fmu_dir(args.fmus))
     out = Path(args.output) if args.output else Path("results") / loaded.name
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"-o {out}: exists and is not a folder")
+    results.check_folder(out)  # before the run, not after it
 
     started = time.perf_counter()
     with Progress(setup.settings, args.quiet) as progress:

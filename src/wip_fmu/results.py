@@ -1,7 +1,8 @@
 """Results on disk: ``results.csv`` (time and ``component.variable`` columns) and ``summary.json``.
 
-Both files are written to temporary names and moved into place together, so a folder never holds
-a half-written result or a summary of another run's table.
+Both files are written to temporary names and moved into place together: the folder is checked
+before the run (:func:`check_folder`), and if the second move fails the first is undone, so a
+folder holds the earlier pair or the new one, never half of each.
 """
 
 from __future__ import annotations
@@ -80,6 +81,21 @@ def csv_text(columns: list[str], data: np.ndarray) -> str:
     return buffer.getvalue()
 
 
+def check_folder(folder: Path) -> None:
+    """Refuse, before anything runs, an output folder where the result pair cannot be written."""
+    for parent in [folder, *folder.parents]:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ResultsError(f"{folder}: cannot be a folder: {parent} is a file")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise ResultsError(f"{folder}: cannot write into {parent}")
+            break
+    for name in (RESULTS, SUMMARY):
+        target = folder / name
+        if target.is_dir() or (target.exists() and not target.is_file()):
+            raise ResultsError(f"{target}: is in the way of the result (not a file)")
+
+
 def write(
     folder: Path,
     columns: list[str],
@@ -87,19 +103,31 @@ def write(
     summary: dict[str, Any],
 ) -> tuple[Path, Path]:
     """Write ``results.csv`` and ``summary.json`` into ``folder``; the summary records the table's sha256."""
+    check_folder(folder)
     folder.mkdir(parents=True, exist_ok=True)
     table = csv_text(columns, data).encode()
     summary = {**summary, "results": {"file": RESULTS, "rows": len(data), "sha256": hashlib.sha256(table).hexdigest()}}
     targets = (folder / RESULTS, folder / SUMMARY)
     contents = (table, (json.dumps(summary, indent=2, default=_json_default) + "\n").encode())
     temporary = [target.with_name(f".{target.name}.{os.getpid()}.tmp") for target in targets]
+    previous = folder / f".{RESULTS}.{os.getpid()}.previous"
     try:
         for path, content in zip(temporary, contents):
             path.write_bytes(content)
-        for path, target in zip(temporary, targets):
-            os.replace(path, target)
+        had_table = targets[0].is_file()
+        if had_table:
+            os.link(targets[0], previous)  # the earlier table, to put back if the summary cannot move
+        os.replace(temporary[0], targets[0])
+        try:
+            os.replace(temporary[1], targets[1])
+        except OSError:
+            if had_table:
+                os.replace(previous, targets[0])
+            else:
+                targets[0].unlink(missing_ok=True)
+            raise
     finally:
-        for path in temporary:
+        for path in (*temporary, previous):
             path.unlink(missing_ok=True)
     return targets
 

@@ -1,0 +1,87 @@
+"""The result pair, results.csv and summary.json, is replaced together or not at all: whatever is
+in the way, the folder keeps the earlier complete pair or gets the new one (issue: bad input)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+
+import numpy as np
+import pytest
+
+from wip_fmu import results
+from wip_fmu.cli import main
+
+COLUMNS = ["time", "x"]
+
+
+def write(folder, value: float):  # noqa: ANN001, ANN201
+    return results.write(folder, COLUMNS, np.array([[0.0, value]]), {"status": "completed", "value": value})
+
+
+def pair_is_consistent(folder) -> bool:  # noqa: ANN001
+    summary = json.loads((folder / results.SUMMARY).read_text())
+    return summary["results"]["sha256"] == hashlib.sha256((folder / results.RESULTS).read_bytes()).hexdigest()
+
+
+def test_a_failed_second_move_puts_the_first_back(tmp_path, monkeypatch):
+    write(tmp_path, 1.0)
+    before = {name: (tmp_path / name).read_bytes() for name in (results.RESULTS, results.SUMMARY)}
+    real, calls = os.replace, []
+
+    def failing(source, target):  # noqa: ANN001, ANN202
+        calls.append(target)
+        if str(target).endswith(results.SUMMARY):
+            raise PermissionError(13, "Permission denied", str(target))
+        return real(source, target)
+
+    monkeypatch.setattr(results.os, "replace", failing)
+    with pytest.raises(PermissionError):
+        write(tmp_path, 2.0)
+    monkeypatch.setattr(results.os, "replace", real)
+    assert {name: (tmp_path / name).read_bytes() for name in before} == before and pair_is_consistent(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(before)  # no temporary file left
+
+
+def test_without_an_earlier_pair_a_failed_move_leaves_nothing(tmp_path, monkeypatch):
+    real = os.replace
+    monkeypatch.setattr(
+        results.os,
+        "replace",
+        lambda s, t: (
+            (_ for _ in ()).throw(OSError(28, "No space left")) if str(t).endswith(results.SUMMARY) else real(s, t)
+        ),
+    )
+    with pytest.raises(OSError):
+        write(tmp_path, 2.0)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("obstacle", [results.SUMMARY, results.RESULTS])
+def test_a_folder_in_the_way_is_found_before_the_run(tmp_path, fmus, capsys, obstacle):
+    out = tmp_path / "out"
+    (out / obstacle).mkdir(parents=True)
+    scenario = tmp_path / "s.toml"
+    scenario.write_text("[simulation]\nstop = 0.01\nstep = 1e-3\n")
+    code = main(["run", str(scenario), "-o", str(out), "--fmus", str(next(iter(fmus.values())).parent)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and f"{out / obstacle}: is in the way" in err
+    assert sorted(p.name for p in out.iterdir()) == [obstacle]
+
+
+def test_an_output_folder_under_a_file_is_found_before_the_run(tmp_path, fmus, capsys):
+    (tmp_path / "file").write_text("")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text("[simulation]\nstop = 0.01\nstep = 1e-3\n")
+    code = main(
+        ["run", str(scenario), "-o", str(tmp_path / "file" / "out"), "--fmus", str(next(iter(fmus.values())).parent)]
+    )
+    err = capsys.readouterr().err
+    assert code == 2 and "is a file" in err and err.count("\n") == 1
+
+
+def test_a_new_pair_replaces_the_old_one_whole(tmp_path):
+    write(tmp_path, 1.0)
+    write(tmp_path, 2.0)
+    assert pair_is_consistent(tmp_path) and json.loads((tmp_path / results.SUMMARY).read_text())["value"] == 2.0
