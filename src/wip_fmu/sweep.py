@@ -10,8 +10,11 @@ a Dask cluster through the same ``submit`` / ``as_completed`` path.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import csv
+import ctypes
+import fcntl
 import hashlib
 import itertools
 import json
@@ -31,6 +34,7 @@ from .errors import InputError
 from .scenario import ScenarioError, TomlTable, from_document, read_toml
 
 RUNS = "runs.csv"
+LOCK = ".lock"
 DEFINITION = "sweep.json"
 METRICS = (
     "max_abs_theta_b_after_T_f",
@@ -260,6 +264,17 @@ def run_one(document: dict[str, Any], scenario_path: str, fmu_dir: str, referenc
     return row
 
 
+def _drop_torn_row(path: Path) -> None:
+    """Cut a last row that a kill left without its line end: that run is run again."""
+    try:
+        with open(path, "rb+") as file:
+            data = file.read()
+            if data and not data.endswith(b"\n"):
+                file.truncate(data.rfind(b"\n") + 1)
+    except FileNotFoundError:
+        pass
+
+
 def read_rows(folder: Path) -> list[dict[str, str]]:
     try:
         with open(folder / RUNS, newline="") as file:
@@ -287,20 +302,61 @@ def execute(
         bind(from_document(with_values(sweep.document, runs[0], sweep.path), sweep.scenario), fmu_dir)
     except ScenarioError as error:
         raise SweepError(f"{sweep.path}: the first run does not make a valid scenario: {error}") from None
+    check_folder(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    with _exclusive(folder):
+        return _execute(sweep, runs, folder, fmu_dir, submit, progress, wait)
+
+
+def check_folder(folder: Path) -> None:
+    """Refuse, before anything runs, a sweep folder under a file or with a folder where its files go."""
+    for parent in [folder, *folder.parents]:
+        if parent.exists():
+            if not parent.is_dir():
+                raise SweepError(f"{folder}: cannot be a folder: {parent} is a file")
+            break
+    for name in (DEFINITION, RUNS, LOCK):
+        if (folder / name).exists() and not (folder / name).is_file():
+            raise SweepError(f"{folder / name}: is in the way of the sweep (not a file)")
+
+
+@contextlib.contextmanager
+def _exclusive(folder: Path) -> Iterator[None]:
+    """Hold the folder's lock for the sweep: a second sweep into it is refused while this one runs
+    (the lock goes with the process, however it ends)."""
+    with open(folder / LOCK, "a+") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.seek(0)
+            holder = lock.read().strip() or "another process"
+            raise SweepError(
+                f"{folder}: a sweep is running into this folder ({holder}); wait or use another folder"
+            ) from None
+        lock.seek(0)
+        lock.truncate()
+        lock.write(f"pid {os.getpid()}\n")
+        lock.flush()
+        yield
+
+
+def _execute(sweep, runs, folder, fmu_dir, submit, progress, wait) -> Path:  # noqa: ANN001
     definition = folder / DEFINITION
+    record = {"digest": sweep.digest, "sweep": str(sweep.path), "scenario": str(sweep.scenario), "mode": sweep.mode}
     if definition.exists():
-        previous = json.loads(definition.read_text()).get("digest")
+        try:
+            previous = json.loads(definition.read_text()).get("digest")
+        except (ValueError, AttributeError):
+            previous = None  # an empty or torn record (a kill while it was written): not this sweep's
+        if previous is None:
+            raise SweepError(f"{definition}: not a sweep record; remove it or use another folder")
         if previous != sweep.digest:
             raise SweepError(f"{folder}: holds the runs of another sweep (digest {previous}); use another folder")
     else:
-        definition.write_text(
-            json.dumps(
-                {"digest": sweep.digest, "sweep": str(sweep.path), "scenario": str(sweep.scenario), "mode": sweep.mode},
-                indent=1,
-            )
-            + "\n"
-        )
+        temporary = definition.with_name(f".{DEFINITION}.{os.getpid()}.tmp")
+        temporary.write_text(json.dumps(record, indent=1) + "\n")
+        os.replace(temporary, definition)
+    _drop_torn_row(folder / RUNS)
     keys = [p.key for p in sweep.parameters]
     columns = ["run", *keys, "status", "fell", "stop_time", *METRICS, "message"]
     done = {int(row["run"]) for row in read_rows(folder) if row.get("run", "").isdigit()}
@@ -332,4 +388,30 @@ def local_executor(workers: int | None = None) -> ProcessPoolExecutor:
     """Worker processes started fresh (spawn): each loads the FMUs in a clean interpreter."""
     import multiprocessing
 
-    return ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=multiprocessing.get_context("spawn"))
+    return ProcessPoolExecutor(
+        max_workers=workers or os.cpu_count(),
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_end_with_parent,
+        initargs=(os.getpid(),),
+    )
+
+
+def _end_with_parent(parent: int) -> None:
+    """In a worker: end when the sweep's process does, however it ends (kill -9 included)."""
+    import signal
+    import threading
+
+    try:  # Linux: the kernel signals the worker when its parent dies
+        libc = ctypes.CDLL(None)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # the parent died before the request took effect
+        os._exit(1)
+
+    def watch() -> None:  # elsewhere: notice the new parent within a second
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()

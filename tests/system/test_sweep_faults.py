@@ -1,0 +1,109 @@
+"""Faults around a sweep: a second sweep into a busy folder, a torn record or row after a kill,
+workers that outlive a killed sweep (issue: bad input)."""
+
+from __future__ import annotations
+
+import csv
+import fcntl
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from wip_fmu import sweep as sweeps
+
+SCENARIO = Path(__file__).parents[2] / "scenarios" / "paper.toml"
+
+
+def sweep_file(tmp_path: Path, stops: list[float], step: float = 1e-3) -> Path:
+    path = tmp_path / "sweep.toml"
+    path.write_text(
+        f'scenario = "{SCENARIO}"\n[[parameter]]\nkey = "simulation.stop"\nvalues = {stops}\n'
+        f'[[parameter]]\nkey = "simulation.step"\nvalues = [{step}]\n'
+    )
+    return path
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(fmus):
+    return next(iter(fmus.values())).parent
+
+
+def test_a_second_sweep_into_a_busy_folder_is_refused(tmp_path, fmu_dir):
+    out = tmp_path / "out"
+    out.mkdir()
+    with open(out / sweeps.LOCK, "a+") as held:  # the first sweep holds the folder
+        fcntl.flock(held, fcntl.LOCK_EX)
+        held.write("pid 12345\n")
+        held.flush()
+        with pytest.raises(sweeps.SweepError, match=r"a sweep is running into this folder \(pid 12345\)"):
+            sweeps.execute(sweeps.load(sweep_file(tmp_path, [0.01])), out, fmu_dir, lambda *a: None)
+    assert not (out / sweeps.RUNS).exists()
+
+
+def test_an_empty_record_is_one_line(tmp_path, fmu_dir):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / sweeps.DEFINITION).write_text("")  # a kill while it was written
+    with pytest.raises(sweeps.SweepError, match="not a sweep record"):
+        sweeps.execute(sweeps.load(sweep_file(tmp_path, [0.01])), out, fmu_dir, lambda *a: None)
+
+
+def test_a_torn_last_row_is_run_again_on_resume(tmp_path, fmu_dir):
+    path, out = sweep_file(tmp_path, [0.01, 0.02]), tmp_path / "out"
+    with ThreadPoolExecutor(1) as pool:
+        sweeps.execute(sweeps.load(path), out, fmu_dir, pool.submit)
+    text = (out / sweeps.RUNS).read_text()
+    (out / sweeps.RUNS).write_text(text[: text.rindex("\n", 0, -1) + 12])  # the last row cut mid-line
+    with ThreadPoolExecutor(1) as pool:
+        sweeps.execute(sweeps.load(path), out, fmu_dir, pool.submit)
+    with open(out / sweeps.RUNS, newline="") as file:
+        rows = list(csv.DictReader(file))
+    assert sorted(int(r["run"]) for r in rows) == [0, 1] and all(r["status"] == "completed" for r in rows)
+
+
+def children(pid: int) -> set[int]:
+    found = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.add(int(entry.name))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the workers")
+def test_workers_end_with_a_killed_sweep(tmp_path, fmu_dir):
+    path = sweep_file(tmp_path, [5.0, 5.1, 5.2, 5.3], step=1e-4)  # long enough to be killed mid-run
+    command = [sys.executable, "-m", "wip_fmu.cli", "sweep", str(path), "-o", str(tmp_path / "out")]
+    sweep = subprocess.Popen([*command, "--fmus", str(fmu_dir), "--workers", "2", "-q"])
+    try:
+        deadline = time.monotonic() + 60
+        workers: set[int] = set()
+        while time.monotonic() < deadline and len(workers) < 2:
+            workers = {w for w in children(sweep.pid) if "python" in Path(f"/proc/{w}/comm").read_text()}
+            time.sleep(0.2)
+        assert workers, "the sweep started no workers"
+        time.sleep(1.0)
+        os.kill(sweep.pid, signal.SIGKILL)
+        sweep.wait(10)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+            time.sleep(0.2)
+        alive = [
+            w
+            for w in workers
+            if Path(f"/proc/{w}").exists() and "Z" not in Path(f"/proc/{w}/stat").read_text().split()[2]
+        ]
+        assert not alive, f"workers {alive} outlived the sweep"
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
