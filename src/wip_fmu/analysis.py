@@ -16,6 +16,7 @@ from .cosim.system import Port
 from .model import observer, plant
 from .model.parameters import BodyWheel, Friction
 from .scenario import Expectation, Setup
+from .wip_system import GROUND_CONTACT
 
 #: |theta_b| below this for good counts as settled [rad]
 SETTLED = 1e-3
@@ -92,6 +93,12 @@ def _entry_time(times: np.ndarray, inside: np.ndarray) -> float | None:
     return float(times[0] if len(outside) == 0 else times[outside[-1] + 1])
 
 
+def fell(result: Result) -> bool:
+    """Whether the run stopped because the body reached the ground: the plant's own output, read
+    after it discarded the step (never the text of its log)."""
+    return result.status == "discarded" and result.final.get(GROUND_CONTACT) == 1.0
+
+
 def metrics(result: Result, setup: Setup, extra: dict[str, np.ndarray]) -> dict[str, float | bool | None]:
     """The run's numbers: see the README, "Results"."""
     times = result["time"]
@@ -103,7 +110,7 @@ def metrics(result: Result, setup: Setup, extra: dict[str, np.ndarray]) -> dict[
     s = _column(result, extra, "controller.s")
     u = _column(result, extra, "controller.u")
     out: dict[str, float | bool | None] = {
-        "fell": result.status == "discarded" and "ground" in result.message,
+        "fell": fell(result),
         "stop_time": result.stop_time,
         "max_abs_theta_b": _max_abs(theta_b, times >= times[0]) if len(times) else None,
         "max_abs_theta_b_after_T_f": _max_abs(theta_b, after_tf),
@@ -132,9 +139,9 @@ def check(expectation: Expectation, result: Result, extra: dict[str, np.ndarray]
     if result.status == "error":  # a run that went wrong decides nothing
         return Verdict(text, False, f"undecided: status error at t = {result.stop_time:g} s")
     if expectation.falls is not None:
-        fell = result.status == "discarded" and "ground" in result.message
         detail = f"status {result.status} at t = {result.stop_time:g} s"
-        return Verdict(text, fell == expectation.falls, detail)
+        # "does not fall" asks for a run that went to its end, not only for no fall
+        return Verdict(text, fell(result) if expectation.falls else result.complete, detail)
     times = result["time"]
     values = _column(result, extra, expectation.variable)
     window = np.ones(len(times), dtype=bool)

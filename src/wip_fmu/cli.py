@@ -37,7 +37,7 @@ def _fmu_dir(given: str | None) -> Path:
     if given is not None:
         return Path(given)
     if not is_current(DEFAULT_FMU_DIR):
-        print(f"building the FMUs into {DEFAULT_FMU_DIR}/", file=sys.stderr)
+        print(f"building the FMUs into {DEFAULT_FMU_DIR.resolve()}/", file=sys.stderr)
         build_fmus(DEFAULT_FMU_DIR)
     return DEFAULT_FMU_DIR
 

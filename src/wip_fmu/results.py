@@ -12,6 +12,7 @@ import io
 import json
 import os
 import platform
+import warnings
 from dataclasses import asdict
 from importlib import metadata
 from pathlib import Path
@@ -147,7 +148,11 @@ def read(path: Path) -> dict[str, np.ndarray]:
     try:
         with open(path) as file:
             header = file.readline().strip().split(",")
-            data = np.loadtxt(file, delimiter=",", ndmin=2)
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")  # numpy warns of a table without rows: that is our error
+                data = np.loadtxt(file, delimiter=",", ndmin=2)
+    except UserWarning:
+        raise ResultsError(f"{path}: not a results table: no rows under the header") from None
     except FileNotFoundError:
         raise ResultsError(f"{path}: no such results file") from None
     except (OSError, ValueError, UnicodeDecodeError) as error:

@@ -41,3 +41,7 @@ def wip_system(fmu_dir: Path, start_values: dict[str, dict[str, float | bool]] |
         Component(name, Path(fmu_dir) / file, dict(start_values.get(name, {}))) for name, file in DEFAULT_FMUS.items()
     ]
     return System(components, [Connection.parse(text) for text in CONNECTIONS])
+
+#: the plant's output that says the body reached the ground (WipPlant's; a plant swapped in must
+#: have it for a scenario that expects a fall)
+GROUND_CONTACT = "plant.ground_contact"

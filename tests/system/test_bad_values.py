@@ -102,3 +102,16 @@ def test_a_run_that_ended_in_an_error_passes_no_expectation(falls):
 def test_the_cases_cover_every_place():
     assert {t for t, _, _ in REFUSED} == {"plant", "controller", "observer", "nominal"}
     assert len(list(itertools.chain.from_iterable(v for _, _, v in REFUSED))) == len(CASES)
+
+
+@pytest.mark.parametrize(
+    "message, contact, expected",
+    [("plant: the body reached the ground", 0.0, False), ("plant: step refused, reworded", 1.0, True)],
+)
+def test_a_fall_is_the_plants_state_not_its_words(message, contact, expected):
+    import numpy as np
+
+    from wip_fmu.analysis import fell
+
+    result = Result(["time"], np.zeros((1, 1)), "discarded", message, 0.5, {}, "plant", {"plant.ground_contact": contact})
+    assert fell(result) is expected

@@ -42,6 +42,8 @@ def test_a_fall_stops_cleanly_and_keeps_the_results(fmu_dir):
     system = wip_system(fmu_dir, {"controller": {"u_max": 20.0}})
     result = simulate(system, Settings(stop=5.0, step=1e-3))
     assert result.status == "discarded" and "plant" in result.message and "reached the ground" in result.message
+    # how it stopped, from the plant's state read after the discard (not from the log's words)
+    assert result.stopped_by == "plant" and result.final["plant.ground_contact"] == 1.0
     assert 0.3 < result.stop_time < 5.0
     assert result["time"][-1] == pytest.approx(result.stop_time, abs=1e-3)
     assert np.all(np.abs(result["plant.theta_b"]) < np.pi / 2)

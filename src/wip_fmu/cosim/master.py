@@ -100,6 +100,9 @@ class Result:
     message: str = ""
     stop_time: float = 0.0
     guids: dict[str, str] = field(default_factory=dict)
+    #: the component whose step was discarded, and its outputs read after the discard
+    stopped_by: str | None = None
+    final: dict[str, float] = field(default_factory=dict)
 
     @property
     def complete(self) -> bool:
@@ -297,6 +300,7 @@ def simulate(
         recorded = 1
 
         status, message, next_event, stop_time = "completed", "", 0, t0
+        stopped_by, final = None, {}
         jacobi = settings.algorithm == "jacobi"
         for k in range(n_steps):
             t = t0 + k * settings.step
@@ -348,9 +352,11 @@ def simulate(
                         for b in chain:
                             b.pull_rest(t_next)
             if failed is not None:
-                status = "discarded"
+                status, stopped_by = "discarded", failed.slave.name
                 log = failed.slave.log
                 message = f"{failed.slave.name}: {log[-1] if log else 'fmi2DoStep returned discard'}"
+                failed.pull(t)  # allowed after a discarded step: how the component stopped
+                final = {f"{stopped_by}.{o}": failed.out_values[failed.outputs.index(o)] for o in failed.outputs}
                 break
             stop_time = t_next
             if full:
@@ -359,7 +365,7 @@ def simulate(
             if progress is not None and k % 1000 == 0:
                 progress(t)
         guids = {n: bound[n].slave.description.guid for n in order}
-        return Result(columns, rows[:recorded].copy(), status, message, stop_time, guids)
+        return Result(columns, rows[:recorded].copy(), status, message, stop_time, guids, stopped_by, final)
     except FmuError as error:
         guids = {n: b.slave.description.guid for n, b in bound.items()}
         return Result(columns, rows[:recorded].copy(), "error", str(error), error.time, guids)

@@ -30,6 +30,7 @@ from ..model.integrator import MAX_SUBSTEPS
 
 #: Base-unit exponents (FMI 2.0, section 2.2.2) of every unit the FMUs use.
 UNITS: dict[str, dict[str, int]] = {
+    "1": {},  # dimensionless
     "s": {"s": 1},
     "1/s": {"s": -1},
     "m": {"m": 1},

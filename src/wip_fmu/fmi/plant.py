@@ -34,6 +34,13 @@ class WipPlant(WipSlave):
         output("alpha_w", "rad/s2", "Wheel angular acceleration with the inputs last set", FEEDTHROUGH),
         output("alpha_b", "rad/s2", "Body pitch acceleration with the inputs last set", FEEDTHROUGH),
         output(
+            "ground_contact",
+            "1",
+            "1 once the body has reached the ground (|theta_b| = pi/2; the step that reached it is discarded), else 0",
+            (),
+            (),
+        ),
+        output(
             "energy",
             "J",
             "Kinetic plus potential energy (constant without friction and torques)",
@@ -61,12 +68,7 @@ class WipPlant(WipSlave):
             positive,
         ),
     )
-    STATE = ("fallen",)
     DERIVED = frozenset(("alpha_w", "alpha_b", "energy"))
-
-    def __init__(self, **kwargs: object) -> None:
-        self.fallen = False
-        super().__init__(**kwargs)
 
     def _configure(self) -> str | None:
         self._body = BodyWheel(self.m_b, self.m_w, self.I_b, self.I_w, self.l, self.r, self.g)
@@ -80,7 +82,7 @@ class WipPlant(WipSlave):
         return None
 
     def _advance(self, t: float, h: float) -> str | None:
-        if self.fallen:
+        if self.ground_contact:
             return "the body is on the ground"
         accelerations, drive = self._accelerations, self.u + self.tau_ex  # inputs held over the step
 
@@ -93,7 +95,7 @@ class WipPlant(WipSlave):
             return f"the state is not finite after the step: {state}"
         if fell:
             # keep the last state above ground; report where the crossing lies
-            self.fallen = True
+            self.ground_contact = 1.0
             substep = h / substep_count(h, self.max_step)
             return (
                 f"the body reached the ground (|theta_b| = pi/2) between t = {t_end - substep:.9g} s and {t_end:.9g} s"

@@ -11,7 +11,7 @@ import numpy as np
 from ..cosim.master import Event, Settings
 from ..cosim.system import Component, Connection, Interface, Port, System, SystemConfigError
 from ..model import disturbances as dist
-from ..wip_system import CONNECTIONS, DEFAULT_FMUS, LQR_CONNECTIONS, LQR_FMUS
+from ..wip_system import CONNECTIONS, DEFAULT_FMUS, GROUND_CONTACT, LQR_CONNECTIONS, LQR_FMUS
 from .reader import ScenarioError
 from .specs import Scenario, StartValue
 
@@ -149,6 +149,11 @@ def bind(scenario: Scenario, fmu_dir: Path) -> Setup:
 
     recorded = {f"{n}.{o}" for n in names for o in interfaces[n].outputs} | set(setup.sources)
     for expectation in scenario.expectations:
+        if expectation.falls and GROUND_CONTACT not in recorded:
+            raise ScenarioError(
+                f"{file}: {expectation.key}.falls: the plant has no output {GROUND_CONTACT.split('.')[1]} "
+                "to tell a fall by"
+            )
         if expectation.variable is not None and expectation.variable not in recorded:
             raise ScenarioError(
                 f"{file}: {expectation.key}.variable: '{expectation.variable}' is not recorded "
