@@ -113,5 +113,7 @@ def test_a_fall_is_the_plants_state_not_its_words(message, contact, expected):
 
     from wip_fmu.analysis import fell
 
-    result = Result(["time"], np.zeros((1, 1)), "discarded", message, 0.5, {}, "plant", {"plant.ground_contact": contact})
+    result = Result(
+        ["time"], np.zeros((1, 1)), "discarded", message, 0.5, {}, "plant", {"plant.ground_contact": contact}
+    )
     assert fell(result) is expected
