@@ -7,6 +7,7 @@ folder holds the earlier pair or the new one, never half of each.
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import io
 import json
@@ -28,6 +29,7 @@ from .scenario import Setup
 
 RESULTS = "results.csv"
 SUMMARY = "summary.json"
+LOCK = ".results.lock"
 
 
 class ResultsError(InputError):
@@ -112,6 +114,8 @@ def write(
     contents = (table, (json.dumps(summary, indent=2, default=_json_default) + "\n").encode())
     temporary = [target.with_name(f".{target.name}.{os.getpid()}.tmp") for target in targets]
     previous = folder / f".{RESULTS}.{os.getpid()}.previous"
+    lock = open(folder / LOCK, "a")  # noqa: SIM115 - held to the end of the moves
+    fcntl.flock(lock, fcntl.LOCK_EX)  # two runs into one folder: one pair moves in after the other
     try:
         for path, content in zip(temporary, contents):
             path.write_bytes(content)
@@ -130,6 +134,7 @@ def write(
     finally:
         for path in (*temporary, previous):
             path.unlink(missing_ok=True)
+        lock.close()
     return targets
 
 

@@ -41,7 +41,8 @@ def test_a_failed_second_move_puts_the_first_back(tmp_path, monkeypatch):
         write(tmp_path, 2.0)
     monkeypatch.setattr(results.os, "replace", real)
     assert {name: (tmp_path / name).read_bytes() for name in before} == before and pair_is_consistent(tmp_path)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(before)  # no temporary file left
+    left = sorted(p.name for p in tmp_path.iterdir() if p.name != results.LOCK)
+    assert left == sorted(before)  # no temporary file left
 
 
 def test_without_an_earlier_pair_a_failed_move_leaves_nothing(tmp_path, monkeypatch):
@@ -55,7 +56,7 @@ def test_without_an_earlier_pair_a_failed_move_leaves_nothing(tmp_path, monkeypa
     )
     with pytest.raises(OSError):
         write(tmp_path, 2.0)
-    assert list(tmp_path.iterdir()) == []
+    assert [p.name for p in tmp_path.iterdir()] == [results.LOCK]
 
 
 @pytest.mark.parametrize("obstacle", [results.SUMMARY, results.RESULTS])
@@ -85,3 +86,12 @@ def test_a_new_pair_replaces_the_old_one_whole(tmp_path):
     write(tmp_path, 1.0)
     write(tmp_path, 2.0)
     assert pair_is_consistent(tmp_path) and json.loads((tmp_path / results.SUMMARY).read_text())["value"] == 2.0
+
+
+def test_runs_writing_into_one_folder_at_once_leave_one_whole_pair(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(4) as pool:
+        for round_ in range(25):
+            list(pool.map(lambda v: write(tmp_path, float(v)), range(round_ * 4, round_ * 4 + 4)))
+            assert pair_is_consistent(tmp_path)
