@@ -117,3 +117,34 @@ def test_a_fall_is_the_plants_state_not_its_words(message, contact, expected):
         ["time"], np.zeros((1, 1)), "discarded", message, 0.5, {}, "plant", {"plant.ground_contact": contact}
     )
     assert fell(result) is expected
+
+
+@pytest.mark.parametrize(
+    "text, key, words",
+    [
+        ("[simulation]\nstep = 1e-12\n", "simulation.step", "steps from start to stop; the limit is 1e+08"),
+        (
+            "[plant]\nmax_step = 1e-12\n",
+            "simulation.step",
+            "substeps of at most max_step = 1e-12 s; the limit is 1e+06",
+        ),
+        ("[observer]\nmax_step = 1e-11\n", "simulation.step", "substeps of at most max_step = 1e-11 s"),
+    ],
+)
+def test_what_cannot_finish_is_refused_with_its_numbers(tmp_path, fmu_dir, capsys, text, key, words):
+    scenario = tmp_path / "slow.toml"
+    scenario.write_text(text)
+    code = main(["run", str(scenario), "-o", str(tmp_path / "out"), "--fmus", fmu_dir])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and f": {key}: " in err and words in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_fmu_refuses_a_step_it_could_not_finish(fmus):
+    from wip_fmu.cosim.slave import FmuError, Slave
+
+    with Slave(fmus["WipObserver"], "observer") as slave:
+        slave.initialize(0.0)
+        with pytest.raises(FmuError, match="communicationStepSize = 1e\\+06 s refused") as error:
+            slave.step(0.0, 1e6)
+        assert error.value.status == 3

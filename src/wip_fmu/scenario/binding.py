@@ -28,10 +28,15 @@ class Setup:
 
     def parameters(self, component: str) -> dict[str, float | bool]:
         """The component's parameter values for this run: the FMU's start values and the scenario's."""
-        info = self.system.interfaces[component].variables
-        values = {name: v.start_value() for name, v in info.items() if v.causality == "parameter"}
-        values.update(next(c for c in self.system.components if c.name == component).start_values)
-        return values
+        return parameters(self.system, component)
+
+
+def parameters(system: System, component: str) -> dict[str, float | bool]:
+    """A component's parameter values in ``system``: its FMU's start values and the ones given."""
+    info = system.interfaces[component].variables
+    values = {name: v.start_value() for name, v in info.items() if v.causality == "parameter"}
+    values.update(next(c for c in system.components if c.name == component).start_values)
+    return values
 
 
 def _lqr_start_values(scenario: Scenario, given: list[StartValue]) -> list[StartValue]:
@@ -118,7 +123,6 @@ def bind(scenario: Scenario, fmu_dir: Path) -> Setup:
         raise ScenarioError(f"{file}: system: {error}") from None
     targets = {c.target for c in system.connections}
 
-    setup = Setup(scenario, system, scenario.settings, {}, [])
     components: dict[Port, list[dist.Component]] = {}
     for spec in scenario.disturbances:
         check(f"{spec.key}.input", spec.port, "input")
@@ -126,7 +130,7 @@ def bind(scenario: Scenario, fmu_dir: Path) -> Setup:
             raise ScenarioError(f"{file}: {spec.key}.input: {spec.port} is already driven by a connection")
         component = spec.component
         if component is None:  # a sine in units of the plant's gravity torque m_b g l
-            plant = setup.parameters("plant")
+            plant = parameters(system, "plant")
             try:
                 torque = float(plant["m_b"]) * float(plant["g"]) * float(plant["l"])
             except KeyError:
@@ -135,19 +139,20 @@ def bind(scenario: Scenario, fmu_dir: Path) -> Setup:
                 ) from None
             component = dist.Sine(spec.gravity_fraction * torque, **spec.sine)
         components.setdefault(spec.port, []).append(component)
-    setup.sources = {str(port): dist.Sum(tuple(parts)) for port, parts in components.items()}
+    sources = {str(port): dist.Sum(tuple(parts)) for port, parts in components.items()}
 
+    events: list[Event] = []
     for spec in scenario.events:
         check(f"{spec.key}.set", spec.port, "changeable")
         if spec.duration is not None and interfaces[spec.port.component].variables[spec.port.variable].causality != (
             "input"
         ):
             raise ScenarioError(f"{file}: {spec.key}.duration: only an input override has a duration")
-        setup.events.append(Event(spec.time, spec.port, spec.value))
+        events.append(Event(spec.time, spec.port, spec.value))
         if spec.duration is not None:
-            setup.events.append(Event(spec.time + spec.duration, spec.port, None))
+            events.append(Event(spec.time + spec.duration, spec.port, None))
 
-    recorded = {f"{n}.{o}" for n in names for o in interfaces[n].outputs} | set(setup.sources)
+    recorded = {f"{n}.{o}" for n in names for o in interfaces[n].outputs} | set(sources)
     for expectation in scenario.expectations:
         if expectation.falls and GROUND_CONTACT not in recorded:
             raise ScenarioError(
@@ -159,6 +164,7 @@ def bind(scenario: Scenario, fmu_dir: Path) -> Setup:
                 f"{file}: {expectation.key}.variable: '{expectation.variable}' is not recorded "
                 "(outputs of the components and the disturbed inputs are)"
             )
+    setup = Setup(scenario=scenario, system=system, settings=scenario.settings, sources=sources, events=events)
     _offer_values(setup, keys)
     return setup
 

@@ -96,20 +96,20 @@ def from_document(document: dict[str, Any], path: Path) -> Scenario:
         expected = ", ".join([*SECTIONS, *sorted(components)])
         raise ScenarioError(f"{path}: {name}: unknown key (expected: {expected})")
     return Scenario(
-        path,
-        description,
-        settings,
-        fmus,
-        added,
-        connect,
-        disconnect,
-        tuple(start_values),
-        disturbances,
-        events,
-        expectations,
-        document,
-        controller,
-        lqr_weights,
+        path=path,
+        description=description,
+        settings=settings,
+        fmus=fmus,
+        added=added,
+        connect=connect,
+        disconnect=disconnect,
+        start_values=tuple(start_values),
+        disturbances=disturbances,
+        events=events,
+        expectations=expectations,
+        document=document,
+        controller=controller,
+        lqr_weights=lqr_weights,
     )
 
 
