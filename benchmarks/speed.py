@@ -102,11 +102,10 @@ def direct_loop(fmu_dir: Path, step: float, stop: float, repeat: int) -> float:
 
             def prepared(name: str, inputs: list[str], outputs: list[str]):  # noqa: ANN202
                 slave = slaves[name]
-                functions = slave.fmu._functions
                 return (
-                    functions["fmi2SetReal"],
-                    functions["fmi2DoStep"],
-                    functions["fmi2GetReal"],
+                    slave.raw("fmi2SetReal"),
+                    slave.raw("fmi2DoStep"),
+                    slave.raw("fmi2GetReal"),
                     slave.fmu.component,
                     slave.value_references(inputs),
                     (fmi2Real * len(inputs))(),

@@ -30,7 +30,7 @@ def refused(slave: Slave, call: str, action) -> None:  # noqa: ANN001
 
 
 def raw(slave: Slave, function: str, *args):  # noqa: ANN001, ANN202
-    status = slave.fmu._functions[function](slave.fmu.component, *args)
+    status = slave.raw(function)(slave.fmu.component, *args)
     if status != 0:
         raise FMICallException(function, status)
 

@@ -137,9 +137,9 @@ class _Bound:
         self._rest = (_view(self.out_refs, len(connected), rest), _view(self.out_values, len(connected), rest), rest)
         fmu = slave.fmu
         self.component = fmu.component
-        self._set_real = fmu._functions["fmi2SetReal"]
-        self._do_step = fmu._functions["fmi2DoStep"]
-        self._get_real = fmu._functions["fmi2GetReal"]
+        self._set_real = slave.raw("fmi2SetReal")
+        self._do_step = slave.raw("fmi2DoStep")
+        self._get_real = slave.raw("fmi2GetReal")
 
     def push(self, t: float) -> None:
         """Fill all the inputs from their sources and set them."""

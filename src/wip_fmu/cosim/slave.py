@@ -97,6 +97,12 @@ class Slave:
         except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
             raise FmuError(self.name, "fmi2Instantiate", self.time, 4, [*self.log, str(error)]) from None
 
+    def raw(self, name: str):  # noqa: ANN201 - a ctypes function of the FMU's library
+        """The FMU library's own function ``name`` (``fmi2SetReal``, ...), for a per-step path
+        without fmpy's checking wrapper. fmpy keeps these in a private table: this is the one
+        place that reaches into it (fmpy is bounded in pyproject.toml; a test checks the table)."""
+        return self.fmu._functions[name]
+
     def failure(self, call: str, status: int, time: float) -> FmuError:
         """The error for an FMI call that returned ``status`` at ``time``."""
         return FmuError(self.name, call, time, status, self.log)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cosim.master import Event, Settings
+from ..cosim.master import Event, Result, Settings, simulate
 from ..cosim.system import Component, Connection, Interface, Port, System, SystemConfigError
 from ..model import disturbances as dist
 from ..wip_system import CONNECTIONS, DEFAULT_FMUS, GROUND_CONTACT, LQR_CONNECTIONS, LQR_FMUS
@@ -29,6 +29,10 @@ class Setup:
     def parameters(self, component: str) -> dict[str, float | bool]:
         """The component's parameter values for this run: the FMU's start values and the scenario's."""
         return parameters(self.system, component)
+
+    def run(self, progress: Callable[[float], None] | None = None) -> Result:
+        """Simulate this setup with the master: the recorded columns and how the run ended."""
+        return simulate(self.system, self.settings, self.sources, self.events, progress)
 
 
 def parameters(system: System, component: str) -> dict[str, float | bool]:
@@ -62,7 +66,7 @@ def _lqr_start_values(scenario: Scenario, given: list[StartValue]) -> list[Start
     return kept
 
 
-def bind(scenario: Scenario, fmu_dir: Path) -> Setup:
+def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
     """Check ``scenario`` against the FMUs (those it names, the others from ``fmu_dir``) and build the system."""
     file = scenario.path
     defaults = LQR_FMUS if scenario.controller == "lqr" else DEFAULT_FMUS
