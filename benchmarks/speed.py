@@ -33,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 import floor  # noqa: E402
 
-from wip_fmu.cosim import master  # noqa: E402
+from wip_fmu.cosim import exchange  # noqa: E402
 from wip_fmu.cosim.master import Settings, simulate  # noqa: E402
 from wip_fmu.cosim.slave import Slave  # noqa: E402
 from wip_fmu.cosim.system import Component, Connection, System  # noqa: E402
@@ -158,7 +158,7 @@ def where_time_goes(fmu_dir: Path, step: float, stop: float) -> tuple[dict[tuple
     """Time inside each FMU's FMI calls per step [us], the run's us per step, and the timer's own cost."""
     totals: dict[tuple[str, str], float] = {}
     clock = time.perf_counter
-    original = master._Bound.__init__
+    original = exchange.BoundSlave.__init__
 
     def timed(key: tuple[str, str], fn):  # noqa: ANN001, ANN202
         totals[key] = 0.0
@@ -176,11 +176,11 @@ def where_time_goes(fmu_dir: Path, step: float, stop: float) -> tuple[dict[tuple
         for attribute, call in (("_set_real", "set"), ("_do_step", "doStep"), ("_get_real", "get")):
             setattr(self, attribute, timed((slave.name, call), getattr(self, attribute)))
 
-    master._Bound.__init__ = init
+    exchange.BoundSlave.__init__ = init
     try:
         wall = timed_master(fmu_dir, step, stop)
     finally:
-        master._Bound.__init__ = original
+        exchange.BoundSlave.__init__ = original
     # what one timed call adds around the FMU's own time: a timed call of a function that does nothing
     bare = lambda: 0  # noqa: E731
     probe = timed(("probe", ""), bare)

@@ -147,6 +147,7 @@ def cmd_export_container(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from . import sweep as sweeps
+    from . import workers
     from .plots import sweep_figures
 
     loaded = sweeps.load(args.sweep)
@@ -161,27 +162,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         bar.update(done - bar.n)
 
     started = time.perf_counter()
-    if args.scheduler:
-        try:
-            from dask.distributed import Client, as_completed
-        except ImportError:
-            raise UsageError("--scheduler needs dask.distributed: pip install -e '.[cluster]'") from None
-        try:
-            client = Client(args.scheduler, timeout=10)
-        except OSError as error:
-            raise UsageError(f"--scheduler {args.scheduler}: cannot connect: {error}") from None
-        with client:
-            table = sweeps.execute(
-                loaded, out, fmu_dir, lambda fn, *a: client.submit(fn, *a, pure=False), progress, as_completed
-            )
-    else:
-        pool = sweeps.local_executor(args.workers)
-        try:
-            table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress)
-        except BaseException:  # Ctrl-C included: the rows so far are on disk; drop the runs not started
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        pool.shutdown()
+    with workers.dask(args.scheduler) if args.scheduler else workers.local(args.workers) as (submit, wait):
+        table = sweeps.execute(loaded, out, fmu_dir, submit, progress, *([wait] if wait else []))
     bar.close()
     rows = sweeps.read_rows(out)
     counts: dict[str, int] = {}

@@ -13,7 +13,6 @@ from __future__ import annotations
 import contextlib
 import copy
 import csv
-import ctypes
 import fcntl
 import hashlib
 import itertools
@@ -23,7 +22,7 @@ import os
 import re
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import Future, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -382,36 +381,3 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, wait) -> Path:  # n
             if progress:
                 progress(finished, len(runs))
     return folder / RUNS
-
-
-def local_executor(workers: int | None = None) -> ProcessPoolExecutor:
-    """Worker processes started fresh (spawn): each loads the FMUs in a clean interpreter."""
-    import multiprocessing
-
-    return ProcessPoolExecutor(
-        max_workers=workers or os.cpu_count(),
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=_end_with_parent,
-        initargs=(os.getpid(),),
-    )
-
-
-def _end_with_parent(parent: int) -> None:
-    """In a worker: end when the sweep's process does, however it ends (kill -9 included)."""
-    import signal
-    import threading
-
-    try:  # Linux: the kernel signals the worker when its parent dies
-        libc = ctypes.CDLL(None)
-        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-    if os.getppid() != parent:  # the parent died before the request took effect
-        os._exit(1)
-
-    def watch() -> None:  # elsewhere: notice the new parent within a second
-        while os.getppid() == parent:
-            time.sleep(1.0)
-        os._exit(1)
-
-    threading.Thread(target=watch, daemon=True).start()

@@ -14,19 +14,15 @@ initialization mode (inputs set and outputs read in dependency order), then per 
 
 from __future__ import annotations
 
-import ctypes
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from fmpy.fmi2 import fmi2Real
 
+from .exchange import BoundSlave, Exchange, Source, exchange_order, plan_sources, port_runs
 from .slave import FmuError, Slave
 from .system import Port, System
-
-#: An external input: a function of time [s] -> value, set before each step (e.g. a disturbance).
-Source = Callable[[float], float]
 
 
 @dataclass(frozen=True)
@@ -112,127 +108,6 @@ class Result:
         return self.data[:, self.columns.index(column)]
 
 
-class _Bound:
-    """One slave on the per-step path: value references and arrays prepared once, and the FMU's
-    own fmi2SetReal, fmi2DoStep and fmi2GetReal called through ctypes, without a wrapper per call.
-
-    ``inputs`` and ``outputs`` come in exchange order (see :func:`_exchange_plan`), the connected
-    outputs first: between recorded points only those are read. ``links`` and ``functions``
-    say where each input's value comes from (:func:`_plan`).
-    """
-
-    def __init__(self, slave: Slave, inputs: list[str], outputs: list[str], connected: list[str]) -> None:
-        self.slave = slave
-        self.inputs = inputs
-        self.outputs = connected + [o for o in outputs if o not in connected]
-        self.declared = [self.outputs.index(o) for o in outputs]  # the FMU's order, for the results
-        self.n_in, self.n_out, self.n_connected = len(inputs), len(outputs), len(connected)
-        self.in_refs = slave.value_references(inputs)
-        self.out_refs = slave.value_references(self.outputs)
-        self.in_values = (fmi2Real * len(inputs))()
-        self.out_values = (fmi2Real * len(outputs))()
-        self.links: list[tuple[int, object, int]] = []  # input <- (output array, index)
-        self.functions: list[tuple[int, Source]] = []  # input <- a function of time
-        rest = len(outputs) - len(connected)
-        self._rest = (_view(self.out_refs, len(connected), rest), _view(self.out_values, len(connected), rest), rest)
-        fmu = slave.fmu
-        self.component = fmu.component
-        self._set_real = slave.raw("fmi2SetReal")
-        self._do_step = slave.raw("fmi2DoStep")
-        self._get_real = slave.raw("fmi2GetReal")
-
-    def push(self, t: float) -> None:
-        """Fill all the inputs from their sources and set them."""
-        values = self.in_values
-        for i, array, j in self.links:
-            values[i] = array[j]
-        for i, fn in self.functions:
-            values[i] = fn(t)
-        if self.n_in:
-            status = self._set_real(self.component, self.in_refs, self.n_in, values)
-            if status > 1:
-                raise self.slave.failure("fmi2SetReal", status, t)
-
-    def step(self, t: float, h: float) -> bool:
-        """doStep: True when done, False on discard."""
-        status = self._do_step(self.component, t, h, 1)
-        if status < 2:
-            return True
-        if status == 2:
-            return False
-        raise self.slave.failure("fmi2DoStep", status, t)
-
-    def pull(self, t: float, every_output: bool = True) -> None:
-        """Read the outputs (only the connected ones unless ``every_output``)."""
-        n = self.n_out if every_output else self.n_connected
-        if n:
-            status = self._get_real(self.component, self.out_refs, n, self.out_values)
-            if status > 1:
-                raise self.slave.failure("fmi2GetReal", status, t)
-
-    def pull_rest(self, t: float) -> None:
-        """Read the outputs that nothing is connected to."""
-        refs, values, n = self._rest
-        if n:
-            status = self._get_real(self.component, refs, n, values)
-            if status > 1:
-                raise self.slave.failure("fmi2GetReal", status, t)
-
-
-def _view(array: ctypes.Array, start: int, n: int) -> ctypes.Array:
-    """``array[start:start + n]`` as a ctypes array sharing its memory."""
-    return (array._type_ * n).from_buffer(array, start * ctypes.sizeof(array._type_))
-
-
-class _Exchange:
-    """The values at one communication point, moved in the dependency order of the ports: one
-    fmi2SetReal or fmi2GetReal per run of consecutive ports of one slave."""
-
-    def __init__(self, runs: list[tuple[_Bound, str, int, int]]) -> None:
-        self.runs = runs
-        self.calls: list[tuple] = []
-
-    def plan(self) -> None:
-        """Bind each run to its slave's arrays and sources (again after :func:`_plan`)."""
-        self.calls = []
-        for b, kind, start, n in self.runs:
-            if kind == "get":
-                refs, values = _view(b.out_refs, start, n), _view(b.out_values, start, n)
-                self.calls.append((b._get_real, b.component, refs, n, values, (), (), b, "fmi2GetReal"))
-            else:
-                links = [(i - start, array, j) for i, array, j in b.links if start <= i < start + n]
-                functions = [(i - start, fn) for i, fn in b.functions if start <= i < start + n]
-                refs, values = _view(b.in_refs, start, n), _view(b.in_values, start, n)
-                self.calls.append((b._set_real, b.component, refs, n, values, links, functions, b, "fmi2SetReal"))
-
-    def __call__(self, t: float) -> None:
-        for function, component, refs, n, values, links, functions, b, name in self.calls:
-            for i, array, j in links:
-                values[i] = array[j]
-            for i, fn in functions:
-                values[i] = fn(t)
-            status = function(component, refs, n, values)
-            if status > 1:
-                raise b.slave.failure(name, status, t)
-
-
-def _exchange_order(system: System, driven: dict[str, set[str]], connected: set[Port]) -> list[Port]:
-    """The ports an exchange moves (driven inputs, connected outputs), in dependency order."""
-    return [port for port in system.port_order() if port.variable in driven[port.component] or port in connected]
-
-
-def _runs(order: list[Port], outputs: dict[str, list[str]]) -> list[tuple[str, str, list[str]]]:
-    """Consecutive ports of one component and one kind, merged: (component, get/set, variables)."""
-    runs: list[tuple[str, str, list[str]]] = []
-    for port in order:
-        kind = "get" if port.variable in outputs[port.component] else "set"
-        if runs and runs[-1][0] == port.component and runs[-1][1] == kind:
-            runs[-1][2].append(port.variable)
-        else:
-            runs.append((port.component, kind, [port.variable]))
-    return runs
-
-
 def simulate(
     system: System,
     settings: Settings,
@@ -256,7 +131,7 @@ def simulate(
     order = system.step_order() if settings.algorithm == "gauss-seidel" else [c.name for c in system.components]
     by_name = {c.name: c for c in system.components}
     links = {c.target: c.source for c in system.connections}
-    bound: dict[str, _Bound] = {}
+    bound: dict[str, BoundSlave] = {}
     slaves: list[Slave] = []
     columns: list[str] = ["time"]
     rows = np.empty((0, 1))
@@ -264,14 +139,14 @@ def simulate(
     try:
         driven = {n: {v for v in system.interfaces[n].inputs if Port(n, v) in links | sources} for n in order}
         outputs = {n: system.interfaces[n].outputs for n in order}
-        runs = _runs(_exchange_order(system, driven, set(links.values())), outputs)
+        runs = port_runs(exchange_order(system, driven, set(links.values())), outputs)
         for name in order:
             slave = Slave(by_name[name].fmu, name)
             slaves.append(slave)
             ins = [v for component, kind, variables in runs if component == name and kind == "set" for v in variables]
             outs = [v for component, kind, variables in runs if component == name and kind == "get" for v in variables]
-            bound[name] = _Bound(slave, ins, outputs[name], outs)
-        exchange = _Exchange([])
+            bound[name] = BoundSlave(slave, ins, outputs[name], outs)
+        exchange = Exchange([])
         for name, kind, variables in runs:
             b = bound[name]
             start = (b.inputs if kind == "set" else b.outputs).index(variables[0])
@@ -279,7 +154,7 @@ def simulate(
         columns = ["time"] + [f"{n}.{o}" for n in order for o in system.interfaces[n].outputs]
         columns += [str(p) for p in sources]
         overrides: dict[Port, float] = {}
-        _plan(bound, links, sources, overrides)
+        plan_sources(bound, links, sources, overrides)
         exchange.plan()
         chain = [bound[name] for name in order]
         rows = np.empty((whole // every + 2, len(columns)))
@@ -314,7 +189,7 @@ def simulate(
                         overrides.pop(event.port, None)
                     else:
                         overrides[event.port] = event.value
-                    _plan(bound, links, sources, overrides)
+                    plan_sources(bound, links, sources, overrides)
                     exchange.plan()
                     replanned.add(event.port.component)
                 else:
@@ -387,21 +262,6 @@ def communication_steps(settings: Settings) -> tuple[int, float]:
         return whole, 0.0
     whole = math.floor(span / settings.step)
     return whole, span - whole * settings.step
-
-
-def _plan(bound: dict[str, _Bound], links: dict[Port, Port], sources: dict[Port, Source], overrides) -> None:
-    """Where each driven input's value comes from: an override, a connected output, or a source."""
-    for name, b in bound.items():
-        b.links, b.functions = [], []
-        for i, var in enumerate(b.inputs):
-            port = Port(name, var)
-            if port in overrides:
-                b.functions.append((i, lambda _t, value=overrides[port]: value))
-            elif port in links:
-                src = bound[links[port].component]
-                b.links.append((i, src.out_values, src.outputs.index(links[port].variable)))
-            else:
-                b.functions.append((i, sources[port]))
 
 
 def _recorder(order, bound, sources, overrides, rows):

@@ -21,31 +21,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from operator import attrgetter
 from typing import Any
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import Element
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
 from ..model.integrator import MAX_SUBSTEPS
-
-#: Base-unit exponents (FMI 2.0, section 2.2.2) of every unit the FMUs use.
-UNITS: dict[str, dict[str, int]] = {
-    "1": {},  # dimensionless
-    "s": {"s": 1},
-    "1/s": {"s": -1},
-    "m": {"m": 1},
-    "kg": {"kg": 1},
-    "kg.m2": {"kg": 1, "m": 2},
-    "m/s2": {"m": 1, "s": -2},
-    "rad": {"rad": 1},
-    "rad/s": {"rad": 1, "s": -1},
-    "rad/s2": {"rad": 1, "s": -2},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "J": {"kg": 1, "m": 2, "s": -2},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
-    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "kg2.m4/s2": {"kg": 2, "m": 4, "s": -2},
-}
+from .description import complete
 
 Check = Callable[[float], "str | None"]
 
@@ -403,42 +385,4 @@ class WipSlave(Fmi2Slave):
     # --- model description ----------------------------------------------------------------------
 
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
-        root = super().to_xml(model_options or {})
-        variables = root.find("ModelVariables")
-        index = {var.name: i + 1 for i, var in enumerate(self.VARIABLES)}
-        for element, var in zip(variables, self.VARIABLES):
-            if var.unit is not None:
-                element[0].set("unit", var.unit)
-        units = sorted({var.unit for var in self.VARIABLES if var.unit is not None})
-        definitions = Element("UnitDefinitions")
-        for unit in units:
-            SubElement(
-                SubElement(definitions, "Unit", name=unit),
-                "BaseUnit",
-                {key: str(value) for key, value in UNITS[unit].items()},
-            )
-        position = list(root).index(root.find("CoSimulation")) + 1
-        root.insert(position, definitions)
-
-        structure = root.find("ModelStructure")
-        for child in list(structure):
-            structure.remove(child)
-        outputs = [var for var in self.VARIABLES if var.causality == "output"]
-        parameters = [var.name for var in self.VARIABLES if var.causality == "parameter"]
-        if outputs:
-            section = SubElement(structure, "Outputs")
-            for var in outputs:
-                SubElement(
-                    section,
-                    "Unknown",
-                    index=str(index[var.name]),
-                    dependencies=" ".join(str(index[name]) for name in var.depends_on),
-                )
-            section = SubElement(structure, "InitialUnknowns")
-            for var in outputs:
-                knowns = sorted(
-                    index[name]
-                    for name in (*var.depends_on, *(parameters if var.init_params is None else var.init_params))
-                )
-                SubElement(section, "Unknown", index=str(index[var.name]), dependencies=" ".join(map(str, knowns)))
-        return root
+        return complete(super().to_xml(model_options or {}), self.VARIABLES)
