@@ -5,7 +5,7 @@ import pytest
 from scipy.linalg import expm
 
 from wip_fmu.cosim.master import simulate
-from wip_fmu.lqr import gains, linearized
+from wip_fmu.lqr_design import gains, linearized
 from wip_fmu.model.parameters import NOMINAL_BODY
 from wip_fmu.scenario import ScenarioError, bind, load
 

@@ -1,10 +1,11 @@
 """The LQR baseline's gains: the Riccati equation's solution, a stable closed loop, the FMU's defaults."""
 
 import numpy as np
+import pytest
 from scipy.linalg import expm
 
 from wip_fmu.fmi.lqr import DEFAULT_GAINS
-from wip_fmu.lqr import Q_DEFAULT, R_DEFAULT, gains, linearized
+from wip_fmu.lqr_design import Q_DEFAULT, R_DEFAULT, gains, linearized
 from wip_fmu.model import plant
 from wip_fmu.model.parameters import NOMINAL_BODY, Friction
 
@@ -47,3 +48,13 @@ def test_gains_solve_the_riccati_equation_and_stabilize():
 
 def test_the_fmu_defaults_are_the_gains_of_table_2():
     np.testing.assert_allclose(DEFAULT_GAINS, gains(NOMINAL_BODY, Q_DEFAULT, R_DEFAULT), rtol=1e-9)
+
+
+@pytest.mark.parametrize("u_max", [0.0, 50.0])
+def test_the_law_is_minus_k_x_and_the_limit_clamps_it(u_max):
+    from wip_fmu.model.lqr import state_feedback
+
+    k, x = (1.5, -2.0, 0.25, 3.0), (0.3, -0.1, 2.0, -7.0)
+    u, demand = state_feedback(k, x, u_max)
+    assert demand == pytest.approx(-float(np.dot(k, x)))
+    assert u == (float(np.clip(demand, -u_max, u_max)) if u_max else demand)

@@ -4,17 +4,18 @@ from __future__ import annotations
 
 from pythonfmu import DefaultExperiment
 
+from ..model import lqr
 from ..model.parameters import PAPER_INITIAL_STATE
 from .base import Var, WipSlave, nonnegative, output, parameter, real_input
 
 STATE = ("theta_w", "theta_b", "omega_w", "omega_b")
-#: K for Table 2's nominal model and wip_fmu.lqr's default weights (a test recomputes them with scipy)
+#: K for Table 2's nominal model and wip_fmu.lqr_design's default weights (a test recomputes them with scipy)
 DEFAULT_GAINS = (-31.62277660168413, -2476.282844869163, -70.64993788035716, -1065.0349326841142)
 
 
 class WipLqr(WipSlave):
     """u = -(k1 theta_w + k2 theta_b + k3 omega_w + k4 omega_b), limited to |u| <= u_max: the LQR
-    of the nominal model linearized about upright. The gains are parameters: ``wip_fmu.lqr``
+    of the nominal model linearized about upright. The gains are parameters: ``wip_fmu.lqr_design``
     computes them (scipy's Riccati solver) for a scenario's nominal model and weights. Sampled like
     WipController: after a step that ends at t, u is the law with the inputs last set."""
 
@@ -42,6 +43,5 @@ class WipLqr(WipSlave):
         return None
 
     def _update_outputs(self) -> None:
-        demand = -(self.k1 * self.theta_w + self.k2 * self.theta_b + self.k3 * self.omega_w + self.k4 * self.omega_b)
-        self.u_demand = demand
-        self.u = max(-self.u_max, min(self.u_max, demand)) if self.u_max > 0.0 else demand
+        state = (self.theta_w, self.theta_b, self.omega_w, self.omega_b)
+        self.u, self.u_demand = lqr.state_feedback((self.k1, self.k2, self.k3, self.k4), state, self.u_max)

@@ -66,6 +66,11 @@ def terminal_function(
     return v, a1 + 2.0 * a2 * tau + 3.0 * a3 * tau * tau, 2.0 * a2 + 6.0 * a3 * tau
 
 
+def limit(torque: float, u_max: float) -> float:
+    """The actuator limit: ``torque`` [N.m] clamped to |u| <= ``u_max`` (0: no limit)."""
+    return max(-u_max, min(u_max, torque)) if u_max > 0.0 else torque
+
+
 def sat(s: float, phi: float) -> float:
     """Boundary-layer saturation, eq. (25)."""
     if abs(s) <= phi:
@@ -128,5 +133,5 @@ def control_law(
         + det * (c_smc * omega_b - ddv - c_smc * dv)
         + k * sat(s, gains.phi)
     ) / b
-    u = max(-u_max, min(u_max, u_demand)) if u_max > 0.0 else u_demand
+    u = limit(u_demand, u_max)
     return ControlOutput(u, u_demand, s, w, v, e)

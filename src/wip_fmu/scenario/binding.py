@@ -45,10 +45,10 @@ def parameters(system: System, component: str) -> dict[str, float | bool]:
 
 def _lqr_start_values(scenario: Scenario, given: list[StartValue]) -> list[StartValue]:
     """With the LQR as controller: [nominal] goes to the observer and to the gains (scipy's Riccati
-    solver, ``wip_fmu.lqr``), which become the controller's k1..k4 unless [controller] gives them."""
+    solver, ``wip_fmu.lqr_design``), which become the controller's k1..k4 unless [controller] gives them."""
     from dataclasses import replace as replaced
 
-    from ..lqr import Q_DEFAULT, R_DEFAULT, gains
+    from ..lqr_design import Q_DEFAULT, R_DEFAULT, gains
     from ..model.parameters import NOMINAL_BODY
 
     nominal = {s.variable: s.value for s in given if s.component == "controller" and s.key.startswith("nominal.")}

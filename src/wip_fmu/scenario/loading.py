@@ -114,7 +114,7 @@ def from_document(document: dict[str, Any], path: Path) -> Scenario:
 
 
 def _lqr_weights(table: TomlTable) -> tuple[tuple[float, ...], float]:
-    from ..lqr import Q_DEFAULT, R_DEFAULT
+    from ..lqr_design import Q_DEFAULT, R_DEFAULT
 
     q = table.raw("q", list(Q_DEFAULT))
     if not (
