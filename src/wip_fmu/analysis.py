@@ -93,6 +93,23 @@ def _entry_time(times: np.ndarray, inside: np.ndarray) -> float | None:
     return float(times[0] if len(outside) == 0 else times[outside[-1] + 1])
 
 
+#: what :func:`metrics` returns for a run, in this order (runs.csv's columns follow it)
+METRICS = (
+    "fell",
+    "stop_time",
+    "max_abs_theta_b",
+    "max_abs_theta_b_after_T_f",
+    "max_abs_theta_b_after_1s",
+    "settling_time",
+    "max_abs_u",
+    "boundary_layer_time",
+    "rms_tau_d1_error_after_T_f",
+    "rms_tau_d2_error_after_T_f",
+)
+#: what a sweep adds to each run's metrics: :func:`reference_error` and the run's wall time [s]
+SWEEP_METRICS = ("reference_error", "wall_time")
+
+
 def fell(result: Result) -> bool:
     """Whether the run stopped because the body reached the ground: the plant's own output, read
     after it discarded the step (never the text of its log)."""
@@ -123,6 +140,7 @@ def metrics(result: Result, setup: Setup, extra: dict[str, np.ndarray]) -> dict[
         estimate, true = _column(result, extra, f"observer.tau_d{i}_hat"), extra.get(name)
         error = None if estimate is None or true is None or not after_tf.any() else estimate - true
         out[f"rms_tau_d{i}_error_after_T_f"] = None if error is None else float(np.sqrt(np.mean(error[after_tf] ** 2)))
+    assert tuple(out) == METRICS, "analysis.METRICS must name what metrics() returns"
     return out
 
 

@@ -100,6 +100,17 @@ def _short(value: str) -> str:
         return value
 
 
+#: the metrics a sweep's figures show (names of analysis.METRICS and analysis.SWEEP_METRICS)
+SWEEP_FIGURE_METRICS = (
+    "max_abs_theta_b_after_T_f",
+    "settling_time",
+    "max_abs_u",
+    "rms_tau_d1_error_after_T_f",
+    "reference_error",
+    "wall_time",
+)
+
+
 def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, title: str = "") -> list[Path]:
     """Figures of a sweep's ``runs.csv`` rows: with one swept key, each metric against it; with two
     or more, a success map over the first two (held up / fell / invalid, colour = max |theta_b| after
@@ -128,14 +139,7 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
     metrics = (
         [
             m
-            for m in (
-                "max_abs_theta_b_after_T_f",
-                "settling_time",
-                "max_abs_u",
-                "rms_tau_d1_error_after_T_f",
-                "reference_error",
-                "wall_time",
-            )
+            for m in SWEEP_FIGURE_METRICS
             if np.isfinite(column(m, done)).any()
         ]
         if done

@@ -29,23 +29,13 @@ from typing import Any
 
 import numpy as np
 
+from .analysis import METRICS, SWEEP_METRICS
 from .errors import InputError
 from .scenario import ScenarioError, TomlTable, from_document, read_toml
 
 RUNS = "runs.csv"
 LOCK = ".lock"
 DEFINITION = "sweep.json"
-METRICS = (
-    "max_abs_theta_b_after_T_f",
-    "max_abs_theta_b_after_1s",
-    "settling_time",
-    "max_abs_u",
-    "boundary_layer_time",
-    "rms_tau_d1_error_after_T_f",
-    "rms_tau_d2_error_after_T_f",
-    "reference_error",
-    "wall_time",
-)
 _KEY = re.compile(r"^[A-Za-z_]\w*(\[\d+\])?(\.[A-Za-z_]\w*(\[\d+\])?)*$")
 
 
@@ -357,12 +347,12 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, wait) -> Path:  # n
         os.replace(temporary, definition)
     _drop_torn_row(folder / RUNS)
     keys = [p.key for p in sweep.parameters]
-    columns = ["run", *keys, "status", "fell", "stop_time", *METRICS, "message"]
+    columns = ["run", *keys, "status", *METRICS, *SWEEP_METRICS, "message"]
     done = {int(row["run"]) for row in read_rows(folder) if row.get("run", "").isdigit()}
     todo = [i for i in range(len(runs)) if i not in done]
     new_file = not (folder / RUNS).exists()
     with open(folder / RUNS, "a", newline="") as file:
-        writer = csv.DictWriter(file, fieldnames=columns, extrasaction="ignore")
+        writer = csv.DictWriter(file, fieldnames=columns)  # a value without a column is an error
         if new_file:
             writer.writeheader()
         futures = {}
