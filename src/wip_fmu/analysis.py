@@ -14,7 +14,15 @@ import numpy as np
 from .cosim.master import Result
 from .cosim.system import Port
 from .model import observer, plant
-from .model.parameters import BodyWheel, Friction
+from .model.parameters import (
+    NOMINAL_SUFFIX,
+    STATE_NAMES,
+    BodyWheel,
+    Friction,
+    body_names,
+    from_parameters,
+    initial_state,
+)
 from .scenario import Expectation, Setup
 from .wip_system import GROUND_CONTACT
 
@@ -45,26 +53,18 @@ def input_series(result: Result, setup: Setup, port: Port) -> np.ndarray:
     return values
 
 
-def _body(params: dict[str, float | bool], suffix: str = "") -> BodyWheel:
-    names = ("m_b", "m_w", "I_b", "I_w", "l", "r")
-    return BodyWheel(*(float(params[n + suffix]) for n in names), g=float(params["g"]))
-
-
 def truth_columns(result: Result, setup: Setup) -> dict[str, np.ndarray]:
     """tau_d = M_hat q'' + N_hat - tau (eq. (7)) of the true plant at each recorded time, with the
     observer's nominal model: what the observer should estimate. Empty unless the plant is WipPlant."""
-    interfaces = setup.system.interfaces
-    if interfaces.get("plant") is None or interfaces["plant"].model_name != "WipPlant" or "observer" not in interfaces:
+    models = {name: interface.model_name for name, interface in setup.system.interfaces.items()}
+    if models.get("plant") != "WipPlant" or models.get("observer") != "WipObserver":
         return {}
-    try:
-        true = setup.parameters("plant")
-        body, friction = _body(true), Friction(float(true["D_b"]), float(true["D_w"]))
-        nominal = _body(setup.parameters("observer"), "_hat")
-    except KeyError:
-        return {}
+    true = setup.parameters("plant")
+    body, friction = from_parameters(BodyWheel, true), from_parameters(Friction, true)
+    nominal = from_parameters(BodyWheel, setup.parameters("observer"), body_names(NOMINAL_SUFFIX))
     u = input_series(result, setup, Port("plant", "u"))
     tau_ex = input_series(result, setup, Port("plant", "tau_ex"))
-    states = np.column_stack([result[f"plant.{n}"] for n in ("theta_w", "theta_b", "omega_w", "omega_b")])
+    states = np.column_stack([result[f"plant.{n}"] for n in STATE_NAMES])
     accelerations = plant.accelerator(body, friction)
     tau_d = np.empty((len(states), 2))
     for i, state in enumerate(states):
@@ -197,6 +197,7 @@ def reference_error(result: Result, setup: Setup) -> float | None:
     sampling costs. None unless the system is the paper's loop of our three FMUs (one nominal
     model, the exact design: no authors' v(t), no input hold, no events, only tau_ex disturbed)."""
     from .model.controller import TsmcGains
+    from .model.observer import ObserverGains
     from .reference import ClosedLoop, simulate_reference
 
     models = {name: interface.model_name for name, interface in setup.system.interfaces.items()}
@@ -205,19 +206,18 @@ def reference_error(result: Result, setup: Setup) -> float | None:
     if setup.events or set(setup.sources) - {"plant.tau_ex"} or not len(result["time"]):
         return None
     plant_, observer_, controller_ = (setup.parameters(n) for n in ("plant", "observer", "controller"))
-    nominal = _body(observer_, "_hat")
-    if nominal != _body(controller_, "_hat") or controller_["authors_v"] or observer_["hold_inputs"]:
+    nominal = from_parameters(BodyWheel, observer_, body_names(NOMINAL_SUFFIX))
+    if nominal != from_parameters(BodyWheel, controller_, body_names(NOMINAL_SUFFIX)):
+        return None
+    if controller_["authors_v"] or observer_["hold_inputs"]:
         return None
     loop = ClosedLoop(
-        body=_body(plant_),
-        friction=Friction(float(plant_["D_b"]), float(plant_["D_w"])),
+        body=from_parameters(BodyWheel, plant_),
+        friction=from_parameters(Friction, plant_),
         nominal=nominal,
-        gains=TsmcGains(*(float(controller_[k]) for k in ("c_smc", "T_f", "phi", "gamma", "d1", "d2"))),
-        observer_gains=(
-            (float(observer_["c1"]), float(observer_["c2"])),
-            (float(observer_["c3"]), float(observer_["c4"])),
-        ),
-        initial_state=tuple(float(plant_[k]) for k in ("theta_w_0", "theta_b_0", "omega_w_0", "omega_b_0")),
+        gains=from_parameters(TsmcGains, controller_),
+        observer_gains=from_parameters(ObserverGains, observer_).matrix,
+        initial_state=initial_state(plant_),
         z0=(float(observer_["z1_0"]), float(observer_["z2_0"])),
         theta_b_desired=float(controller_["theta_b_desired"]),
         u_max=float(controller_["u_max"]),

@@ -14,6 +14,7 @@ from scipy.integrate import solve_ivp
 
 from .model import controller, observer, plant
 from .model.controller import TsmcGains
+from .model.observer import ObserverGains
 from .model.parameters import NOMINAL_BODY, PAPER_INITIAL_STATE, TRUE_BODY, TRUE_FRICTION, BodyWheel, Friction
 
 
@@ -23,7 +24,7 @@ class ClosedLoop:
     friction: Friction = TRUE_FRICTION
     nominal: BodyWheel = NOMINAL_BODY
     gains: TsmcGains = TsmcGains()
-    observer_gains: tuple[tuple[float, float], tuple[float, float]] = ((2000.0, 0.0), (0.0, 2000.0))
+    observer_gains: tuple[tuple[float, float], tuple[float, float]] = ObserverGains().matrix
     initial_state: tuple[float, float, float, float] = PAPER_INITIAL_STATE
     z0: tuple[float, float] = (0.0, 0.0)
     theta_b_desired: float = 0.0

@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
-from ..model.parameters import NOMINAL_BODY, PAPER_INITIAL_STATE, BodyWheel, positive_fields
+from ..model.parameters import (
+    NOMINAL_BODY,
+    NOMINAL_SUFFIX,
+    PAPER_INITIAL_STATE,
+    BodyWheel,
+    body_names,
+    from_parameters,
+    positive_fields,
+)
 from .base import Var, parameter, positive, real_input
 
 #: The measured pitch and pitch rate, inputs of both the observer and the controller.
@@ -11,28 +19,27 @@ MEASURED_PITCH = (
     real_input("omega_b", "rad/s", "Measured body pitch rate"),
 )
 
-NOMINAL_VARIABLES: tuple[Var, ...] = (
-    parameter("m_b_hat", NOMINAL_BODY.m_b, "kg", "Nominal body mass", positive),
-    parameter("m_w_hat", NOMINAL_BODY.m_w, "kg", "Nominal wheel mass", positive),
-    parameter("I_b_hat", NOMINAL_BODY.I_b, "kg.m2", "Nominal body moment of inertia", positive),
-    parameter("I_w_hat", NOMINAL_BODY.I_w, "kg.m2", "Nominal wheel moment of inertia", positive),
-    parameter("l_hat", NOMINAL_BODY.l, "m", "Nominal axle to body centre of gravity distance", positive),
-    parameter("r_hat", NOMINAL_BODY.r, "m", "Nominal wheel radius", positive),
-    parameter("g", NOMINAL_BODY.g, "m/s2", "Gravitational acceleration", positive),
+NOMINAL_VARIABLES: tuple[Var, ...] = tuple(
+    parameter(name, getattr(NOMINAL_BODY, field), unit, f"Nominal {what}" if name != "g" else what, positive)
+    for (field, name), (unit, what) in zip(
+        body_names(NOMINAL_SUFFIX).items(),
+        (
+            ("kg", "body mass"),
+            ("kg", "wheel mass"),
+            ("kg.m2", "body moment of inertia"),
+            ("kg.m2", "wheel moment of inertia"),
+            ("m", "axle to body centre of gravity distance"),
+            ("m", "wheel radius"),
+            ("m/s2", "Gravitational acceleration"),
+        ),
+        strict=True,
+    )
 )
 
 
 def nominal_body(slave: object) -> BodyWheel:
     """The nominal model from a slave's ``*_hat`` and ``g`` attributes."""
-    body = BodyWheel(
-        m_b=slave.m_b_hat,
-        m_w=slave.m_w_hat,
-        I_b=slave.I_b_hat,
-        I_w=slave.I_w_hat,
-        l=slave.l_hat,
-        r=slave.r_hat,
-        g=slave.g,
-    )
+    body = from_parameters(BodyWheel, vars(slave), body_names(NOMINAL_SUFFIX))
     bad = positive_fields(body)
     if bad:
         raise ValueError(f"nominal parameters must be > 0: {', '.join(bad)}")

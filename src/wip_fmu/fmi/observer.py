@@ -8,6 +8,7 @@ from pythonfmu import DefaultExperiment
 
 from ..model import observer
 from ..model.integrator import integrate, rk4_step_2
+from ..model.observer import ObserverGains
 from .base import Var, WipSlave, flag, local, output, parameter, positive, real_input
 from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
 
@@ -42,10 +43,10 @@ class WipObserver(WipSlave):
         local("z1", "N.m", "Observer state z1 (eq. (12))"),
         local("z2", "N.m", "Observer state z2 (eq. (12))"),
         *NOMINAL_VARIABLES,
-        parameter("c1", 2000.0, "N.m.s/rad", "Observer gain X[1,1]"),
-        parameter("c2", 0.0, "N.m.s/rad", "Observer gain X[1,2]"),
-        parameter("c3", 0.0, "N.m.s/rad", "Observer gain X[2,1]"),
-        parameter("c4", 2000.0, "N.m.s/rad", "Observer gain X[2,2]"),
+        parameter("c1", ObserverGains.c1, "N.m.s/rad", "Observer gain X[1,1]"),
+        parameter("c2", ObserverGains.c2, "N.m.s/rad", "Observer gain X[1,2]"),
+        parameter("c3", ObserverGains.c3, "N.m.s/rad", "Observer gain X[2,1]"),
+        parameter("c4", ObserverGains.c4, "N.m.s/rad", "Observer gain X[2,2]"),
         parameter("z1_0", 0.0, "N.m", "Initial observer state z1"),
         parameter("z2_0", 0.0, "N.m", "Initial observer state z2"),
         parameter(
@@ -90,7 +91,7 @@ class WipObserver(WipSlave):
             self._nominal = nominal_body(self)
         except ValueError as error:
             return str(error)
-        self._gains = ((self.c1, self.c2), (self.c3, self.c4))
+        self._gains = ObserverGains(self.c1, self.c2, self.c3, self.c4).matrix
         self._rate = observer.z_rate(self._nominal, self._gains)
         if observer.gain_det(self._gains) == 0.0:
             return f"the gain matrix X = [[c1, c2], [c3, c4]] = {list(map(list, self._gains))} is singular"

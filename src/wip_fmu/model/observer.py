@@ -8,9 +8,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from .parameters import BodyWheel
 from .plant import Matrix2, Vector2, bias_forces, mass_matrix
+
+
+@dataclass(frozen=True)
+class ObserverGains:
+    """The observer gain matrix X = [[c1, c2], [c3, c4]] [N.m.s/rad] of eq. (12)-(14); the
+    defaults are the paper's, X = 2000 I."""
+
+    c1: float = 2000.0
+    c2: float = 0.0
+    c3: float = 0.0
+    c4: float = 2000.0
+
+    @property
+    def matrix(self) -> Matrix2:
+        return (self.c1, self.c2), (self.c3, self.c4)
 
 
 def gain_det(gains: Matrix2) -> float:

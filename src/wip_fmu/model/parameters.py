@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from functools import cached_property
+from typing import Any, TypeVar
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -66,3 +70,28 @@ def positive_fields(params: BodyWheel) -> list[str]:
     """Names of the fields of ``params`` that are not finite and > 0 (an empty list when valid)."""
     values = {f.name: getattr(params, f.name) for f in fields(params)}
     return [name for name, value in values.items() if not (math.isfinite(value) and value > 0.0)]
+
+
+#: the plant's state, in the order every state tuple uses; its initial values are the plant's
+#: parameters ``<name>_0``
+STATE_NAMES = ("theta_w", "theta_b", "omega_w", "omega_b")
+#: the nominal model's parameters are the body's names with this suffix (all but g)
+NOMINAL_SUFFIX = "_hat"
+
+
+def body_names(suffix: str = "") -> dict[str, str]:
+    """BodyWheel's field -> the FMU parameter that holds it (``suffix``: ``NOMINAL_SUFFIX`` for the
+    observer's and controller's nominal model; g is shared and never suffixed)."""
+    return {f.name: f.name if f.name == "g" else f.name + suffix for f in fields(BodyWheel)}
+
+
+def from_parameters(cls: type[T], values: Mapping[str, Any], names: Mapping[str, str] | None = None) -> T:
+    """The dataclass ``cls`` from FMU parameter values: each field from the parameter of its name
+    (or ``names[field]``). A parameter that is missing, after a rename, is a KeyError naming it."""
+    names = names or {}
+    return cls(**{f.name: float(values[names.get(f.name, f.name)]) for f in fields(cls)})
+
+
+def initial_state(values: Mapping[str, Any]) -> tuple[float, float, float, float]:
+    """The plant's initial state (STATE_NAMES order) from its ``<name>_0`` parameters."""
+    return tuple(float(values[f"{name}_0"]) for name in STATE_NAMES)  # type: ignore[return-value]

@@ -49,11 +49,12 @@ def _lqr_start_values(scenario: Scenario, given: list[StartValue]) -> list[Start
     from dataclasses import replace as replaced
 
     from ..lqr_design import Q_DEFAULT, R_DEFAULT, gains
-    from ..model.parameters import NOMINAL_BODY
+    from ..model.parameters import NOMINAL_BODY, NOMINAL_SUFFIX, body_names
 
     nominal = {s.variable: s.value for s in given if s.component == "controller" and s.key.startswith("nominal.")}
     kept = [s for s in given if not (s.component == "controller" and s.key.startswith("nominal."))]
-    body = replaced(NOMINAL_BODY, **{name.removesuffix("_hat"): float(v) for name, v in nominal.items()})
+    fields = {name: field for field, name in body_names(NOMINAL_SUFFIX).items()}
+    body = replaced(NOMINAL_BODY, **{fields[name]: float(v) for name, v in nominal.items()})
     q, r = scenario.lqr_weights or (Q_DEFAULT, R_DEFAULT)
     try:
         k = gains(body, q, r)

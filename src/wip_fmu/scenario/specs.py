@@ -9,12 +9,13 @@ from typing import Any
 from ..cosim.master import Settings
 from ..cosim.system import Port
 from ..model import disturbances as dist
+from ..model.parameters import NOMINAL_SUFFIX, STATE_NAMES, body_names
 from .reader import ScenarioError
 
 #: [initial] key -> the plant parameter it sets
-INITIAL_KEYS = {"theta_w": "theta_w_0", "theta_b": "theta_b_0", "omega_w": "omega_w_0", "omega_b": "omega_b_0"}
+INITIAL_KEYS = {name: f"{name}_0" for name in STATE_NAMES}
 #: [nominal] key -> the observer's and controller's parameter it sets
-NOMINAL_KEYS = {k: f"{k}_hat" for k in ("m_b", "m_w", "I_b", "I_w", "l", "r")} | {"g": "g"}
+NOMINAL_KEYS = body_names(NOMINAL_SUFFIX)
 NOMINAL_TARGETS = ("observer", "controller")
 SECTIONS = ("description", "simulation", "system", "initial", "nominal", "lqr", "disturbance", "event", "expect")
 CONTROLLERS = ("tsmc", "lqr")
