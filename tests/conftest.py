@@ -11,5 +11,5 @@ from wip_fmu.build import build_fmus
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """Paths of freshly built WipPlant, WipObserver and WipController FMUs, by model name."""
+    """Paths of the freshly built FMUs (WipPlant, WipObserver, WipController, WipLqr), by model name."""
     return {path.stem: path for path in build_fmus(tmp_path_factory.mktemp("fmus"))}

@@ -65,7 +65,7 @@ def truth_columns(result: Result, setup: Setup) -> dict[str, np.ndarray]:
     u = input_series(result, setup, Port("plant", "u"))
     tau_ex = input_series(result, setup, Port("plant", "tau_ex"))
     states = np.column_stack([result[f"plant.{n}"] for n in STATE_NAMES])
-    accelerations = plant.accelerator(body, friction)
+    accelerations = plant.bind_accelerations(body, friction)
     tau_d = np.empty((len(states), 2))
     for i, state in enumerate(states):
         alpha = accelerations(state[1], state[2], state[3], u[i] + tau_ex[i])
@@ -194,7 +194,7 @@ def verdicts(setup: Setup, result: Result, extra: dict[str, np.ndarray]) -> list
 
 def reference_error(result: Result, setup: Setup) -> float | None:
     """max |theta_b - theta_b of the monolithic continuous-time reference| over the run [rad]: what
-    sampling costs. None unless the system is the paper's loop of our three FMUs (one nominal
+    sampling costs. None unless the system is the paper's loop of our plant, observer and controller (one nominal
     model, the exact design: no authors' v(t), no input hold, no events, only tau_ex disturbed)."""
     from .model.controller import TsmcGains
     from .model.observer import ObserverGains

@@ -180,7 +180,7 @@ def build_disturbance_fmu(dest: Path, total: Sum) -> Path:
 
 
 def is_current(dest: Path) -> bool:
-    """Whether ``dest`` holds the three FMUs, built from the code installed now."""
+    """Whether ``dest`` holds the FMUs that ``build_fmus`` writes, built from the code installed now."""
     import zipfile
 
     package = bundle_name()

@@ -211,8 +211,8 @@ def _stepped(
     instance: _Engine,
     steps: int,
     ports: list[Port],
-    every: int = 1,
-    times: Callable[[int], float] = float,
+    every: int,
+    times: Callable[[int], float],
     sources: list[tuple[Port, Callable[[float], float]]] = (),
 ) -> np.ndarray:
     """The shared loop: sources set before each step (at its start time), then the step; ``ports``
@@ -256,4 +256,4 @@ def run_ssp(engine: str, package: Path, step: float, steps: int, parameter_set: 
     """Run an SSP package (``wip-fmu export-ssp``) in ``engine`` for ``steps`` steps of ``step`` [s]:
     the values of ``ports`` (``component.variable``) after each step, one row per step."""
     instance = _engine_class(engine).from_ssp(package, step, parameter_set)
-    return _stepped(instance, steps, [Port.parse(p) for p in ports])[:, 1:]
+    return _stepped(instance, steps, [Port.parse(p) for p in ports], 1, lambda k: k * step)[:, 1:]

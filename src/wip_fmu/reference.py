@@ -1,7 +1,7 @@
 """A monolithic continuous-time reference of the closed loop (scipy, tight tolerance).
 
 The same equations as the FMUs, integrated as one ODE with continuous u and continuous
-measurements: an independent road to the answer the co-simulation of the three FMUs gives.
+measurements: an independent road to the answer the co-simulation of the plant, observer and controller FMUs gives.
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ class ClosedLoop:
 
 
 def paper_disturbance(body: BodyWheel = TRUE_BODY) -> Callable[[float], float]:
-    """tau_ex(t) = (1/3) m_b g l sin(2 t + pi/2) [N.m], eq. (32)."""
+    """tau_ex(t) = (1/3) m_b g l sin(2 t + pi/2) [N.m], eq. (32), written out here on purpose (and
+    for arrays of t): the tests hold the scenarios' disturbance code against it."""
     amplitude = body.G_b / 3.0
     return lambda t: amplitude * np.sin(2.0 * t + np.pi / 2.0)
 
@@ -48,8 +49,8 @@ def simulate_reference(
     """Integrate the closed loop; returns the state, the estimates and u at ``times``."""
     e0 = loop.initial_state[1] - loop.theta_b_desired
     de0 = loop.initial_state[3]
-    accelerations = plant.accelerator(loop.body, loop.friction)
-    z_rate = observer.z_rate(loop.nominal, loop.observer_gains)
+    accelerations = plant.bind_accelerations(loop.body, loop.friction)
+    z_rate = observer.bind_z_rate(loop.nominal, loop.observer_gains)
     T_f = loop.gains.T_f
     # the terminal phase is [0, T_f); the first piece ends at T_f and takes the cubic's left limit there
     last_of_first = T_f * (1.0 - 2e-9)

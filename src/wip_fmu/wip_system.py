@@ -25,7 +25,7 @@ DEFAULT_FMUS = {"plant": "WipPlant.fmu", "observer": "WipObserver.fmu", "control
 #: still runs (its estimates are recorded) but nothing uses them
 LQR_FMUS = {**DEFAULT_FMUS, "controller": "WipLqr.fmu"}
 LQR_CONNECTIONS = (
-    *CONNECTIONS[:4],
+    *(text for text in CONNECTIONS if Connection.parse(text).target.component == "observer"),
     "plant.theta_w -> controller.theta_w",
     "plant.theta_b -> controller.theta_b",
     "plant.omega_w -> controller.omega_w",

@@ -1,4 +1,4 @@
-"""Our three FMUs in two co-simulation engines we did not write, libcosim and Ecos, on paper.toml.
+"""Our plant, observer and controller in two co-simulation engines we did not write, libcosim and Ecos, on paper.toml.
 
 Both engines step every FMU from the values at the start of the step (Jacobi), so the fair
 comparison is our master with algorithm = "jacobi" at the same step: the same FMUs given the same

@@ -21,7 +21,7 @@ def test_estimate_error_dynamics(gains, theta_b, omega_w, omega_b):
     # the motion that tau_d produces in the nominal model, eq. (7)
     q_ddot = np.linalg.solve(m_hat, np.array([u, 0.0]) + tau_d - n_hat)
     x = np.array(gains)
-    z_dot = np.array(observer.z_derivative(NOMINAL_BODY, gains, z, theta_b, omega_w, omega_b, u))
+    z_dot = np.array(observer.z_rate(NOMINAL_BODY, gains, z, theta_b, omega_w, omega_b, u))
     estimate = np.array(observer.estimate(gains, z, omega_w, omega_b))
     estimate_dot = z_dot + x @ q_ddot
     l_matrix = x @ np.linalg.inv(m_hat)

@@ -107,7 +107,8 @@ def local(name: str, unit: str, description: str) -> Var:
 
 
 class WipSlave(Fmi2Slave):
-    """Base of the three FMUs: subclasses declare ``VARIABLES`` and implement the hooks.
+    """Base of our FMUs (plant, observer, controller, LQR, disturbance): subclasses declare
+    ``VARIABLES`` and implement the hooks.
 
     Hooks: ``_configure()`` builds model objects from parameters and returns a reason when the
     configuration is invalid; ``_start()`` freezes what initialization fixes; ``_advance(t, h)``

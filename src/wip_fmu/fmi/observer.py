@@ -92,7 +92,7 @@ class WipObserver(WipSlave):
         except ValueError as error:
             return str(error)
         self._gains = ObserverGains(self.c1, self.c2, self.c3, self.c4).matrix
-        self._rate = observer.z_rate(self._nominal, self._gains)
+        self._rate = observer.bind_z_rate(self._nominal, self._gains)
         if observer.gain_det(self._gains) == 0.0:
             return f"the gain matrix X = [[c1, c2], [c3, c4]] = {list(map(list, self._gains))} is singular"
         self._z_fresh = False

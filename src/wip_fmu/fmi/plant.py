@@ -73,7 +73,7 @@ class WipPlant(WipSlave):
     def _configure(self) -> str | None:
         self._body = BodyWheel(self.m_b, self.m_w, self.I_b, self.I_w, self.l, self.r, self.g)
         self._friction = Friction(self.D_b, self.D_w)
-        self._accelerations = plant.accelerator(self._body, self._friction)
+        self._accelerations = plant.bind_accelerations(self._body, self._friction)
         if abs(self.theta_b_0) >= 0.5 * math.pi:
             return f"theta_b_0 = {self.theta_b_0!r} rad: the body starts on the ground (|theta_b| >= pi/2)"
         if not self.initialized:

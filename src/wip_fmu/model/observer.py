@@ -42,7 +42,7 @@ def equivalent_disturbance(nominal: BodyWheel, theta_b: float, omega_b: float, a
     return (a * alpha[0] + b * alpha[1] + n1 - u, c * alpha[0] + d * alpha[1] + n2)
 
 
-def z_rate(nominal: BodyWheel, gains: Matrix2) -> Callable[[float, float, float, float, float, float], Vector2]:
+def bind_z_rate(nominal: BodyWheel, gains: Matrix2) -> Callable[[float, float, float, float, float, float], Vector2]:
     """The function ``(z1, z2, theta_b, omega_w, omega_b, u) -> z'`` [N.m/s] of eq. (14),
     z' = X M_hat(q)^-1 [N_hat(q, q') - tau - X q' - z], for this nominal model and X.
 
@@ -67,7 +67,7 @@ def z_rate(nominal: BodyWheel, gains: Matrix2) -> Callable[[float, float, float,
     return rate
 
 
-def z_derivative(
+def z_rate(
     nominal: BodyWheel,
     gains: Matrix2,
     z: Vector2,
@@ -77,7 +77,7 @@ def z_derivative(
     u: float,
 ) -> Vector2:
     """z' = X M_hat(q)^-1 [N_hat(q, q') - tau - X q' - z] [N.m/s], eq. (14)."""
-    return z_rate(nominal, gains)(z[0], z[1], theta_b, omega_w, omega_b, u)
+    return bind_z_rate(nominal, gains)(z[0], z[1], theta_b, omega_w, omega_b, u)
 
 
 def estimate(gains: Matrix2, z: Vector2, omega_w: float, omega_b: float) -> Vector2:

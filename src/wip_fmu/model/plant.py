@@ -36,7 +36,7 @@ def bias_forces(body: BodyWheel, theta_b: float, omega_b: float) -> Vector2:
     return (centrifugal, -body.G_b * s + centrifugal)
 
 
-def accelerator(body: BodyWheel, friction: Friction) -> Callable[[float, float, float, float], Vector2]:
+def bind_accelerations(body: BodyWheel, friction: Friction) -> Callable[[float, float, float, float], Vector2]:
     """The function ``(theta_b, omega_w, omega_b, drive) -> (alpha_w, alpha_b)`` [rad/s2] of eq. (1),
     M q'' = tau + tau_ext - N - F with ``drive = u + tau_ex`` [N.m], for this body and friction.
 
@@ -63,7 +63,7 @@ def accelerator(body: BodyWheel, friction: Friction) -> Callable[[float, float, 
 
 def accelerations(body: BodyWheel, friction: Friction, state: State, u: float, tau_ex: float) -> Vector2:
     """(alpha_w, alpha_b) = q'' [rad/s2] from eq. (1): M q'' = tau + tau_ext - N - F."""
-    return accelerator(body, friction)(state[1], state[2], state[3], u + tau_ex)
+    return bind_accelerations(body, friction)(state[1], state[2], state[3], u + tau_ex)
 
 
 def derivative(body: BodyWheel, friction: Friction, state: State, u: float, tau_ex: float) -> State:
