@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from .analysis import METRICS, SWEEP_METRICS
+from .cosim.master import Settings
 from .errors import InputError
 from .scenario import ScenarioError, TomlTable, from_document, read_toml
 
@@ -222,7 +223,8 @@ def with_values(document: dict[str, Any], values: dict[str, float | str], where:
     simulation = document.get("simulation", {})
     step, interval = values.get("simulation.step"), simulation.get("output_interval")
     numbers = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (step, interval))
-    if numbers and interval < step:  # as `wip-fmu run --step`: an interval finer than the step is dropped
+    # a swept step takes the rule of `wip-fmu run --step` (Settings.with_step) for the output interval
+    if numbers and Settings(step=step, output_interval=interval).with_step(step).output_interval is None:
         del simulation["output_interval"]
     return document
 
