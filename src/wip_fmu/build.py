@@ -26,6 +26,7 @@ from pathlib import Path
 
 from . import __version__
 from .model.disturbances import Sum, to_data
+from .native import SOURCE as RUNTIME_SOURCE
 from .native import compile_runtime, libpython_candidates
 
 PACKAGE_DIR = Path(__file__).parent
@@ -77,10 +78,12 @@ def bundle_sources() -> dict[str, bytes]:
 
 
 def bundle_name(files: dict[str, bytes] | None = None) -> str:
-    """The bundled package's name: ``wipfmu_`` and a hash of the bundled source."""
+    """The bundled package's name: ``wipfmu_`` and a hash of the bundled source and of the runtime's
+    (so that FMUs built before either changed are not taken as current)."""
     digest = hashlib.sha256()
     for path, content in sorted((files or bundle_sources()).items()):
         digest.update(path.encode() + b"\0" + content + b"\0")
+    digest.update(RUNTIME_SOURCE.read_bytes())
     digest.update(__version__.encode())
     return f"wipfmu_{digest.hexdigest()[:12]}"
 

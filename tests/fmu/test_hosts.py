@@ -157,3 +157,13 @@ def test_the_guid_changes_exactly_when_the_fmu_does(tmp_path):
     other = build_disturbance_fmu(tmp_path / "c", disturbances.Sum((disturbances.Step(1.0, 3.0),)))
     guid = {p.parent.name: read_model_description(str(p)).guid for p in (one, same, other)}
     assert guid["a"] == guid["b"] != guid["c"]
+
+
+def test_a_change_of_the_runtime_makes_the_built_fmus_stale(tmp_path, monkeypatch):
+    from wip_fmu import build
+
+    before = build.bundle_name()
+    changed = tmp_path / "fmi2_runtime.c"
+    changed.write_bytes(build.RUNTIME_SOURCE.read_bytes() + b"\n/* changed */\n")
+    monkeypatch.setattr(build, "RUNTIME_SOURCE", changed)
+    assert build.bundle_name() != before
