@@ -149,6 +149,8 @@ def finish_fmu(draft: Path, target: Path, identifier: str, runtime: bytes) -> No
     with zipfile.ZipFile(draft) as archive:
         entries = {name: archive.read(name) for name in archive.namelist() if not name.endswith("/")}
     entries = {name: data for name, data in entries.items() if not _PYTHONFMU_BINARIES.match(name)}
+    entries = {name: data for name, data in entries.items() if not name.startswith("resources/pythonfmu/")}
+    entries.update(_pythonfmu_sources())
     entries[f"binaries/linux64/{identifier}.so"] = runtime
     module = entries["resources/slavemodule.txt"].decode().strip()
     config = [f"class={identifier}", f"module={module}", *(f"libpython={line}" for line in libpython_candidates())]
@@ -167,6 +169,16 @@ def finish_fmu(draft: Path, target: Path, identifier: str, runtime: bytes) -> No
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = (0o755 if name.startswith("binaries/") else 0o644) << 16
             archive.writestr(info, entries[name], compresslevel=9)
+
+
+def _pythonfmu_sources() -> dict[str, bytes]:
+    """``resources/pythonfmu/*.py`` from the installed distribution. pythonfmu's builder copies the
+    files beside the ``pythonfmu`` that this process imported, which is an FMU's bundled copy, its
+    folder since deleted, once an FMU was loaded here first (all pythonfmu FMUs share sys.modules)."""
+    from importlib import metadata
+
+    folder = Path(metadata.distribution("pythonfmu").locate_file("pythonfmu"))
+    return {f"resources/pythonfmu/{path.name}": path.read_bytes() for path in sorted(folder.glob("*.py"))}
 
 
 def _forget(package: str) -> None:

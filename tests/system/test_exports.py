@@ -3,6 +3,7 @@ the container FMU run by fmpy; each against our master on paper.toml at 1 ms for
 
 import csv
 import subprocess
+import sys
 import zipfile
 from dataclasses import replace
 from pathlib import Path
@@ -155,3 +156,33 @@ def test_the_ecos_command_line_runs_the_package_without_python(package, tmp_path
     ours = engines.run_ssp("ecos", package, 1e-3, 2_000, "paper", ["plant.theta_b"])[:, 0]
     # the CSV holds six decimals: agreement to its rounding
     assert len(theta_b) == 2_001 and np.max(np.abs(theta_b[1:] - ours)) <= 5.0001e-7
+
+
+def test_an_fmu_built_after_one_was_loaded_still_carries_pythonfmu(fmus, tmp_path):
+    """In a fresh process the scenario's FMUs are loaded (when it is bound) before the disturbance
+    FMU is built: that FMU must still hold pythonfmu's Python files (the builder's own copy would
+    come from the loaded FMU's folder, removed by then)."""
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    out = tmp_path / "paper.ssp"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wip_fmu.cli",
+            "export-ssp",
+            str(SCENARIOS / "paper.toml"),
+            "-o",
+            str(out),
+            "--fmus",
+            fmu_dir,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    with zipfile.ZipFile(out) as package:
+        disturbance = package.read("resources/disturbance.fmu")
+    (tmp_path / "disturbance.fmu").write_bytes(disturbance)
+    with zipfile.ZipFile(tmp_path / "disturbance.fmu") as fmu:
+        assert "resources/pythonfmu/fmi2slave.py" in fmu.namelist()
