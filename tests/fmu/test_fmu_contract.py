@@ -236,3 +236,26 @@ def test_fmus_run_one_after_another_in_one_fresh_process(fmus, tmp_path):
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split() == order
+
+
+def test_loading_fmus_from_several_threads_keeps_the_working_folder(fmus):
+    """fmpy changes the working folder while it loads an FMU's library (Slave puts it back, one load
+    at a time): a sweep on threads must not leave the process in a removed FMU folder."""
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    before, interval = os.getcwd(), sys.getswitchinterval()
+
+    def load(i: int) -> None:
+        with Slave(fmus[NAMES[i % len(NAMES)]], f"t{i}"):
+            pass
+
+    sys.setswitchinterval(1e-6)  # switch threads as often as the interpreter can: the race shows
+    try:
+        with ThreadPoolExecutor(4) as pool:
+            list(pool.map(load, range(80)))
+    finally:
+        sys.setswitchinterval(interval)
+        now = os.getcwd() if os.path.isdir(".") else None
+        os.chdir(before)
+    assert now == before

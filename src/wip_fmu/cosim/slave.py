@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import ctypes
+import os
 import shutil
+import threading
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -40,6 +42,7 @@ def _dispatch_log(_env: object, instance: bytes, status: int, _category: bytes, 
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)
+_LOADING = threading.Lock()
 
 
 class FmuError(Exception):
@@ -86,12 +89,20 @@ class Slave:
             addLoggerProxy(ctypes.byref(self._callbacks))
         except Exception:  # noqa: BLE001 - without the proxy, messages arrive unformatted
             pass
-        self.fmu = FMU2Slave(
-            guid=self.description.guid,
-            unzipDirectory=self._unzip_dir,
-            modelIdentifier=self.description.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
+        # fmpy changes the process's working directory while it loads the library, and leaves it
+        # there if the load fails: FMUs loaded from two threads at once (a sweep on threads) could
+        # leave the process in another FMU's removed folder. One load at a time, and the folder put back.
+        with _LOADING:
+            work_dir = os.getcwd()
+            try:
+                self.fmu = FMU2Slave(
+                    guid=self.description.guid,
+                    unzipDirectory=self._unzip_dir,
+                    modelIdentifier=self.description.coSimulation.modelIdentifier,
+                    instanceName=name,
+                )
+            finally:
+                os.chdir(work_dir)
         try:
             self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
         except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
