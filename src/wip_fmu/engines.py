@@ -106,7 +106,12 @@ class _Libcosim(_Engine):
 
     @classmethod
     def from_ssp(cls, package: Path, step: float, parameter_set: str) -> _Libcosim:
-        # libcosim applies each component's first parameter set: our exports name them all alike
+        # libcosim applies each component's first parameter set, whatever its name: refuse a
+        # package whose first sets are not ``parameter_set``, rather than run other values
+        first = _first_parameter_sets(package)
+        other = {component: name for component, name in first.items() if name != parameter_set}
+        if other:
+            raise EngineError(f"libcosim: {package} applies parameter sets {other}, not '{parameter_set}'")
         lib = _libcosimpy()
         return cls(lib.CosimExecution.CosimExecution.from_ssp_file(str(package), _nanoseconds(step)))
 
@@ -124,6 +129,23 @@ class _Libcosim(_Engine):
     def step(self) -> None:
         if not self.execution.step():
             raise EngineError("libcosim: a step failed (cosim_execution_step returned an error)")
+
+
+def _first_parameter_sets(package: Path) -> dict[str, str]:
+    """Component -> the name of its first inline parameter set in an SSP package's SSD."""
+    import zipfile
+    from xml.etree import ElementTree
+
+    from .export import SSD, SSV
+
+    with zipfile.ZipFile(package) as archive:
+        root = ElementTree.fromstring(archive.read("SystemStructure.ssd"))
+    first = {}
+    for component in root.iter(f"{{{SSD}}}Component"):
+        found = component.find(f".//{{{SSV}}}ParameterSet")
+        if found is not None:
+            first[component.get("name")] = found.get("name")
+    return first
 
 
 def tbb_library() -> Path | None:

@@ -34,7 +34,7 @@ LQR_CONNECTIONS = (
 )
 
 
-def wip_system(fmu_dir: Path, start_values: dict[str, dict[str, float | bool]] | None = None) -> System:
+def paper_loop(fmu_dir: Path, start_values: dict[str, dict[str, float | bool]] | None = None) -> System:
     """Instances ``plant``, ``observer`` and ``controller`` of the FMUs in ``fmu_dir``, wired as in the paper."""
     start_values = start_values or {}
     components = [

@@ -186,3 +186,10 @@ def test_an_fmu_built_after_one_was_loaded_still_carries_pythonfmu(fmus, tmp_pat
     (tmp_path / "disturbance.fmu").write_bytes(disturbance)
     with zipfile.ZipFile(tmp_path / "disturbance.fmu") as fmu:
         assert "resources/pythonfmu/fmi2slave.py" in fmu.namelist()
+
+
+def test_libcosim_is_not_run_with_another_parameter_set_than_asked(package):
+    """libcosim applies each component's first parameter set whatever it is named: asking for a set
+    the package does not hold is refused, not run with other values."""
+    with pytest.raises(engines.EngineError, match="not 'other'"):
+        engines.run_ssp("libcosim", package, 1e-3, 10, "other", STATES)
