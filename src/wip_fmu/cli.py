@@ -208,13 +208,30 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def version_text() -> str:
+    """wip-fmu's version and those of the packages and the Python it runs on."""
+    import platform
+    from importlib import metadata
+
+    from . import __version__
+
+    found = []
+    for package in ("pythonfmu", "fmpy"):
+        try:
+            found.append(f"{package} {metadata.version(package)}")
+        except metadata.PackageNotFoundError:
+            found.append(f"{package} (not installed)")
+    return f"wip-fmu {__version__} ({', '.join(found)}, Python {platform.python_version()})"
+
+
 def parser() -> argparse.ArgumentParser:
     main = argparse.ArgumentParser(
         prog="wip-fmu", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
+    main.add_argument("--version", action="version", version=version_text())
     sub = main.add_subparsers(dest="command", required=True)
 
-    build = sub.add_parser("build", help="build WipPlant.fmu, WipObserver.fmu and WipController.fmu")
+    build = sub.add_parser("build", help="build the FMUs: WipPlant, WipObserver, WipController and WipLqr")
     build.add_argument("-o", "--output", default=str(DEFAULT_FMU_DIR), help="folder for the FMUs (default: fmus)")
     build.set_defaults(func=cmd_build)
 
