@@ -13,9 +13,7 @@ import time
 from pathlib import Path
 
 from .errors import InputError
-
-DEFAULT_FMU_DIR = Path("fmus")
-SCENARIO_DIR = Path("scenarios")
+from .locations import find, shipped
 
 
 class UsageError(InputError):
@@ -24,29 +22,33 @@ class UsageError(InputError):
 
 def cmd_build(args: argparse.Namespace) -> int:
     from .build import build_fmus
+    from .locations import fmu_folder
 
-    for path in build_fmus(Path(args.output)):
+    for path in build_fmus(Path(args.output) if args.output else fmu_folder()):
         print(path)
     return 0
 
 
 def _fmu_dir(given: str | None) -> Path:
-    """The FMU folder; the default one is (re)built when missing or built from other code."""
+    """The FMU folder; the default one (the checkout's fmus/, else a per-user cache) is (re)built
+    when missing or built from other code."""
     from .build import build_fmus, is_current
+    from .locations import fmu_folder
 
     if given is not None:
         return Path(given)
-    if not is_current(DEFAULT_FMU_DIR):
-        print(f"building the FMUs into {DEFAULT_FMU_DIR.resolve()}/", file=sys.stderr)
-        build_fmus(DEFAULT_FMU_DIR)
-    return DEFAULT_FMU_DIR
+    folder = fmu_folder()
+    if not is_current(folder):
+        print(f"building the FMUs into {folder}/", file=sys.stderr)
+        build_fmus(folder)
+    return folder
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from . import analysis, results, scenario
     from .cosim.master import simulate
 
-    loaded = scenario.load(args.scenario).with_settings(args.step, args.stop)
+    loaded = scenario.load(find(args.scenario, "scenarios")).with_settings(args.step, args.stop)
     setup = scenario.bind(loaded, _fmu_dir(args.fmus))
     out = Path(args.output) if args.output else Path("results") / loaded.name
     results.check_folder(out)  # before the run, not after it
@@ -127,7 +129,7 @@ class Progress:
 def _bound(args: argparse.Namespace):  # noqa: ANN202
     from . import scenario
 
-    loaded = scenario.load(args.scenario).with_settings(args.step, args.stop)
+    loaded = scenario.load(find(args.scenario, "scenarios")).with_settings(args.step, args.stop)
     return scenario.bind(loaded, _fmu_dir(args.fmus))
 
 
@@ -150,7 +152,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from . import workers
     from .plots import sweep_figures
 
-    loaded = sweeps.load(args.sweep)
+    loaded = sweeps.load(find(args.sweep, "sweeps"))
     fmu_dir = _fmu_dir(args.fmus or loaded.fmus)
     out = Path(args.output) if args.output else Path("results") / f"sweep_{loaded.path.stem}"
     total = len(loaded.runs())
@@ -183,7 +185,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def cmd_list(args: argparse.Namespace) -> int:
     from .scenario import read_description
 
-    folder = Path(args.folder)
+    folder = Path(args.folder) if args.folder else shipped("scenarios")
     if not folder.is_dir():
         raise UsageError(f"{folder}: no such folder")
     files = sorted(folder.glob("*.toml"))
@@ -232,7 +234,9 @@ def parser() -> argparse.ArgumentParser:
     sub = main.add_subparsers(dest="command", required=True)
 
     build = sub.add_parser("build", help="build the FMUs: WipPlant, WipObserver, WipController and WipLqr")
-    build.add_argument("-o", "--output", default=str(DEFAULT_FMU_DIR), help="folder for the FMUs (default: fmus)")
+    build.add_argument(
+        "-o", "--output", help="folder for the FMUs (default: the checkout's fmus/, else a per-user cache)"
+    )
     build.set_defaults(func=cmd_build)
 
     run = sub.add_parser("run", help="run a scenario: results.csv, summary.json and, with --plot, the figures")
@@ -268,7 +272,7 @@ def parser() -> argparse.ArgumentParser:
     sweep.set_defaults(func=cmd_sweep)
 
     listing = sub.add_parser("list", help="the scenarios, one line each")
-    listing.add_argument("folder", nargs="?", default=str(SCENARIO_DIR), help="folder (default: scenarios)")
+    listing.add_argument("folder", nargs="?", help="folder (default: the shipped scenarios)")
     listing.set_defaults(func=cmd_list)
 
     plotting = sub.add_parser("plot", help="the figures of a results.csv")

@@ -1,0 +1,49 @@
+"""Where the shipped scenarios and sweeps are, and where the FMUs are built.
+
+In a checkout (this package under ``src/`` beside ``pyproject.toml``) they are the repository's
+``scenarios/``, ``sweeps/`` and ``fmus/``. Installed from a wheel, the scenarios and sweeps are the
+copies the build put into the package (``wip_fmu/shipped/``, see ``setup.py``), and the FMUs are
+built into a per-user cache keyed by the package's version and the code's hash, never into the
+working folder.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent
+_ROOT = PACKAGE.parents[1]
+CHECKOUT = _ROOT if PACKAGE.parent.name == "src" and (_ROOT / "pyproject.toml").is_file() else None
+
+
+def shipped(kind: str) -> Path:
+    """The folder of the shipped ``scenarios`` or ``sweeps``."""
+    return CHECKOUT / kind if CHECKOUT is not None else PACKAGE / "shipped" / kind
+
+
+def find(given: str, kind: str) -> Path:
+    """A scenario or sweep file: ``given`` as a path if it exists (a path wins), else the shipped
+    file of that name (what ``wip-fmu list`` prints). None of either: an error naming both."""
+    from .errors import InputError
+
+    path = Path(given)
+    if path.exists() or path.suffix or os.sep in given:
+        return path
+    folder = shipped(kind)
+    candidate = folder / f"{given}.toml"
+    if candidate.is_file():
+        return candidate
+    names = ", ".join(sorted(p.stem for p in folder.glob("*.toml"))) or "none"
+    raise InputError(f"{given}: no such file, and no shipped {kind[:-1]} of that name in {folder} (shipped: {names})")
+
+
+def fmu_folder() -> Path:
+    """Where the FMUs are built by default: the checkout's ``fmus/``, else the per-user cache."""
+    if CHECKOUT is not None:
+        return CHECKOUT / "fmus"
+    from . import __version__
+    from .build import bundle_name
+
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return cache / "wip-fmu" / f"{__version__}-{bundle_name().removeprefix('wipfmu_')}"

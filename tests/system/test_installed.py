@@ -1,0 +1,56 @@
+"""The package installed from a wheel, not editable, used from an empty folder: the shipped
+scenarios and sweeps are in it and found by name, the FMUs go to a per-user cache (issue: installed
+anywhere). Slow (a fresh environment), so it runs once, in one test."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[2]
+
+
+@pytest.mark.skipif(shutil.which("cc") is None and not os.environ.get("CC"), reason="the FMUs need a C compiler")
+def test_an_installed_wheel_works_from_an_empty_folder(tmp_path):
+    def run(*command: str, cwd: Path = tmp_path, check: bool = True) -> subprocess.CompletedProcess:
+        done = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True, timeout=900)
+        assert not check or done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+        return done
+
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache"), "PIP_DISABLE_PIP_VERSION_CHECK": "1"}
+    run(sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path / "dist"), str(ROOT))
+    wheel = next((tmp_path / "dist").glob("wip_fmu-*.whl"))
+    names = zipfile.ZipFile(wheel).namelist()
+    for shipped in ("scenarios/paper.toml", "scenarios/data", "sweeps/sampling_rate.toml"):
+        assert any(n.startswith(f"wip_fmu/shipped/{shipped}") for n in names), shipped
+    assert "wip_fmu/native/fmi2_runtime.c" in names
+
+    venv = tmp_path / "venv"
+    run(sys.executable, "-m", "venv", str(venv))
+    run(str(venv / "bin" / "python"), "-m", "pip", "install", "-q", str(wheel))
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    command = str(venv / "bin" / "wip-fmu")
+
+    version = run(command, "--version", cwd=empty).stdout
+    assert version.startswith("wip-fmu ") and "pythonfmu 0.7.0" in version and "Python" in version
+    assert run(str(venv / "bin" / "python"), "-m", "wip_fmu", "--version", cwd=empty).stdout == version
+    listed = run(command, "list", cwd=empty).stdout
+    assert {line.split()[0] for line in listed.splitlines()} >= {"paper", "cannot_hold", "rough_road"}
+
+    first = run(command, "run", "paper", "--stop", "1.0", "-o", "out", "-q", cwd=empty)
+    cache = tmp_path / "cache" / "wip-fmu"
+    assert f"building the FMUs into {cache}" in first.stderr
+    assert (empty / "out" / "results.csv").is_file() and not (empty / "fmus").exists()
+    again = run(command, "run", "rough_road", "--stop", "1.0", "--step", "1e-3", "-o", "out2", "-q", cwd=empty)
+    assert "building" not in again.stderr  # the cached FMUs are reused (rough_road also reads a CSV table)
+
+    unknown = run(command, "run", "nosuch", cwd=empty, check=False)
+    assert unknown.returncode == 2 and unknown.stderr.count("\n") == 1
+    assert "no shipped scenario of that name" in unknown.stderr and "paper" in unknown.stderr
