@@ -48,7 +48,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from . import analysis, results, scenario
     from .cosim.master import simulate
 
-    loaded = scenario.load(find(args.scenario, "scenarios")).with_settings(args.step, args.stop)
+    loaded = scenario.load(find(args.scenario, "scenarios")).with_settings(args.step, args.stop, args.output_interval)
     setup = scenario.bind(loaded, _fmu_dir(args.fmus))
     out = Path(args.output) if args.output else Path("results") / loaded.name
     results.check_folder(out)  # before the run, not after it
@@ -244,6 +244,9 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("-o", "--output", help="results folder (default: results/<scenario name>)")
     run.add_argument("--step", type=float, help="communication step [s] instead of the scenario's")
     run.add_argument("--stop", type=float, help="stop time [s] instead of the scenario's")
+    run.add_argument(
+        "--output-interval", type=float, help="time between recorded points [s] instead of the scenario's (>= step)"
+    )
     run.add_argument("--plot", action="store_true", help="also write the paper's Figures 4-8 and an overview")
     run.add_argument("--show", action="store_true", help="--plot, then open the overview figure")
     run.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")

@@ -177,3 +177,15 @@ def test_plot_redraws_the_figures_of_a_table(paper_run, tmp_path, capsys):
     bad.write_text("t,x\n0,1\n")
     assert main(["plot", str(bad)]) == 2
     assert "need a 'time' column first" in capsys.readouterr().err
+
+
+def test_the_output_interval_from_the_command_line(fmu_dir, tmp_path, capsys):
+    code = main(
+        ["run", str(SCENARIO_DIR / "paper.toml"), "-o", str(tmp_path), "--stop", "1.0", "--output-interval", "0.01"]
+        + ["--fmus", fmu_dir, "-q"]
+    )
+    assert code == 0
+    assert read(tmp_path / "results.csv")["time"].tolist() == pytest.approx([k * 0.01 for k in range(101)])
+    code = main(["run", str(SCENARIO_DIR / "paper.toml"), "--output-interval", "1e-5", "--fmus", fmu_dir])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "--output-interval: must be >= step (0.0001 s), got 1e-05" in err

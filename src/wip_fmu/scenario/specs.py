@@ -105,16 +105,23 @@ class Scenario:
     def name(self) -> str:
         return self.path.stem
 
-    def with_settings(self, step: float | None = None, stop: float | None = None) -> Scenario:
-        """The scenario with a communication step or stop time from the command line (an output
-        interval finer than a new step is dropped)."""
+    def with_settings(
+        self, step: float | None = None, stop: float | None = None, output_interval: float | None = None
+    ) -> Scenario:
+        """The scenario with a communication step, stop time or output interval from the command
+        line (an output interval finer than a new step is dropped, unless one is given)."""
         settings = self.settings
         if step is not None:
             settings = settings.with_step(step)
         if stop is not None:
             settings = replace(settings, stop=stop)
+        if output_interval is not None:
+            settings = replace(settings, output_interval=output_interval)
         problem = settings.problem()
         if problem is not None:
-            option = {"stop": "--stop"}.get(problem[0], "--step" if step is not None else "--stop")
-            raise ScenarioError(f"{option}: {problem[1]}")
+            given = {"step": step, "stop": stop, "output_interval": output_interval}
+            field = (
+                problem[0] if given.get(problem[0]) is not None else next(k for k, v in given.items() if v is not None)
+            )
+            raise ScenarioError(f"--{field.replace('_', '-')}: {problem[1]}")
         return replace(self, settings=settings)
