@@ -43,13 +43,33 @@ FIGURES: dict[str, tuple[str, tuple[Panel, ...]]] = {
 OVERVIEW = ((U, S), (THETA_W, THETA_B), (OMEGA_W, OMEGA_B), (TAU_D1, TAU_D2), (ABS_THETA_B, W))
 
 
+#: columns of a figure's width: a longer series is drawn as its envelope, one min and one max per column
+ENVELOPE_COLUMNS = 2000
+
+
+def envelope(time: np.ndarray, values: np.ndarray, columns: int = ENVELOPE_COLUMNS) -> tuple[np.ndarray, np.ndarray]:
+    """(time, values) to draw: as they are when short, else for each of ``columns`` equal slices
+    of the series its minimum and its maximum, in the order they come (a million points draw as
+    4000, and every extreme is kept: a fall or a spike still shows)."""
+    n = len(values)
+    if n <= 2 * columns:
+        return time, values
+    edges = np.linspace(0, n, columns + 1).astype(int)
+    picks = []
+    for start, end in zip(edges[:-1], edges[1:]):
+        part = values[start:end]
+        low, high = start + int(np.nanargmin(part)), start + int(np.nanargmax(part))
+        picks += [min(low, high), max(low, high)]
+    return time[picks], values[picks]
+
+
 def _draw(axes, columns: dict[str, np.ndarray], panel: Panel) -> bool:  # noqa: ANN001 - matplotlib Axes
     time = columns["time"]
     drawn = False
     for name, label in panel.lines:
         if name in columns:
             values = np.abs(columns[name]) if panel.log_abs else columns[name]
-            axes.plot(time, values, label=label, linewidth=1.0)
+            axes.plot(*envelope(time, values), label=label, linewidth=1.0)
             drawn = True
     if not drawn:
         axes.set_visible(False)
@@ -122,9 +142,7 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
         return np.array([float(r[name]) if r.get(name) not in (None, "") else np.nan for r in subset])
 
     # a swept key of words (system.controller) is an axis of categories, in the order they come
-    categories = {
-        k: list(dict.fromkeys(r[k] for r in rows)) for k in keys if not all(is_number(r[k]) for r in rows)
-    }
+    categories = {k: list(dict.fromkeys(r[k] for r in rows)) for k in keys if not all(is_number(r[k]) for r in rows)}
 
     def positions(name: str, subset: list[dict[str, str]]) -> np.ndarray:
         if name in categories:
@@ -136,15 +154,7 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
             axis.set_ticks(range(len(categories[name])), categories[name])
 
     done = [r for r in rows if r["status"] == "completed"]
-    metrics = (
-        [
-            m
-            for m in SWEEP_FIGURE_METRICS
-            if np.isfinite(column(m, done)).any()
-        ]
-        if done
-        else []
-    )
+    metrics = [m for m in SWEEP_FIGURE_METRICS if np.isfinite(column(m, done)).any()] if done else []
     if len(keys) == 1:
         key = keys[0]
         figure = Figure(figsize=(8, 2.2 * max(1, len(metrics)) + 0.8), layout="constrained")

@@ -78,10 +78,24 @@ def summary(setup: Setup, result: Result, metrics: dict[str, Any], verdicts: lis
     }
 
 
-def csv_text(columns: list[str], data: np.ndarray) -> str:
-    buffer = io.StringIO()
-    np.savetxt(buffer, data, delimiter=",", header=",".join(columns), comments="", fmt="%.12g")
-    return buffer.getvalue()
+#: rows formatted at a time when a table is written (its text never all in memory at once)
+CHUNK_ROWS = 20_000
+
+
+def write_csv(file, columns: list[str], data: np.ndarray) -> str:  # noqa: ANN001 - a binary file
+    """Write the table to ``file`` in chunks of rows; its sha256."""
+    digest = hashlib.sha256()
+
+    def put(chunk: bytes) -> None:
+        digest.update(chunk)
+        file.write(chunk)
+
+    put((",".join(columns) + "\n").encode())
+    for start in range(0, len(data), CHUNK_ROWS):
+        buffer = io.StringIO()
+        np.savetxt(buffer, data[start : start + CHUNK_ROWS], delimiter=",", fmt="%.12g")
+        put(buffer.getvalue().encode())
+    return digest.hexdigest()
 
 
 def check_folder(folder: Path) -> None:
@@ -108,17 +122,16 @@ def write(
     """Write ``results.csv`` and ``summary.json`` into ``folder``; the summary records the table's sha256."""
     check_folder(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    table = csv_text(columns, data).encode()
-    summary = {**summary, "results": {"file": RESULTS, "rows": len(data), "sha256": hashlib.sha256(table).hexdigest()}}
     targets = (folder / RESULTS, folder / SUMMARY)
-    contents = (table, (json.dumps(summary, indent=2, default=_json_default) + "\n").encode())
     temporary = [target.with_name(f".{target.name}.{os.getpid()}.tmp") for target in targets]
     previous = folder / f".{RESULTS}.{os.getpid()}.previous"
     lock = open(folder / LOCK, "a")  # noqa: SIM115 - held to the end of the moves
     fcntl.flock(lock, fcntl.LOCK_EX)  # two runs into one folder: one pair moves in after the other
     try:
-        for path, content in zip(temporary, contents):
-            path.write_bytes(content)
+        with open(temporary[0], "wb") as file:
+            sha256 = write_csv(file, columns, data)
+        summary = {**summary, "results": {"file": RESULTS, "rows": len(data), "sha256": sha256}}
+        temporary[1].write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
         had_table = targets[0].is_file()
         if had_table:
             os.link(targets[0], previous)  # the earlier table, to put back if the summary cannot move
