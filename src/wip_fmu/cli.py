@@ -62,8 +62,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     metrics = analysis.metrics(result, setup, extra)
     verdicts = analysis.verdicts(setup, result, extra)
     columns = result.columns + list(extra)
-    data = result.data if not extra else _with_columns(result.data, extra)
-    table, summary_file = results.write(out, columns, data, results.summary(setup, result, metrics, verdicts, wall))
+    blocks = [result.data, *(column[:, None] for column in extra.values())]  # side by side, never stacked whole
+    table, summary_file = results.write(out, columns, blocks, results.summary(setup, result, metrics, verdicts, wall))
 
     steps = round((result.stop_time - setup.settings.start) / setup.settings.step)
     print(
@@ -78,7 +78,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.plot or args.show:
         from .plots import plot
 
-        figures = plot(dict(zip(columns, data.T)), out, loaded.name)
+        figures = plot({**dict(zip(result.columns, result.data.T)), **extra}, out, loaded.name)
         for path in figures:
             print(f"  figure {path}")
         if args.show:
@@ -92,12 +92,6 @@ def _show(figure: Path) -> None:
 
     if not webbrowser.open(figure.resolve().as_uri()):
         print(f"  (no viewer to show {figure}: open it yourself)")
-
-
-def _with_columns(data, extra):  # noqa: ANN001, ANN202
-    import numpy as np
-
-    return np.column_stack([data, *extra.values()])
 
 
 class Progress:

@@ -82,8 +82,10 @@ def summary(setup: Setup, result: Result, metrics: dict[str, Any], verdicts: lis
 CHUNK_ROWS = 20_000
 
 
-def write_csv(file, columns: list[str], data: np.ndarray) -> str:  # noqa: ANN001 - a binary file
-    """Write the table to ``file`` in chunks of rows; its sha256."""
+def write_csv(file, columns: list[str], data: np.ndarray | list[np.ndarray]) -> str:  # noqa: ANN001 - binary file
+    """Write the table to ``file`` in chunks of rows; its sha256. ``data`` may be blocks of
+    columns side by side (2-D arrays of the same rows), so that they are never stacked whole."""
+    blocks = [data] if isinstance(data, np.ndarray) else list(data)
     digest = hashlib.sha256()
 
     def put(chunk: bytes) -> None:
@@ -91,9 +93,10 @@ def write_csv(file, columns: list[str], data: np.ndarray) -> str:  # noqa: ANN00
         file.write(chunk)
 
     put((",".join(columns) + "\n").encode())
-    for start in range(0, len(data), CHUNK_ROWS):
+    for start in range(0, len(blocks[0]), CHUNK_ROWS):
         buffer = io.StringIO()
-        np.savetxt(buffer, data[start : start + CHUNK_ROWS], delimiter=",", fmt="%.12g")
+        rows = np.column_stack([block[start : start + CHUNK_ROWS] for block in blocks])
+        np.savetxt(buffer, rows, delimiter=",", fmt="%.12g")
         put(buffer.getvalue().encode())
     return digest.hexdigest()
 
@@ -116,7 +119,7 @@ def check_folder(folder: Path) -> None:
 def write(
     folder: Path,
     columns: list[str],
-    data: np.ndarray,
+    data: np.ndarray | list[np.ndarray],
     summary: dict[str, Any],
 ) -> tuple[Path, Path]:
     """Write ``results.csv`` and ``summary.json`` into ``folder``; the summary records the table's sha256."""
@@ -130,7 +133,8 @@ def write(
     try:
         with open(temporary[0], "wb") as file:
             sha256 = write_csv(file, columns, data)
-        summary = {**summary, "results": {"file": RESULTS, "rows": len(data), "sha256": sha256}}
+        rows = len(data if isinstance(data, np.ndarray) else data[0])
+        summary = {**summary, "results": {"file": RESULTS, "rows": rows, "sha256": sha256}}
         temporary[1].write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
         had_table = targets[0].is_file()
         if had_table:

@@ -240,10 +240,10 @@ def simulate(
             if progress is not None and k % 1000 == 0:
                 progress(t)
         guids = {n: bound[n].slave.description.guid for n in order}
-        return Result(columns, rows[:recorded].copy(), status, message, stop_time, guids, stopped_by, final)
+        return Result(columns, rows[:recorded], status, message, stop_time, guids, stopped_by, final)
     except FmuError as error:
         guids = {n: b.slave.description.guid for n, b in bound.items()}
-        return Result(columns, rows[:recorded].copy(), "error", str(error), error.time, guids)
+        return Result(columns, rows[:recorded], "error", str(error), error.time, guids)
     finally:
         for slave in slaves:
             try:
