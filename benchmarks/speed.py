@@ -64,6 +64,25 @@ def child_master(fmu_dir: Path, step: float, stop: float, repeat: int) -> dict:
     return {"wall": wall, "peak_rss_mb": peak / 1024, "rss_before_mb": before / 1024}
 
 
+def long_run(fmu_dir: Path) -> tuple[str, str, str, str, str]:
+    """`wip-fmu run paper --stop 1000 --step 1e-3 --plot` in a process of its own: wall and peak RSS,
+    table and figures included (a million recorded rows)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        command = [sys.executable, "-m", "wip_fmu", "run", "paper", "--stop", "1000", "--step", "1e-3", "--plot"]
+        started = time.perf_counter()
+        subprocess.run([*command, "-o", tmp, "-q", "--fmus", str(fmu_dir)], capture_output=True, check=False)
+        wall = time.perf_counter() - started
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    us = wall / 1e6 * 1e6
+    return (
+        "the command line, paper.toml 1000 s at 1 ms, table and figures",
+        f"{wall:.1f} s",
+        f"{us:.1f}",
+        "",
+        f"{peak:.0f} MB",
+    )
+
+
 def master_on_floor(steps: int, repeat: int) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         paths = floor.build(Path(tmp))
@@ -225,6 +244,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--fmus", default=str(ROOT / "fmus"))
     parser.add_argument("--child", nargs=2, metavar=("STEP", "STOP"), help=argparse.SUPPRESS)
+    parser.add_argument("--long", action="store_true", help="also the command line on a 1000 s run (about 70 s)")
     args = parser.parse_args()
     fmu_dir = Path(args.fmus)
     if args.child:
@@ -263,6 +283,8 @@ def main() -> None:
                 f"{measured['peak_rss_mb']:.0f} MB",
             )
         )
+    if args.long:
+        rows.append(long_run(fmu_dir))
     direct = direct_loop(fmu_dir, 1e-4, args.stop, args.repeat)
     rows.append(
         (
