@@ -30,7 +30,8 @@ def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
     if compiler is None:
         pytest.skip("no C compiler to build the C host")
     target = tmp_path_factory.mktemp("c_host") / "c_host"
-    subprocess.run([compiler, "-O1", "-o", str(target), str(HERE / "native" / "c_host.c"), "-ldl"], check=True)
+    source = str(HERE / "native" / "c_host.c")
+    subprocess.run([compiler, "-O1", "-o", str(target), source, "-ldl", "-lpthread"], check=True)
     return target
 
 
@@ -46,10 +47,12 @@ def value_reference(fmu: Path, name: str) -> int:
     return next(v.valueReference for v in read_model_description(str(fmu)).modelVariables if v.name == name)
 
 
-def in_c_host(c_host: Path, fmu: Path, folder: Path, env: dict[str, str] | None = None, guid: str | None = None):
+def in_c_host(
+    c_host: Path, fmu: Path, folder: Path, env: dict[str, str] | None = None, guid: str | None = None, threads: int = 1
+):
     binary, resources, own = extract(fmu, folder)
     ref = value_reference(fmu, OUTPUTS[fmu.stem])
-    command = [str(c_host), str(binary), resources, guid or own, str(ref), str(STEPS), str(H)]
+    command = [str(c_host), str(binary), resources, guid or own, str(ref), str(STEPS), str(H), str(threads)]
     # no Python in the process and nothing preloaded: only PATH is passed on
     return subprocess.run(
         command, capture_output=True, text=True, timeout=120, env={"PATH": "/usr/bin:/bin", **(env or {})}
@@ -68,6 +71,13 @@ def test_runs_in_a_c_host_without_python(fmus, c_host, tmp_path, name):
     done = in_c_host(c_host, fmus[name], tmp_path)
     assert done.returncode == 0, done.stderr
     assert float(done.stdout) == reference_value(fmus[name])
+
+
+def test_instances_started_at_once_in_threads_of_a_c_host_share_one_interpreter(fmus, c_host, tmp_path):
+    """The first instantiations race to find and start the interpreter: one wins, all run."""
+    done = in_c_host(c_host, fmus["WipObserver"], tmp_path, threads=8)
+    assert done.returncode == 0, done.stderr
+    assert [float(v) for v in done.stdout.split()] == [reference_value(fmus["WipObserver"])] * 8
 
 
 def test_without_a_python_to_load_instantiate_says_what_it_tried(fmus, c_host, tmp_path):

@@ -42,7 +42,7 @@ def compile_runtime() -> bytes:
         target = Path(tmp) / "runtime.so"
         # the source is compiled from a fixed relative name, so that the binary does not depend on paths
         shutil.copyfile(SOURCE, Path(tmp) / "fmi2_runtime.c")
-        command = [*compiler(), *FLAGS, "-o", str(target.name), "fmi2_runtime.c", "-ldl"]
+        command = [*compiler(), *FLAGS, "-o", str(target.name), "fmi2_runtime.c", "-ldl", "-lpthread"]
         done = subprocess.run(command, cwd=tmp, capture_output=True, text=True)
         if done.returncode != 0:
             raise NativeBuildError(f"compiling {SOURCE.name} failed ({shlex.join(command)}):\n{done.stderr.strip()}")

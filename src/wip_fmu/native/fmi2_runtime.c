@@ -31,6 +31,7 @@
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -251,9 +252,19 @@ static const char *config_value(const Config *config, const char *key, int n, ch
     return NULL;
 }
 
+static pthread_mutex_t py_lock = PTHREAD_MUTEX_INITIALIZER; /* two first instantiations at once */
+
+static int find_python(const char *resources, const Config *config);
+
 /* One interpreter for the whole process: the host's if there is one, else the first we can load. */
 static int ensure_python(const char *resources, const Config *config) {
-    if (py_ready) return 1;
+    pthread_mutex_lock(&py_lock);
+    int ok = py_ready || find_python(resources, config);
+    pthread_mutex_unlock(&py_lock);
+    return ok;
+}
+
+static int find_python(const char *resources, const Config *config) {
     char missing[128];
     if (resolve(RTLD_DEFAULT, missing, sizeof missing)) {
         start_interpreter();

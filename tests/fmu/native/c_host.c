@@ -1,7 +1,10 @@
 /* A minimal FMI 2.0 co-simulation host in C, with no Python in its process: it loads an FMU's
  * extracted binary, steps it and prints one output, to check that the FMU runs where no
- * interpreter is. Usage: c_host BINARY RESOURCES_URI GUID VALUE_REFERENCE STEPS STEP_SIZE */
+ * interpreter is. Usage: c_host BINARY RESOURCES_URI GUID VALUE_REFERENCE STEPS STEP_SIZE [THREADS]:
+ * with THREADS, that many instances run at once, each in its own thread, from a library loaded once
+ * (the first instantiations race to find and start the interpreter). */
 #include <dlfcn.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -25,13 +28,17 @@ static void logger(void *env, const char *name, int status, const char *category
     va_end(args);
 }
 
-int main(int argc, char **argv) {
-    if (argc != 7) return 64;
-    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "dlopen: %s\n", dlerror());
-        return 2;
-    }
+typedef struct {
+    void *lib;
+    char **argv;
+    int status;
+    double value;
+} Run;
+
+static void *run(void *arg) {
+    Run *r = arg;
+    void *lib = r->lib;
+    char **argv = r->argv;
     void *(*instantiate)(const char *, int, const char *, const char *, const Callbacks *, int, int) =
         (void *(*)(const char *, int, const char *, const char *, const Callbacks *, int, int))dlsym(lib, "fmi2Instantiate");
     int (*setup)(void *, int, double, double, int, double) = (int (*)(void *, int, double, double, int, double))dlsym(lib, "fmi2SetupExperiment");
@@ -43,16 +50,44 @@ int main(int argc, char **argv) {
     void (*release)(void *) = (void (*)(void *))dlsym(lib, "fmi2FreeInstance");
     Callbacks callbacks = {logger, calloc, free, NULL, NULL};
     void *c = instantiate("c_host", 1, argv[3], argv[2], &callbacks, 0, 0);
-    if (!c) return 3;
+    r->status = 3;
+    if (!c) return NULL;
     unsigned vr = (unsigned)atoi(argv[4]);
     int steps = atoi(argv[5]);
-    double h = atof(argv[6]), value = 0.0;
-    if (setup(c, 0, 0.0, 0.0, 0, 0.0) || enter(c) || exit_(c)) return 4;
+    double h = atof(argv[6]);
+    r->status = 4;
+    if (setup(c, 0, 0.0, 0.0, 0, 0.0) || enter(c) || exit_(c)) return NULL;
+    r->status = 5;
     for (int k = 0; k < steps; k++)
-        if (step(c, k * h, h, 1)) return 5;
-    if (get(c, &vr, 1, &value)) return 6;
-    printf("%.17g\n", value);
-    if (terminate(c)) return 7;
+        if (step(c, k * h, h, 1)) return NULL;
+    r->status = 6;
+    if (get(c, &vr, 1, &r->value)) return NULL;
+    r->status = 7;
+    if (terminate(c)) return NULL;
     release(c);
+    r->status = 0;
+    return NULL;
+}
+
+int main(int argc, char **argv) {
+    if (argc != 7 && argc != 8) return 64;
+    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        fprintf(stderr, "dlopen: %s\n", dlerror());
+        return 2;
+    }
+    int threads = argc == 8 ? atoi(argv[7]) : 1;
+    if (threads < 1 || threads > 16) return 64;
+    Run runs[16];
+    pthread_t ids[16];
+    for (int i = 0; i < threads; i++) {
+        runs[i] = (Run){lib, argv, -1, 0.0};
+        pthread_create(&ids[i], NULL, run, &runs[i]);
+    }
+    for (int i = 0; i < threads; i++) pthread_join(ids[i], NULL);
+    for (int i = 0; i < threads; i++) {
+        if (runs[i].status) return runs[i].status;
+        printf("%.17g\n", runs[i].value);
+    }
     return 0;
 }
