@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
 
 from .errors import InputError
@@ -78,7 +79,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.plot or args.show:
         from .plots import plot
 
-        figures = plot({**dict(zip(result.columns, result.data.T)), **extra}, out, loaded.name)
+        figures = plot(_Columns(result, extra), out, loaded.name)
         for path in figures:
             print(f"  figure {path}")
         if args.show:
@@ -92,6 +93,22 @@ def _show(figure: Path) -> None:
 
     if not webbrowser.open(figure.resolve().as_uri()):
         print(f"  (no viewer to show {figure}: open it yourself)")
+
+
+class _Columns(Mapping):
+    """A run's columns by name, each read when asked for (a long run's rows are not all in memory)."""
+
+    def __init__(self, result, extra: dict) -> None:  # noqa: ANN001 - a wip_fmu.Result
+        self.result, self.extra = result, extra
+
+    def __getitem__(self, name: str):  # noqa: ANN204
+        return self.extra[name] if name in self.extra else self.result[name]
+
+    def __iter__(self):  # noqa: ANN204
+        return iter([*self.result.columns, *self.extra])
+
+    def __len__(self) -> int:
+        return len(self.result.columns) + len(self.extra)
 
 
 class Progress:

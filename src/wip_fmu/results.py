@@ -24,6 +24,7 @@ import numpy as np
 from . import __version__
 from .analysis import Verdict
 from .cosim.master import Result
+from .cosim.recording import release
 from .errors import InputError
 from .scenario import Setup
 
@@ -96,6 +97,8 @@ def write_csv(file, columns: list[str], data: np.ndarray | list[np.ndarray]) -> 
     for start in range(0, len(blocks[0]), CHUNK_ROWS):
         buffer = io.StringIO()
         rows = np.column_stack([block[start : start + CHUNK_ROWS] for block in blocks])
+        for block in blocks:
+            release(block)  # a long run's rows are mapped from a file: read once, then given back
         np.savetxt(buffer, rows, delimiter=",", fmt="%.12g")
         put(buffer.getvalue().encode())
     return digest.hexdigest()

@@ -32,3 +32,25 @@ def test_an_envelope_keeps_every_extreme_and_few_points():
     assert sorted(v[:2]) == [first.min(), first.max()]
     short_t, short_v = envelope(time[:100], values[:100])
     assert np.array_equal(short_v, values[:100]) and np.array_equal(short_t, time[:100])
+
+
+def test_rows_beyond_memory_go_to_a_file_and_read_back_the_same():
+    from wip_fmu.cosim.recording import MEMORY_ROWS, Rows, column, mapped, release
+
+    expected = np.random.default_rng(2).normal(size=(2 * MEMORY_ROWS + 5, 3))
+    rows = Rows(3)
+    for values in expected:
+        rows.append(list(values))
+    data = rows.array()
+    assert mapped(data) is not None and np.array_equal(data, expected)
+    assert np.array_equal(column(data, 1), expected[:, 1])
+    release(data)  # the pages come back from the file when read again
+    assert np.array_equal(data[-1], expected[-1])
+
+
+def test_a_short_run_keeps_its_rows_in_memory():
+    from wip_fmu.cosim.recording import Rows, mapped
+
+    rows = Rows(2)
+    rows.append([1.0, 2.0])
+    assert mapped(rows.array()) is None and rows.array().tolist() == [[1.0, 2.0]]

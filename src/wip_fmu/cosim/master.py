@@ -21,6 +21,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .exchange import BoundSlave, Exchange, Source, exchange_order, plan_sources, port_runs
+from .recording import Rows
+from .recording import column as recorded_column
 from .slave import FmuError, Slave
 from .system import Port, System
 
@@ -105,7 +107,8 @@ class Result:
         return self.status == "completed"
 
     def __getitem__(self, column: str) -> np.ndarray:
-        return self.data[:, self.columns.index(column)]
+        """One column; from a long run's file-mapped rows, a copy (and the map's pages given back)."""
+        return recorded_column(self.data, self.columns.index(column))
 
 
 def simulate(
@@ -134,8 +137,7 @@ def simulate(
     bound: dict[str, BoundSlave] = {}
     slaves: list[Slave] = []
     columns: list[str] = ["time"]
-    rows = np.empty((0, 1))
-    recorded = 0  # rows written so far
+    rows = Rows(1)
     try:
         driven = {n: {v for v in system.interfaces[n].inputs if Port(n, v) in links | sources} for n in order}
         outputs = {n: system.interfaces[n].outputs for n in order}
@@ -157,7 +159,7 @@ def simulate(
         plan_sources(bound, links, sources, overrides)
         exchange.plan()
         chain = [bound[name] for name in order]
-        rows = np.empty((whole // every + 2, len(columns)))
+        rows = Rows(len(columns))
         record = _recorder(order, bound, sources, overrides, rows)
 
         t0 = settings.start
@@ -171,8 +173,7 @@ def simulate(
         for name in order:
             bound[name].slave.exit_initialization()
             bound[name].pull(t0)
-        record(0, t0)
-        recorded = 1
+        record(t0)
 
         status, message, next_event, stop_time = "completed", "", 0, t0
         stopped_by, final = None, {}
@@ -235,15 +236,14 @@ def simulate(
                 break
             stop_time = t_next
             if full:
-                record(recorded, stop_time)
-                recorded += 1
+                record(stop_time)
             if progress is not None and k % 1000 == 0:
                 progress(t)
         guids = {n: bound[n].slave.description.guid for n in order}
-        return Result(columns, rows[:recorded], status, message, stop_time, guids, stopped_by, final)
+        return Result(columns, rows.array(), status, message, stop_time, guids, stopped_by, final)
     except FmuError as error:
         guids = {n: b.slave.description.guid for n, b in bound.items()}
-        return Result(columns, rows[:recorded], "error", str(error), error.time, guids)
+        return Result(columns, rows.array(), "error", str(error), error.time, guids)
     finally:
         for slave in slaves:
             try:
@@ -267,11 +267,11 @@ def communication_steps(settings: Settings) -> tuple[int, float]:
 def _recorder(order, bound, sources, overrides, rows):
     arrays = [(bound[n].out_values, bound[n].declared) for n in order]
 
-    def record(row, t):
+    def record(t):
         values = [t]
         for array, declared in arrays:
             values.extend([array[i] for i in declared])
         values.extend(overrides[port] if port in overrides else fn(t) for port, fn in sources.items())
-        rows[row] = values
+        rows.append(values)
 
     return record
