@@ -47,3 +47,20 @@ def fmu_folder() -> Path:
 
     cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     return cache / "wip-fmu" / f"{__version__}-{bundle_name().removeprefix('wipfmu_')}"
+
+
+def folder_problem(folder: Path, names: tuple[str, ...], what: str) -> str | None:
+    """Why ``folder`` cannot hold the files ``names`` of ``what`` (a run's result, a sweep), or
+    None: a file in its path, a parent that cannot be written, a folder where a file must go."""
+    for parent in [folder, *folder.parents]:
+        if parent.exists():
+            if not parent.is_dir():
+                return f"{folder}: cannot be a folder: {parent} is a file"
+            if not os.access(parent, os.W_OK | os.X_OK):
+                return f"{folder}: cannot write into {parent}"
+            break
+    for name in names:
+        target = folder / name
+        if target.exists() and not target.is_file():
+            return f"{target}: is in the way of the {what} (not a file)"
+    return None

@@ -26,6 +26,7 @@ from .analysis import Verdict
 from .cosim.master import Result
 from .cosim.recording import release
 from .errors import InputError
+from .locations import folder_problem
 from .scenario import Setup
 
 RESULTS = "results.csv"
@@ -106,17 +107,9 @@ def write_csv(file, columns: list[str], data: np.ndarray | list[np.ndarray]) -> 
 
 def check_folder(folder: Path) -> None:
     """Refuse, before anything runs, an output folder where the result pair cannot be written."""
-    for parent in [folder, *folder.parents]:
-        if parent.exists():
-            if not parent.is_dir():
-                raise ResultsError(f"{folder}: cannot be a folder: {parent} is a file")
-            if not os.access(parent, os.W_OK | os.X_OK):
-                raise ResultsError(f"{folder}: cannot write into {parent}")
-            break
-    for name in (RESULTS, SUMMARY):
-        target = folder / name
-        if target.is_dir() or (target.exists() and not target.is_file()):
-            raise ResultsError(f"{target}: is in the way of the result (not a file)")
+    problem = folder_problem(folder, (RESULTS, SUMMARY, LOCK), "result")
+    if problem:
+        raise ResultsError(problem)
 
 
 def write(

@@ -32,6 +32,7 @@ import numpy as np
 from .analysis import METRICS, SWEEP_METRICS
 from .cosim.master import Settings
 from .errors import InputError
+from .locations import folder_problem
 from .scenario import ScenarioError, TomlTable, from_document, read_toml
 
 RUNS = "runs.csv"
@@ -301,14 +302,9 @@ def execute(
 
 def check_folder(folder: Path) -> None:
     """Refuse, before anything runs, a sweep folder under a file or with a folder where its files go."""
-    for parent in [folder, *folder.parents]:
-        if parent.exists():
-            if not parent.is_dir():
-                raise SweepError(f"{folder}: cannot be a folder: {parent} is a file")
-            break
-    for name in (DEFINITION, RUNS, LOCK):
-        if (folder / name).exists() and not (folder / name).is_file():
-            raise SweepError(f"{folder / name}: is in the way of the sweep (not a file)")
+    problem = folder_problem(folder, (DEFINITION, RUNS, LOCK), "sweep")
+    if problem:
+        raise SweepError(problem)
 
 
 @contextlib.contextmanager

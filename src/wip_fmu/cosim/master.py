@@ -139,7 +139,8 @@ def simulate(
     columns: list[str] = ["time"]
     rows = Rows(1)
     try:
-        driven = {n: {v for v in system.interfaces[n].inputs if Port(n, v) in links | sources} for n in order}
+        fed = links.keys() | sources.keys()
+        driven = {n: {v for v in system.interfaces[n].inputs if Port(n, v) in fed} for n in order}
         outputs = {n: system.interfaces[n].outputs for n in order}
         runs = port_runs(exchange_order(system, driven, set(links.values())), outputs)
         for name in order:
