@@ -66,18 +66,19 @@ def child_master(fmu_dir: Path, step: float, stop: float, repeat: int) -> dict:
 
 def long_run(fmu_dir: Path) -> tuple[str, str, str, str, str]:
     """`wip-fmu run paper --stop 1000 --step 1e-3 --plot` in a process of its own: wall and peak RSS,
-    table and figures included (a million recorded rows)."""
+    table and figures included (a million recorded rows); the simulation's own share from the
+    summary's wall_time."""
     with tempfile.TemporaryDirectory() as tmp:
         command = [sys.executable, "-m", "wip_fmu", "run", "paper", "--stop", "1000", "--step", "1e-3", "--plot"]
         started = time.perf_counter()
         subprocess.run([*command, "-o", tmp, "-q", "--fmus", str(fmu_dir)], capture_output=True, check=False)
         wall = time.perf_counter() - started
+        simulated = json.loads((Path(tmp) / "summary.json").read_text())["wall_time"]
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    us = wall / 1e6 * 1e6
     return (
         "the command line, paper.toml 1000 s at 1 ms, table and figures",
-        f"{wall:.1f} s",
-        f"{us:.1f}",
+        f"{wall:.1f} s (run {simulated:.1f} s)",
+        f"{wall:.1f}",
         "",
         f"{peak:.0f} MB",
     )

@@ -7,11 +7,13 @@ that produced it; no I/O. A metric whose columns the system does not have (a swa
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from .cosim.master import Result
+from .cosim.recording import Rows, Table
 from .cosim.system import Port
 from .model import observer, plant
 from .model.parameters import (
@@ -31,15 +33,25 @@ SETTLED = 1e-3
 TRUTH = ("truth.tau_d1", "truth.tau_d2")
 
 
-def input_series(result: Result, setup: Setup, port: Port) -> np.ndarray:
-    """The value an input port gets at each recorded time: its source column, its connection's
-    source column, or its start value; with the scenario's input overrides applied."""
-    times = result["time"]
-    if str(port) in result.columns:
-        return result[str(port)]  # a source column, overrides included
+def _input_column(columns: Mapping[str, np.ndarray], setup: Setup, port: Port) -> str | None:
+    """The column that holds what input ``port`` gets: its own (a source's, overrides included)
+    or its connection's source; None where it keeps its start value."""
+    if str(port) in columns:
+        return str(port)
     link = next((c.source for c in setup.system.connections if c.target == port), None)
-    if link is not None:
-        values = result[str(link)].copy()
+    return None if link is None else str(link)
+
+
+def input_series(columns: Mapping[str, np.ndarray], setup: Setup, port: Port) -> np.ndarray:
+    """The value an input port gets at each time of ``columns`` (a table or a chunk of its rows):
+    its source column, its connection's source column, or its start value; with the scenario's
+    input overrides applied."""
+    times = columns["time"]
+    name = _input_column(columns, setup, port)
+    if name == str(port):
+        return columns[name]  # a source column, overrides included
+    if name is not None:
+        values = np.array(columns[name], dtype=float)
     else:
         start = setup.parameters(port.component).get(port.variable)
         if start is None:
@@ -53,44 +65,80 @@ def input_series(result: Result, setup: Setup, port: Port) -> np.ndarray:
     return values
 
 
-def truth_columns(result: Result, setup: Setup) -> dict[str, np.ndarray]:
+def truth_columns(result: Result, setup: Setup) -> Table:
     """tau_d = M_hat q'' + N_hat - tau (eq. (7)) of the true plant at each recorded time, with the
-    observer's nominal model: what the observer should estimate. Empty unless the plant is WipPlant."""
+    observer's nominal model: what the observer should estimate (columns ``TRUTH``), computed a
+    chunk of rows at a time. No columns unless the plant is WipPlant and the observer WipObserver."""
     models = {name: interface.model_name for name, interface in setup.system.interfaces.items()}
     if models.get("plant") != "WipPlant" or models.get("observer") != "WipObserver":
-        return {}
+        return Table([], [])
     true = setup.parameters("plant")
     body, friction = from_parameters(BodyWheel, true), from_parameters(Friction, true)
     nominal = from_parameters(BodyWheel, setup.parameters("observer"), body_names(NOMINAL_SUFFIX))
-    u = input_series(result, setup, Port("plant", "u"))
-    tau_ex = input_series(result, setup, Port("plant", "tau_ex"))
-    states = np.column_stack([result[f"plant.{n}"] for n in STATE_NAMES])
     accelerations = plant.bind_accelerations(body, friction)
-    tau_d = np.empty((len(states), 2))
-    for i, state in enumerate(states):
-        alpha = accelerations(state[1], state[2], state[3], u[i] + tau_ex[i])
-        tau_d[i] = observer.equivalent_disturbance(nominal, state[1], state[3], alpha, u[i])
-    return {TRUTH[0]: tau_d[:, 0], TRUTH[1]: tau_d[:, 1]}
+    recorded = result.table
+    inputs = [Port("plant", "u"), Port("plant", "tau_ex")]
+    states = [f"plant.{n}" for n in STATE_NAMES[1:]]  # theta_b, omega_w, omega_b
+    sources = [_input_column(recorded, setup, port) for port in inputs]
+    truth = Rows(len(TRUTH))
+    for chunk in recorded.chunks(list(dict.fromkeys(["time", *states, *filter(None, sources)]))):
+        u, tau_ex = (input_series(chunk, setup, port).tolist() for port in inputs)
+        rows = zip(*(chunk[name].tolist() for name in states), u, tau_ex)
+        tau_d = np.empty((len(u), 2))
+        for i, (theta_b, omega_w, omega_b, u_i, tau_ex_i) in enumerate(rows):
+            alpha = accelerations(theta_b, omega_w, omega_b, u_i + tau_ex_i)
+            tau_d[i] = observer.equivalent_disturbance(nominal, theta_b, omega_b, alpha, u_i)
+        truth.extend(tau_d)
+    return Table(list(TRUTH), [truth.array()])
 
 
-def _column(result: Result, extra: dict[str, np.ndarray], name: str) -> np.ndarray | None:
-    if name in extra:
-        return extra[name]
-    return result[name] if name in result.columns else None
+class _Window:
+    """max |x|, max and min of a column over the times in [after, before], fed a chunk at a time
+    (a NaN stays a NaN)."""
+
+    def __init__(self, after: float = -math.inf, before: float = math.inf) -> None:
+        self.after, self.before = after, before
+        self.count, self.max_abs, self.max, self.min = 0, -math.inf, -math.inf, math.inf
+
+    def add(self, times: np.ndarray, values: np.ndarray) -> None:
+        part = values[(times >= self.after) & (times <= self.before)]
+        if len(part):
+            self.count += len(part)
+            self.max_abs = float(np.maximum(self.max_abs, np.max(np.abs(part))))
+            self.max = float(np.maximum(self.max, np.max(part)))
+            self.min = float(np.minimum(self.min, np.min(part)))
 
 
-def _max_abs(values: np.ndarray | None, mask: np.ndarray) -> float | None:
-    if values is None or not mask.any():
-        return None
-    return float(np.max(np.abs(values[mask])))
+class _Entry:
+    """The first time from which a condition holds to the end (None if it does not hold at the
+    end), fed a chunk at a time."""
+
+    def __init__(self) -> None:
+        self.since: float | None = None
+
+    def add(self, times: np.ndarray, inside: np.ndarray) -> None:
+        outside = np.flatnonzero(~inside)
+        if len(outside) == 0:
+            if self.since is None and len(times):
+                self.since = float(times[0])
+        else:
+            self.since = float(times[outside[-1] + 1]) if outside[-1] + 1 < len(times) else None
 
 
-def _entry_time(times: np.ndarray, inside: np.ndarray) -> float | None:
-    """The first time from which ``inside`` holds to the end (None if it does not hold at the end)."""
-    if len(inside) == 0 or not inside[-1]:
-        return None
-    outside = np.flatnonzero(~inside)
-    return float(times[0] if len(outside) == 0 else times[outside[-1] + 1])
+class _MeanSquare:
+    """The root mean square of a column over the times from ``after`` on, fed a chunk at a time."""
+
+    def __init__(self, after: float) -> None:
+        self.after, self.total, self.count = after, 0.0, 0
+
+    def add(self, times: np.ndarray, values: np.ndarray) -> None:
+        part = values[times >= self.after]
+        self.total += float(np.sum(part**2))
+        self.count += len(part)
+
+    @property
+    def value(self) -> float | None:
+        return math.sqrt(self.total / self.count) if self.count else None
 
 
 #: what :func:`metrics` returns for a run, in this order (runs.csv's columns follow it)
@@ -116,30 +164,43 @@ def fell(result: Result) -> bool:
     return result.status == "discarded" and result.final.get(GROUND_CONTACT) == 1.0
 
 
-def metrics(result: Result, setup: Setup, extra: dict[str, np.ndarray]) -> dict[str, float | bool | None]:
-    """The run's numbers: see the README, "Results"."""
-    times = result["time"]
+def metrics(result: Result, setup: Setup, truth: Table) -> dict[str, float | bool | None]:
+    """The run's numbers (see the README, "Results"), in one pass over its rows a chunk at a time;
+    a metric whose columns the run does not have is None."""
+    table = result.table.joined(truth)
     controller = setup.parameters("controller") if "controller" in setup.system.interfaces else {}
-    T_f = float(controller.get("T_f", 0.0) or 0.0)
+    after_tf = setup.settings.start + float(controller.get("T_f", 0.0) or 0.0)
     phi = controller.get("phi")
-    after_tf = times >= setup.settings.start + T_f
-    theta_b = _column(result, extra, "plant.theta_b")
-    s = _column(result, extra, "controller.s")
-    u = _column(result, extra, "controller.u")
-    out: dict[str, float | bool | None] = {
-        "fell": fell(result),
-        "stop_time": result.stop_time,
-        "max_abs_theta_b": _max_abs(theta_b, times >= times[0]) if len(times) else None,
-        "max_abs_theta_b_after_T_f": _max_abs(theta_b, after_tf),
-        "max_abs_theta_b_after_1s": _max_abs(theta_b, times >= setup.settings.start + 1.0),
-        "settling_time": None if theta_b is None else _entry_time(times, np.abs(theta_b) < SETTLED),
-        "max_abs_u": _max_abs(u, times >= times[0]) if len(times) else None,
-        "boundary_layer_time": None if s is None or phi is None else _entry_time(times, np.abs(s) <= float(phi)),
+    windows = {
+        "max_abs_theta_b": ("plant.theta_b", _Window()),
+        "max_abs_theta_b_after_T_f": ("plant.theta_b", _Window(after=after_tf)),
+        "max_abs_theta_b_after_1s": ("plant.theta_b", _Window(after=setup.settings.start + 1.0)),
+        "max_abs_u": ("controller.u", _Window()),
     }
-    for i, name in enumerate(TRUTH, start=1):
-        estimate, true = _column(result, extra, f"observer.tau_d{i}_hat"), extra.get(name)
-        error = None if estimate is None or true is None or not after_tf.any() else estimate - true
-        out[f"rms_tau_d{i}_error_after_T_f"] = None if error is None else float(np.sqrt(np.mean(error[after_tf] ** 2)))
+    entries = {"settling_time": ("plant.theta_b", lambda x: np.abs(x) < SETTLED, _Entry())}
+    if phi is not None:
+        entries["boundary_layer_time"] = ("controller.s", lambda x: np.abs(x) <= float(phi), _Entry())
+    errors = {
+        f"rms_tau_d{i}_error_after_T_f": (f"observer.tau_d{i}_hat", name, _MeanSquare(after_tf))
+        for i, name in enumerate(TRUTH, start=1)
+    }
+    windows = {k: v for k, v in windows.items() if v[0] in table}
+    entries = {k: v for k, v in entries.items() if v[0] in table}
+    errors = {k: v for k, v in errors.items() if v[0] in table and v[1] in table}
+    names = {"time", *(v[0] for v in (*windows.values(), *entries.values()))}
+    names |= {name for estimate, true, _ in errors.values() for name in (estimate, true)}
+    for chunk in table.chunks(sorted(names)):
+        times = chunk["time"]
+        for name, window in windows.values():
+            window.add(times, chunk[name])
+        for name, inside, entry in entries.values():
+            entry.add(times, inside(chunk[name]))
+        for estimate, true, mean_square in errors.values():
+            mean_square.add(times, chunk[estimate] - chunk[true])
+    found = {key: window.max_abs if window.count else None for key, (_, window) in windows.items()}
+    found |= {key: entry.since for key, (_, _, entry) in entries.items()}
+    found |= {key: mean_square.value for key, (_, _, mean_square) in errors.items()}
+    out = {"fell": fell(result), "stop_time": result.stop_time} | {key: found.get(key) for key in METRICS[2:]}
     assert tuple(out) == METRICS, "analysis.METRICS must name what metrics() returns"
     return out
 
@@ -151,8 +212,9 @@ class Verdict:
     detail: str
 
 
-def check(expectation: Expectation, result: Result, extra: dict[str, np.ndarray]) -> Verdict:
-    """Whether the run meets ``expectation``; ``detail`` gives the value that decided it."""
+def _verdict(expectation: Expectation, result: Result, window: _Window | None, last_time: float | None) -> Verdict:
+    """Whether the run meets ``expectation``, given its variable's ``window`` over the run's rows
+    that ended at ``last_time``; ``detail`` gives the value that decided it."""
     text = str(expectation)
     if result.status == "error":  # a run that went wrong decides nothing
         return Verdict(text, False, f"undecided: status error at t = {result.stop_time:g} s")
@@ -160,36 +222,45 @@ def check(expectation: Expectation, result: Result, extra: dict[str, np.ndarray]
         detail = f"status {result.status} at t = {result.stop_time:g} s"
         # "does not fall" asks for a run that went to its end, not only for no fall
         return Verdict(text, fell(result) if expectation.falls else result.complete, detail)
-    times = result["time"]
-    values = _column(result, extra, expectation.variable)
-    window = np.ones(len(times), dtype=bool)
-    if expectation.after is not None:
-        window &= times >= expectation.after - 1e-12
-    if expectation.before is not None:
-        window &= times <= expectation.before + 1e-12
-    if expectation.before is not None and times[-1] < expectation.before - 1e-12 or not window.any():
+    short = expectation.before is not None and (last_time is None or last_time < expectation.before - 1e-12)
+    if short or not window.count:
         return Verdict(text, False, f"the run stopped at {result.stop_time:g} s, before the window ends")
-    part = values[window]
     failures = []
-    if expectation.max_abs is not None and np.max(np.abs(part)) > expectation.max_abs:
-        failures.append(f"max |x| = {np.max(np.abs(part)):.4g}")
-    if expectation.max is not None and np.max(part) > expectation.max:
-        failures.append(f"max = {np.max(part):.4g}")
-    if expectation.min is not None and np.min(part) < expectation.min:
-        failures.append(f"min = {np.min(part):.4g}")
+    if expectation.max_abs is not None and window.max_abs > expectation.max_abs:
+        failures.append(f"max |x| = {window.max_abs:.4g}")
+    if expectation.max is not None and window.max > expectation.max:
+        failures.append(f"max = {window.max:.4g}")
+    if expectation.min is not None and window.min < expectation.min:
+        failures.append(f"min = {window.min:.4g}")
     if not result.complete and expectation.before is None:
         failures.append(f"the run stopped at {result.stop_time:g} s")
     if failures:
         return Verdict(text, False, "; ".join(failures))
-    return Verdict(text, True, f"max |x| = {np.max(np.abs(part)):.4g}, range [{np.min(part):.4g}, {np.max(part):.4g}]")
+    return Verdict(text, True, f"max |x| = {window.max_abs:.4g}, range [{window.min:.4g}, {window.max:.4g}]")
 
 
-def verdicts(setup: Setup, result: Result, extra: dict[str, np.ndarray]) -> list[Verdict]:
-    """Every expectation of the scenario; with none about falling, "does not fall" is implied."""
+def verdicts(setup: Setup, result: Result, truth: Table) -> list[Verdict]:
+    """Every expectation of the scenario, in one pass over the run's rows a chunk at a time; with
+    none about falling, "does not fall" is implied."""
+    table = result.table.joined(truth)
     expectations = list(setup.scenario.expectations)
     if not any(e.falls is not None for e in expectations):
         expectations.insert(0, Expectation("(implied)", falls=False))
-    return [check(e, result, extra) for e in expectations]
+    windows = [
+        None
+        if e.variable is None
+        else _Window(
+            -math.inf if e.after is None else e.after - 1e-12, math.inf if e.before is None else e.before + 1e-12
+        )
+        for e in expectations
+    ]
+    watched = [(e.variable, w) for e, w in zip(expectations, windows) if w is not None]
+    last_time = None
+    for chunk in table.chunks(sorted({"time", *(name for name, _ in watched)})):
+        for name, window in watched:
+            window.add(chunk["time"], chunk[name])
+        last_time = float(chunk["time"][-1])
+    return [_verdict(e, result, w, last_time) for e, w in zip(expectations, windows)]
 
 
 def reference_error(result: Result, setup: Setup) -> float | None:

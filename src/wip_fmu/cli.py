@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Mapping
 from pathlib import Path
 
 from .errors import InputError
@@ -59,12 +58,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         result = simulate(setup.system, setup.settings, setup.sources, setup.events, progress)
     wall = time.perf_counter() - started
 
-    extra = analysis.truth_columns(result, setup)
-    metrics = analysis.metrics(result, setup, extra)
-    verdicts = analysis.verdicts(setup, result, extra)
-    columns = result.columns + list(extra)
-    blocks = [result.data, *(column[:, None] for column in extra.values())]  # side by side, never stacked whole
-    table, summary_file = results.write(out, columns, blocks, results.summary(setup, result, metrics, verdicts, wall))
+    truth = analysis.truth_columns(result, setup)
+    metrics = analysis.metrics(result, setup, truth)
+    verdicts = analysis.verdicts(setup, result, truth)
+    everything = result.table.joined(truth)
+    table, summary_file = results.write(out, everything, results.summary(setup, result, metrics, verdicts, wall))
 
     steps = round((result.stop_time - setup.settings.start) / setup.settings.step)
     print(
@@ -79,7 +77,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.plot or args.show:
         from .plots import plot
 
-        figures = plot(_Columns(result, extra), out, loaded.name)
+        figures = plot(everything, out, loaded.name)
         for path in figures:
             print(f"  figure {path}")
         if args.show:
@@ -93,22 +91,6 @@ def _show(figure: Path) -> None:
 
     if not webbrowser.open(figure.resolve().as_uri()):
         print(f"  (no viewer to show {figure}: open it yourself)")
-
-
-class _Columns(Mapping):
-    """A run's columns by name, each read when asked for (a long run's rows are not all in memory)."""
-
-    def __init__(self, result, extra: dict) -> None:  # noqa: ANN001 - a wip_fmu.Result
-        self.result, self.extra = result, extra
-
-    def __getitem__(self, name: str):  # noqa: ANN204
-        return self.extra[name] if name in self.extra else self.result[name]
-
-    def __iter__(self):  # noqa: ANN204
-        return iter([*self.result.columns, *self.extra])
-
-    def __len__(self) -> int:
-        return len(self.result.columns) + len(self.extra)
 
 
 class Progress:
@@ -210,10 +192,10 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     from .plots import plot
-    from .results import load_summary, read
+    from .results import load_summary, read_table
 
     table = Path(args.results)
-    columns = read(table)
+    columns = read_table(table)
     summary = load_summary(table) or {}
     title = summary.get("scenario", {}).get("name", table.parent.name)
     for path in plot(columns, Path(args.output) if args.output else table.parent, title):
@@ -297,7 +279,10 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .cosim.recording import give_back_large_buffers
+
     args = parser().parse_args(argv)
+    give_back_large_buffers()  # a long run's memory stays bounded
     try:
         return args.func(args)
     except InputError as error:

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from .cosim.recording import Table
 from .scenario.reader import is_number
 
 
@@ -47,29 +48,68 @@ OVERVIEW = ((U, S), (THETA_W, THETA_B), (OMEGA_W, OMEGA_B), (TAU_D1, TAU_D2), (A
 ENVELOPE_COLUMNS = 2000
 
 
+class Envelope:
+    """What to draw of a series of ``n`` points fed a chunk at a time: the points themselves when
+    short, else for each of ``columns`` equal slices its minimum and its maximum, in the order they
+    come (a million points draw as 4000, and every extreme is kept: a fall or a spike still shows)."""
+
+    def __init__(self, n: int, columns: int = ENVELOPE_COLUMNS) -> None:
+        self.short = n <= 2 * columns
+        self.edges = np.linspace(0, n, columns + 1).astype(int)
+        self.done = 0  # slices drawn
+        self.offset = 0  # the index of the first point held
+        self.held: tuple[np.ndarray, np.ndarray] = (np.empty(0), np.empty(0))
+        self.picked: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def add(self, time: np.ndarray, values: np.ndarray) -> None:
+        time, values = (np.concatenate([held, new]) for held, new in zip(self.held, (time, values)))
+        if self.short:
+            self.held = (time, values)
+            return
+        picks = []
+        while self.done < len(self.edges) - 1 and self.edges[self.done + 1] <= self.offset + len(values):
+            start, end = self.edges[self.done] - self.offset, self.edges[self.done + 1] - self.offset
+            part = values[start:end]
+            if np.isnan(part).all():
+                low = high = start
+            else:
+                low, high = start + int(np.nanargmin(part)), start + int(np.nanargmax(part))
+            picks += [min(low, high), max(low, high)]
+            self.done += 1
+        self.picked.append((time[picks], values[picks]))
+        keep = self.edges[self.done] - self.offset
+        self.held, self.offset = (time[keep:], values[keep:]), self.offset + keep
+
+    def points(self) -> tuple[np.ndarray, np.ndarray]:
+        """(time, values) to draw."""
+        if self.short:
+            return self.held
+        return np.concatenate([t for t, _ in self.picked]), np.concatenate([v for _, v in self.picked])
+
+
 def envelope(time: np.ndarray, values: np.ndarray, columns: int = ENVELOPE_COLUMNS) -> tuple[np.ndarray, np.ndarray]:
-    """(time, values) to draw: as they are when short, else for each of ``columns`` equal slices
-    of the series its minimum and its maximum, in the order they come (a million points draw as
-    4000, and every extreme is kept: a fall or a spike still shows)."""
-    n = len(values)
-    if n <= 2 * columns:
-        return time, values
-    edges = np.linspace(0, n, columns + 1).astype(int)
-    picks = []
-    for start, end in zip(edges[:-1], edges[1:]):
-        part = values[start:end]
-        low, high = start + int(np.nanargmin(part)), start + int(np.nanargmax(part))
-        picks += [min(low, high), max(low, high)]
-    return time[picks], values[picks]
+    """(time, values) to draw of a whole series: see :class:`Envelope`."""
+    drawn = Envelope(len(values), columns)
+    drawn.add(time, values)
+    return drawn.points()
 
 
-def _draw(axes, columns: dict[str, np.ndarray], panel: Panel) -> bool:  # noqa: ANN001 - matplotlib Axes
-    time = columns["time"]
+def _series(table: Table, panels: list[Panel]) -> dict[tuple[str, bool], tuple[np.ndarray, np.ndarray]]:
+    """The envelope of each line of ``panels`` the table has (of |y| on a log panel), in one pass
+    over its rows a chunk at a time."""
+    wanted = {(name, panel.log_abs) for panel in panels for name, _ in panel.lines if name in table}
+    envelopes = {key: Envelope(table.rows) for key in wanted}
+    for chunk in table.chunks(sorted({"time", *(name for name, _ in wanted)})):
+        for (name, log_abs), drawn in envelopes.items():
+            drawn.add(chunk["time"], np.abs(chunk[name]) if log_abs else chunk[name])
+    return {key: drawn.points() for key, drawn in envelopes.items()}
+
+
+def _draw(axes, series: dict[tuple[str, bool], tuple[np.ndarray, np.ndarray]], panel: Panel) -> bool:  # noqa: ANN001 - matplotlib Axes
     drawn = False
     for name, label in panel.lines:
-        if name in columns:
-            values = np.abs(columns[name]) if panel.log_abs else columns[name]
-            axes.plot(*envelope(time, values), label=label, linewidth=1.0)
+        if (name, panel.log_abs) in series:
+            axes.plot(*series[name, panel.log_abs], label=label, linewidth=1.0)
             drawn = True
     if not drawn:
         axes.set_visible(False)
@@ -89,24 +129,25 @@ def _save(figure: Figure, path: Path, title: str) -> Path:
     return path
 
 
-def plot(columns: dict[str, np.ndarray], folder: Path, title: str = "") -> list[Path]:
+def plot(table: Table, folder: Path, title: str = "") -> list[Path]:
     """Write ``overview.png`` and ``figure4_*.png`` .. ``figure8_*.png`` into ``folder``; a figure
     none of whose columns the table has is left out."""
     folder.mkdir(parents=True, exist_ok=True)
+    series = _series(table, [p for panels in (*OVERVIEW, *(f[1] for f in FIGURES.values())) for p in panels])
     prefix = f"{title}: " if title else ""
     written = []
     figure = Figure(figsize=(11, 12), layout="constrained")
     grid = figure.subplots(len(OVERVIEW), 2, sharex=True, squeeze=False)
     for row, panels in zip(grid, OVERVIEW):
         for axes, panel in zip(row, panels):
-            _draw(axes, columns, panel)
+            _draw(axes, series, panel)
     for axes in grid[-1]:
         axes.set_xlabel("time [s]")
     written.append(_save(figure, folder / "overview.png", f"{prefix}closed loop"))
     for stem, (caption, panels) in FIGURES.items():
         figure = Figure(figsize=(8, 2.4 * len(panels) + 0.6), layout="constrained")
         grid = figure.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
-        if not [_draw(axes, columns, panel) for axes, panel in zip(grid, panels)].count(True):
+        if not [_draw(axes, series, panel) for axes, panel in zip(grid, panels)].count(True):
             continue
         grid[-1].set_xlabel("time [s]")
         written.append(_save(figure, folder / f"{stem}.png", f"{prefix}{caption}"))

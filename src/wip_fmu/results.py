@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import fcntl
 import hashlib
-import io
+import itertools
 import json
 import os
 import platform
-import warnings
 from dataclasses import asdict
 from importlib import metadata
 from pathlib import Path
@@ -24,7 +23,7 @@ import numpy as np
 from . import __version__
 from .analysis import Verdict
 from .cosim.master import Result
-from .cosim.recording import release
+from .cosim.recording import Rows, Table
 from .errors import InputError
 from .locations import folder_problem
 from .scenario import Setup
@@ -82,26 +81,25 @@ def summary(setup: Setup, result: Result, metrics: dict[str, Any], verdicts: lis
 
 #: rows formatted at a time when a table is written (its text never all in memory at once)
 CHUNK_ROWS = 20_000
+#: how a value is written: 12 significant digits, as numpy.savetxt(fmt="%.12g") would
+VALUE_FORMAT = "%.12g"
 
 
-def write_csv(file, columns: list[str], data: np.ndarray | list[np.ndarray]) -> str:  # noqa: ANN001 - binary file
-    """Write the table to ``file`` in chunks of rows; its sha256. ``data`` may be blocks of
-    columns side by side (2-D arrays of the same rows), so that they are never stacked whole."""
-    blocks = [data] if isinstance(data, np.ndarray) else list(data)
+def write_csv(file, table: Table) -> str:  # noqa: ANN001 - binary file
+    """Write ``table`` to ``file`` a chunk of rows at a time; its sha256. Each chunk is formatted
+    as one string (numpy.savetxt builds one per row, and a million such strings leave the C
+    heap fragmented: the process kept ~180 MB more at the end of a 1000 s run)."""
     digest = hashlib.sha256()
 
     def put(chunk: bytes) -> None:
         digest.update(chunk)
         file.write(chunk)
 
-    put((",".join(columns) + "\n").encode())
-    for start in range(0, len(blocks[0]), CHUNK_ROWS):
-        buffer = io.StringIO()
-        rows = np.column_stack([block[start : start + CHUNK_ROWS] for block in blocks])
-        for block in blocks:
-            release(block)  # a long run's rows are mapped from a file: read once, then given back
-        np.savetxt(buffer, rows, delimiter=",", fmt="%.12g")
-        put(buffer.getvalue().encode())
+    put((",".join(table.columns) + "\n").encode())
+    row = ",".join([VALUE_FORMAT] * len(table.columns)) + "\n"
+    for chunk in table.chunks(table.columns, CHUNK_ROWS):
+        rows = np.column_stack([chunk[name] for name in table.columns])
+        put(((row * len(rows)) % tuple(rows.ravel().tolist())).encode())
     return digest.hexdigest()
 
 
@@ -112,12 +110,7 @@ def check_folder(folder: Path) -> None:
         raise ResultsError(problem)
 
 
-def write(
-    folder: Path,
-    columns: list[str],
-    data: np.ndarray | list[np.ndarray],
-    summary: dict[str, Any],
-) -> tuple[Path, Path]:
+def write(folder: Path, table: Table, summary: dict[str, Any]) -> tuple[Path, Path]:
     """Write ``results.csv`` and ``summary.json`` into ``folder``; the summary records the table's sha256."""
     check_folder(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -128,9 +121,8 @@ def write(
     fcntl.flock(lock, fcntl.LOCK_EX)  # two runs into one folder: one pair moves in after the other
     try:
         with open(temporary[0], "wb") as file:
-            sha256 = write_csv(file, columns, data)
-        rows = len(data if isinstance(data, np.ndarray) else data[0])
-        summary = {**summary, "results": {"file": RESULTS, "rows": rows, "sha256": sha256}}
+            sha256 = write_csv(file, table)
+        summary = {**summary, "results": {"file": RESULTS, "rows": table.rows, "sha256": sha256}}
         temporary[1].write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
         had_table = targets[0].is_file()
         if had_table:
@@ -161,23 +153,55 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"cannot write {type(value).__name__} to JSON")
 
 
-def read(path: Path) -> dict[str, np.ndarray]:
-    """A ``results.csv`` as column name -> values."""
+def read_table(path: Path) -> Table:
+    """A ``results.csv`` as a :class:`~wip_fmu.cosim.recording.Table`, read a chunk of rows at a
+    time (a long run's rows beyond the first ``MEMORY_ROWS`` go to a temporary file)."""
     try:
         with open(path) as file:
             header = file.readline().strip().split(",")
-            with warnings.catch_warnings():
-                warnings.simplefilter("error")  # numpy warns of a table without rows: that is our error
-                data = np.loadtxt(file, delimiter=",", ndmin=2)
-    except UserWarning:
-        raise ResultsError(f"{path}: not a results table: no rows under the header") from None
+            if header[:1] != ["time"]:
+                raise ResultsError(f"{path}: not a results table: need a 'time' column first and one name per column")
+            rows = Rows(len(header))
+            while lines := list(itertools.islice(file, CHUNK_ROWS)):
+                rows.extend(_parse(lines, len(header), first_line=rows.count + 2, path=path))
     except FileNotFoundError:
         raise ResultsError(f"{path}: no such results file") from None
-    except (OSError, ValueError, UnicodeDecodeError) as error:
+    except (OSError, UnicodeDecodeError) as error:
         raise ResultsError(f"{path}: not a results table: {error}") from None
-    if header[:1] != ["time"] or data.shape[1] != len(header):
-        raise ResultsError(f"{path}: not a results table: need a 'time' column first and one name per column")
-    return {name: data[:, i] for i, name in enumerate(header)}
+    if not rows.count:
+        raise ResultsError(f"{path}: not a results table: no rows under the header")
+    return Table(header, [rows.array()])
+
+
+def _parse(lines: list[str], width: int, first_line: int, path: Path) -> np.ndarray:
+    """Rows of ``width`` numbers (blank lines skipped); a line that is not gets its number in the error."""
+    filled = [line for line in lines if line.strip()]
+    if not filled:
+        return np.empty((0, width))
+    try:
+        data = np.loadtxt(filled, delimiter=",", ndmin=2)
+        if data.shape == (len(filled), width):
+            return data
+    except ValueError:
+        pass
+    for number, line in enumerate(lines, start=first_line):
+        if not line.strip():
+            continue
+        values = line.rstrip("\n").split(",")
+        if len(values) != width:
+            raise ResultsError(f"{path}: not a results table: line {number}: {len(values)} values for {width} columns")
+        for value in values:
+            try:
+                float(value)
+            except ValueError:
+                raise ResultsError(f"{path}: not a results table: line {number}: {value!r} is not a number") from None
+    raise ResultsError(f"{path}: not a results table: lines {first_line}-{first_line + len(lines) - 1}")
+
+
+def read(path: Path) -> dict[str, np.ndarray]:
+    """A ``results.csv`` as column name -> values (all in memory)."""
+    table = read_table(path)
+    return {name: table[name] for name in table}
 
 
 def load_summary(results_csv: Path) -> dict[str, Any] | None:

@@ -235,8 +235,10 @@ def run_one(document: dict[str, Any], scenario_path: str, fmu_dir: str, referenc
     the row says what happened."""
     from . import analysis
     from .cosim.master import simulate
+    from .cosim.recording import give_back_large_buffers
     from .scenario import bind
 
+    give_back_large_buffers()  # in a worker process of its own: a long run's memory stays bounded
     started = time.perf_counter()
     try:
         setup = bind(from_document(document, Path(scenario_path)), Path(fmu_dir))
@@ -248,9 +250,9 @@ def run_one(document: dict[str, Any], scenario_path: str, fmu_dir: str, referenc
             "wall_time": time.perf_counter() - started,
         }
     wall = time.perf_counter() - started
-    extra = analysis.truth_columns(result, setup)
+    truth = analysis.truth_columns(result, setup)
     row: dict[str, Any] = {"status": result.status, "message": result.message, "wall_time": wall}
-    row.update(analysis.metrics(result, setup, extra))
+    row.update(analysis.metrics(result, setup, truth))
     if reference and result.complete:
         row["reference_error"] = analysis.reference_error(result, setup)
     return row

@@ -42,6 +42,7 @@ def paper_loop(fmu_dir: Path, start_values: dict[str, dict[str, float | bool]] |
     ]
     return System(components, [Connection.parse(text) for text in CONNECTIONS])
 
+
 #: the plant's output that says the body reached the ground (WipPlant's; a plant swapped in must
 #: have it for a scenario that expects a fall)
 GROUND_CONTACT = "plant.ground_contact"

@@ -11,9 +11,10 @@ import itertools
 
 import pytest
 
-from wip_fmu.analysis import check
+from wip_fmu.analysis import verdicts
 from wip_fmu.cli import main
 from wip_fmu.cosim.master import Result
+from wip_fmu.cosim.recording import Table
 from wip_fmu.scenario import Expectation
 
 #: (table, key, values the FMU must refuse): from the audit (m_b = -78.2, l <= 0, ...)
@@ -90,13 +91,23 @@ def test_valid_values_in_the_same_places_still_run(tmp_path, fmu_dir, capsys, ta
     assert code in (0, 1) and (out / "results.csv").is_file(), err
 
 
-@pytest.mark.parametrize("falls", [True, False])
-def test_a_run_that_ended_in_an_error_passes_no_expectation(falls):
+@pytest.mark.parametrize(
+    "expectation",
+    [
+        Expectation("expect[0]", falls=True),
+        Expectation("expect[0]", falls=False),
+        Expectation("expect[0]", variable="x", max_abs=1.0),
+    ],
+)
+def test_a_run_that_ended_in_an_error_passes_no_expectation(expectation):
+    from types import SimpleNamespace
+
     import numpy as np
 
-    result = Result(["time"], np.zeros((1, 1)), "error", "plant: fmi2DoStep returned error", 0.0)
-    verdict = check(Expectation("expect[0]", falls=falls), result, {})
-    assert not verdict.passed and "status error" in verdict.detail
+    result = Result(["time", "x"], np.zeros((1, 2)), "error", "plant: fmi2DoStep returned error", 0.0)
+    setup = SimpleNamespace(scenario=SimpleNamespace(expectations=(expectation,)))
+    decided = verdicts(setup, result, Table([], []))
+    assert decided and not any(v.passed for v in decided) and all("status error" in v.detail for v in decided)
 
 
 def test_the_cases_cover_every_place():

@@ -12,12 +12,14 @@ import pytest
 
 from wip_fmu import results
 from wip_fmu.cli import main
+from wip_fmu.cosim.recording import Table
 
 COLUMNS = ["time", "x"]
 
 
 def write(folder, value: float):  # noqa: ANN001, ANN201
-    return results.write(folder, COLUMNS, np.array([[0.0, value]]), {"status": "completed", "value": value})
+    table = Table(COLUMNS, [np.array([[0.0, value]])])
+    return results.write(folder, table, {"status": "completed", "value": value})
 
 
 def pair_is_consistent(folder) -> bool:  # noqa: ANN001

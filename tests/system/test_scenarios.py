@@ -168,7 +168,7 @@ def test_an_input_override_drives_the_plant_for_its_duration(tmp_path, fmu_dir):
     t = result["time"]
     before = t <= 0.1 + 1e-9
     np.testing.assert_array_equal(result["plant.theta_b"][before], plain["plant.theta_b"][before])
-    u = analysis.input_series(result, setup, Port("plant", "u"))
+    u = analysis.input_series(result.table, setup, Port("plant", "u"))
     assert np.all(u[(t >= 0.1 - 1e-9) & (t < 0.15 - 1e-9)] == 0.0)
     np.testing.assert_array_equal(u[t >= 0.15 - 1e-9], result["controller.u"][t >= 0.15 - 1e-9])
     # without torque the body falls faster forward (theta_b more negative) than with it

@@ -6,6 +6,7 @@ import io
 import numpy as np
 
 from wip_fmu import results
+from wip_fmu.cosim.recording import Table
 from wip_fmu.plots import envelope
 
 
@@ -14,7 +15,7 @@ def test_a_table_written_in_chunks_is_the_table_written_at_once(tmp_path):
     expected = io.StringIO()
     np.savetxt(expected, data, delimiter=",", header="time,a,b", comments="", fmt="%.12g")
     with open(tmp_path / "t.csv", "wb") as file:
-        sha256 = results.write_csv(file, ["time", "a", "b"], data)
+        sha256 = results.write_csv(file, Table(["time", "a", "b"], [data[:, :1], data[:, 1:]]))
     written = (tmp_path / "t.csv").read_bytes()
     assert written == expected.getvalue().encode() and sha256 == hashlib.sha256(written).hexdigest()
 
@@ -54,3 +55,46 @@ def test_a_short_run_keeps_its_rows_in_memory():
     rows = Rows(2)
     rows.append([1.0, 2.0])
     assert mapped(rows.array()) is None and rows.array().tolist() == [[1.0, 2.0]]
+
+
+def test_an_envelope_fed_in_chunks_is_the_envelope_of_the_whole_series():
+    from wip_fmu.plots import Envelope
+
+    rng = np.random.default_rng(3)
+    time = np.arange(1_000_003) * 1e-3
+    values = rng.normal(size=len(time))
+    values[rng.integers(len(time), size=20)] = np.nan  # a NaN is skipped, not drawn as the extreme
+    whole_t, whole_v = envelope(time, values)
+    chunked = Envelope(len(values))
+    start = 0
+    for size in [1, 7, 499, 65_536, 3, *[70_000] * 14, 10**6]:
+        chunked.add(time[start : start + size], values[start : start + size])
+        start += size
+    t, v = chunked.points()
+    assert start >= len(values) and np.array_equal(t, whole_t) and np.array_equal(v, whole_v, equal_nan=True)
+
+
+def test_rows_extended_by_blocks_and_read_in_chunks_are_the_rows(monkeypatch):
+    from wip_fmu.cosim import recording
+
+    monkeypatch.setattr(recording, "MEMORY_ROWS", 100)
+    expected = np.random.default_rng(4).normal(size=(1234, 2))
+    rows = recording.Rows(2)
+    for start in range(0, len(expected), 77):  # blocks that straddle the buffer's end
+        rows.extend(expected[start : start + 77])
+    data = rows.array()
+    assert recording.mapped(data) is not None and np.array_equal(data, expected)
+    table = recording.Table(["a", "b", "c"], [data, expected[:, :1]])
+    chunks = list(table.chunks(["c", "a"]))
+    assert [len(c["a"]) for c in chunks] == [100] * 12 + [34]
+    assert np.array_equal(np.concatenate([c["a"] for c in chunks]), expected[:, 0])
+    assert np.array_equal(np.concatenate([c["c"] for c in chunks]), expected[:, 0])
+    assert np.array_equal(table["b"], expected[:, 1]) and table.rows == 1234 and list(table) == ["a", "b", "c"]
+
+
+def test_large_buffers_are_given_back_on_glibc():
+    import platform
+
+    from wip_fmu.cosim.recording import give_back_large_buffers
+
+    assert give_back_large_buffers() is (platform.libc_ver()[0] == "glibc")

@@ -21,8 +21,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .exchange import BoundSlave, Exchange, Source, exchange_order, plan_sources, port_runs
-from .recording import Rows
-from .recording import column as recorded_column
+from .recording import Rows, Table
 from .slave import FmuError, Slave
 from .system import Port, System
 
@@ -106,9 +105,14 @@ class Result:
     def complete(self) -> bool:
         return self.status == "completed"
 
+    @property
+    def table(self) -> Table:
+        """The recorded rows as a :class:`~wip_fmu.cosim.recording.Table` (read a chunk at a time)."""
+        return Table(self.columns, [self.data])
+
     def __getitem__(self, column: str) -> np.ndarray:
         """One column; from a long run's file-mapped rows, a copy (and the map's pages given back)."""
-        return recorded_column(self.data, self.columns.index(column))
+        return self.table[column]
 
 
 def simulate(

@@ -4,21 +4,40 @@ a read-only map whose pages the readers give back (:func:`release`) once they ha
 
 from __future__ import annotations
 
+import ctypes
 import mmap
 import tempfile
 import weakref
+from collections.abc import Iterator, Mapping
 
 import numpy as np
 
 #: rows kept in memory before a run's rows go to a file (about 11 MB for the paper's loop)
 MEMORY_ROWS = 1 << 16
+#: buffers from this size on are mapped on their own and given back when freed [bytes]
+LARGE_BUFFER = 128 * 1024
+_M_MMAP_THRESHOLD = -3  # glibc's malloc.h
+
+
+def give_back_large_buffers() -> bool:
+    """Have glibc's malloc map every buffer of ``LARGE_BUFFER`` bytes or more on its own, so that
+    it goes back to the system when freed. By default glibc raises that threshold to the largest
+    buffer freed so far (up to 32 MB): from then on the chunk-sized numpy arrays of a long run's
+    analysis come from the heap and stay there (measured: drawing the figures of a million rows
+    kept 29 MB it did not use, 1000 s more of run 45 MB more). Process-wide: called by the command
+    line and by a sweep's runs. False where the C library is not glibc."""
+    try:
+        return bool(ctypes.CDLL(None).mallopt(_M_MMAP_THRESHOLD, LARGE_BUFFER))
+    except (OSError, AttributeError):
+        return False
 
 
 class Rows:
     """Rows of ``n_columns`` float64 values, appended one by one."""
 
     def __init__(self, n_columns: int) -> None:
-        self.buffer = np.empty((MEMORY_ROWS, n_columns))
+        self.capacity = MEMORY_ROWS
+        self.buffer = np.empty((self.capacity, n_columns))
         self.fill = 0
         self.count = 0
         self.file = None
@@ -27,8 +46,19 @@ class Rows:
         self.buffer[self.fill] = values
         self.fill += 1
         self.count += 1
-        if self.fill == MEMORY_ROWS:
+        if self.fill == self.capacity:
             self._flush()
+
+    def extend(self, block: np.ndarray) -> None:
+        """Append the rows of a 2-D ``block``."""
+        while len(block):
+            take = min(len(block), self.capacity - self.fill)
+            self.buffer[self.fill : self.fill + take] = block[:take]
+            self.fill += take
+            self.count += take
+            block = block[take:]
+            if self.fill == self.capacity:
+                self._flush()
 
     def _flush(self) -> None:
         if self.file is None:
@@ -78,3 +108,51 @@ def column(array: np.ndarray, index: int) -> np.ndarray:
         values[start : start + MEMORY_ROWS] = array[start : start + MEMORY_ROWS, index]
         release(array)
     return values
+
+
+class Table(Mapping):
+    """Named columns of the same rows, held as blocks of columns side by side (a run's recorded rows
+    and the columns computed from them), never stacked whole: read a column (:meth:`__getitem__`)
+    or, with memory that does not grow with the rows, chunks of rows (:meth:`chunks`)."""
+
+    def __init__(self, columns: list[str], blocks: list[np.ndarray]) -> None:
+        if sum(block.shape[1] for block in blocks) != len(columns):
+            raise ValueError("a table needs one name per column of its blocks")
+        if len({len(block) for block in blocks}) > 1:
+            raise ValueError("a table's blocks must hold the same rows")
+        self.columns, self.blocks = list(columns), list(blocks)
+        self._where = {}
+        for number, block in enumerate(blocks):
+            for index in range(block.shape[1]):
+                self._where[columns[len(self._where)]] = (number, index)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """Column ``name`` whole: a view of rows in memory, a copy of mapped ones."""
+        number, index = self._where[name]
+        return column(self.blocks[number], index)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.columns)
+
+    def __len__(self) -> int:
+        return len(self.columns)
+
+    @property
+    def rows(self) -> int:
+        return len(self.blocks[0]) if self.blocks else 0
+
+    def joined(self, other: Table) -> Table:
+        """This table's columns, then ``other``'s (the same rows)."""
+        return Table(self.columns + other.columns, self.blocks + other.blocks)
+
+    def chunks(self, names: list[str], size: int | None = None) -> Iterator[dict[str, np.ndarray]]:
+        """Columns ``names`` ``size`` rows at a time (default ``MEMORY_ROWS``), in order; a mapped
+        block's pages are given back after each chunk, so the memory held is one chunk's whatever
+        the number of rows."""
+        places = {name: self._where[name] for name in names}
+        size = size or MEMORY_ROWS
+        for start in range(0, self.rows, size):
+            parts = [block[start : start + size] for block in self.blocks]
+            yield {name: np.array(parts[number][:, index]) for name, (number, index) in places.items()}
+            for block in self.blocks:
+                release(block)

@@ -55,9 +55,7 @@ class TomlTable:
             raise self.error(name, f"must be {'>' if above else '>='} {minimum:g}, got {value:g}")
         return value
 
-    def integer(
-        self, name: str, default: Any = MISSING, minimum: int | None = None, maximum: int | None = None
-    ) -> Any:
+    def integer(self, name: str, default: Any = MISSING, minimum: int | None = None, maximum: int | None = None) -> Any:
         value = self.raw(name, default)
         if value is default:
             return value
