@@ -20,6 +20,10 @@ class UsageError(InputError):
     """A user's mistake: one line, exit 2."""
 
 
+#: the animation's file name in a results folder
+ANIMATION = "animation.gif"
+
+
 def cmd_build(args: argparse.Namespace) -> int:
     from .build import build_fmus
     from .locations import fmu_folder
@@ -82,6 +86,13 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(f"  figure {path}")
         if args.show:
             _show(figures[0])
+    if args.animate:
+        from .animation import geometry, sample, write
+
+        plant = setup.parameters("plant") if "plant" in setup.system.interfaces else None
+        frames = sample(everything, str(table), fell=analysis.fell(result))
+        drawn = write(frames, out / ANIMATION, *geometry(plant), loaded.name)
+        print(f"  animation {drawn}")
     return 0 if all(v.passed for v in verdicts) and result.status != "error" else 1
 
 
@@ -203,6 +214,21 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_animate(args: argparse.Namespace) -> int:
+    from .animation import geometry, sample, write
+    from .results import load_summary, read_table
+
+    table = Path(args.results)
+    summary = load_summary(table)
+    fell = bool(((summary or {}).get("metrics") or {}).get("fell"))
+    frames = sample(read_table(table), str(table), args.speed, fell=fell)
+    title = (summary or {}).get("scenario", {}).get("name", table.parent.name)
+    plant = ((summary or {}).get("fmus") or {}).get("plant", {}).get("parameters")
+    output = Path(args.output) if args.output else table.parent / ANIMATION
+    print(write(frames, output, *geometry(plant), title))
+    return 0
+
+
 def version_text() -> str:
     """wip-fmu's version and those of the packages and the Python it runs on."""
     import platform
@@ -242,6 +268,7 @@ def parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--plot", action="store_true", help="also write the paper's Figures 4-8 and an overview")
     run.add_argument("--show", action="store_true", help="--plot, then open the overview figure")
+    run.add_argument("--animate", action="store_true", help="also write animation.gif: the unicycle as it ran")
     run.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
@@ -275,6 +302,14 @@ def parser() -> argparse.ArgumentParser:
     plotting.add_argument("results", help="a results.csv written by `wip-fmu run`")
     plotting.add_argument("-o", "--output", help="folder for the figures (default: beside the table)")
     plotting.set_defaults(func=cmd_plot)
+
+    animating = sub.add_parser("animate", help="the unicycle drawn from a results.csv, as a GIF or an MP4")
+    animating.add_argument("results", help="a results.csv written by `wip-fmu run`")
+    animating.add_argument("-o", "--output", help="FILE.gif or FILE.mp4 (default: animation.gif beside the table)")
+    animating.add_argument(
+        "--speed", type=float, default=1.0, help="simulated seconds per second of animation (default 1: real time)"
+    )
+    animating.set_defaults(func=cmd_animate)
     return main
 
 

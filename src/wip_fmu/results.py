@@ -72,6 +72,7 @@ def summary(setup: Setup, result: Result, metrics: dict[str, Any], verdicts: lis
                 "file": c.fmu.resolve(),
                 "model": setup.system.interfaces[c.name].model_name,
                 "guid": result.guids.get(c.name),
+                "parameters": setup.parameters(c.name),
             }
             for c in setup.system.components
         },

@@ -189,3 +189,25 @@ def test_the_output_interval_from_the_command_line(fmu_dir, tmp_path, capsys):
     code = main(["run", str(SCENARIO_DIR / "paper.toml"), "--output-interval", "1e-5", "--fmus", fmu_dir])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "--output-interval: must be >= step (0.0001 s), got 1e-05" in err
+
+
+def test_run_animate_draws_the_run_to_its_fall(fmu_dir, tmp_path):
+    """cannot_hold.toml falls: animation.gif has a frame every 40 ms of the run and one at its end,
+    and the last frame (the body on the ground, in red) is not the one before it."""
+    from PIL import Image
+
+    from wip_fmu.animation import frame_times
+
+    code = main(
+        ["run", str(SCENARIO_DIR / "cannot_hold.toml"), "-o", str(tmp_path), "--animate", "--fmus", fmu_dir, "-q"]
+    )
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert code == 0 and summary["metrics"]["fell"] and summary["fmus"]["plant"]["parameters"]["r"] > 0
+    times = frame_times(0.0, summary["stop_time"])
+    assert times[-1] == summary["stop_time"]
+    with Image.open(tmp_path / "animation.gif") as gif:
+        assert gif.n_frames == len(times)
+        gif.seek(gif.n_frames - 1)
+        last = np.asarray(gif.convert("RGB"))
+    red = (last[..., 0] > 180) & (last[..., 1] < 80) & (last[..., 2] < 80)
+    assert red.sum() > 500  # the fallen body and its label
