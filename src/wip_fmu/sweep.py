@@ -33,11 +33,14 @@ from .analysis import METRICS, SWEEP_METRICS
 from .cosim.master import Settings
 from .errors import InputError
 from .locations import folder_problem
+from .parcel import Parcel, pack, unpack
 from .scenario import ScenarioError, TomlTable, from_document, read_toml
 
 RUNS = "runs.csv"
 LOCK = ".lock"
 DEFINITION = "sweep.json"
+#: the status of a run whose worker was lost (it died, or its local pool broke with another's death)
+LOST = "lost"
 _KEY = re.compile(r"^[A-Za-z_]\w*(\[\d+\])?(\.[A-Za-z_]\w*(\[\d+\])?)*$")
 
 
@@ -230,9 +233,12 @@ def with_values(document: dict[str, Any], values: dict[str, float | str], where:
     return document
 
 
-def run_one(document: dict[str, Any], scenario_path: str, fmu_dir: str, reference: bool) -> dict[str, Any]:
+def run_one(
+    document: dict[str, Any], scenario_path: str, fmu_dir: str, reference: bool, parcel: Parcel | None = None
+) -> dict[str, Any]:
     """One run in a worker: the scenario, the master, the metrics. Never raises for a run that fails:
-    the row says what happened."""
+    the row says what happened. With a ``parcel``, every file comes from it, none from the client's
+    paths (the worker may not see them)."""
     from . import analysis
     from .cosim.master import simulate
     from .cosim.recording import give_back_large_buffers
@@ -241,7 +247,10 @@ def run_one(document: dict[str, Any], scenario_path: str, fmu_dir: str, referenc
     give_back_large_buffers()  # in a worker process of its own: a long run's memory stays bounded
     started = time.perf_counter()
     try:
-        setup = bind(from_document(document, Path(scenario_path)), Path(fmu_dir))
+        located = None
+        if parcel is not None:
+            fmu_dir, located = unpack(parcel)
+        setup = bind(from_document(document, Path(scenario_path), located), Path(fmu_dir))
         result = simulate(setup.system, setup.settings, setup.sources, setup.events)
     except Exception as error:  # noqa: BLE001 - a row, not a crashed sweep
         return {
@@ -256,6 +265,16 @@ def run_one(document: dict[str, Any], scenario_path: str, fmu_dir: str, referenc
     if reference and result.complete:
         row["reference_error"] = analysis.reference_error(result, setup)
     return row
+
+
+def _outcome(future: Future) -> dict[str, Any]:
+    """A finished run's row values; a run whose worker was lost (it died, or its pool broke with
+    another's death) is a row too, with status ``lost``: the other runs go on."""
+    try:
+        return future.result()
+    except Exception as error:  # noqa: BLE001 - run_one never raises: this is the worker's end
+        reason = str(error).replace("\n", " ") or "no message"
+        return {"status": LOST, "message": f"the run's worker was lost ({type(error).__name__}: {reason})"}
 
 
 def _drop_torn_row(path: Path) -> None:
@@ -284,22 +303,47 @@ def execute(
     submit: Callable[..., Future],
     progress: Callable[[int, int], None] | None = None,
     wait: Callable[[list[Future]], Iterator[Future]] = as_completed,
+    share: Callable[[Parcel], Any] | None = None,
 ) -> Path:
     """Run every run of ``sweep`` not yet in ``folder/runs.csv``, appending rows as runs finish.
 
     The first run is bound to the FMUs first, so that a key the FMUs do not have is one error
-    before anything runs, not a sweep of invalid rows."""
-    from .scenario import bind
-
+    before anything runs, not a sweep of invalid rows. With ``share`` (workers that may not see
+    this machine's files), the runs carry a :class:`~wip_fmu.parcel.Parcel` of every file they
+    read, shared once."""
     runs = sweep.runs()
     try:
-        bind(from_document(with_values(sweep.document, runs[0], sweep.path), sweep.scenario), fmu_dir)
+        parcel = _parcel(sweep, runs if share else runs[:1], fmu_dir)
     except ScenarioError as error:
         raise SweepError(f"{sweep.path}: the first run does not make a valid scenario: {error}") from None
     check_folder(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    shared = None if share is None else share(parcel)
     with _exclusive(folder):
-        return _execute(sweep, runs, folder, fmu_dir, submit, progress, wait)
+        return _execute(sweep, runs, folder, fmu_dir, submit, progress, wait, shared)
+
+
+def _parcel(sweep: Sweep, runs: list[dict[str, float | str]], fmu_dir: Path) -> Parcel:
+    """The files the runs read: those of the first run and of one run per other choice of the
+    swept strings (a number never names a file); binding the first run raises its ScenarioError,
+    another run that does not bind is left to its own row."""
+    from .scenario import bind
+
+    choices: dict[tuple, dict[str, float | str]] = {}
+    for values in runs:
+        choices.setdefault(tuple((k, v) for k, v in values.items() if isinstance(v, str)), values)
+    fmus: set[Path] = set()
+    files: set[Path] = set()
+    for n, values in enumerate([runs[0], *choices.values()]):
+        try:
+            setup = bind(from_document(with_values(sweep.document, values, sweep.path), sweep.scenario), fmu_dir)
+        except ScenarioError:
+            if n == 0:
+                raise
+            continue
+        fmus |= {component.fmu for component in setup.system.components}
+        files |= set(setup.scenario.files)
+    return pack(fmu_dir, sorted(fmus), sorted(files))
 
 
 def check_folder(folder: Path) -> None:
@@ -329,7 +373,7 @@ def _exclusive(folder: Path) -> Iterator[None]:
         yield
 
 
-def _execute(sweep, runs, folder, fmu_dir, submit, progress, wait) -> Path:  # noqa: ANN001
+def _execute(sweep, runs, folder, fmu_dir, submit, progress, wait, shared) -> Path:  # noqa: ANN001
     definition = folder / DEFINITION
     record = {"digest": sweep.digest, "sweep": str(sweep.path), "scenario": str(sweep.scenario), "mode": sweep.mode}
     if definition.exists():
@@ -358,13 +402,14 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, wait) -> Path:  # n
         futures = {}
         for i in todo:
             document = with_values(sweep.document, runs[i], sweep.path)
-            futures[submit(run_one, document, str(sweep.scenario), str(fmu_dir), sweep.reference)] = i
+            arguments = (document, str(sweep.scenario), str(fmu_dir), sweep.reference)
+            futures[submit(run_one, *arguments, *([shared] if shared is not None else []))] = i
         finished = len(done)
         if progress:
             progress(finished, len(runs))
         for future in wait(list(futures)):
             i = futures[future]
-            row = {"run": i, **runs[i], **future.result()}
+            row = {"run": i, **runs[i], **_outcome(future)}
             writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
             file.flush()
             finished += 1

@@ -8,6 +8,7 @@ import os
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
+from typing import Any, NamedTuple
 
 from .errors import InputError
 
@@ -19,13 +20,36 @@ class WorkersError(InputError):
 Submit = Callable[..., Future]
 
 
+class Workers(NamedTuple):
+    """Where runs go: ``submit(fn, *args)``; ``wait`` (as_completed of the futures' kind, None for
+    the standard one); ``share``, for workers that may not see the client's files, has each worker
+    write a sweep's parcel once and gives what the runs get in its place (None: they see them)."""
+
+    submit: Submit
+    wait: Callable | None = None
+    share: Callable[[Any], Any] | None = None
+
+
 @contextlib.contextmanager
-def local(workers: int | None = None) -> Iterator[tuple[Submit, None]]:
-    """Local worker processes: (submit, wait=None for the standard as_completed). On an error or
-    Ctrl-C the runs not started are dropped; the rows so far are on disk."""
+def local(workers: int | None = None) -> Iterator[Workers]:
+    """Local worker processes, which see the client's files. A worker that dies breaks the pool:
+    the runs it held fail, and the next submit starts a new pool. On an error or Ctrl-C the runs
+    not started are dropped; the rows so far are on disk."""
+    from concurrent.futures.process import BrokenProcessPool
+
     pool = local_executor(workers)
+
+    def submit(fn: Callable, *args: Any) -> Future:
+        nonlocal pool
+        try:
+            return pool.submit(fn, *args)
+        except BrokenProcessPool:
+            pool.shutdown(wait=False, cancel_futures=True)
+            pool = local_executor(workers)
+            return pool.submit(fn, *args)
+
     try:
-        yield pool.submit, None
+        yield Workers(submit)
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         raise
@@ -33,8 +57,9 @@ def local(workers: int | None = None) -> Iterator[tuple[Submit, None]]:
 
 
 @contextlib.contextmanager
-def dask(scheduler: str) -> Iterator[tuple[Submit, Callable]]:
-    """A Dask cluster's scheduler at ``scheduler`` (tcp://host:port): (submit, its as_completed)."""
+def dask(scheduler: str) -> Iterator[Workers]:
+    """A Dask cluster's scheduler at ``scheduler`` (tcp://host:port). Its workers need not see the
+    client's files: ``share`` has every worker write the sweep's parcel (once each)."""
     try:
         from dask.distributed import Client, as_completed
     except ImportError:
@@ -43,8 +68,14 @@ def dask(scheduler: str) -> Iterator[tuple[Submit, Callable]]:
         client = Client(scheduler, timeout=10)
     except OSError as error:
         raise WorkersError(f"--scheduler {scheduler}: cannot connect: {error}") from None
+    from . import parcel_plugin
+
     with client:
-        yield (lambda fn, *a: client.submit(fn, *a, pure=False)), as_completed
+        yield Workers(
+            submit=lambda fn, *a: client.submit(fn, *a, pure=False),
+            wait=as_completed,
+            share=lambda parcel: parcel_plugin.share(client, parcel),
+        )
 
 
 def local_executor(workers: int | None = None) -> ProcessPoolExecutor:

@@ -12,7 +12,7 @@ from ..cosim.master import ALGORITHMS, Settings
 from ..cosim.system import Connection, Port, SystemConfigError
 from ..model import disturbances as dist
 from ..wip_system import DEFAULT_FMUS
-from .reader import MISSING, ScenarioError, TomlTable, is_number, read_toml, show
+from .reader import MISSING, Files, ScenarioError, TomlTable, is_number, read_toml, show
 from .specs import (
     CONTROLLERS,
     INITIAL_KEYS,
@@ -32,10 +32,12 @@ def load(path: str | Path) -> Scenario:
     return from_document(read_toml(Path(path)), Path(path))
 
 
-def from_document(document: dict[str, Any], path: Path) -> Scenario:
-    """Check a scenario given as the TOML document of ``path`` (relative files are found from there)."""
+def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path] | None = None) -> Scenario:
+    """Check a scenario given as the TOML document of ``path`` (relative files are found from
+    there; ``located`` maps such a file to where its content is on this machine, for a worker that
+    was given it)."""
     document = copy.deepcopy(document)
-    top = TomlTable(path, document, "")
+    top = TomlTable(path, document, "", Files(located))
     description = top.string("description", "")
     settings = _settings(top.table("simulation"))
 
@@ -110,6 +112,7 @@ def from_document(document: dict[str, Any], path: Path) -> Scenario:
         document=document,
         controller=controller,
         lqr_weights=lqr_weights,
+        files=tuple(dict.fromkeys(top.files.named)),
     )
 
 
@@ -146,10 +149,10 @@ def _settings(table: TomlTable) -> Settings:
 def _fmu_path(table: TomlTable, key: str, name: str, value: Any) -> Path:
     if not isinstance(value, str):
         raise table.error(f"{key}.{name}", f"must be the path of an FMU, got {show(value)}")
-    path = (table.file.parent / value).resolve()
-    if not path.is_file():
+    path, here = table.find(value)
+    if not here.is_file():
         raise table.error(f"{key}.{name}", f"FMU file {path} not found")
-    return path
+    return here
 
 
 def _port(table: TomlTable, name: str, default: Any = MISSING) -> Port:
@@ -226,10 +229,10 @@ MAX_TABLE_BYTES = 64 << 20
 
 def _csv_table(table: TomlTable, name: str, column: str | None) -> dist.Table:
     """A table disturbance from a CSV file: a header row, time [s] in the first column."""
-    path = (table.file.parent / name).resolve()
+    path, here = table.find(name)
     where = f"{table.file}: {table.key('file')}"
     try:
-        with open(path, "rb") as file:
+        with open(here, "rb") as file:
             data = file.read(MAX_TABLE_BYTES + 1)
         if len(data) > MAX_TABLE_BYTES:
             raise ScenarioError(f"{where}: {path} is larger than {MAX_TABLE_BYTES >> 20} MiB")

@@ -17,12 +17,33 @@ class ScenarioError(InputError):
 MISSING: Any = object()
 
 
+class Files:
+    """The files a document names, each as named (resolved from the document's folder) and where
+    its content is found on this machine: itself, unless a sweep's worker was given it by content
+    (:mod:`wip_fmu.parcel`)."""
+
+    def __init__(self, located: dict[Path, Path] | None = None) -> None:
+        self.located = dict(located or {})
+        self.named: list[Path] = []
+
+    def find(self, folder: Path, value: str) -> tuple[Path, Path]:
+        """(the file as named, where to read it here) for ``value`` written in a document of ``folder``."""
+        named = (folder / value).resolve()
+        self.named.append(named)
+        return named, self.located.get(named, named)
+
+
 class TomlTable:
     """One TOML table and its dotted path: typed reads, then :meth:`done` rejects what is left."""
 
-    def __init__(self, file: Path, data: dict[str, Any], where: str) -> None:
+    def __init__(self, file: Path, data: dict[str, Any], where: str, files: Files | None = None) -> None:
         self.file, self.data, self.where = file, dict(data), where
+        self.files = Files() if files is None else files
         self.known: list[str] = []
+
+    def find(self, value: str) -> tuple[Path, Path]:
+        """(the file ``value`` names, where to read it here): see :class:`Files`."""
+        return self.files.find(self.file.parent, value)
 
     def key(self, name: str) -> str:
         return f"{self.where}.{name}" if self.where else name
@@ -93,13 +114,13 @@ class TomlTable:
         value = self.raw(name, {})
         if not isinstance(value, dict):
             raise self.error(name, f"must be a table, got {show(value)}")
-        return TomlTable(self.file, value, self.key(name))
+        return TomlTable(self.file, value, self.key(name), self.files)
 
     def tables(self, name: str) -> list[TomlTable]:
         value = self.raw(name, [])
         if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
             raise self.error(name, f"must be an array of tables ([[{name}]]), got {show(value)}")
-        return [TomlTable(self.file, v, f"{self.key(name)}[{i + 1}]") for i, v in enumerate(value)]
+        return [TomlTable(self.file, v, f"{self.key(name)}[{i + 1}]", self.files) for i, v in enumerate(value)]
 
     def rest(self) -> dict[str, Any]:
         """The keys not read yet (and forget them)."""

@@ -100,6 +100,7 @@ class Scenario:
     document: dict[str, Any]  # the TOML as read, for the summary
     controller: str = "tsmc"  # or "lqr": WipLqr in the controller's place
     lqr_weights: tuple[tuple[float, ...], float] | None = None  # (Q diagonal, R) of [lqr]
+    files: tuple[Path, ...] = ()  # every file the scenario names (FMUs, tables), as named
 
     @property
     def name(self) -> str:

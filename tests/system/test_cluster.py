@@ -1,0 +1,128 @@
+"""Sweeps on workers that see none of the client's files (issue: cluster scale): the runs carry a
+parcel of what they read, checked on the worker; a worker that dies costs only its run."""
+
+import csv
+import os
+import shutil
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from wip_fmu import parcel as parcels
+from wip_fmu import parcel_plugin
+from wip_fmu import sweep as sweeps
+
+ROOT = Path(__file__).parents[2]
+SWEEP = """
+scenario = "client/rough_road.toml"
+
+[[parameter]]
+key = "initial.theta_b"
+values = [-0.1745, -0.1, 0.05, 0.1]
+
+[[parameter]]
+key = "simulation.stop"
+values = [2.5]
+
+[[parameter]]
+key = "simulation.step"
+values = [1e-3]
+"""
+distributed = pytest.importorskip("dask.distributed")
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(fmus):
+    return next(iter(fmus.values())).parent
+
+
+def client_files(tmp_path, fmu_dir):
+    """A client's folder: the FMUs, a scenario with a CSV table, a sweep over it."""
+    client = tmp_path / "client"
+    shutil.copytree(fmu_dir, client / "fmus")
+    shutil.copy(ROOT / "scenarios" / "rough_road.toml", client)
+    shutil.copytree(ROOT / "scenarios" / "data", client / "data")
+    (tmp_path / "sweep.toml").write_text(SWEEP)
+    return client
+
+
+def rows_of(folder):
+    with open(folder / "runs.csv", newline="") as file:
+        rows = sorted(csv.DictReader(file), key=lambda r: int(r["run"]))
+    return [{k: v for k, v in row.items() if k != "wall_time"} for row in rows]
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        with distributed.Client(c) as client:
+            yield client
+
+
+def test_workers_that_see_none_of_the_files_give_the_local_rows(tmp_path, fmu_dir, cluster):
+    client = client_files(tmp_path, fmu_dir)
+    sweep = sweeps.load(tmp_path / "sweep.toml")
+    with ThreadPoolExecutor(2) as pool:
+        sweeps.execute(sweep, tmp_path / "local", client / "fmus", pool.submit)
+    shared = []
+
+    def share(parcel):
+        shared.append(parcel)
+        shutil.rmtree(client)  # from here on, the client's FMUs and table exist nowhere but in the parcel
+        return parcel_plugin.share(cluster, parcel)
+
+    def submit(fn, *args):
+        return cluster.submit(fn, *args, pure=False)
+
+    sweeps.execute(
+        sweep, tmp_path / "dask", tmp_path / "client" / "fmus", submit, None, distributed.as_completed, share
+    )
+    rows = rows_of(tmp_path / "dask")
+    assert [r["status"] for r in rows] == ["completed"] * 4 and rows == rows_of(tmp_path / "local")
+    (parcel,) = shared
+    assert set(parcel.fmus) == {"WipPlant.fmu", "WipObserver.fmu", "WipController.fmu"}
+    assert [Path(p).name for p in parcel.files] == ["rider_lean.csv"]
+
+
+def test_a_parcel_is_checked_on_the_worker(tmp_path, fmu_dir):
+    client = client_files(tmp_path, fmu_dir)
+    parcel = parcels.pack(client / "fmus", [client / "fmus" / "WipPlant.fmu"], [client / "data" / "rider_lean.csv"])
+    folder, located = parcels.unpack(parcel, tmp_path / "cache")
+    assert (folder / "WipPlant.fmu").read_bytes() == (client / "fmus" / "WipPlant.fmu").read_bytes()
+    table = located[(client / "data" / "rider_lean.csv").resolve()]
+    assert table.read_bytes() == (client / "data" / "rider_lean.csv").read_bytes()
+    # a file changed on the worker's disk is refused, naming it (a new process checks again)
+    parcels._unpacked.clear()
+    table.write_bytes(b"time,x\n0,1\n")
+    with pytest.raises(parcels.ParcelError, match="rider_lean.csv: not the client's file"):
+        parcels.unpack(parcel, tmp_path / "cache")
+    # and so is a worker with another wip-fmu
+    other = parcels.Parcel("0.0.1", parcel.fmus, parcel.files, parcel.contents)
+    with pytest.raises(parcels.ParcelError, match="this worker has wip-fmu .*, the client 0.0.1"):
+        parcels.unpack(other, tmp_path / "cache")
+    row = sweeps.run_one({}, str(client / "rough_road.toml"), str(client / "fmus"), False, other)
+    assert row["status"] == "invalid" and "the client 0.0.1" in row["message"]
+
+
+def run_or_die(document, *args):
+    """A run whose worker process dies (theta_b = 0.05), else the run."""
+    if document["initial"]["theta_b"] == 0.05:
+        os._exit(1)
+    return sweeps.run_one(document, *args)
+
+
+def test_a_worker_that_dies_costs_only_its_run(tmp_path, fmu_dir):
+    client = client_files(tmp_path, fmu_dir)
+    sweep = sweeps.load(tmp_path / "sweep.toml")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        with distributed.Client(c) as cluster:
+
+            def submit(fn, *args):
+                return cluster.submit(run_or_die, *args, pure=False, retries=0)
+
+            share = lambda parcel: parcel_plugin.share(cluster, parcel)  # noqa: E731
+            sweeps.execute(sweep, tmp_path / "out", client / "fmus", submit, None, distributed.as_completed, share)
+    rows = rows_of(tmp_path / "out")
+    assert [r["status"] for r in rows] == ["completed", "completed", sweeps.LOST, "completed"]
+    assert "the run's worker was lost (KilledWorker" in rows[2]["message"]
