@@ -46,10 +46,6 @@ class Parcel:
         text = repr((self.version, sorted(self.fmus.items()), sorted(self.files.items())))
         return sha256(text.encode())[:24]
 
-    @property
-    def size(self) -> int:
-        return sum(len(content) for content in self.contents.values())
-
     def manifest(self) -> Parcel:
         """The parcel without its contents: what a run is given where its worker has them written."""
         return Parcel(self.version, self.fmus, self.files, {})

@@ -4,9 +4,11 @@ held it; a registered plugin is run again on each new one). Imported only with d
 
 from __future__ import annotations
 
+import contextlib
+
 from distributed import WorkerPlugin
 
-from .parcel import Parcel, unpack
+from .parcel import Parcel, ParcelError, unpack
 
 
 class ParcelPlugin(WorkerPlugin):
@@ -14,7 +16,8 @@ class ParcelPlugin(WorkerPlugin):
         self.parcel = parcel
 
     def setup(self, worker) -> None:  # noqa: ANN001 - a distributed.Worker
-        unpack(self.parcel)
+        with contextlib.suppress(ParcelError):  # each run on this worker says why, as its own row
+            unpack(self.parcel)
 
 
 def share(client, parcel: Parcel) -> Parcel:  # noqa: ANN001 - a distributed.Client

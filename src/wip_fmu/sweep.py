@@ -313,20 +313,20 @@ def execute(
     read, shared once."""
     runs = sweep.runs()
     try:
-        parcel = _parcel(sweep, runs if share else runs[:1], fmu_dir)
+        fmus, files = _files_read(sweep, runs if share else runs[:1], fmu_dir)
     except ScenarioError as error:
         raise SweepError(f"{sweep.path}: the first run does not make a valid scenario: {error}") from None
     check_folder(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    shared = None if share is None else share(parcel)
+    shared = None if share is None else share(pack(fmu_dir, fmus, files))
     with _exclusive(folder):
         return _execute(sweep, runs, folder, fmu_dir, submit, progress, wait, shared)
 
 
-def _parcel(sweep: Sweep, runs: list[dict[str, float | str]], fmu_dir: Path) -> Parcel:
-    """The files the runs read: those of the first run and of one run per other choice of the
-    swept strings (a number never names a file); binding the first run raises its ScenarioError,
-    another run that does not bind is left to its own row."""
+def _files_read(sweep: Sweep, runs: list[dict[str, float | str]], fmu_dir: Path) -> tuple[list[Path], list[Path]]:
+    """(the FMUs, the other files) the runs read: those of the first run and of one run per other
+    choice of the swept strings (a number never names a file); binding the first run raises its
+    ScenarioError, another run that does not bind is left to its own row."""
     from .scenario import bind
 
     choices: dict[tuple, dict[str, float | str]] = {}
@@ -343,7 +343,7 @@ def _parcel(sweep: Sweep, runs: list[dict[str, float | str]], fmu_dir: Path) -> 
             continue
         fmus |= {component.fmu for component in setup.system.components}
         files |= set(setup.scenario.files)
-    return pack(fmu_dir, sorted(fmus), sorted(files))
+    return sorted(fmus), sorted(files)
 
 
 def check_folder(folder: Path) -> None:

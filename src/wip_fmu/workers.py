@@ -33,23 +33,11 @@ class Workers(NamedTuple):
 @contextlib.contextmanager
 def local(workers: int | None = None) -> Iterator[Workers]:
     """Local worker processes, which see the client's files. A worker that dies breaks the pool:
-    the runs it held fail, and the next submit starts a new pool. On an error or Ctrl-C the runs
-    not started are dropped; the rows so far are on disk."""
-    from concurrent.futures.process import BrokenProcessPool
-
+    every run not finished by then fails (a ``lost`` row). On an error or Ctrl-C the runs not
+    started are dropped; the rows so far are on disk."""
     pool = local_executor(workers)
-
-    def submit(fn: Callable, *args: Any) -> Future:
-        nonlocal pool
-        try:
-            return pool.submit(fn, *args)
-        except BrokenProcessPool:
-            pool.shutdown(wait=False, cancel_futures=True)
-            pool = local_executor(workers)
-            return pool.submit(fn, *args)
-
     try:
-        yield Workers(submit)
+        yield Workers(pool.submit)
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         raise

@@ -118,13 +118,13 @@ class Table(Mapping):
     def __init__(self, columns: list[str], blocks: list[np.ndarray]) -> None:
         if sum(block.shape[1] for block in blocks) != len(columns):
             raise ValueError("a table needs one name per column of its blocks")
+        if len(set(columns)) != len(columns):
+            raise ValueError("a table's column names must differ")
         if len({len(block) for block in blocks}) > 1:
             raise ValueError("a table's blocks must hold the same rows")
         self.columns, self.blocks = list(columns), list(blocks)
-        self._where = {}
-        for number, block in enumerate(blocks):
-            for index in range(block.shape[1]):
-                self._where[columns[len(self._where)]] = (number, index)
+        places = [(number, index) for number, block in enumerate(blocks) for index in range(block.shape[1])]
+        self._where = dict(zip(columns, places))
 
     def __getitem__(self, name: str) -> np.ndarray:
         """Column ``name`` whole: a view of rows in memory, a copy of mapped ones."""
