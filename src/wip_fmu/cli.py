@@ -167,11 +167,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     def progress(done: int, _total: int) -> None:
         bar.update(done - bar.n)
 
-    from concurrent.futures import as_completed
-
     started = time.perf_counter()
     with workers.dask(args.scheduler) if args.scheduler else workers.local(args.workers) as pool:
-        table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress, pool.wait or as_completed, pool.share)
+        table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress, pool.share)
     bar.close()
     rows = sweeps.read_rows(out)
     counts: dict[str, int] = {}

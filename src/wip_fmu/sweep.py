@@ -5,7 +5,7 @@ by their scenario keys (``plant.m_b``, ``initial.theta_b``, ``simulation.step``,
 ``disturbance[1].gravity_fraction``, ...): a grid (every combination) or a Monte Carlo sample
 (seeded). Each run is a row of ``runs.csv``: its values, its status and its metrics, written as
 it finishes, so that a stopped sweep resumes where it was. Runs go to local worker processes or to
-a Dask cluster through the same ``submit`` / ``as_completed`` path.
+a Dask cluster through the same ``submit`` path.
 """
 
 from __future__ import annotations
@@ -19,10 +19,12 @@ import itertools
 import json
 import math
 import os
+import queue
 import re
+import signal
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import Future, as_completed
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,13 +41,15 @@ from .scenario import ScenarioError, TomlTable, from_document, read_toml
 RUNS = "runs.csv"
 LOCK = ".lock"
 DEFINITION = "sweep.json"
-#: the status of a run whose worker was lost (it died, or its local pool broke with another's death)
+#: the status of a run whose worker was lost (it died each time the run was tried)
 LOST = "lost"
 _KEY = re.compile(r"^[A-Za-z_]\w*(\[\d+\])?(\.[A-Za-z_]\w*(\[\d+\])?)*$")
 
 
 #: the most runs a sweep may have (grid points or Monte Carlo samples)
 MAX_RUNS = 10**6
+#: the most runs started and not finished: enough for a thousand workers, few scenarios in memory
+IN_FLIGHT = 1024
 
 
 class SweepError(InputError):
@@ -268,13 +272,36 @@ def run_one(
 
 
 def _outcome(future: Future) -> dict[str, Any]:
-    """A finished run's row values; a run whose worker was lost (it died, or its pool broke with
-    another's death) is a row too, with status ``lost``: the other runs go on."""
+    """A finished run's row values; a run whose worker was lost (it died each time it was tried)
+    is a row too, with status ``lost``: the other runs go on."""
     try:
         return future.result()
     except Exception as error:  # noqa: BLE001 - run_one never raises: this is the worker's end
         reason = str(error).replace("\n", " ") or "no message"
+        code = getattr(error, "exitcode", None)  # a local worker process's (pebble.ProcessExpired)
+        if isinstance(code, int):
+            reason += f", killed by signal {-code} ({signal.strsignal(-code)})" if code < 0 else f", exit code {code}"
         return {"status": LOST, "message": f"the run's worker was lost ({type(error).__name__}: {reason})"}
+
+
+def _completed(todo: list[int], start: Callable[[int], Future]) -> Iterator[tuple[int, dict[str, Any]]]:
+    """(run, row values) of each of ``todo`` as it finishes, started by ``start(run)``, with at most
+    IN_FLIGHT started and unfinished: a sweep of a million runs holds a thousand scenarios, not all."""
+    finished: queue.SimpleQueue = queue.SimpleQueue()  # filled by the futures' callbacks, in their threads
+    waiting = iter(todo)
+
+    def launch(count: int) -> int:
+        started = 0
+        for i in itertools.islice(waiting, count):
+            start(i).add_done_callback(lambda future, i=i: finished.put((i, future)))
+            started += 1
+        return started
+
+    running = launch(IN_FLIGHT)
+    while running:
+        i, future = finished.get()
+        yield i, _outcome(future)
+        running += launch(1) - 1
 
 
 def _drop_torn_row(path: Path) -> None:
@@ -286,6 +313,25 @@ def _drop_torn_row(path: Path) -> None:
                 file.truncate(data.rfind(b"\n") + 1)
     except FileNotFoundError:
         pass
+
+
+def _drop_lost_rows(path: Path) -> None:
+    """Remove the rows of runs whose worker was lost: a rerun runs them again (the file is
+    replaced whole, so that a kill leaves the old one or the new one)."""
+    try:
+        with open(path, newline="") as file:
+            reader = csv.DictReader(file)
+            rows = list(reader)
+    except FileNotFoundError:
+        return
+    kept = [row for row in rows if row.get("status") != LOST]
+    if len(kept) < len(rows):
+        temporary = path.with_name(f".{RUNS}.{os.getpid()}.tmp")
+        with open(temporary, "w", newline="") as file:
+            writer = csv.DictWriter(file, fieldnames=reader.fieldnames)
+            writer.writeheader()
+            writer.writerows(kept)
+        os.replace(temporary, path)
 
 
 def read_rows(folder: Path) -> list[dict[str, str]]:
@@ -302,7 +348,6 @@ def execute(
     fmu_dir: Path,
     submit: Callable[..., Future],
     progress: Callable[[int, int], None] | None = None,
-    wait: Callable[[list[Future]], Iterator[Future]] = as_completed,
     share: Callable[[Parcel], Any] | None = None,
 ) -> Path:
     """Run every run of ``sweep`` not yet in ``folder/runs.csv``, appending rows as runs finish.
@@ -320,7 +365,7 @@ def execute(
     folder.mkdir(parents=True, exist_ok=True)
     shared = None if share is None else share(pack(fmu_dir, fmus, files))
     with _exclusive(folder):
-        return _execute(sweep, runs, folder, fmu_dir, submit, progress, wait, shared)
+        return _execute(sweep, runs, folder, fmu_dir, submit, progress, shared)
 
 
 def _files_read(sweep: Sweep, runs: list[dict[str, float | str]], fmu_dir: Path) -> tuple[list[Path], list[Path]]:
@@ -373,7 +418,7 @@ def _exclusive(folder: Path) -> Iterator[None]:
         yield
 
 
-def _execute(sweep, runs, folder, fmu_dir, submit, progress, wait, shared) -> Path:  # noqa: ANN001
+def _execute(sweep, runs, folder, fmu_dir, submit, progress, shared) -> Path:  # noqa: ANN001
     definition = folder / DEFINITION
     record = {"digest": sweep.digest, "sweep": str(sweep.path), "scenario": str(sweep.scenario), "mode": sweep.mode}
     if definition.exists():
@@ -390,26 +435,26 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, wait, shared) -> Pa
         temporary.write_text(json.dumps(record, indent=1) + "\n")
         os.replace(temporary, definition)
     _drop_torn_row(folder / RUNS)
+    _drop_lost_rows(folder / RUNS)
     keys = [p.key for p in sweep.parameters]
     columns = ["run", *keys, "status", *METRICS, *SWEEP_METRICS, "message"]
     done = {int(row["run"]) for row in read_rows(folder) if row.get("run", "").isdigit()}
     todo = [i for i in range(len(runs)) if i not in done]
     new_file = not (folder / RUNS).exists()
+
+    def arguments(i: int) -> tuple:
+        document = with_values(sweep.document, runs[i], sweep.path)
+        return (document, str(sweep.scenario), str(fmu_dir), sweep.reference, *([shared] if shared is not None else []))
+
     with open(folder / RUNS, "a", newline="") as file:
         writer = csv.DictWriter(file, fieldnames=columns)  # a value without a column is an error
         if new_file:
             writer.writeheader()
-        futures = {}
-        for i in todo:
-            document = with_values(sweep.document, runs[i], sweep.path)
-            arguments = (document, str(sweep.scenario), str(fmu_dir), sweep.reference)
-            futures[submit(run_one, *arguments, *([shared] if shared is not None else []))] = i
         finished = len(done)
         if progress:
             progress(finished, len(runs))
-        for future in wait(list(futures)):
-            i = futures[future]
-            row = {"run": i, **runs[i], **_outcome(future)}
+        for i, outcome in _completed(todo, lambda i: submit(run_one, *arguments(i))):
+            row = {"run": i, **runs[i], **outcome}
             writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
             file.flush()
             finished += 1

@@ -7,7 +7,7 @@ import ctypes
 import os
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future
 from typing import Any, NamedTuple
 
 from .errors import InputError
@@ -19,37 +19,77 @@ class WorkersError(InputError):
 
 Submit = Callable[..., Future]
 
+#: how many times a local run whose worker process died is run again, on a fresh process
+RETRIES = 1
+
 
 class Workers(NamedTuple):
-    """Where runs go: ``submit(fn, *args)``; ``wait`` (as_completed of the futures' kind, None for
-    the standard one); ``share``, for workers that may not see the client's files, has each worker
-    write a sweep's parcel once and gives what the runs get in its place (None: they see them)."""
+    """Where runs go: ``submit(fn, *args)`` gives a future with the add_done_callback of
+    concurrent.futures; ``share``, for workers that may not see the client's files, has each
+    worker write a sweep's parcel once and gives what the runs get in its place (None: they see them)."""
 
     submit: Submit
-    wait: Callable | None = None
     share: Callable[[Any], Any] | None = None
 
 
 @contextlib.contextmanager
 def local(workers: int | None = None) -> Iterator[Workers]:
-    """Local worker processes, which see the client's files. A worker that dies breaks the pool:
-    every run not finished by then fails (a ``lost`` row). On an error or Ctrl-C the runs not
-    started are dropped; the rows so far are on disk."""
-    pool = local_executor(workers)
+    """Local worker processes, which see the client's files. A worker that dies costs only its
+    run: the pool (pebble's) starts a new process, the run goes once more to a fresh one, and a
+    second death is the run's ``pebble.ProcessExpired``. On an error or Ctrl-C the workers are
+    stopped; the rows so far are on disk."""
+    import multiprocessing
+
+    from pebble import ProcessPool
+
+    pool = ProcessPool(
+        max_workers=workers or os.cpu_count() or 1,
+        context=multiprocessing.get_context("spawn"),  # each worker loads the FMUs in a clean interpreter
+        initializer=_end_with_parent,
+        initargs=(os.getpid(),),
+    )
     try:
-        yield Workers(pool.submit)
+        yield Workers(lambda fn, *args: _retried(pool, fn, args))
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+        pool.stop()
+        pool.join()
         raise
-    pool.shutdown()
+    pool.close()
+    pool.join()
+
+
+def _retried(pool: Any, fn: Callable, args: tuple, retries: int = RETRIES) -> Future:
+    """``fn(*args)`` on ``pool``, run again on a fresh process while its process dies, ``retries``
+    times at most: a future of the last attempt's result."""
+    from pebble import ProcessExpired
+
+    outcome: Future = Future()
+
+    def attempt(left: int) -> None:
+        pool.schedule(fn, args=args).add_done_callback(lambda done: finished(done, left))
+
+    def finished(done: Future, left: int) -> None:
+        error = done.exception() if not done.cancelled() else None
+        if isinstance(error, ProcessExpired) and left:
+            attempt(left - 1)
+        elif done.cancelled():
+            outcome.cancel()
+        elif error is not None:
+            outcome.set_exception(error)
+        else:
+            outcome.set_result(done.result())
+
+    attempt(retries)
+    return outcome
 
 
 @contextlib.contextmanager
 def dask(scheduler: str) -> Iterator[Workers]:
     """A Dask cluster's scheduler at ``scheduler`` (tcp://host:port). Its workers need not see the
-    client's files: ``share`` has every worker write the sweep's parcel (once each)."""
+    client's files: ``share`` has every worker write the sweep's parcel (once each). Dask itself
+    runs again a run whose worker died (up to its ``allowed-failures``)."""
     try:
-        from dask.distributed import Client, as_completed
+        from dask.distributed import Client
     except ImportError:
         raise WorkersError("--scheduler needs dask.distributed: pip install -e '.[cluster]'") from None
     try:
@@ -61,21 +101,8 @@ def dask(scheduler: str) -> Iterator[Workers]:
     with client:
         yield Workers(
             submit=lambda fn, *a: client.submit(fn, *a, pure=False),
-            wait=as_completed,
             share=lambda parcel: parcel_plugin.share(client, parcel),
         )
-
-
-def local_executor(workers: int | None = None) -> ProcessPoolExecutor:
-    """Worker processes started fresh (spawn): each loads the FMUs in a clean interpreter."""
-    import multiprocessing
-
-    return ProcessPoolExecutor(
-        max_workers=workers or os.cpu_count(),
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=_end_with_parent,
-        initargs=(os.getpid(),),
-    )
 
 
 def _end_with_parent(parent: int) -> None:

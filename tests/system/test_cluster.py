@@ -4,13 +4,14 @@ parcel of what they read, checked on the worker; a worker that dies costs only i
 import csv
 import os
 import shutil
+import signal
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 
 from wip_fmu import parcel as parcels
-from wip_fmu import parcel_plugin
+from wip_fmu import parcel_plugin, workers
 from wip_fmu import sweep as sweeps
 
 ROOT = Path(__file__).parents[2]
@@ -75,9 +76,7 @@ def test_workers_that_see_none_of_the_files_give_the_local_rows(tmp_path, fmu_di
     def submit(fn, *args):
         return cluster.submit(fn, *args, pure=False)
 
-    sweeps.execute(
-        sweep, tmp_path / "dask", tmp_path / "client" / "fmus", submit, None, distributed.as_completed, share
-    )
+    sweeps.execute(sweep, tmp_path / "dask", tmp_path / "client" / "fmus", submit, None, share)
     rows = rows_of(tmp_path / "dask")
     assert [r["status"] for r in rows] == ["completed"] * 4 and rows == rows_of(tmp_path / "local")
     (parcel,) = shared
@@ -122,7 +121,45 @@ def test_a_worker_that_dies_costs_only_its_run(tmp_path, fmu_dir):
                 return cluster.submit(run_or_die, *args, pure=False, retries=0)
 
             share = lambda parcel: parcel_plugin.share(cluster, parcel)  # noqa: E731
-            sweeps.execute(sweep, tmp_path / "out", client / "fmus", submit, None, distributed.as_completed, share)
+            sweeps.execute(sweep, tmp_path / "out", client / "fmus", submit, None, share)
     rows = rows_of(tmp_path / "out")
     assert [r["status"] for r in rows] == ["completed", "completed", sweeps.LOST, "completed"]
     assert "the run's worker was lost (KilledWorker" in rows[2]["message"]
+
+
+def run_or_die_local(document, *args):
+    """On local workers: a run whose process is killed each time (theta_b = 0.05), one whose process
+    dies the first time only (theta_b = 0.1, marked in $WIP_TEST_MARKS), else the run."""
+    theta_b = document["initial"]["theta_b"]
+    if theta_b == 0.05:
+        os.kill(os.getpid(), signal.SIGKILL)
+    mark = Path(os.environ["WIP_TEST_MARKS"]) / "died_once"
+    if theta_b == 0.1 and not mark.exists():
+        mark.touch()
+        os._exit(3)
+    return sweeps.run_one(document, *args)
+
+
+def test_a_local_worker_that_dies_costs_only_its_run(tmp_path, fmu_dir, monkeypatch):
+    """Python's own process pool breaks when a worker dies and fails every unfinished run; the
+    local workers give a dead worker's run one more try on a fresh process, then a lost row."""
+    client = client_files(tmp_path, fmu_dir)
+    monkeypatch.setenv("WIP_TEST_MARKS", str(tmp_path))
+    sweep = sweeps.load(tmp_path / "sweep.toml")
+    with workers.local(2) as pool:
+        submit = lambda fn, *args: pool.submit(run_or_die_local, *args)  # noqa: E731
+        sweeps.execute(sweep, tmp_path / "out", client / "fmus", submit)
+    rows = rows_of(tmp_path / "out")
+    assert [r["status"] for r in rows] == ["completed", "completed", sweeps.LOST, "completed"]
+    assert rows[2]["message"] == (
+        "the run's worker was lost (ProcessExpired: Abnormal termination, killed by signal 9 (Killed))"
+    )
+    assert (tmp_path / "died_once").exists()  # run 3 died once, then completed on a fresh process
+    # a rerun into the folder runs the lost run again, and only it
+    submitted = []
+    with ThreadPoolExecutor(1) as pool:
+        sweeps.execute(
+            sweep, tmp_path / "out", client / "fmus", lambda fn, *a: submitted.append(a) or pool.submit(fn, *a)
+        )
+    assert [a[0]["initial"]["theta_b"] for a in submitted] == [0.05]
+    assert [r["status"] for r in rows_of(tmp_path / "out")] == ["completed"] * 4

@@ -1,7 +1,7 @@
 """Sweeps run for real: local workers, rows for runs that fall or fail, resuming, a Dask cluster."""
 
 import csv
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -147,14 +147,12 @@ def test_an_interrupted_sweep_keeps_its_finished_rows(sweep_path, fmu_dir, tmp_p
     out = tmp_path / "out"
     sweep = sweeps.load(sweep_path)
 
-    def interrupted(futures):
-        for i, future in enumerate(as_completed(futures)):
-            if i == 2:
-                raise KeyboardInterrupt
-            yield future
+    def interrupted(finished, total):
+        if finished == 2:
+            raise KeyboardInterrupt
 
     with ThreadPoolExecutor(1) as pool, pytest.raises(KeyboardInterrupt):
-        sweeps.execute(sweep, out, fmu_dir, pool.submit, wait=interrupted)
+        sweeps.execute(sweep, out, fmu_dir, pool.submit, interrupted)
     assert len(rows_of(out)) == 2
     submitted = []
     with ThreadPoolExecutor(1) as pool:
