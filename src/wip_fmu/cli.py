@@ -168,7 +168,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         bar.update(done - bar.n)
 
     started = time.perf_counter()
-    with workers.dask(args.scheduler) if args.scheduler else workers.local(args.workers) as pool:
+    with workers.dask(args.scheduler) if args.scheduler else workers.local(args.workers, total) as pool:
         table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress, pool.share)
     bar.close()
     rows = sweeps.read_rows(out)

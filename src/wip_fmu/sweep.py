@@ -284,6 +284,18 @@ def _outcome(future: Future) -> dict[str, Any]:
         return {"status": LOST, "message": f"the run's worker was lost ({type(error).__name__}: {reason})"}
 
 
+def _steps(document: dict[str, Any], values: dict[str, float | str]) -> float:
+    """About how many steps a run takes: its (stop - start) / step, from the swept values or the
+    base scenario (1 where one of them is not a number: the scenario check will say)."""
+    simulation = document.get("simulation", {})
+    span = [values.get(f"simulation.{key}", simulation.get(key)) for key in ("start", "stop", "step")]
+    start, stop, step = (v if isinstance(v, int | float) and not isinstance(v, bool) else None for v in span)
+    start = 0.0 if start is None else start
+    if stop is None or step is None or not step > 0:
+        return 1.0
+    return max((stop - start) / step, 1.0)
+
+
 def _completed(todo: list[int], start: Callable[[int], Future]) -> Iterator[tuple[int, dict[str, Any]]]:
     """(run, row values) of each of ``todo`` as it finishes, started by ``start(run)``, with at most
     IN_FLIGHT started and unfinished: a sweep of a million runs holds a thousand scenarios, not all."""
@@ -439,7 +451,8 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, shared) -> Path:  #
     keys = [p.key for p in sweep.parameters]
     columns = ["run", *keys, "status", *METRICS, *SWEEP_METRICS, "message"]
     done = {int(row["run"]) for row in read_rows(folder) if row.get("run", "").isdigit()}
-    todo = [i for i in range(len(runs)) if i not in done]
+    # the longest runs first, so that the sweep does not end waiting for one that started last
+    todo = sorted((i for i in range(len(runs)) if i not in done), key=lambda i: -_steps(sweep.document, runs[i]))
     new_file = not (folder / RUNS).exists()
 
     def arguments(i: int) -> tuple:

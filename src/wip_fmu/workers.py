@@ -33,17 +33,18 @@ class Workers(NamedTuple):
 
 
 @contextlib.contextmanager
-def local(workers: int | None = None) -> Iterator[Workers]:
+def local(workers: int | None = None, runs: int | None = None) -> Iterator[Workers]:
     """Local worker processes, which see the client's files. A worker that dies costs only its
     run: the pool (pebble's) starts a new process, the run goes once more to a fresh one, and a
-    second death is the run's ``pebble.ProcessExpired``. On an error or Ctrl-C the workers are
-    stopped; the rows so far are on disk."""
+    second death is the run's ``pebble.ProcessExpired``. ``workers`` processes (default: one per
+    core), no more than ``runs``. On an error or Ctrl-C the workers are stopped; the rows so far
+    are on disk."""
     import multiprocessing
 
     from pebble import ProcessPool
 
     pool = ProcessPool(
-        max_workers=workers or os.cpu_count() or 1,
+        max_workers=min(workers or os.cpu_count() or 1, runs or 1 << 30),
         context=multiprocessing.get_context("spawn"),  # each worker loads the FMUs in a clean interpreter
         initializer=_end_with_parent,
         initargs=(os.getpid(),),

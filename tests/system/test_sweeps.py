@@ -158,3 +158,21 @@ def test_an_interrupted_sweep_keeps_its_finished_rows(sweep_path, fmu_dir, tmp_p
     with ThreadPoolExecutor(1) as pool:
         sweeps.execute(sweep, out, fmu_dir, lambda fn, *a: submitted.append(a) or pool.submit(fn, *a))
     assert len(submitted) == 2 and len(rows_of(out)) == 4
+
+
+def test_the_longest_runs_go_first(tmp_path, fmu_dir):
+    """Runs are handed out by their number of steps, most first (stop and step swept or not), so
+    that the sweep does not end waiting for a long run that started last."""
+    path = tmp_path / "sweep.toml"
+    path.write_text(
+        f'scenario = "{SCENARIO}"\n[[parameter]]\nkey = "simulation.step"\nvalues = [1e-2, 1e-3, 5e-3]\n'
+        '[[parameter]]\nkey = "simulation.stop"\nvalues = [0.2, 0.5]\n'
+    )
+    order = []
+    with ThreadPoolExecutor(1) as pool:
+        sweeps.execute(
+            sweeps.load(path), tmp_path / "out", fmu_dir, lambda fn, *a: order.append(a[0]) or pool.submit(fn, *a)
+        )
+    steps = [document["simulation"]["stop"] / document["simulation"]["step"] for document in order]
+    assert steps == sorted(steps, reverse=True) and len(steps) == 6
+    assert [r["status"] for r in rows_of(tmp_path / "out")] == ["completed"] * 6
