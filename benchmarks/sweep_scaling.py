@@ -115,7 +115,7 @@ def dask_cluster(cores: int) -> Iterator[workers.Workers]:
 
     from wip_fmu import parcel_plugin
 
-    options = dict(n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=None)
+    options = dict(n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=":0")
     with LocalCluster(**options) as cluster, Client(cluster) as client:
         yield workers.Workers(
             lambda fn, *a: client.submit(fn, *a, pure=False), lambda parcel: parcel_plugin.share(client, parcel)

@@ -56,7 +56,7 @@ def rows_of(folder):
 
 @pytest.fixture(scope="module")
 def cluster():
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as c:
         with distributed.Client(c) as client:
             yield client
 
@@ -114,7 +114,7 @@ def run_or_die(document, *args):
 def test_a_worker_that_dies_costs_only_its_run(tmp_path, fmu_dir):
     client = client_files(tmp_path, fmu_dir)
     sweep = sweeps.load(tmp_path / "sweep.toml")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as c:
         with distributed.Client(c) as cluster:
 
             def submit(fn, *args):

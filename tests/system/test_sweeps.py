@@ -122,7 +122,7 @@ def test_a_dask_cluster_runs_the_same_sweep(sweep_path, fmu_dir, tmp_path):
     local = tmp_path / "local"
     with ThreadPoolExecutor(2) as pool:
         sweeps.execute(sweeps.load(sweep_path), local, fmu_dir, pool.submit)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         out = tmp_path / "dask"
         code = main(
             [
