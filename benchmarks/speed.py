@@ -181,7 +181,7 @@ def where_time_goes(fmu_dir: Path, step: float, stop: float) -> tuple[dict[tuple
     original = exchange.BoundSlave.__init__
 
     def timed(key: tuple[str, str], fn):  # noqa: ANN001, ANN202
-        totals[key] = 0.0
+        totals.setdefault(key, 0.0)
 
         def call(*args):  # noqa: ANN002, ANN202
             started = clock()
@@ -193,8 +193,11 @@ def where_time_goes(fmu_dir: Path, step: float, stop: float) -> tuple[dict[tuple
 
     def init(self, slave, *args) -> None:  # noqa: ANN001, ANN002
         original(self, slave, *args)
-        for attribute, call in (("_set_real", "set"), ("_do_step", "doStep"), ("_get_real", "get")):
-            setattr(self, attribute, timed((slave.name, call), getattr(self, attribute)))
+        self._do_step = timed((slave.name, "doStep"), self._do_step)
+        for channel in self.channels.values():  # before the exchange is planned from them
+            channel.set = timed((slave.name, "set"), channel.set)
+            channel.get = timed((slave.name, "get"), channel.get)
+        self.prepare()
 
     exchange.BoundSlave.__init__ = init
     try:

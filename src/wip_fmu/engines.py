@@ -263,7 +263,14 @@ def run(engine: str, setup: Setup) -> tuple[dict[str, np.ndarray], float]:
     if last:
         raise EngineError(f"{engine}: the span is not a whole number of steps of {settings.step:g} s")
     every = settings.every
-    ports = [Port(c.name, o) for c in setup.system.components for o in setup.system.interfaces[c.name].outputs]
+    interfaces = setup.system.interfaces
+    # the comparison reads Reals (the engines' getters per type differ); other outputs are left out
+    ports = [
+        Port(c.name, o)
+        for c in setup.system.components
+        for o in interfaces[c.name].outputs
+        if interfaces[c.name].variables[o].type == "Real"
+    ]
     sources = [(Port.parse(p), fn) for p, fn in setup.sources.items()]
     instance = cls.from_setup(setup)
     started = time.perf_counter()

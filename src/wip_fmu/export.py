@@ -19,7 +19,8 @@ from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, register_namespace, tostring
 
 from .build import build_disturbance_fmu
-from .cosim.system import Connection, Port
+from .cosim.system import Connection, Port, VariableInfo
+from .cosim.values import Value
 from .errors import InputError
 from .model.disturbances import Sum
 from .scenario import Setup
@@ -66,11 +67,23 @@ def _q(namespace: str, tag: str) -> str:
     return f"{{{namespace}}}{tag}"
 
 
-def _value_text(value: float | bool) -> str:
-    """A start value as SSP and fmucontainer write it: true/false, or the float's repr."""
+def _value_text(value: Value) -> str:
+    """A start value as SSP and fmucontainer write it: true/false, an integer's digits, a string
+    as it is, or the float's repr."""
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, int | str):
+        return str(value)
     return repr(float(value))
+
+
+def _type_element(parent: Element, namespace: str, info: VariableInfo | None, enumerations: dict) -> Element:
+    """The SSC/SSV element of a variable's type (a Real without ``info``: the disturbance FMU's
+    output); an Enumeration's type is also noted in ``enumerations`` (name -> items)."""
+    if info is not None and info.type == "Enumeration":
+        enumerations[info.declared_type] = info.items
+        return SubElement(parent, _q(namespace, "Enumeration"), name=info.declared_type)
+    return SubElement(parent, _q(namespace, "Real" if info is None else info.type))
 
 
 def system_structure(setup: Setup, resources: dict[str, str], connections: list[Connection]) -> bytes:
@@ -83,6 +96,7 @@ def system_structure(setup: Setup, resources: dict[str, str], connections: list[
     elements = SubElement(system, _q(SSD, "Elements"))
     starts = {c.name: c.start_values for c in setup.system.components}
     interfaces = dict(setup.system.interfaces)
+    enumerations: dict[str, dict[str, int]] = {}
     for component, source in resources.items():
         element = SubElement(
             elements, _q(SSD, "Component"), name=component, source=source, type="application/x-fmu-sharedlibrary"
@@ -93,20 +107,22 @@ def system_structure(setup: Setup, resources: dict[str, str], connections: list[
             if component in interfaces
             else ([], ["tau_ex"])
         )
+        variables = interfaces[component].variables if component in interfaces else {}
         for kind, names in (("input", inputs), ("output", outputs)):
             for variable in names:
                 connector = SubElement(connectors, _q(SSD, "Connector"), name=variable, kind=kind)
-                SubElement(connector, _q(SSC, "Real"))
+                _type_element(connector, SSC, variables.get(variable), enumerations)
         if starts.get(component):
             bindings = SubElement(element, _q(SSD, "ParameterBindings"))
             values = SubElement(SubElement(bindings, _q(SSD, "ParameterBinding")), _q(SSD, "ParameterValues"))
             parameter_set = SubElement(values, _q(SSV, "ParameterSet"), version="1.0", name=name)
             parameters = SubElement(parameter_set, _q(SSV, "Parameters"))
             for variable, value in starts[component].items():
-                kind = "Boolean" if isinstance(value, bool) else "Real"
-                SubElement(
-                    SubElement(parameters, _q(SSV, "Parameter"), name=variable), _q(SSV, kind), value=_value_text(value)
-                )
+                info = interfaces[component].variables[variable]
+                element = _type_element(SubElement(parameters, _q(SSV, "Parameter"), name=variable), SSV, info, {})
+                if info.type == "Enumeration":  # SSV names the item (SSP 1.0, section 6.3)
+                    value = next(name for name, number in info.items.items() if number == value)
+                element.set("value", _value_text(value))
     wires = SubElement(system, _q(SSD, "Connections"))
     # listed by target in the reverse of the Gauss-Seidel order (controller, observer, plant): a
     # host that gets and sets connection by connection in this order (sofirpy) reads the torque
@@ -122,6 +138,12 @@ def system_structure(setup: Setup, resources: dict[str, str], connections: list[
             endElement=connection.target.component,
             endConnector=connection.target.variable,
         )
+    if enumerations:  # the types of the Enumeration connectors, between System and DefaultExperiment
+        listed = SubElement(root, _q(SSD, "Enumerations"))
+        for type_name, items in enumerations.items():
+            enumeration = SubElement(listed, _q(SSC, "Enumeration"), name=type_name)
+            for item, number in items.items():
+                SubElement(enumeration, _q(SSC, "Item"), name=item, value=str(number))
     settings = setup.settings
     experiment = SubElement(
         root, _q(SSD, "DefaultExperiment"), startTime=repr(settings.start), stopTime=repr(settings.stop)

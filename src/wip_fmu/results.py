@@ -58,6 +58,8 @@ def summary(setup: Setup, result: Result, metrics: dict[str, Any], verdicts: lis
         "passed": all(v.passed for v in verdicts),
         "expectations": verdicts,
         "metrics": metrics,
+        # String outputs are not results.csv columns: their value at each recorded point it changed
+        "strings": {name: [[t, value] for t, value in changes] for name, changes in result.strings.items()},
         "wall_time": wall_time,
         "scenario": {
             "name": scenario.name,

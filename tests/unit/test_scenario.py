@@ -87,10 +87,14 @@ BAD = [
     ("[[expect]]\nvariable = 'plant.theta_b'\n", "expect[1]", "at least one of max_abs"),
     ("[[expect]]\nfalls = 'no'\n", "expect[1].falls", "true or false"),
     ("[[expect]]\nvariable = 'plant.theta_b'\nmax_abs = 1\nafter = 2\nbefore = 1\n", "expect[1].before", ">= after"),
-    ("[controller]\nc_smc = 'six'\n", "controller.c_smc", "number or a boolean"),
+    (
+        "[controller]\nc_smc = [6]\n",
+        "controller.c_smc",
+        "must be a number, true or false, or a string",
+    ),  # its type: at bind
     ("[rover]\nspeed = 1.0\n", "rover", "unknown key"),
     ("[plant]\nm_b = nan\n", "plant.m_b", "must be finite"),
-    ("[plant]\nm_b = 1979-05-27\n", "plant.m_b", "must be a number or a boolean"),
+    ("[plant]\nm_b = 1979-05-27\n", "plant.m_b", "must be a number, true or false, or a string"),
     ("[system]\nconnect = ['plant.theta_b controller.theta_b']\n", "system.connect", "not a connection"),
     ("[system.fmus]\ncontroller = 'missing.fmu'\n", "system.fmus.controller", "not found"),
     ("[simulation\nstop = 1.0\n", "", "not valid TOML"),

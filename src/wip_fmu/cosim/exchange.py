@@ -1,60 +1,93 @@
-"""The master's per-step path: each slave bound once to ctypes arrays and its FMU's own functions,
-and the exchange of the values at one communication point in the dependency order of the ports."""
+"""The master's per-step path: each slave bound once to ctypes arrays (one set per kind of port)
+and its FMU's own functions, and the exchange of the values at one communication point in the
+dependency order of the ports."""
 
 from __future__ import annotations
 
 import ctypes
 from collections.abc import Callable
 
-from fmpy.fmi2 import fmi2Real
-
 from .slave import Slave
 from .system import Port, System
+from .values import Kind, c_value, from_c
 
 #: An external input: a function of time [s] -> value, set before each step (e.g. a disturbance).
 Source = Callable[[float], float]
 
 
-class BoundSlave:
-    """One slave on the per-step path: value references and arrays prepared once, and the FMU's
-    own fmi2SetReal, fmi2DoStep and fmi2GetReal called through ctypes, without a wrapper per call.
+class Channel:
+    """The ports of one kind (Real, Integer with Enumeration, Boolean, String) of one slave on the
+    per-step path: value references and C arrays prepared once, the FMU's own fmi2Set/Get function
+    of the kind called through ctypes. ``outputs`` has the connected ones first: between recorded
+    points only those are read. ``links`` and ``functions`` say where each input's value comes
+    from (:func:`plan_sources`)."""
 
-    ``inputs`` and ``outputs`` come in exchange order (see :func:`_exchange_plan`), the connected
-    outputs first: between recorded points only those are read. ``links`` and ``functions``
-    say where each input's value comes from (:func:`plan_sources`).
-    """
-
-    def __init__(self, slave: Slave, inputs: list[str], outputs: list[str], connected: list[str]) -> None:
-        self.slave = slave
+    def __init__(self, slave: Slave, kind: Kind, inputs: list[str], outputs: list[str], connected: list[str]) -> None:
+        self.kind = kind
         self.inputs = inputs
         self.outputs = connected + [o for o in outputs if o not in connected]
-        self.declared = [self.outputs.index(o) for o in outputs]  # the FMU's order, for the results
         self.n_in, self.n_out, self.n_connected = len(inputs), len(outputs), len(connected)
         self.in_refs = slave.value_references(inputs)
         self.out_refs = slave.value_references(self.outputs)
-        self.in_values = (fmi2Real * len(inputs))()
-        self.out_values = (fmi2Real * len(outputs))()
+        self.in_values = (kind.ctype * len(inputs))()
+        self.out_values = (kind.ctype * len(outputs))()
         self.links: list[tuple[int, object, int]] = []  # input <- (output array, index)
         self.functions: list[tuple[int, Source]] = []  # input <- a function of time
         rest = len(outputs) - len(connected)
-        self._rest = (view(self.out_refs, len(connected), rest), view(self.out_values, len(connected), rest), rest)
-        fmu = slave.fmu
-        self.component = fmu.component
-        self._set_real = slave.raw("fmi2SetReal")
+        self.rest = (view(self.out_refs, len(connected), rest), view(self.out_values, len(connected), rest), rest)
+        self.set = slave.raw(kind.setter)
+        self.get = slave.raw(kind.getter)
+
+    def value(self, output: str) -> float | int | str:
+        return from_c(self.out_values[self.outputs.index(output)])
+
+
+class BoundSlave:
+    """One slave on the per-step path: a :class:`Channel` per kind of its ports, and its FMU's own
+    fmi2DoStep, called through ctypes without a wrapper per call.
+
+    ``inputs``, ``outputs`` and ``connected`` come in exchange order (see :func:`port_runs`);
+    ``kinds`` gives each variable's kind. The paper's loop is all Real: one channel each.
+    """
+
+    def __init__(
+        self, slave: Slave, inputs: list[str], outputs: list[str], connected: list[str], kinds: dict[str, Kind]
+    ) -> None:
+        self.slave = slave
+        self.outputs = outputs  # the FMU's order, for the results
+        self.channels: dict[str, Channel] = {}
+        for name in dict.fromkeys(kinds[v].name for v in [*inputs, *outputs]):
+            of = lambda names, name=name: [v for v in names if kinds[v].name == name]  # noqa: E731
+            kind = next(kinds[v] for v in [*inputs, *outputs] if kinds[v].name == name)
+            self.channels[name] = Channel(slave, kind, of(inputs), of(outputs), of(connected))
+        self.component = slave.fmu.component
         self._do_step = slave.raw("fmi2DoStep")
-        self._get_real = slave.raw("fmi2GetReal")
+        self.prepare()
+
+    def prepare(self) -> None:
+        """The per-step calls of :meth:`push` and :meth:`pull`, from the channels' functions as they are now."""
+        with_inputs = [c for c in self.channels.values() if c.n_in]
+        self._sets = [(c.set, c.in_refs, c.n_in, c.in_values, c.links, c.functions, c.kind.setter) for c in with_inputs]
+        self._reads = [c for c in self.channels.values() if c.n_out]
+
+    def channel(self, variable: str) -> tuple[Channel, int]:
+        """The channel of an input or output, and its index there."""
+        for channel in self.channels.values():
+            for names in (channel.inputs, channel.outputs):
+                if variable in names:
+                    return channel, names.index(variable)
+        raise KeyError(variable)
 
     def push(self, t: float) -> None:
         """Fill all the inputs from their sources and set them."""
-        values = self.in_values
-        for i, array, j in self.links:
-            values[i] = array[j]
-        for i, fn in self.functions:
-            values[i] = fn(t)
-        if self.n_in:
-            status = self._set_real(self.component, self.in_refs, self.n_in, values)
+        for function, refs, n, values, links, functions, name in self._sets:
+            for i, array, j in links:
+                values[i] = array[j]
+            for i, fn in functions:
+                values[i] = fn(t)
+            status = function(self.component, refs, n, values)
             if status > 1:
-                raise self.slave.failure("fmi2SetReal", status, t)
+                raise self.slave.failure(name, status, t)
 
     def step(self, t: float, h: float) -> bool:
         """doStep: True when done, False on discard."""
@@ -67,19 +100,25 @@ class BoundSlave:
 
     def pull(self, t: float, every_output: bool = True) -> None:
         """Read the outputs (only the connected ones unless ``every_output``)."""
-        n = self.n_out if every_output else self.n_connected
-        if n:
-            status = self._get_real(self.component, self.out_refs, n, self.out_values)
-            if status > 1:
-                raise self.slave.failure("fmi2GetReal", status, t)
+        for c in self._reads:
+            n = c.n_out if every_output else c.n_connected
+            if n:
+                status = c.get(self.component, c.out_refs, n, c.out_values)
+                if status > 1:
+                    raise self.slave.failure(c.kind.getter, status, t)
 
     def pull_rest(self, t: float) -> None:
         """Read the outputs that nothing is connected to."""
-        refs, values, n = self._rest
-        if n:
-            status = self._get_real(self.component, refs, n, values)
-            if status > 1:
-                raise self.slave.failure("fmi2GetReal", status, t)
+        for c in self._reads:
+            refs, values, n = c.rest
+            if n:
+                status = c.get(self.component, refs, n, values)
+                if status > 1:
+                    raise self.slave.failure(c.kind.getter, status, t)
+
+    def values(self) -> dict[str, float | int | str]:
+        """Every output's last value read, by name."""
+        return {o: self.channel(o)[0].value(o) for o in self.outputs}
 
 
 def view(array: ctypes.Array, start: int, n: int) -> ctypes.Array:
@@ -89,24 +128,24 @@ def view(array: ctypes.Array, start: int, n: int) -> ctypes.Array:
 
 class Exchange:
     """The values at one communication point, moved in the dependency order of the ports: one
-    fmi2SetReal or fmi2GetReal per run of consecutive ports of one slave."""
+    fmi2Set or fmi2Get call per run of consecutive ports of one slave and one kind."""
 
-    def __init__(self, runs: list[tuple[BoundSlave, str, int, int]]) -> None:
+    def __init__(self, runs: list[tuple[BoundSlave, Channel, str, int, int]]) -> None:
         self.runs = runs
         self.calls: list[tuple] = []
 
     def plan(self) -> None:
-        """Bind each run to its slave's arrays and sources (again after :func:`plan_sources`)."""
+        """Bind each run to its channel's arrays and sources (again after :func:`plan_sources`)."""
         self.calls = []
-        for b, kind, start, n in self.runs:
-            if kind == "get":
-                refs, values = view(b.out_refs, start, n), view(b.out_values, start, n)
-                self.calls.append((b._get_real, b.component, refs, n, values, (), (), b, "fmi2GetReal"))
+        for b, c, action, start, n in self.runs:
+            if action == "get":
+                refs, values = view(c.out_refs, start, n), view(c.out_values, start, n)
+                self.calls.append((c.get, b.component, refs, n, values, (), (), b, c.kind.getter))
             else:
-                links = [(i - start, array, j) for i, array, j in b.links if start <= i < start + n]
-                functions = [(i - start, fn) for i, fn in b.functions if start <= i < start + n]
-                refs, values = view(b.in_refs, start, n), view(b.in_values, start, n)
-                self.calls.append((b._set_real, b.component, refs, n, values, links, functions, b, "fmi2SetReal"))
+                links = [(i - start, array, j) for i, array, j in c.links if start <= i < start + n]
+                functions = [(i - start, fn) for i, fn in c.functions if start <= i < start + n]
+                refs, values = view(c.in_refs, start, n), view(c.in_values, start, n)
+                self.calls.append((c.set, b.component, refs, n, values, links, functions, b, c.kind.setter))
 
     def __call__(self, t: float) -> None:
         for function, component, refs, n, values, links, functions, b, name in self.calls:
@@ -124,28 +163,33 @@ def exchange_order(system: System, driven: dict[str, set[str]], connected: set[P
     return [port for port in system.port_order() if port.variable in driven[port.component] or port in connected]
 
 
-def port_runs(order: list[Port], outputs: dict[str, list[str]]) -> list[tuple[str, str, list[str]]]:
-    """Consecutive ports of one component and one kind, merged: (component, get/set, variables)."""
-    runs: list[tuple[str, str, list[str]]] = []
+def port_runs(order: list[Port], system: System) -> list[tuple[str, str, str, list[str]]]:
+    """Consecutive ports of one component, one action and one kind, merged: (component, get/set,
+    kind, variables)."""
+    runs: list[tuple[str, str, str, list[str]]] = []
     for port in order:
-        kind = "get" if port.variable in outputs[port.component] else "set"
-        if runs and runs[-1][0] == port.component and runs[-1][1] == kind:
-            runs[-1][2].append(port.variable)
+        info = system.info(port)
+        action = "get" if info.causality == "output" else "set"
+        key = (port.component, action, info.kind.name)
+        if runs and runs[-1][:3] == key:
+            runs[-1][3].append(port.variable)
         else:
-            runs.append((port.component, kind, [port.variable]))
+            runs.append((*key, [port.variable]))
     return runs
 
 
 def plan_sources(bound: dict[str, BoundSlave], links: dict[Port, Port], sources: dict[Port, Source], overrides) -> None:
     """Where each driven input's value comes from: an override, a connected output, or a source."""
     for name, b in bound.items():
-        b.links, b.functions = [], []
-        for i, var in enumerate(b.inputs):
-            port = Port(name, var)
-            if port in overrides:
-                b.functions.append((i, lambda _t, value=overrides[port]: value))
-            elif port in links:
-                src = bound[links[port].component]
-                b.links.append((i, src.out_values, src.outputs.index(links[port].variable)))
-            else:
-                b.functions.append((i, sources[port]))
+        for channel in b.channels.values():
+            channel.links[:], channel.functions[:] = [], []
+            for i, var in enumerate(channel.inputs):
+                port = Port(name, var)
+                if port in overrides:
+                    fixed = c_value(overrides[port])
+                    channel.functions.append((i, lambda _t, value=fixed: value))
+                elif port in links:
+                    source, j = bound[links[port].component].channel(links[port].variable)
+                    channel.links.append((i, source.out_values, j))
+                else:
+                    channel.functions.append((i, sources[port]))

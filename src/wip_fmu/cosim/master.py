@@ -23,7 +23,8 @@ import numpy as np
 from .exchange import BoundSlave, Exchange, Source, exchange_order, plan_sources, port_runs
 from .recording import Rows, Table
 from .slave import FmuError, Slave
-from .system import Port, System
+from .system import Port, System, SystemConfigError
+from .values import Value, from_c
 
 
 @dataclass(frozen=True)
@@ -37,7 +38,7 @@ class Event:
 
     time: float
     port: Port
-    value: float | None
+    value: Value | None
 
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
@@ -99,7 +100,10 @@ class Result:
     guids: dict[str, str] = field(default_factory=dict)
     #: the component whose step was discarded, and its outputs read after the discard
     stopped_by: str | None = None
-    final: dict[str, float] = field(default_factory=dict)
+    final: dict[str, float | int | str] = field(default_factory=dict)
+    #: each String output's value at the first recorded point and at each recorded point it changed:
+    #: ``component.variable`` -> [(time [s], value), ...] (a String is not a results.csv column)
+    strings: dict[str, list[tuple[float, str]]] = field(default_factory=dict)
 
     @property
     def complete(self) -> bool:
@@ -129,8 +133,8 @@ def simulate(
         raise ValueError(f"settings: {problem[0]}: {problem[1]}")
     sources = {Port.parse(k): v for k, v in (sources or {}).items()}
     for port in sources:
-        system.check_port(port, "input")
-    events = sorted(events or [], key=lambda e: e.time)
+        system.check_source(port)
+    events = sorted((_checked(system, event) for event in events or []), key=lambda e: e.time)
     whole, last = communication_steps(settings)
     n_steps = whole + (last > 0.0)
     every = settings.every
@@ -145,27 +149,32 @@ def simulate(
     try:
         fed = links.keys() | sources.keys()
         driven = {n: {v for v in system.interfaces[n].inputs if Port(n, v) in fed} for n in order}
-        outputs = {n: system.interfaces[n].outputs for n in order}
-        runs = port_runs(exchange_order(system, driven, set(links.values())), outputs)
+        runs = port_runs(exchange_order(system, driven, set(links.values())), system)
         for name in order:
             slave = Slave(by_name[name].fmu, name)
             slaves.append(slave)
-            ins = [v for component, kind, variables in runs if component == name and kind == "set" for v in variables]
-            outs = [v for component, kind, variables in runs if component == name and kind == "get" for v in variables]
-            bound[name] = BoundSlave(slave, ins, outputs[name], outs)
+            interface = system.interfaces[name]
+            moved = {
+                action: [v for c, a, _, names in runs if c == name and a == action for v in names]
+                for action in ("set", "get")
+            }
+            kinds = {v: interface.variables[v].kind for v in [*interface.inputs, *interface.outputs]}
+            bound[name] = BoundSlave(slave, moved["set"], interface.outputs, moved["get"], kinds)
         exchange = Exchange([])
-        for name, kind, variables in runs:
+        for name, action, kind, variables in runs:
             b = bound[name]
-            start = (b.inputs if kind == "set" else b.outputs).index(variables[0])
-            exchange.runs.append((b, kind, start, len(variables)))
-        columns = ["time"] + [f"{n}.{o}" for n in order for o in system.interfaces[n].outputs]
+            channel = b.channels[kind]
+            start = (channel.inputs if action == "set" else channel.outputs).index(variables[0])
+            exchange.runs.append((b, channel, action, start, len(variables)))
+        columns = ["time"] + [f"{n}.{o}" for n in order for o in system.interfaces[n].columns]
         columns += [str(p) for p in sources]
-        overrides: dict[Port, float] = {}
+        overrides: dict[Port, Value] = {}
         plan_sources(bound, links, sources, overrides)
         exchange.plan()
         chain = [bound[name] for name in order]
         rows = Rows(len(columns))
-        record = _recorder(order, bound, sources, overrides, rows)
+        strings: dict[str, list[tuple[float, str]]] = {}
+        record = _recorder(system, order, bound, sources, overrides, rows, strings)
 
         t0 = settings.start
         for name in order:
@@ -237,7 +246,7 @@ def simulate(
                 log = failed.slave.log
                 message = f"{failed.slave.name}: {log[-1] if log else 'fmi2DoStep returned discard'}"
                 failed.pull(t)  # allowed after a discarded step: how the component stopped
-                final = {f"{stopped_by}.{o}": failed.out_values[failed.outputs.index(o)] for o in failed.outputs}
+                final = {f"{stopped_by}.{o}": value for o, value in failed.values().items()}
                 break
             stop_time = t_next
             if full:
@@ -245,10 +254,10 @@ def simulate(
             if progress is not None and k % 1000 == 0:
                 progress(t)
         guids = {n: bound[n].slave.description.guid for n in order}
-        return Result(columns, rows.array(), status, message, stop_time, guids, stopped_by, final)
+        return Result(columns, rows.array(), status, message, stop_time, guids, stopped_by, final, strings)
     except FmuError as error:
         guids = {n: b.slave.description.guid for n, b in bound.items()}
-        return Result(columns, rows.array(), "error", str(error), error.time, guids)
+        return Result(columns, rows.array(), "error", str(error), error.time, guids, strings=strings)
     finally:
         for slave in slaves:
             try:
@@ -256,6 +265,17 @@ def simulate(
             except FmuError:
                 pass
             slave.free()
+
+
+def _checked(system: System, event: Event) -> Event:
+    """``event`` with its value converted for its variable's type (SystemConfigError if it cannot be)."""
+    system.check_variable(event.port)
+    if event.value is None:
+        return event
+    try:
+        return replace(event, value=system.info(event.port).convert(event.value))
+    except ValueError as error:
+        raise SystemConfigError(f"event at t = {event.time:g} s: {event.port} {error}") from None
 
 
 def communication_steps(settings: Settings) -> tuple[int, float]:
@@ -269,14 +289,33 @@ def communication_steps(settings: Settings) -> tuple[int, float]:
     return whole, span - whole * settings.step
 
 
-def _recorder(order, bound, sources, overrides, rows):
-    arrays = [(bound[n].out_values, bound[n].declared) for n in order]
+def _recorder(system, order, bound, sources, overrides, rows, strings):  # noqa: ANN001, ANN202
+    """record(t): one row of the outputs recorded as columns (the FMU's order; each run of outputs
+    of one kind read from its array in one go) and the sources; a String output's value in
+    ``strings`` where it changed."""
+    segments = []  # (array, [indices]) in column order
+    texts = []  # (column, array, index, changes)
+    for name in order:
+        b, interface = bound[name], system.interfaces[name]
+        for output in interface.columns:
+            channel, i = b.channel(output)
+            if segments and segments[-1][0] is channel.out_values:
+                segments[-1][1].append(i)
+            else:
+                segments.append((channel.out_values, [i]))
+        for output in interface.strings:
+            channel, i = b.channel(output)
+            texts.append((channel.out_values, i, strings.setdefault(f"{name}.{output}", [])))
 
     def record(t):
         values = [t]
-        for array, declared in arrays:
-            values.extend([array[i] for i in declared])
+        for array, indices in segments:
+            values.extend([array[i] for i in indices])
         values.extend(overrides[port] if port in overrides else fn(t) for port, fn in sources.items())
         rows.append(values)
+        for array, i, changes in texts:
+            text = from_c(array[i])
+            if not changes or changes[-1][1] != text:
+                changes.append((t, text))
 
     return record

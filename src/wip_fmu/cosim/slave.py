@@ -13,15 +13,16 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
-    fmi2Boolean,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
-    fmi2Real,
     fmi2ValueReference,
 )
 from fmpy.model_description import ModelDescription
+
+from .system import VariableInfo
+from .values import KINDS, Value, c_value, from_c
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _libc = ctypes.CDLL(None)
@@ -136,25 +137,45 @@ class Slave:
         refs = [self.variable(n).valueReference for n in names]
         return (fmi2ValueReference * len(refs))(*refs)
 
-    def set(self, values: dict[str, float | bool]) -> None:
-        """Set Real and Boolean variables by name."""
-        reals = {n: v for n, v in values.items() if self.variable(n).type == "Real"}
-        booleans = {n: v for n, v in values.items() if self.variable(n).type == "Boolean"}
-        if reals:
-            self.set_reals(self.value_references(reals), (fmi2Real * len(reals))(*reals.values()))
-        if booleans:
-            refs = self.value_references(booleans)
-            data = (fmi2Boolean * len(booleans))(*map(int, map(bool, booleans.values())))
-            self._call("fmi2SetBoolean", lambda: self.fmu.fmi2SetBoolean(self.fmu.component, refs, len(booleans), data))
+    def set(self, values: dict[str, Value]) -> None:
+        """Set variables of any type by name, each value checked for its variable's type
+        (:func:`values.convert`: ValueError with the reason); one fmi2Set call per kind."""
+        groups: dict[str, list[tuple[int, object]]] = {}
+        for name, value in values.items():
+            variable = self.variable(name)
+            info = VariableInfo.of(variable)
+            try:
+                converted = info.convert(value)
+            except ValueError as error:
+                raise ValueError(f"{self.name}.{name} {error}") from None
+            groups.setdefault(info.kind.name, []).append((variable.valueReference, c_value(converted)))
+        for name, pairs in groups.items():
+            kind = KINDS[name]
+            refs = (fmi2ValueReference * len(pairs))(*(ref for ref, _ in pairs))
+            data = (kind.ctype * len(pairs))(*(value for _, value in pairs))
+            status = self.raw(kind.setter)(self.fmu.component, refs, len(pairs), data)
+            if status > 1:
+                raise self.failure(kind.setter, status, self.time)
 
-    def get(self, names: Sequence[str]) -> list[float]:
-        """Real values by name."""
-        data = (fmi2Real * len(names))()
-        self.get_reals(self.value_references(names), data)
-        return list(data)
+    def get(self, names: Sequence[str]) -> list[Value]:
+        """Values of any type by name (a Boolean as True or False, a String as str)."""
+        found: list[Value] = [0.0] * len(names)
+        groups: dict[str, list[int]] = {}
+        for i, name in enumerate(names):
+            groups.setdefault(VariableInfo.of(self.variable(name)).kind.name, []).append(i)
+        for name, indices in groups.items():
+            kind = KINDS[name]
+            refs = self.value_references([names[i] for i in indices])
+            data = (kind.ctype * len(indices))()
+            status = self.raw(kind.getter)(self.fmu.component, refs, len(indices), data)
+            if status > 1:
+                raise self.failure(kind.getter, status, self.time)
+            for i, value in zip(indices, data):
+                found[i] = bool(value) if name == "Boolean" else from_c(value)
+        return found
 
     def set_reals(self, refs: ctypes.Array, values: ctypes.Array) -> None:
-        """fmi2SetReal with prepared arrays (the master's per-step path: no allocation)."""
+        """fmi2SetReal with prepared arrays (no allocation)."""
         try:
             self.fmu.fmi2SetReal(self.fmu.component, refs, len(refs), values)
         except FMICallException as error:
@@ -167,7 +188,7 @@ class Slave:
         except FMICallException as error:
             raise FmuError(self.name, "fmi2GetReal", self.time, error.status, self.log) from None
 
-    def get_one(self, name: str) -> float:
+    def get_one(self, name: str) -> Value:
         return self.get([name])[0]
 
     # --- life cycle -----------------------------------------------------------------------------
@@ -183,7 +204,7 @@ class Slave:
         self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
 
     def initialize(
-        self, start_time: float = 0.0, values: dict[str, float | bool] | None = None, stop_time: float | None = None
+        self, start_time: float = 0.0, values: dict[str, Value] | None = None, stop_time: float | None = None
     ) -> None:
         """Set start values, set up the experiment and pass through initialization mode."""
         if values:

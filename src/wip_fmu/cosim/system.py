@@ -13,6 +13,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from ..errors import InputError
+from . import values
 
 
 class SystemConfigError(InputError):
@@ -54,7 +55,7 @@ class Component:
 
     name: str
     fmu: Path
-    start_values: dict[str, float | bool] = field(default_factory=dict)
+    start_values: dict[str, values.Value] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,8 @@ class VariableInfo:
     variability: str  # constant, fixed, tunable, discrete, continuous
     type: str  # Real, Integer, Boolean, String, Enumeration
     start: str | None = None  # as written in the model description
+    items: dict[str, int] | None = None  # an Enumeration's items, name -> value
+    declared_type: str | None = None  # an Enumeration's type name
 
     @property
     def settable(self) -> bool:
@@ -76,12 +79,24 @@ class VariableInfo:
         """May be changed between steps: an input or a tunable parameter."""
         return self.causality == "input" or (self.causality == "parameter" and self.variability == "tunable")
 
-    def start_value(self) -> float | bool | None:
-        if self.start is None:
-            return None
-        if self.type == "Boolean":
-            return self.start in ("true", "1")
-        return float(self.start)
+    @property
+    def kind(self) -> values.Kind:
+        return values.kind(self.type)
+
+    def convert(self, value: object) -> values.Value:
+        """``value`` checked and converted for this variable (:func:`values.convert`)."""
+        return values.convert(self.type, value, self.items)
+
+    def start_value(self) -> values.Value | None:
+        return values.start_value(self.type, self.start, self.items)
+
+    @classmethod
+    def of(cls, variable) -> VariableInfo:  # noqa: ANN001 - fmpy's ModelVariable
+        items = declared = None
+        if variable.type == "Enumeration" and variable.declaredType is not None:
+            declared = variable.declaredType.name
+            items = {item.name: int(item.value) for item in variable.declaredType.items}
+        return cls(variable.causality, variable.variability, variable.type, variable.start, items, declared)
 
 
 @dataclass
@@ -90,15 +105,25 @@ class Interface:
 
     model_name: str
     inputs: list[str]
-    outputs: list[str]
+    outputs: list[str]  # of every type
     feedthrough: dict[str, list[str]]  # output -> inputs it depends on
     variables: dict[str, VariableInfo]
+
+    @property
+    def columns(self) -> list[str]:
+        """The outputs recorded as results.csv columns: all but the Strings."""
+        return [o for o in self.outputs if self.variables[o].kind.column]
+
+    @property
+    def strings(self) -> list[str]:
+        """The String outputs (recorded in summary.json, by their changes)."""
+        return [o for o in self.outputs if not self.variables[o].kind.column]
 
     @classmethod
     def read(cls, fmu: Path) -> Interface:
         md = read_model_description(str(fmu))
         inputs = [v.name for v in md.modelVariables if v.causality == "input"]
-        outputs = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+        outputs = [v.name for v in md.modelVariables if v.causality == "output"]
         feedthrough = {}
         for unknown in md.outputs:
             deps = unknown.dependencies
@@ -106,7 +131,7 @@ class Interface:
             feedthrough[unknown.variable.name] = (
                 inputs if deps is None else [d.name for d in deps if d.causality == "input"]
             )
-        variables = {v.name: VariableInfo(v.causality, v.variability, v.type, v.start) for v in md.modelVariables}
+        variables = {v.name: VariableInfo.of(v) for v in md.modelVariables}
         return cls(md.modelName, inputs, outputs, feedthrough, variables)
 
 
@@ -125,12 +150,17 @@ class System:
             if not component.fmu.is_file():
                 raise SystemConfigError(f"component '{component.name}': FMU file {component.fmu} not found")
             self.interfaces[component.name] = Interface.read(component.fmu)
-            for name in component.start_values:
+            for name, value in component.start_values.items():
                 self.check_variable(Port(component.name, name))
+                try:
+                    self.info(Port(component.name, name)).convert(value)
+                except ValueError as error:
+                    raise SystemConfigError(f"start value of {component.name}.{name}: {error}") from None
         targets: dict[Port, Port] = {}
         for connection in self.connections:
             self.check_port(connection.source, "output")
             self.check_port(connection.target, "input")
+            self.check_types(connection)
             if connection.target in targets:
                 raise SystemConfigError(
                     f"input {connection.target} has two sources: {targets[connection.target]} and {connection.source}"
@@ -150,6 +180,35 @@ class System:
         )
         if port.variable not in ports:
             raise SystemConfigError(f"{port} is not an {causality}")
+
+    def info(self, port: Port) -> VariableInfo:
+        return self.interfaces[port.component].variables[port.variable]
+
+    def check_types(self, connection: Connection) -> None:
+        """A connection joins ports of one type (FMI 2.0 has no conversion, nor does this master);
+        an Enumeration's source may take only values its target has."""
+        source, target = self.info(connection.source), self.info(connection.target)
+        if source.type != target.type:
+            raise SystemConfigError(
+                f"connection {connection.source} -> {connection.target}: {connection.source} is "
+                f"{values.named(source.type)} output, {connection.target} {values.named(target.type)} input; "
+                "connect ports of one type"
+            )
+        if source.type == "Enumeration" and source.items is not None and target.items is not None:
+            missing = sorted(set(source.items.values()) - set(target.items.values()))
+            if missing:
+                raise SystemConfigError(
+                    f"connection {connection.source} -> {connection.target}: {connection.source} "
+                    f"({source.declared_type}) can take {', '.join(map(str, missing))}, which {connection.target} "
+                    f"({target.declared_type}) does not have"
+                )
+
+    def check_source(self, port: Port) -> None:
+        """A function of time (a disturbance) drives a Real input."""
+        self.check_port(port, "input")
+        if self.info(port).type != "Real":
+            kind = values.named(self.info(port).type)
+            raise SystemConfigError(f"{port} is {kind} input; a function of time drives a Real input")
 
     def port_graph(self) -> dict[Port, set[Port]]:
         """Each port -> the ports it needs first: an input needs its source, an output the inputs it depends on."""

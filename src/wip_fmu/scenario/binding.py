@@ -10,6 +10,7 @@ import numpy as np
 
 from ..cosim.master import Event, Result, Settings, simulate
 from ..cosim.system import Component, Connection, Interface, Port, System, SystemConfigError
+from ..cosim.values import Value
 from ..model import disturbances as dist
 from ..wip_system import CONNECTIONS, DEFAULT_FMUS, GROUND_CONTACT, LQR_CONNECTIONS, LQR_FMUS
 from .reader import ScenarioError
@@ -26,7 +27,7 @@ class Setup:
     sources: dict[str, Callable[[float], float]]
     events: list[Event]
 
-    def parameters(self, component: str) -> dict[str, float | bool]:
+    def parameters(self, component: str) -> dict[str, Value]:
         """The component's parameter values for this run: the FMU's start values and the scenario's."""
         return parameters(self.system, component)
 
@@ -35,7 +36,7 @@ class Setup:
         return simulate(self.system, self.settings, self.sources, self.events, progress)
 
 
-def parameters(system: System, component: str) -> dict[str, float | bool]:
+def parameters(system: System, component: str) -> dict[str, Value]:
     """A component's parameter values in ``system``: its FMU's start values and the ones given."""
     info = system.interfaces[component].variables
     values = {name: v.start_value() for name, v in info.items() if v.causality == "parameter"}
@@ -96,7 +97,7 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
         if need == "input" and info.causality != "input":
             raise ScenarioError(f"{file}: {key}: {port} is an {info.causality}, not an input")
 
-    start_values: dict[str, dict[str, float | bool]] = {name: {} for name in names}
+    start_values: dict[str, dict[str, Value]] = {name: {} for name in names}
     keys: dict[Port, str] = {}  # where the scenario gave each start value
     given = list(scenario.start_values)
     if scenario.controller == "lqr":
@@ -104,10 +105,11 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
     for start in given:
         port = Port(start.component, start.variable)
         check(start.key, port, "settable")
-        kind = interfaces[start.component].variables[start.variable].type
-        if (kind == "Boolean") != isinstance(start.value, bool):
-            raise ScenarioError(f"{file}: {start.key}: {port} is a {kind}, got {start.value!r}")
-        start_values[start.component][start.variable] = start.value
+        try:
+            value = interfaces[start.component].variables[start.variable].convert(start.value)
+        except ValueError as error:
+            raise ScenarioError(f"{file}: {start.key}: {port} {error}") from None
+        start_values[start.component][start.variable] = value
         keys[port] = start.key
 
     connections = list(LQR_CONNECTIONS if scenario.controller == "lqr" else CONNECTIONS)
@@ -131,6 +133,10 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
     components: dict[Port, list[dist.Component]] = {}
     for spec in scenario.disturbances:
         check(f"{spec.key}.input", spec.port, "input")
+        try:
+            system.check_source(spec.port)
+        except SystemConfigError as error:
+            raise ScenarioError(f"{file}: {spec.key}.input: {error}") from None
         if spec.port in targets:
             raise ScenarioError(f"{file}: {spec.key}.input: {spec.port} is already driven by a connection")
         component = spec.component
@@ -153,16 +159,26 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
             "input"
         ):
             raise ScenarioError(f"{file}: {spec.key}.duration: only an input override has a duration")
-        events.append(Event(spec.time, spec.port, spec.value))
+        try:
+            value = interfaces[spec.port.component].variables[spec.port.variable].convert(spec.value)
+        except ValueError as error:
+            raise ScenarioError(f"{file}: {spec.key}.value: {spec.port} {error}") from None
+        events.append(Event(spec.time, spec.port, value))
         if spec.duration is not None:
             events.append(Event(spec.time + spec.duration, spec.port, None))
 
-    recorded = {f"{n}.{o}" for n in names for o in interfaces[n].outputs} | set(sources)
+    recorded = {f"{n}.{o}" for n in names for o in interfaces[n].columns} | set(sources)
+    texts = {f"{n}.{o}" for n in names for o in interfaces[n].strings}
     for expectation in scenario.expectations:
         if expectation.falls and GROUND_CONTACT not in recorded:
             raise ScenarioError(
                 f"{file}: {expectation.key}.falls: the plant has no output {GROUND_CONTACT.split('.')[1]} "
                 "to tell a fall by"
+            )
+        if expectation.variable in texts:
+            raise ScenarioError(
+                f"{file}: {expectation.key}.variable: '{expectation.variable}' is a String output "
+                "(recorded in summary.json, not as a column): expectations bound numbers"
             )
         if expectation.variable is not None and expectation.variable not in recorded:
             raise ScenarioError(

@@ -87,13 +87,7 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
             continue
         section = top.table(name)
         for variable in list(section.data):
-            if isinstance(section.data[variable], bool):
-                value = section.boolean(variable)
-            elif isinstance(section.data[variable], int | float):
-                value = section.number(variable)
-            else:
-                raise section.error(variable, f"must be a number or a boolean, got {show(section.data[variable])}")
-            start_values.append(StartValue(name, variable, value, section.key(variable)))
+            start_values.append(StartValue(name, variable, section.value(variable), section.key(variable)))
     for name in top.data:
         expected = ", ".join([*SECTIONS, *sorted(components)])
         raise ScenarioError(f"{path}: {name}: unknown key (expected: {expected})")
@@ -276,7 +270,7 @@ def _event(table: TomlTable, settings: Settings) -> EventSpec:
     if not settings.start <= time < settings.stop:
         raise table.error("time", f"must be in the run [{settings.start:g}, {settings.stop:g}) s, got {time:g}")
     port = _port(table, "set")
-    value = table.number("value")
+    value = table.value("value")
     duration = table.number("duration", None, minimum=0.0, above=True)
     table.done()
     return EventSpec(time, port, value, duration, table.where)

@@ -76,6 +76,15 @@ class TomlTable:
             raise self.error(name, f"must be {'>' if above else '>='} {minimum:g}, got {value:g}")
         return value
 
+    def value(self, name: str, default: Any = MISSING) -> Any:
+        """A model variable's value: a finite number, true or false, or a string (the variable's
+        type judges it when the scenario is bound to the FMUs)."""
+        if isinstance(self.data.get(name), bool | str):
+            return self.raw(name, default)
+        if name in self.data and not isinstance(self.data[name], int | float):
+            raise self.error(name, f"must be a number, true or false, or a string, got {show(self.data[name])}")
+        return self.number(name, default)
+
     def integer(self, name: str, default: Any = MISSING, minimum: int | None = None, maximum: int | None = None) -> Any:
         value = self.raw(name, default)
         if value is default:

@@ -8,6 +8,7 @@ from typing import Any
 
 from ..cosim.master import Settings
 from ..cosim.system import Port
+from ..cosim.values import Value
 from ..model import disturbances as dist
 from ..model.parameters import NOMINAL_SUFFIX, STATE_NAMES, body_names
 from .reader import ScenarioError
@@ -27,7 +28,7 @@ class StartValue:
 
     component: str
     variable: str
-    value: float | bool
+    value: Value  # checked against the variable's type at binding
     key: str
 
 
@@ -46,7 +47,7 @@ class DisturbanceSpec:
 class EventSpec:
     time: float
     port: Port
-    value: float
+    value: Value  # checked against the variable's type at binding
     duration: float | None
     key: str
 
