@@ -61,7 +61,7 @@ class Parameter:
     """One swept scenario key, with its grid values or its Monte Carlo distribution."""
 
     key: str
-    values: tuple[float | str, ...] = ()
+    values: tuple[float | str | bool, ...] = ()
     uniform: tuple[float, float] | None = None
     normal: tuple[float, float] | None = None
     log: bool = False  # a uniform distribution of the logarithm
@@ -166,9 +166,12 @@ def _parameter(table: TomlTable, mode: str) -> Parameter:
             raw = table.raw("values", None)
             numbers = isinstance(raw, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in raw)
             words = isinstance(raw, list) and all(isinstance(v, str) for v in raw)
-            if not raw or not (numbers or words):
+            flags = isinstance(raw, list) and all(isinstance(v, bool) for v in raw)  # a Boolean parameter
+            if not raw or not (numbers or words or flags):
                 raise table.error(
-                    "values", "must be a non-empty list of numbers (or of strings, for a key such as system.controller)"
+                    "values",
+                    "must be a non-empty list of numbers, of strings (system.controller, a String or an "
+                    "Enumeration by name) or of true/false",
                 )
             values = tuple(float(v) for v in raw) if numbers else tuple(raw)
             if numbers and not all(map(math.isfinite, values)):

@@ -176,3 +176,22 @@ def test_the_longest_runs_go_first(tmp_path, fmu_dir):
     steps = [document["simulation"]["stop"] / document["simulation"]["step"] for document in order]
     assert steps == sorted(steps, reverse=True) and len(steps) == 6
     assert [r["status"] for r in rows_of(tmp_path / "out")] == ["completed"] * 6
+
+
+def test_a_boolean_parameter_is_swept_by_true_and_false(tmp_path, fmu_dir):
+    """controller.authors_v (a fixed Boolean of WipController): each run gets the Boolean itself, not 1.0."""
+    path = tmp_path / "sweep.toml"
+    path.write_text(
+        f'scenario = "{SCENARIO}"\n[[parameter]]\nkey = "controller.authors_v"\nvalues = [true, false]\n'
+        '[[parameter]]\nkey = "simulation.stop"\nvalues = [0.5]\n'
+        '[[parameter]]\nkey = "simulation.step"\nvalues = [1e-3]\n'
+    )
+    sent = []
+    with ThreadPoolExecutor(1) as pool:
+        sweeps.execute(
+            sweeps.load(path), tmp_path / "out", fmu_dir, lambda fn, *a: sent.append(a) or pool.submit(fn, *a)
+        )
+    assert sorted(a[0]["controller"]["authors_v"] for a in sent) == [False, True]
+    rows = rows_of(tmp_path / "out")
+    assert [r["controller.authors_v"] for r in rows] == ["True", "False"]
+    assert [r["status"] for r in rows] == ["completed"] * 2 and rows[0]["max_abs_u"] != rows[1]["max_abs_u"]
