@@ -35,10 +35,12 @@ BUNDLED = ("model", "fmi")
 
 @dataclass(frozen=True)
 class FmuSpec:
-    """One FMU: its model identifier, and the module of ``wip_fmu.fmi`` that holds its class."""
+    """One FMU: its model identifier, the module of ``wip_fmu.fmi`` that holds its classes, and
+    its model class (the FMI 2.0 class is ``name``; the FMI 3.0 one is made on ``model``)."""
 
     name: str
     module: str
+    model: str
 
 
 # All pythonfmu FMUs of a process share sys.modules: when an FMU built from the same code ran
@@ -46,7 +48,7 @@ class FmuSpec:
 # sys.modules points at nothing, and a module it had not loaded yet cannot be found. The script
 # then forgets that bundle and imports the one in its own resources.
 SCRIPT = """\
-\"\"\"Slave script of {name}: the class lives in the bundled package {package}.\"\"\"
+\"\"\"Slave script of {name}: its model lives in the bundled package {package}.\"\"\"
 
 import os
 import sys
@@ -55,25 +57,47 @@ if not all(os.path.isdir(path) for path in getattr(sys.modules.get("{package}"),
     for _module in [m for m in sys.modules if m == "{package}" or m.startswith("{package}.")]:
         del sys.modules[_module]
 
-from {package}.fmi.{module} import {name}  # noqa: E402, F401
+from {package}.fmi.{module} import {model}  # noqa: E402
+{wrapper}
+
+
+class {name}({model}, {base}):
+    \"\"\"{name} as an FMI {version} co-simulation FMU.\"\"\"
 """
+#: per FMI version: the wrapper's module (the other's is not bundled), its import in the slave
+#: script and the bases after the model. pythonfmu3 finds the class by matching
+#: `class X(...Fmi3Slave...):` in the script's text; pythonfmu takes the longest hierarchy.
+WRAPPERS = {
+    2: ("fmi/fmi2.py", "from {package}.fmi.fmi2 import WipSlave  # noqa: E402", "WipSlave", "2.0"),
+    3: (
+        "fmi/fmi3.py",
+        "from pythonfmu3 import Fmi3Slave  # noqa: E402\n\nfrom {package}.fmi.fmi3 import WipSlave3  # noqa: E402",
+        "WipSlave3, Fmi3Slave",
+        "3.0",
+    ),
+}
 
 FMUS = (
-    FmuSpec("WipPlant", "plant"),
-    FmuSpec("WipObserver", "observer"),
-    FmuSpec("WipController", "controller"),
-    FmuSpec("WipLqr", "lqr"),
+    FmuSpec("WipPlant", "plant", "PlantModel"),
+    FmuSpec("WipObserver", "observer", "ObserverModel"),
+    FmuSpec("WipController", "controller", "ControllerModel"),
+    FmuSpec("WipLqr", "lqr", "LqrModel"),
 )
 #: built per scenario by the exports, with the scenario's disturbance in its resources
-DISTURBANCE = FmuSpec("WipDisturbance", "disturbance")
+DISTURBANCE = FmuSpec("WipDisturbance", "disturbance", "DisturbanceModel")
+#: the FMI versions the build writes
+VERSIONS = (2, 3)
 
 
-def bundle_sources() -> dict[str, bytes]:
-    """Relative path -> content of every file bundled into the FMUs."""
+def bundle_sources(fmi: int = 2) -> dict[str, bytes]:
+    """Relative path -> content of every file bundled into the FMUs of FMI version ``fmi`` (the
+    models, and the wrapper of that version only: the other's imports a package not bundled)."""
+    others = {wrapper for version, (wrapper, *_) in WRAPPERS.items() if version != fmi}
     files = {}
     for sub in BUNDLED:
         for path in sorted((PACKAGE_DIR / sub).glob("*.py")):
-            files[f"{sub}/{path.name}"] = path.read_bytes()
+            if f"{sub}/{path.name}" not in others:
+                files[f"{sub}/{path.name}"] = path.read_bytes()
     return files
 
 
@@ -88,15 +112,22 @@ def bundle_name(files: dict[str, bytes] | None = None) -> str:
     return f"wipfmu_{digest.hexdigest()[:12]}"
 
 
-def build_fmus(dest: Path, specs: tuple[FmuSpec, ...] = FMUS, resources: dict[str, bytes] | None = None) -> list[Path]:
+def build_fmus(
+    dest: Path, specs: tuple[FmuSpec, ...] = FMUS, resources: dict[str, bytes] | None = None, fmi: int = 2
+) -> list[Path]:
     """Write one ``<name>.fmu`` per spec of ``specs`` (the plant, observer, controller and LQR
-    by default) into ``dest``; ``resources`` are extra files (name -> content) for the FMUs'
-    resources folder."""
-    from pythonfmu.builder import FmuBuilder
+    by default) into ``dest``, of FMI version ``fmi`` (2 or 3: the same models, another wrapper);
+    ``resources`` are extra files (name -> content) for the FMUs' resources folder."""
+    if fmi not in VERSIONS:
+        raise ValueError(f"FMI version {fmi}: the build writes {' or '.join(map(str, VERSIONS))}")
+    if fmi == 3:
+        from pythonfmu3.builder import FmuBuilder
+    else:
+        from pythonfmu.builder import FmuBuilder
 
     dest.mkdir(parents=True, exist_ok=True)
-    runtime = compile_runtime()
-    files = bundle_sources()
+    runtime = compile_runtime() if fmi == 2 else b""
+    files = bundle_sources(fmi)
     package = bundle_name(files)
     built = []
     _forget(package)  # an earlier build or run in this process may have left it pointing at nothing
@@ -114,20 +145,29 @@ def build_fmus(dest: Path, specs: tuple[FmuSpec, ...] = FMUS, resources: dict[st
             (root / name).write_bytes(content)
             extra.append(root / name)
         for spec in specs:
+            # the two versions' bundles differ (their wrappers), so do their package and script names:
+            # FMUs of both in one process share sys.modules, where the first import of a name wins
             script = root / f"{spec.name.lower()}_{package[len('wipfmu_') :]}.py"
-            script.write_text(SCRIPT.format(package=package, module=spec.module, name=spec.name))
+            _, wrapper, base, version = WRAPPERS[fmi]
+            wrapper = wrapper.format(package=package)
+            fields = dict(package=package, module=spec.module, name=spec.name, model=spec.model, version=version)
+            script.write_text(SCRIPT.format(**fields, wrapper=wrapper, base=base))
             target = dest / f"{spec.name}.fmu"
             target.unlink(missing_ok=True)
             draft = root / f"{spec.name}.draft.fmu"
-            FmuBuilder.build_FMU(
-                script,
-                dest=draft,
-                project_files=[bundle, *extra],
-                canHandleVariableCommunicationStepSize=True,
-                canGetAndSetFMUstate=True,
-                canSerializeFMUstate=True,
-            )
-            finish_fmu(draft, target, spec.name, runtime)
+            if fmi == 3:  # its capabilities are set on the model description (fmi/fmi3.py)
+                # pythonfmu3 takes a folder and names the archive after the model
+                finish_fmu3(FmuBuilder.build_FMU(script, dest=root / "fmi3", project_files=[bundle, *extra]), target)
+            else:
+                FmuBuilder.build_FMU(
+                    script,
+                    dest=draft,
+                    project_files=[bundle, *extra],
+                    canHandleVariableCommunicationStepSize=True,
+                    canGetAndSetFMUstate=True,
+                    canSerializeFMUstate=True,
+                )
+                finish_fmu(draft, target, spec.name, runtime)
             built.append(target)
         _forget(package)  # pythonfmu imported it from this temporary folder to write the model descriptions
     return built
@@ -136,6 +176,7 @@ def build_fmus(dest: Path, specs: tuple[FmuSpec, ...] = FMUS, resources: dict[st
 #: pythonfmu's own binaries, replaced by the runtime (linux64) or left out (win64: not built yet)
 _PYTHONFMU_BINARIES = re.compile(r"binaries/[^/]+/")
 _GUID = re.compile(r' guid="[^"]*"')
+_TOKEN = re.compile(r' instantiationToken="[^"]*"')
 _STAMP = re.compile(r' generationDateAndTime="[^"]*"')
 _TOOL = re.compile(r' generationTool="[^"]*"')
 _DATE = (1980, 1, 1, 0, 0, 0)
@@ -146,23 +187,51 @@ RUNTIME_CONFIG = "resources/runtime.txt"
 def finish_fmu(draft: Path, target: Path, identifier: str, runtime: bytes) -> None:
     """Write ``target`` from pythonfmu's ``draft``: the runtime as ``binaries/linux64/<identifier>.so``
     with its configuration, no time stamp, a GUID from the content, a reproducible archive."""
-    with zipfile.ZipFile(draft) as archive:
-        entries = {name: archive.read(name) for name in archive.namelist() if not name.endswith("/")}
+    entries = _entries(draft)
     entries = {name: data for name, data in entries.items() if not _PYTHONFMU_BINARIES.match(name)}
     entries = {name: data for name, data in entries.items() if not name.startswith("resources/pythonfmu/")}
-    entries.update(_pythonfmu_sources())
+    entries.update(_package_sources("pythonfmu"))
     entries[f"binaries/linux64/{identifier}.so"] = runtime
     module = entries["resources/slavemodule.txt"].decode().strip()
     config = [f"class={identifier}", f"module={module}", *(f"libpython={line}" for line in libpython_candidates())]
     xml = entries.pop("modelDescription.xml").decode("utf-8")
-    xml = _STAMP.sub("", xml, count=1)
-    xml = _TOOL.sub(f' generationTool="wip-fmu {__version__} (PythonFMU, wip-fmu runtime)"', xml, count=1)
-    digest = hashlib.sha256(_GUID.sub(' guid=""', xml, count=1).encode() + "\n".join(config).encode())
-    for name in sorted(entries):
-        digest.update(b"\0" + name.encode() + b"\0" + entries[name])
-    guid = "{" + str(uuid.UUID(bytes=digest.digest()[:16])) + "}"
+    xml = _TOOL.sub(
+        f' generationTool="wip-fmu {__version__} (PythonFMU, wip-fmu runtime)"', _STAMP.sub("", xml, count=1)
+    )
+    guid = _content_token(xml, _GUID, "\n".join(config).encode(), entries)
     entries["modelDescription.xml"] = _GUID.sub(f' guid="{guid}"', xml, count=1).encode("utf-8")
     entries[RUNTIME_CONFIG] = "".join(f"{line}\n" for line in [f"guid={guid}", *config]).encode()
+    _write_archive(target, entries)
+
+
+def finish_fmu3(draft: Path, target: Path) -> None:
+    """Write ``target`` from pythonfmu3's ``draft``: pythonfmu3's Python side bundled (a host needs
+    no pythonfmu3 installed), no time stamp, an instantiation token from the content, a
+    reproducible archive. Its binary is pythonfmu3's own, which runs only in a Python host."""
+    entries = _entries(draft)
+    entries.update(_package_sources("pythonfmu3"))
+    xml = entries.pop("modelDescription.xml").decode("utf-8")
+    xml = _TOOL.sub(f' generationTool="wip-fmu {__version__} (PythonFMU3)"', _STAMP.sub("", xml, count=1))
+    token = _content_token(xml, _TOKEN, b"", entries)
+    entries["modelDescription.xml"] = _TOKEN.sub(f' instantiationToken="{token}"', xml, count=1).encode("utf-8")
+    _write_archive(target, entries)
+
+
+def _entries(draft: Path) -> dict[str, bytes]:
+    with zipfile.ZipFile(draft) as archive:
+        return {name: archive.read(name) for name in archive.namelist() if not name.endswith("/")}
+
+
+def _content_token(xml: str, attribute: re.Pattern, config: bytes, entries: dict[str, bytes]) -> str:
+    """A GUID-shaped hash of the model description (without its token), ``config`` and every entry:
+    the same source gives the same token, and the token changes exactly when the FMU does."""
+    digest = hashlib.sha256(attribute.sub("", xml, count=1).encode() + config)
+    for name in sorted(entries):
+        digest.update(b"\0" + name.encode() + b"\0" + entries[name])
+    return "{" + str(uuid.UUID(bytes=digest.digest()[:16])) + "}"
+
+
+def _write_archive(target: Path, entries: dict[str, bytes]) -> None:
     with zipfile.ZipFile(target, "w") as archive:
         for name in sorted(entries):
             info = zipfile.ZipInfo(name, date_time=_DATE)
@@ -171,14 +240,15 @@ def finish_fmu(draft: Path, target: Path, identifier: str, runtime: bytes) -> No
             archive.writestr(info, entries[name], compresslevel=9)
 
 
-def _pythonfmu_sources() -> dict[str, bytes]:
-    """``resources/pythonfmu/*.py`` from the installed distribution. pythonfmu's builder copies the
-    files beside the ``pythonfmu`` that this process imported, which is an FMU's bundled copy, its
-    folder since deleted, once an FMU was loaded here first (all pythonfmu FMUs share sys.modules)."""
+def _package_sources(package: str) -> dict[str, bytes]:
+    """``resources/<package>/*.py`` from the installed distribution (pythonfmu or pythonfmu3).
+    pythonfmu's builder copies the files beside the ``pythonfmu`` that this process imported, which
+    is an FMU's bundled copy, its folder since deleted, once an FMU was loaded here first (all
+    pythonfmu FMUs share sys.modules)."""
     from importlib import metadata
 
-    folder = Path(metadata.distribution("pythonfmu").locate_file("pythonfmu"))
-    return {f"resources/pythonfmu/{path.name}": path.read_bytes() for path in sorted(folder.glob("*.py"))}
+    folder = Path(metadata.distribution(package).locate_file(package))
+    return {f"resources/{package}/{path.name}": path.read_bytes() for path in sorted(folder.glob("*.py"))}
 
 
 def _forget(package: str) -> None:
@@ -194,11 +264,12 @@ def build_disturbance_fmu(dest: Path, total: Sum) -> Path:
     return build_fmus(dest, (DISTURBANCE,), {DEFINITION: definition})[0]
 
 
-def is_current(dest: Path) -> bool:
-    """Whether ``dest`` holds the FMUs that ``build_fmus`` writes, built from the code installed now."""
+def is_current(dest: Path, fmi: int = 2) -> bool:
+    """Whether ``dest`` holds the FMUs of FMI version ``fmi`` that ``build_fmus`` writes, built
+    from the code installed now."""
     import zipfile
 
-    package = bundle_name()
+    package = bundle_name(bundle_sources(fmi))
     for spec in FMUS:
         try:
             with zipfile.ZipFile(dest / f"{spec.name}.fmu") as fmu:

@@ -1,5 +1,7 @@
-"""Shared pythonfmu slave: declared variables, checked setters, FMU state and a complete
-model description (units, dependencies, InitialUnknowns).
+"""What every one of our FMUs shares, whatever the FMI version: declared variables, checked
+setters, stepping and FMU state (:class:`WipModel`). The FMI 2.0 wrapper (``fmi2.py``, on
+pythonfmu) adds only the interface: the FMI variables, the calls' names and the model
+description.
 
 The FMUs run on wip-fmu's own FMI runtime (``native/fmi2_runtime.c``), which holds the FMI 2.0
 state machine and turns what the slave does into statuses:
@@ -21,21 +23,17 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from operator import attrgetter
 from typing import Any
-from xml.etree.ElementTree import Element
-
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
-from pythonfmu.enums import Fmi2Status
 
 from ..model.integrator import MAX_SUBSTEPS
-from .description import complete
 
 Check = Callable[[float], "str | None"]
 
 
 class RefusedCallError(ValueError):
-    """A call the slave does not carry out; the runtime answers it with ``fmi2Error``."""
+    """A call the slave does not carry out; the runtime answers it with ``fmi2Error`` (3, the
+    same number as fmi3Error)."""
 
-    fmi2_status = int(Fmi2Status.error)
+    fmi2_status = 3
 
 
 def finite(value: float) -> str | None:
@@ -51,6 +49,17 @@ def positive(value: float) -> str | None:
 def nonnegative(value: float) -> str | None:
     """Refuse values that are not finite and >= 0."""
     return finite(value) or (None if value >= 0.0 else "must be >= 0")
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A model's default experiment [s]: pythonfmu and pythonfmu3 both write it from these four
+    attributes (their own DefaultExperiment classes have the same), so the models need neither."""
+
+    start_time: float | None = None
+    stop_time: float | None = None
+    step_size: float | None = None
+    tolerance: float | None = None
 
 
 @dataclass(frozen=True)
@@ -106,9 +115,10 @@ def local(name: str, unit: str, description: str) -> Var:
     return Var(name, "local", description, unit, None, "continuous")
 
 
-class WipSlave(Fmi2Slave):
-    """Base of our FMUs (plant, observer, controller, LQR, disturbance): subclasses declare
-    ``VARIABLES`` and implement the hooks.
+class WipModel:
+    """Base of our FMUs' models (plant, observer, controller, LQR, disturbance): subclasses
+    declare ``VARIABLES`` and implement the hooks; a wrapper of one FMI version (``fmi2.py``)
+    gives the interface, and ``CALLS`` the names of its calls for the messages.
 
     Hooks: ``_configure()`` builds model objects from parameters and returns a reason when the
     configuration is invalid; ``_start()`` freezes what initialization fixes; ``_advance(t, h)``
@@ -123,6 +133,8 @@ class WipSlave(Fmi2Slave):
     DERIVED: frozenset[str] = frozenset()
     author = "wip-fmu"
     license = "MIT"
+    #: the wrapper's names of the calls that messages name
+    CALLS: dict[str, str] = {}
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -144,17 +156,6 @@ class WipSlave(Fmi2Slave):
         reason = self._configure()
         if reason:
             raise RefusedCallError(f"{self.modelName}: invalid default configuration: {reason}")
-
-    def _fmi_variable(self, var: Var) -> Real | Boolean:
-        kind = Boolean if var.boolean else Real
-        options: dict[str, Any] = {
-            "causality": Fmi2Causality[var.causality],
-            "variability": Fmi2Variability[var.variability],
-            "description": var.description,
-        }
-        if var.causality in ("output", "local"):
-            options["initial"] = Fmi2Initial.calculated
-        return kind(var.name, **options)
 
     # --- values in --------------------------------------------------------------------------
 
@@ -195,7 +196,7 @@ class WipSlave(Fmi2Slave):
     def _who(self) -> str:
         return f"{self.modelName} '{self.instance_name}'"
 
-    def set_real(self, vrs: list[int], values: list[float]) -> None:
+    def _set_floats(self, call: str, vrs: list[int], values: list[float]) -> None:
         # the per-step path: a finite value for an input is taken as it is (x - x is 0 only
         # for a finite x); anything else goes through the checked setter
         inputs = self._inputs
@@ -204,47 +205,30 @@ class WipSlave(Fmi2Slave):
             if name is not None and value - value == 0.0:
                 setattr(self, name, value)
             else:
-                self._set_checked("fmi2SetReal", vr, value, False)
+                self._set_checked(call, vr, value, False)
         self._stale = True
 
-    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+    def _set_booleans(self, call: str, vrs: list[int], values: list[bool]) -> None:
         for vr, value in zip(vrs, values):
-            self._set_checked("fmi2SetBoolean", vr, value, True)
+            self._set_checked(call, vr, value, True)
 
-    def set_integer(self, vrs: list[int], values: list[int]) -> None:
-        raise RefusedCallError(
-            f"{self._who()}: fmi2SetInteger: this FMU has no Integer variables (value references {vrs})"
-        )
+    def _refuse(self, call: str, kind: str, vrs: list[int]) -> None:
+        raise RefusedCallError(f"{self._who()}: {call}: this FMU has no {kind} variables (value references {vrs})")
 
-    def set_string(self, vrs: list[int], values: list[str]) -> None:
-        raise RefusedCallError(
-            f"{self._who()}: fmi2SetString: this FMU has no String variables (value references {vrs})"
-        )
-
-    def get_integer(self, vrs: list[int]) -> list[int]:
-        raise RefusedCallError(
-            f"{self._who()}: fmi2GetInteger: this FMU has no Integer variables (value references {vrs})"
-        )
-
-    def get_string(self, vrs: list[int]) -> list[str]:
-        raise RefusedCallError(
-            f"{self._who()}: fmi2GetString: this FMU has no String variables (value references {vrs})"
-        )
-
-    def get_boolean(self, vrs: list[int]) -> list[bool]:
+    def _get_booleans(self, call: str, vrs: list[int]) -> list[bool]:
         names = []
         for vr in vrs:
             var = self._declared.get(vr)
             if var is None or not var.boolean:
-                raise RefusedCallError(f"{self._who()}: fmi2GetBoolean: value reference {vr} is no Boolean variable")
+                raise RefusedCallError(f"{self._who()}: {call}: value reference {vr} is no Boolean variable")
             names.append(var.name)
         return [bool(getattr(self, name)) for name in names]
 
-    def get_real(self, vrs: list[int]) -> list[float]:
+    def _get_floats(self, call: str, vrs: list[int]) -> list[float]:
         key = tuple(vrs)
         found = self._getters.get(key)
         if found is None:
-            found = self._getters[key] = self._getter(key)
+            found = self._getters[key] = self._getter(call, key)
         getter, derived = found
         if self._stale:
             self._update_outputs()
@@ -255,13 +239,13 @@ class WipSlave(Fmi2Slave):
             self._derived_fresh = True
         return getter(self)
 
-    def _getter(self, vrs: tuple[int, ...]) -> tuple[Callable[[Any], list[float]], bool]:
+    def _getter(self, call: str, vrs: tuple[int, ...]) -> tuple[Callable[[Any], list[float]], bool]:
         """A function of the slave giving the values of ``vrs``, and whether they need ``_update_derived``."""
         names = []
         for vr in vrs:
             var = self._declared.get(vr)
             if var is None or var.boolean:
-                raise RefusedCallError(f"{self._who()}: fmi2GetReal: value reference {vr} is no Real variable")
+                raise RefusedCallError(f"{self._who()}: {call}: value reference {vr} is no Real variable")
             names.append(var.name)
         values = attrgetter(*names)
         if len(names) == 1:
@@ -270,35 +254,35 @@ class WipSlave(Fmi2Slave):
 
     # --- FMI calls ----------------------------------------------------------------------------
 
-    def setup_experiment(
-        self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
-    ) -> None:
+    def _start_at(self, start_time: float) -> None:
         self.start_time = self.time = float(start_time)
 
     def exit_initialization_mode(self) -> None:
         reason = self._configure()
         if reason:
-            raise RefusedCallError(f"{self._who()}: fmi2ExitInitializationMode: cannot initialize: {reason}")
+            call = self.CALLS["exit_initialization"]
+            raise RefusedCallError(f"{self._who()}: {call}: cannot initialize: {reason}")
         self._start()
         self.initialized = True
         self._stale = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        call = self.CALLS["do_step"]
         if abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)) + 1e-6 * step_size:
             raise RefusedCallError(
-                f"{self._who()}: fmi2DoStep: currentCommunicationPoint = {current_time:.17g} s refused: "
+                f"{self._who()}: {call}: currentCommunicationPoint = {current_time:.17g} s refused: "
                 f"the FMU is at t = {self.time:.17g} s"
             )
         max_step = getattr(self, "max_step", None)
         if max_step is not None and not step_size / max_step <= MAX_SUBSTEPS:
             raise RefusedCallError(
-                f"{self._who()}: fmi2DoStep: communicationStepSize = {step_size:g} s refused: it needs "
+                f"{self._who()}: {call}: communicationStepSize = {step_size:g} s refused: it needs "
                 f"{step_size / max_step:.3g} substeps of at most max_step = {max_step:g} s; the limit is "
                 f"{MAX_SUBSTEPS:.0e} per step"
             )
         reason = self._advance(current_time, step_size)
         if reason is not None:
-            self.log(f"{self._who()}: step refused at t = {self.time:.9g} s: {reason}", Fmi2Status.discard)
+            self._log_discard(f"{self._who()}: step refused at t = {self.time:.9g} s: {reason}")
             return False
         self.time = current_time + step_size
         self._stale = True  # the outputs are evaluated when they are read
@@ -314,7 +298,7 @@ class WipSlave(Fmi2Slave):
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         """Restore a state, all or nothing: one that fails the checks of its values is refused."""
-        self._check_state("fmi2SetFMUstate", state)
+        self._check_state(self.CALLS["set_state"], state)
         previous = self._get_fmu_state()
         for name, value in state.items():
             setattr(self, name, value)
@@ -323,7 +307,7 @@ class WipSlave(Fmi2Slave):
             for name, value in previous.items():
                 setattr(self, name, value)
             self._configure()
-            raise RefusedCallError(f"{self._who()}: fmi2SetFMUstate: state refused: {reason}")
+            raise RefusedCallError(f"{self._who()}: {self.CALLS['set_state']}: state refused: {reason}")
         self._stale = True
 
     def _check_state(self, call: str, state: object) -> None:
@@ -361,9 +345,9 @@ class WipSlave(Fmi2Slave):
             state = json.loads(data.decode("utf-8"))
         except (UnicodeDecodeError, ValueError) as error:
             raise RefusedCallError(
-                f"{self._who()}: fmi2DeSerializeFMUstate: not a serialized state of this FMU: {error}"
+                f"{self._who()}: {self.CALLS['deserialize']}: not a serialized state of this FMU: {error}"
             ) from None
-        self._check_state("fmi2DeSerializeFMUstate", state)
+        self._check_state(self.CALLS["deserialize"], state)
         return state
 
     # --- hooks ----------------------------------------------------------------------------------
@@ -383,7 +367,5 @@ class WipSlave(Fmi2Slave):
     def _update_derived(self) -> None:
         pass
 
-    # --- model description ----------------------------------------------------------------------
-
-    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
-        return complete(super().to_xml(model_options or {}), self.VARIABLES)
+    def _log_discard(self, message: str) -> None:
+        raise NotImplementedError  # the wrapper logs with its version's discard status

@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-from pythonfmu import DefaultExperiment
-
 from ..model import controller
 from ..model.controller import TsmcGains
-from .base import Var, WipSlave, flag, nonnegative, output, parameter, positive, real_input
+from .base import Experiment, Var, WipModel, flag, nonnegative, output, parameter, positive, real_input
 from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
 
 ALL_INPUTS = ("theta_b", "omega_b", "tau_d1_hat", "tau_d2_hat")
 MEASURED = ("theta_b", "omega_b")
 
 
-class WipController(WipSlave):
+class ControllerModel(WipModel):
     """A sampled controller: after a step that ends at t its outputs are the law evaluated at t
     with the inputs last set; in initialization mode, with the initial inputs.
 
@@ -27,7 +25,7 @@ class WipController(WipSlave):
         "disturbance observer. Sampled: outputs are the law at the communication point with "
         "the inputs last set."
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
+    default_experiment = Experiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     VARIABLES: tuple[Var, ...] = (
         *MEASURED_PITCH,

@@ -32,30 +32,39 @@ UNITS: dict[str, dict[str, int]] = {
 }
 
 
-def complete(root: Element, declared: Sequence[Var]) -> Element:
-    """``root`` (pythonfmu's ``fmiModelDescription``) with the units, ``UnitDefinitions`` and
-    ``ModelStructure`` of the variables ``declared``, in the order they were registered."""
-    variables = root.find("ModelVariables")
-    index = {var.name: i + 1 for i, var in enumerate(declared)}
-    for element, var in zip(variables, declared):
-        if var.unit is not None:
-            element[0].set("unit", var.unit)
-    units = sorted({var.unit for var in declared if var.unit is not None})
+def unit_definitions(declared: Sequence[Var]) -> Element:
+    """``UnitDefinitions`` of the units of ``declared`` (the same element in FMI 2.0 and 3.0)."""
     definitions = Element("UnitDefinitions")
-    for unit in units:
+    for unit in sorted({var.unit for var in declared if var.unit is not None}):
         SubElement(
             SubElement(definitions, "Unit", name=unit),
             "BaseUnit",
             {key: str(value) for key, value in UNITS[unit].items()},
         )
+    return definitions
+
+
+def initial_knowns(var: Var, declared: Sequence[Var]) -> list[str]:
+    """The names an output's initial value depends on: its feedthrough inputs and its parameters."""
+    parameters = [v.name for v in declared if v.causality == "parameter"]
+    return [*var.depends_on, *(parameters if var.init_params is None else var.init_params)]
+
+
+def complete(root: Element, declared: Sequence[Var]) -> Element:
+    """``root`` (pythonfmu's FMI 2.0 ``fmiModelDescription``) with the units, ``UnitDefinitions``
+    and ``ModelStructure`` of the variables ``declared``, in the order they were registered."""
+    variables = root.find("ModelVariables")
+    index = {var.name: i + 1 for i, var in enumerate(declared)}
+    for element, var in zip(variables, declared):
+        if var.unit is not None:
+            element[0].set("unit", var.unit)
     position = list(root).index(root.find("CoSimulation")) + 1
-    root.insert(position, definitions)
+    root.insert(position, unit_definitions(declared))
 
     structure = root.find("ModelStructure")
     for child in list(structure):
         structure.remove(child)
     outputs = [var for var in declared if var.causality == "output"]
-    parameters = [var.name for var in declared if var.causality == "parameter"]
     if outputs:
         section = SubElement(structure, "Outputs")
         for var in outputs:
@@ -67,8 +76,29 @@ def complete(root: Element, declared: Sequence[Var]) -> Element:
             )
         section = SubElement(structure, "InitialUnknowns")
         for var in outputs:
-            knowns = sorted(
-                index[name] for name in (*var.depends_on, *(parameters if var.init_params is None else var.init_params))
-            )
+            knowns = sorted(index[name] for name in initial_knowns(var, declared))
             SubElement(section, "Unknown", index=str(index[var.name]), dependencies=" ".join(map(str, knowns)))
+    return root
+
+
+def complete3(root: Element, declared: Sequence[Var], references: dict[str, int], options: dict[str, str]) -> Element:
+    """``root`` (pythonfmu3's FMI 3.0 ``fmiModelDescription``) with ``UnitDefinitions``, the
+    interface ``options`` set on its ``CoSimulation`` (pythonfmu3 0.3.4 writes one value for
+    all of them), and ``ModelStructure`` by value reference (``references``: name -> vr): each
+    output's dependencies and its InitialUnknown entry."""
+    interface = root.find("CoSimulation")
+    for name, value in options.items():
+        interface.set(name, value)
+    if root.find("UnitDefinitions") is None:
+        root.insert(list(root).index(interface) + 1, unit_definitions(declared))
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    outputs = [var for var in declared if var.causality == "output"]
+    for var in outputs:
+        dependencies = " ".join(str(references[name]) for name in var.depends_on)
+        SubElement(structure, "Output", valueReference=str(references[var.name]), dependencies=dependencies)
+    for var in outputs:
+        knowns = " ".join(map(str, sorted(references[name] for name in initial_knowns(var, declared))))
+        SubElement(structure, "InitialUnknown", valueReference=str(references[var.name]), dependencies=knowns)
     return root

@@ -5,15 +5,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pythonfmu import DefaultExperiment
-
 from ..model import disturbances
-from .base import Var, WipSlave, output
+from .base import Experiment, Var, WipModel, output
 
 DEFINITION = "disturbance.json"
 
 
-class WipDisturbance(WipSlave):
+class DisturbanceModel(WipModel):
     """Output ``tau_ex`` at each communication point t is the disturbance at t: the sum of the
     components (model/disturbances.py) defined in ``resources/disturbance.json``, written by
     ``wip-fmu export-ssp`` from a scenario. A master that sets the plant's input from it before
@@ -23,7 +21,7 @@ class WipDisturbance(WipSlave):
         "External disturbance torque tau_ex(t) of a wip-fmu scenario: a sum of sines, steps, pulses, "
         "ramps, chirps, band-limited noise and tables, defined in resources/disturbance.json."
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+    default_experiment = Experiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
     VARIABLES: tuple[Var, ...] = (
         output("tau_ex", "N.m", "External disturbance torque at the communication point", ()),
     )

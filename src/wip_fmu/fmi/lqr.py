@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-from pythonfmu import DefaultExperiment
-
 from ..model import lqr
 from ..model.parameters import PAPER_INITIAL_STATE
-from .base import Var, WipSlave, nonnegative, output, parameter, real_input
+from .base import Experiment, Var, WipModel, nonnegative, output, parameter, real_input
 
 STATE = ("theta_w", "theta_b", "omega_w", "omega_b")
 #: K for Table 2's nominal model and wip_fmu.lqr_design's default weights (a test recomputes them with scipy)
 DEFAULT_GAINS = (-31.62277660168413, -2476.282844869163, -70.64993788035716, -1065.0349326841142)
 
 
-class WipLqr(WipSlave):
+class LqrModel(WipModel):
     """u = -(k1 theta_w + k2 theta_b + k3 omega_w + k4 omega_b), limited to |u| <= u_max: the LQR
     of the nominal model linearized about upright. The gains are parameters: ``wip_fmu.lqr_design``
     computes them (scipy's Riccati solver) for a scenario's nominal model and weights. Sampled like
@@ -23,7 +21,7 @@ class WipLqr(WipSlave):
         "LQR state feedback u = -K x of the unicycle, x = (theta_w, theta_b, omega_w, omega_b), for the "
         "nominal model linearized about upright; the linear baseline the paper argues against."
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
+    default_experiment = Experiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     VARIABLES: tuple[Var, ...] = (
         real_input("theta_w", "rad", "Measured wheel angle"),

@@ -4,18 +4,16 @@ from __future__ import annotations
 
 import math
 
-from pythonfmu import DefaultExperiment
-
 from ..model import observer
 from ..model.integrator import integrate, rk4_step_2
 from ..model.observer import ObserverGains
-from .base import Var, WipSlave, flag, local, output, parameter, positive, real_input
+from .base import Experiment, Var, WipModel, flag, local, output, parameter, positive, real_input
 from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
 
 MEASURED = ("theta_b", "omega_w", "omega_b")
 
 
-class WipObserver(WipSlave):
+class ObserverModel(WipModel):
     """Inputs set before ``doStep(t, h)`` are the samples at t, as FMI 2.0 defines them. The
     integration of eq. (12) over [t, t + h] needs the measured theta_b, omega_w, omega_b
     between the samples at t and t + h, so it ends when the sample at t + h is known: the
@@ -31,7 +29,7 @@ class WipObserver(WipSlave):
         "each step (the outputs at t depend on the inputs at t), u held; fixed-step RK4 with "
         "substeps of at most max_step."
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.5, step_size=1e-3)
+    default_experiment = Experiment(start_time=0.0, stop_time=0.5, step_size=1e-3)
 
     VARIABLES: tuple[Var, ...] = (
         MEASURED_PITCH[0],
@@ -80,8 +78,8 @@ class WipObserver(WipSlave):
         super().__init__(**kwargs)
         self._measured = frozenset(vr for vr, name in self._inputs.items() if name in MEASURED)
 
-    def set_real(self, vrs: list[int], values: list[float]) -> None:
-        super().set_real(vrs, values)
+    def _set_floats(self, call: str, vrs: list[int], values: list[float]) -> None:
+        super()._set_floats(call, vrs, values)
         if not self._measured.isdisjoint(vrs):
             self.end_set = True
             self._z_fresh = False  # z at the end of the step under way needs these samples

@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import math
 
-from pythonfmu import DefaultExperiment
-
 from ..model import plant
 from ..model.integrator import integrate, rk4_step_mechanical, substep_count
 from ..model.parameters import PAPER_INITIAL_STATE, TRUE_BODY, TRUE_FRICTION, BodyWheel, Friction
-from .base import Var, WipSlave, nonnegative, output, parameter, positive, real_input
+from .base import Experiment, Var, WipModel, nonnegative, output, parameter, positive, real_input
 
 FEEDTHROUGH = ("u", "tau_ex")
 
 
-class WipPlant(WipSlave):
+class PlantModel(WipModel):
     """Inputs are held over each step; RK4 substeps of at most ``max_step`` integrate it."""
 
     description = (
@@ -22,7 +20,7 @@ class WipPlant(WipSlave):
         "Inputs held over each communication step; fixed-step RK4 with substeps of at most "
         "max_step. Discards the step at which |theta_b| reaches pi/2 (the body on the ground)."
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.8, step_size=1e-3)
+    default_experiment = Experiment(start_time=0.0, stop_time=0.8, step_size=1e-3)
 
     VARIABLES: tuple[Var, ...] = (
         real_input("u", "N.m", "Motor torque between body and wheel"),

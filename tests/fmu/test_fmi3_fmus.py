@@ -1,0 +1,80 @@
+"""The FMI 3.0 FMUs (``build_fmus(fmi=3)``, issue: FMI 3.0; not yet on the command line): the same
+models as the FMI 2.0 ones behind another wrapper, so the same variables, units, start values and
+dependencies and the same numbers; valid by fmpy's checks of the FMI 3.0 schema and rules.
+(Their refusals wait for our own FMI 3.0 runtime: pythonfmu3 0.3.4's binary answers a refused
+value with fmi3Fatal and then crashes the host when the instance is freed.)"""
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from wip_fmu.build import FMUS, build_fmus
+
+
+@pytest.fixture(scope="module")
+def fmi3(tmp_path_factory):
+    return {path.stem: path for path in build_fmus(tmp_path_factory.mktemp("fmi3"), fmi=3)}
+
+
+@pytest.mark.parametrize("name", [spec.name for spec in FMUS])
+def test_each_fmi3_fmu_is_valid(fmi3, name):
+    assert validate_fmu(str(fmi3[name])) == []
+    description = read_model_description(str(fmi3[name]))
+    assert description.fmiVersion == "3.0" and description.coSimulation.modelIdentifier == name
+
+
+def _variables(path):
+    description = read_model_description(str(path))
+    kinds = {"Float64": "Real"}
+    found = {
+        v.name: (kinds.get(v.type, v.type), v.causality, v.variability, v.unit, v.start, v.description)
+        for v in description.modelVariables
+        if v.causality != "independent"
+    }
+    dependencies = {o.variable.name: sorted(d.name for d in o.dependencies) for o in description.outputs}
+    initial = {u.variable.name: sorted(d.name for d in u.dependencies) for u in description.initialUnknowns}
+    return found, dependencies, initial
+
+
+@pytest.mark.parametrize("name", [spec.name for spec in FMUS])
+def test_the_fmi3_fmus_declare_what_the_fmi2_ones_do(fmi3, fmus, name):
+    """Names, types, causalities, variabilities, units, start values, descriptions, output
+    dependencies and initial dependencies: all equal (an FMI 3.0 Float64 is an FMI 2.0 Real)."""
+    assert _variables(fmi3[name]) == _variables(fmus[name])
+    (time,) = [v for v in read_model_description(str(fmi3[name])).modelVariables if v.causality == "independent"]
+    assert time.name == "time" and time.unit == "s"  # FMI 3.0 asks for one independent variable
+
+
+def test_the_fmi3_plant_gives_the_fmi2_plants_numbers(fmi3, fmus):
+    """The same model code: fmpy's own master on each plant alone, the same inputs, the same states."""
+    inputs = np.array([(0.0, 5.0, -2.0), (0.5, 5.0, -2.0)], dtype=[("time", float), ("u", float), ("tau_ex", float)])
+    runs = [
+        simulate_fmu(str(path), stop_time=0.5, step_size=1e-3, output_interval=1e-3, input=inputs)
+        for path in (fmi3["WipPlant"], fmus["WipPlant"])
+    ]
+    for name in ("theta_w", "theta_b", "omega_w", "omega_b", "energy"):
+        np.testing.assert_array_equal(runs[0][name], runs[1][name])
+    assert abs(runs[0]["theta_b"][-1] - runs[0]["theta_b"][0]) > 0.1  # it moved
+
+
+@pytest.mark.parametrize("name", [spec.name for spec in FMUS])
+def test_the_fmi3_bundle_has_its_own_wrapper_only(fmi3, fmus, name):
+    """Each version's FMU bundles the models and its own wrapper (the other's imports a package it
+    does not carry), under a package name of its own: both kinds can share one process."""
+    import zipfile
+
+    def files(path):
+        with zipfile.ZipFile(path) as archive:
+            return {n.split("/", 2)[2] for n in archive.namelist() if n.startswith("resources/wipfmu_")}
+
+    three, two = files(fmi3[name]), files(fmus[name])
+    assert "fmi/fmi3.py" in three and "fmi/fmi2.py" not in three
+    assert "fmi/fmi2.py" in two and "fmi/fmi3.py" not in two
+    assert three - {"fmi/fmi3.py"} == two - {"fmi/fmi2.py"}  # the same models
+
+    def package(path):
+        with zipfile.ZipFile(path) as archive:
+            return {n.split("/")[1] for n in archive.namelist() if n.startswith("resources/wipfmu_")}
+
+    assert package(fmi3[name]).isdisjoint(package(fmus[name]))
