@@ -8,7 +8,8 @@ Prints a table (times are the best of --repeat runs; ratios are what carry acros
   through ctypes with arguments prepared once (benchmarks/floor.py), 100,000 steps;
 - our master stepping those three trivial FMUs: its own overhead;
 - our master on scenarios/paper.toml at 0.1 ms and 1 ms: wall time, us per step, ratio to the
-  floor, peak memory (RSS of a process that does only that run);
+  floor, peak memory (RSS of a process that does only that run); and at 0.1 ms on the FMI 3.0
+  versions of the same FMUs (built into a temporary folder);
 - the same three FMUs stepped by a hand-written loop (prepared ctypes calls, no master): the least
   any master can spend with these FMUs;
 - where the time goes: inside each FMU's set / doStep / get calls, and the master's own share;
@@ -33,9 +34,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 import floor  # noqa: E402
 
+from wip_fmu.build import build_fmus  # noqa: E402
 from wip_fmu.cosim import exchange  # noqa: E402
 from wip_fmu.cosim.master import Settings, simulate  # noqa: E402
-from wip_fmu.cosim.slave import Slave  # noqa: E402
+from wip_fmu.cosim.slave import open_slave  # noqa: E402
 from wip_fmu.cosim.system import Component, Connection, System  # noqa: E402
 from wip_fmu.scenario import bind, load  # noqa: E402
 
@@ -111,7 +113,7 @@ def direct_loop(fmu_dir: Path, step: float, stop: float, repeat: int) -> float:
     n = round(stop / step)
 
     def run() -> float:
-        slaves = {c.name: Slave(c.fmu, c.name) for c in setup.system.components}
+        slaves = {c.name: open_slave(c.fmu, c.name) for c in setup.system.components}
         try:
             for component in setup.system.components:
                 slave = slaves[component.name]
@@ -259,7 +261,9 @@ def main() -> None:
     rows = [("floor: 3 trivial pythonfmu FMUs, prepared ctypes calls", "", f"{floor_us:.1f}", "1.00", "")]
     on_floor = master_on_floor(100_000, args.repeat)
     rows.append(("our master, the 3 trivial FMUs", "", f"{on_floor:.1f}", f"{on_floor / floor_us:.2f}", ""))
-    for step in (1e-4, 1e-3):
+    fmi3 = tempfile.TemporaryDirectory(prefix="wipfmu_speed_fmi3_")
+    fmi3_dir = build_fmus(Path(fmi3.name), fmi=3)[0].parent  # the same models as FMI 3.0 FMUs
+    for step, folder, version in ((1e-4, fmu_dir, ""), (1e-3, fmu_dir, ""), (1e-4, fmi3_dir, ", FMI 3.0 FMUs")):
         out = subprocess.run(
             [
                 sys.executable,
@@ -270,7 +274,7 @@ def main() -> None:
                 "--repeat",
                 str(args.repeat),
                 "--fmus",
-                str(fmu_dir),
+                str(folder),
             ],
             capture_output=True,
             text=True,
@@ -280,7 +284,7 @@ def main() -> None:
         us = measured["wall"] / round(args.stop / step) * 1e6
         rows.append(
             (
-                f"our master, paper.toml at {step * 1e3:g} ms",
+                f"our master, paper.toml at {step * 1e3:g} ms{version}",
                 f"{measured['wall']:.2f} s",
                 f"{us:.1f}",
                 f"{us / floor_us:.2f}",

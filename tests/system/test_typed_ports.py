@@ -308,3 +308,30 @@ def test_jacobi_carries_every_type_from_the_last_point(tmp_path, typed, fmu_dir)
     np.testing.assert_array_equal(result["sink.negated"][1:], 1 - tilted[:-1])
     np.testing.assert_array_equal(result["sink.length"][1:], np.where(count[:-1] % 2 == 1, 3, 4))
     np.testing.assert_array_equal(result["sink.mode_value"][1:], result["stair.mode"][:-1])
+
+
+def test_fmi3_ports_connect_to_fmi2_ones(tmp_path, typed, fmu_dir):
+    """An FMI 3.0 sink (pythonfmu3) beside the FMI 2.0 loop and stair: Integer -> Int32, Boolean
+    -> Boolean, String -> String, Real -> Float64, carried at the same point and recorded."""
+    from pythonfmu3.builder import FmuBuilder
+
+    sink3 = FmuBuilder.build_FMU(HERE / "sink3.py", dest=tmp_path)
+    assert validate_fmu(str(sink3)) == []
+    connections = [
+        "plant.theta_b -> stair.theta_b",
+        "plant.theta_b -> sink3.theta_b",
+        "stair.count -> sink3.n",
+        "stair.tilted -> sink3.flag",
+        "stair.label -> sink3.text",
+    ]
+    path = scenario(tmp_path, typed, "[stair]\ngain = 3\n", connect=connections)
+    path.write_text(path.read_text().replace("[system.fmus]\n", f'[system.fmus]\nsink3 = "{sink3}"\n'))
+    setup = bind(load(path), fmu_dir)
+    result = simulate(setup.system, setup.settings, setup.sources, setup.events)
+    assert result.complete, result.message
+    count = result["stair.count"]
+    np.testing.assert_array_equal(count, 3 * np.round(result["time"] / STEP))
+    np.testing.assert_array_equal(result["sink3.twice"], 2 * count)
+    np.testing.assert_array_equal(result["sink3.negated"], 1 - result["stair.tilted"])
+    np.testing.assert_array_equal(result["sink3.length"], np.where(count % 2 == 1, 3, 4))
+    np.testing.assert_array_equal(result["sink3.rate"], 3.0 * result["plant.theta_b"])

@@ -35,11 +35,20 @@ class Channel:
         self.functions: list[tuple[int, Source]] = []  # input <- a function of time
         rest = len(outputs) - len(connected)
         self.rest = (view(self.out_refs, len(connected), rest), view(self.out_values, len(connected), rest), rest)
-        self.set = slave.raw(kind.setter)
-        self.get = slave.raw(kind.getter)
+        self.set = _function(slave, kind, kind.setter)
+        self.get = _function(slave, kind, kind.getter)
 
     def value(self, output: str) -> float | int | str:
         return from_c(self.out_values[self.outputs.index(output)])
+
+
+def _function(slave: Slave, kind: Kind, name: str):  # noqa: ANN202 - a ctypes function or a lambda
+    """The FMU's own set/get function ``name`` as ``f(instance, refs, n, values)``: FMI 3.0's
+    takes the number of values too (one scalar each: n again)."""
+    raw = slave.raw(name)
+    if kind.fmi == 3:
+        return lambda instance, refs, n, values: raw(instance, refs, n, values, n)
+    return raw
 
 
 class BoundSlave:
@@ -61,7 +70,14 @@ class BoundSlave:
             kind = next(kinds[v] for v in [*inputs, *outputs] if kinds[v].name == name)
             self.channels[name] = Channel(slave, kind, of(inputs), of(outputs), of(connected))
         self.component = slave.fmu.component
-        self._do_step = slave.raw("fmi2DoStep")
+        if slave.fmi == 3:
+            self._do_step = slave.raw("fmi3DoStep")
+            # eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime: outputs
+            self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+            self._step_out = tuple(ctypes.byref(flag) for flag in self._flags)
+            self.step = self._step3
+        else:
+            self._do_step = slave.raw("fmi2DoStep")
         self.prepare()
 
     def prepare(self) -> None:
@@ -97,6 +113,15 @@ class BoundSlave:
         if status == 2:
             return False
         raise self.slave.failure("fmi2DoStep", status, t)
+
+    def _step3(self, t: float, h: float) -> bool:
+        """fmi3DoStep, noSetFMUStatePriorToCurrentPoint true: True when done, False on discard."""
+        status = self._do_step(self.component, t, h, True, *self._step_out)
+        if status < 2:
+            return True
+        if status == 2:
+            return False
+        raise self.slave.failure("fmi3DoStep", status, t)
 
     def pull(self, t: float, every_output: bool = True) -> None:
         """Read the outputs (only the connected ones unless ``every_output``)."""

@@ -22,7 +22,7 @@ import numpy as np
 
 from .exchange import BoundSlave, Exchange, Source, exchange_order, plan_sources, port_runs
 from .recording import Rows, Table
-from .slave import FmuError, Slave
+from .slave import FmuError, Slave, open_slave
 from .system import Port, System, SystemConfigError
 from .values import Value, from_c
 
@@ -151,7 +151,7 @@ def simulate(
         driven = {n: {v for v in system.interfaces[n].inputs if Port(n, v) in fed} for n in order}
         runs = port_runs(exchange_order(system, driven, set(links.values())), system)
         for name in order:
-            slave = Slave(by_name[name].fmu, name)
+            slave = open_slave(by_name[name].fmu, name)
             slaves.append(slave)
             interface = system.interfaces[name]
             moved = {

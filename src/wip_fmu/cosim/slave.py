@@ -22,7 +22,7 @@ from fmpy.fmi2 import (
 from fmpy.model_description import ModelDescription
 
 from .system import VariableInfo
-from .values import KINDS, Value, c_value, from_c
+from .values import Kind, Value, c_value, from_c
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _libc = ctypes.CDLL(None)
@@ -68,8 +68,11 @@ class UnknownVariableError(KeyError):
 
 
 class Slave:
-    """An instantiated FMU. Values are set and read by variable name; every FMI call that returns
-    error or fatal raises :class:`FmuError`; :meth:`step` returns False on discard."""
+    """An instantiated FMI 2.0 FMU (:func:`open_slave` picks the version). Values are set and
+    read by variable name; every FMI call that returns error or fatal raises :class:`FmuError`;
+    :meth:`step` returns False on discard."""
+
+    fmi = 2
 
     def __init__(self, fmu: str | Path, name: str, logging_on: bool = True) -> None:
         self.path = Path(fmu)
@@ -115,6 +118,10 @@ class Slave:
         place that reaches into it (fmpy is bounded in pyproject.toml; a test checks the table)."""
         return self.fmu._functions[name]
 
+    def call_values(self, name: str, refs: ctypes.Array, n: int, values: ctypes.Array) -> int:
+        """The FMU's own fmi2Set/Get function ``name`` on ``n`` values: its status."""
+        return self.raw(name)(self.fmu.component, refs, n, values)
+
     def failure(self, call: str, status: int, time: float) -> FmuError:
         """The error for an FMI call that returned ``status`` at ``time``."""
         return FmuError(self.name, call, time, status, self.log)
@@ -139,39 +146,37 @@ class Slave:
 
     def set(self, values: dict[str, Value]) -> None:
         """Set variables of any type by name, each value checked for its variable's type
-        (:func:`values.convert`: ValueError with the reason); one fmi2Set call per kind."""
-        groups: dict[str, list[tuple[int, object]]] = {}
+        (:func:`values.convert`: ValueError with the reason); one set call per kind."""
+        groups: dict[Kind, list[tuple[int, object]]] = {}
         for name, value in values.items():
             variable = self.variable(name)
-            info = VariableInfo.of(variable)
+            info = VariableInfo.of(variable, self.fmi)
             try:
                 converted = info.convert(value)
             except ValueError as error:
                 raise ValueError(f"{self.name}.{name} {error}") from None
-            groups.setdefault(info.kind.name, []).append((variable.valueReference, c_value(converted)))
-        for name, pairs in groups.items():
-            kind = KINDS[name]
+            groups.setdefault(info.kind, []).append((variable.valueReference, c_value(converted)))
+        for kind, pairs in groups.items():
             refs = (fmi2ValueReference * len(pairs))(*(ref for ref, _ in pairs))
             data = (kind.ctype * len(pairs))(*(value for _, value in pairs))
-            status = self.raw(kind.setter)(self.fmu.component, refs, len(pairs), data)
+            status = self.call_values(kind.setter, refs, len(pairs), data)
             if status > 1:
                 raise self.failure(kind.setter, status, self.time)
 
     def get(self, names: Sequence[str]) -> list[Value]:
         """Values of any type by name (a Boolean as True or False, a String as str)."""
         found: list[Value] = [0.0] * len(names)
-        groups: dict[str, list[int]] = {}
+        groups: dict[Kind, list[int]] = {}
         for i, name in enumerate(names):
-            groups.setdefault(VariableInfo.of(self.variable(name)).kind.name, []).append(i)
-        for name, indices in groups.items():
-            kind = KINDS[name]
+            groups.setdefault(VariableInfo.of(self.variable(name), self.fmi).kind, []).append(i)
+        for kind, indices in groups.items():
             refs = self.value_references([names[i] for i in indices])
             data = (kind.ctype * len(indices))()
-            status = self.raw(kind.getter)(self.fmu.component, refs, len(indices), data)
+            status = self.call_values(kind.getter, refs, len(indices), data)
             if status > 1:
                 raise self.failure(kind.getter, status, self.time)
             for i, value in zip(indices, data):
-                found[i] = bool(value) if name == "Boolean" else from_c(value)
+                found[i] = bool(value) if kind.name == "Boolean" else from_c(value)
         return found
 
     def set_reals(self, refs: ctypes.Array, values: ctypes.Array) -> None:
@@ -264,3 +269,104 @@ class Slave:
 
     def __exit__(self, *_: object) -> None:
         self.free()
+
+
+class Slave3(Slave):
+    """An instantiated FMI 3.0 co-simulation FMU, with the same methods as :class:`Slave`: the
+    same life cycle on FMI 3.0's calls (no fmi3SetupExperiment: its times go to
+    fmi3EnterInitializationMode), each instance with a log callback of its own."""
+
+    fmi = 3
+
+    def __init__(self, fmu: str | Path, name: str, logging_on: bool = True) -> None:
+        from fmpy.fmi3 import FMU3Slave
+
+        self.path = Path(fmu)
+        self.name = name
+        self.description = read_model_description(str(self.path))
+        self.variables = {v.name: v for v in self.description.modelVariables}
+        self.log = []
+        self.time = 0.0
+        self._experiment: tuple[float, float | None, float | None] = (0.0, None, None)
+        self._unzip_dir = extract(str(self.path))
+        log = self.log
+
+        def logged(_environment: object, _status: int, _category: bytes, message: bytes) -> None:
+            log.append(message.decode("utf-8", "replace") if message else "")
+
+        with _LOADING:  # fmpy changes the working directory while it loads the library (Slave)
+            work_dir = os.getcwd()
+            try:
+                self.fmu = FMU3Slave(
+                    guid=self.description.guid,
+                    unzipDirectory=self._unzip_dir,
+                    modelIdentifier=self.description.coSimulation.modelIdentifier,
+                    instanceName=name,
+                )
+            finally:
+                os.chdir(work_dir)
+        try:  # fmpy keeps the callback alive with the instance
+            self.fmu.instantiate(loggingOn=logging_on, logMessage=logged)
+        except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
+            raise FmuError(self.name, "fmi3InstantiateCoSimulation", self.time, 4, [*self.log, str(error)]) from None
+
+    def call_values(self, name: str, refs: ctypes.Array, n: int, values: ctypes.Array) -> int:
+        """The FMU's own fmi3Set/Get function ``name``: FMI 3.0 takes the number of values too."""
+        return self.raw(name)(self.fmu.component, refs, n, values, n)
+
+    def setup(self, start_time: float = 0.0, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        self.time = start_time
+        self._experiment = (start_time, stop_time, tolerance)
+
+    def enter_initialization(self) -> None:
+        start, stop, tolerance = self._experiment
+        self._call(
+            "fmi3EnterInitializationMode",
+            lambda: self.fmu.enterInitializationMode(tolerance=tolerance, startTime=start, stopTime=stop),
+        )
+
+    def exit_initialization(self) -> None:
+        self._call("fmi3ExitInitializationMode", self.fmu.exitInitializationMode)
+
+    def step(self, t: float, h: float) -> bool:
+        self.time = t
+        try:
+            self.fmu.doStep(t, h)
+        except FMICallException as error:
+            if error.status == 2:
+                return False
+            raise FmuError(self.name, "fmi3DoStep", t, error.status, self.log) from None
+        self.time = t + h
+        return True
+
+    def terminate(self) -> None:
+        self._call("fmi3Terminate", self.fmu.terminate)
+
+    def get_state(self) -> object:
+        return self._call("fmi3GetFMUState", self.fmu.getFMUState)
+
+    def set_state(self, state: object) -> None:
+        self._call("fmi3SetFMUState", lambda: self.fmu.setFMUState(state))
+
+    def free_state(self, state: object) -> None:
+        self._call("fmi3FreeFMUState", lambda: self.fmu.freeFMUState(state))
+
+    def serialize_state(self, state: object) -> bytes:
+        return self._call("fmi3SerializeFMUState", lambda: self.fmu.serializeFMUState(state))
+
+    def deserialize_state(self, data: bytes) -> object:
+        return self._call("fmi3DeserializeFMUState", lambda: self.fmu.deserializeFMUState(data))
+
+    def free(self) -> None:
+        if self.fmu is not None:
+            try:
+                self.fmu.freeInstance()
+            finally:
+                self.fmu = None
+                shutil.rmtree(self._unzip_dir, ignore_errors=True)
+
+
+def open_slave(fmu: str | Path, name: str, logging_on: bool = True) -> Slave:
+    """An instance of ``fmu`` named ``name``, of its FMI version (2.0 or 3.0)."""
+    version = read_model_description(str(fmu)).fmiVersion
+    return (Slave3 if version.startswith("3") else Slave)(fmu, name, logging_on)

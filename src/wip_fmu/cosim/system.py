@@ -68,6 +68,7 @@ class VariableInfo:
     start: str | None = None  # as written in the model description
     items: dict[str, int] | None = None  # an Enumeration's items, name -> value
     declared_type: str | None = None  # an Enumeration's type name
+    fmi: int = 2  # the FMI version of the FMU that declares it
 
     @property
     def settable(self) -> bool:
@@ -81,7 +82,7 @@ class VariableInfo:
 
     @property
     def kind(self) -> values.Kind:
-        return values.kind(self.type)
+        return values.kind(self.type, self.fmi)
 
     def convert(self, value: object) -> values.Value:
         """``value`` checked and converted for this variable (:func:`values.convert`)."""
@@ -91,12 +92,15 @@ class VariableInfo:
         return values.start_value(self.type, self.start, self.items)
 
     @classmethod
-    def of(cls, variable) -> VariableInfo:  # noqa: ANN001 - fmpy's ModelVariable
+    def of(cls, variable, fmi: int = 2) -> VariableInfo:  # noqa: ANN001 - fmpy's ModelVariable
         items = declared = None
         if variable.type == "Enumeration" and variable.declaredType is not None:
             declared = variable.declaredType.name
             items = {item.name: int(item.value) for item in variable.declaredType.items}
-        return cls(variable.causality, variable.variability, variable.type, variable.start, items, declared)
+        start = variable.start
+        if isinstance(start, list):  # FMI 3.0 arrays: not moved by this master
+            start = None
+        return cls(variable.causality, variable.variability, variable.type, start, items, declared, fmi)
 
 
 @dataclass
@@ -122,16 +126,22 @@ class Interface:
     @classmethod
     def read(cls, fmu: Path) -> Interface:
         md = read_model_description(str(fmu))
-        inputs = [v.name for v in md.modelVariables if v.causality == "input"]
-        outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+        fmi = 3 if md.fmiVersion.startswith("3") else 2
+        # the ports the master moves: scalars of a type with fmiXSet/Get calls (not FMI 3.0's
+        # arrays, Binary or Clock variables, which it leaves alone)
+        ports = [v for v in md.modelVariables if not getattr(v, "dimensions", None) and values.movable(v.type, fmi)]
+        inputs = [v.name for v in ports if v.causality == "input"]
+        outputs = [v.name for v in ports if v.causality == "output"]
         feedthrough = {}
         for unknown in md.outputs:
+            if unknown.variable.name not in outputs:
+                continue
             deps = unknown.dependencies
             # no dependencies attribute: depends on every input (FMI 2.0, section 2.2.8)
             feedthrough[unknown.variable.name] = (
                 inputs if deps is None else [d.name for d in deps if d.causality == "input"]
             )
-        variables = {v.name: VariableInfo.of(v) for v in md.modelVariables}
+        variables = {v.name: VariableInfo.of(v, fmi) for v in md.modelVariables}
         return cls(md.modelName, inputs, outputs, feedthrough, variables)
 
 
@@ -188,7 +198,7 @@ class System:
         """A connection joins ports of one type (FMI 2.0 has no conversion, nor does this master);
         an Enumeration's source may take only values its target has."""
         source, target = self.info(connection.source), self.info(connection.target)
-        if source.type != target.type:
+        if not values.joinable(source.type, target.type):
             raise SystemConfigError(
                 f"connection {connection.source} -> {connection.target}: {connection.source} is "
                 f"{values.named(source.type)} output, {connection.target} {values.named(target.type)} input; "
@@ -206,7 +216,7 @@ class System:
     def check_source(self, port: Port) -> None:
         """A function of time (a disturbance) drives a Real input."""
         self.check_port(port, "input")
-        if self.info(port).type != "Real":
+        if self.info(port).type not in ("Real", "Float64"):
             kind = values.named(self.info(port).type)
             raise SystemConfigError(f"{port} is {kind} input; a function of time drives a Real input")
 

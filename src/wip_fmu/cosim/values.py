@@ -1,9 +1,10 @@
-"""FMI 2.0's variable types as the master moves them: which C array and which fmi2Set/Get
-function each uses, how each is recorded, and the one check of a value given for a variable
-(a start value, an event, an override)."""
+"""FMI's variable types as the master moves them (FMI 2.0 and 3.0): which C array and which
+fmiXSet/Get function each uses, how each is recorded, and the one check of a value given for a
+variable (a start value, an event, an override)."""
 
 from __future__ import annotations
 
+import ctypes
 import math
 import numbers
 from dataclasses import dataclass
@@ -18,13 +19,15 @@ Value = float | int | bool | str
 
 @dataclass(frozen=True)
 class Kind:
-    """One family of fmi2Set/Get calls: Real, Integer (with Enumeration), Boolean or String."""
+    """One family of fmiXSet/Get calls: FMI 2.0's Real, Integer (with Enumeration), Boolean or
+    String, or one of FMI 3.0's types (an Enumeration with Int64)."""
 
     name: str
     ctype: type
-    setter: str  # fmi2SetReal, ...
+    setter: str  # fmi2SetReal, fmi3SetFloat64, ...
     getter: str
     column: bool  # recorded as a results.csv column (a String is not: summary.json)
+    fmi: int = 2  # FMI 3.0's calls take the number of values after the values
 
 
 KINDS = {
@@ -33,11 +36,56 @@ KINDS = {
     "Boolean": Kind("Boolean", fmi2Boolean, "fmi2SetBoolean", "fmi2GetBoolean", True),
     "String": Kind("String", fmi2String, "fmi2SetString", "fmi2GetString", False),
 }
+#: FMI 3.0's types of values (section 2.4.7.1); Binary and Clock are not moved by this master
+_CTYPES3 = {
+    "Float64": ctypes.c_double,
+    "Float32": ctypes.c_float,
+    "Int8": ctypes.c_int8,
+    "UInt8": ctypes.c_uint8,
+    "Int16": ctypes.c_int16,
+    "UInt16": ctypes.c_uint16,
+    "Int32": ctypes.c_int32,
+    "UInt32": ctypes.c_uint32,
+    "Int64": ctypes.c_int64,
+    "UInt64": ctypes.c_uint64,
+    "Boolean": ctypes.c_bool,
+    "String": ctypes.c_char_p,
+}
+KINDS3 = {
+    name: Kind(name, ctype, f"fmi3Set{name}", f"fmi3Get{name}", name != "String", 3) for name, ctype in _CTYPES3.items()
+}
+#: the whole numbers' ranges: FMI 2.0's Integer and Enumeration, FMI 3.0's integer types
+RANGES = {
+    "Integer": (INT_MIN, INT_MAX),
+    "Enumeration": (INT_MIN, INT_MAX),
+    **{f"Int{bits}": (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1) for bits in (8, 16, 32, 64)},
+    **{f"UInt{bits}": (0, 2**bits - 1) for bits in (8, 16, 32, 64)},
+}
+#: FMI 2.0's types by their FMI 3.0 names: a connection between the two versions joins these
+SAME = {"Real": "Float64", "Integer": "Int32"}
 
 
-def kind(type_name: str) -> Kind:
-    """The call family of an FMI 2.0 type: an Enumeration moves through fmi2Set/GetInteger (section 2.2.3)."""
+def kind(type_name: str, fmi: int = 2) -> Kind:
+    """The call family of a type: an Enumeration moves through fmi2Set/GetInteger (FMI 2.0,
+    section 2.2.3) or fmi3Set/GetInt64 (FMI 3.0, section 2.4.7.1). KeyError: no such family."""
+    if fmi == 3:
+        return KINDS3["Int64" if type_name == "Enumeration" else type_name]
     return KINDS["Integer" if type_name == "Enumeration" else type_name]
+
+
+def movable(type_name: str, fmi: int = 2) -> bool:
+    """Whether this master sets and gets variables of the type (FMI 3.0's Binary and Clock: no)."""
+    try:
+        kind(type_name, fmi)
+    except KeyError:
+        return False
+    return True
+
+
+def joinable(source: str, target: str) -> bool:
+    """Whether a connection may join an output of type ``source`` to an input of type ``target``:
+    one type, an FMI 2.0 type and its FMI 3.0 equal counted as one."""
+    return SAME.get(source, source) == SAME.get(target, target)
 
 
 def named(type_name: str) -> str:
@@ -55,20 +103,21 @@ def convert(type_name: str, value: object, items: dict[str, int] | None = None) 
     ``items``: name -> value), or ValueError with the reason. A Real takes a number; an Integer a
     whole number in a C int's range (3.0 is 3: sweeps make floats); an Enumeration one of its
     items' values or names; a Boolean true or false; a String a string."""
-    if type_name == "Real":
+    if type_name in ("Real", "Float64", "Float32"):
         if not _number(value):
-            raise ValueError(f"is a Real, got {value!r}")
+            raise ValueError(f"is {named(type_name)}, got {value!r}")
         return float(value)
-    if type_name in ("Integer", "Enumeration"):
+    if type_name in RANGES:
         if type_name == "Enumeration" and isinstance(value, str) and items is not None:
             if value not in items:
                 raise ValueError(f"is an Enumeration of {_listed(items)}, got {value!r}")
             return items[value]
         if not (_number(value) and math.isfinite(value) and value == int(value)):
-            raise ValueError(f"is an {type_name}, got {value!r}")
-        number = int(value)
-        if not INT_MIN <= number <= INT_MAX:
-            raise ValueError(f"is an {type_name} (a C int), got {number}, outside [{INT_MIN}, {INT_MAX}]")
+            raise ValueError(f"is {named(type_name)}, got {value!r}")
+        number, (low, high) = int(value), RANGES[type_name]
+        if not low <= number <= high:
+            note = " (a C int)" if type_name in ("Integer", "Enumeration") else ""
+            raise ValueError(f"is {named(type_name)}{note}, got {number}, outside [{low}, {high}]")
         if type_name == "Enumeration" and items is not None and number not in items.values():
             raise ValueError(f"is an Enumeration of {_listed(items)}, got {number}")
         return number
@@ -82,7 +131,7 @@ def convert(type_name: str, value: object, items: dict[str, int] | None = None) 
         if "\0" in value:
             raise ValueError("is a String: a C string cannot hold a NUL character")
         return value
-    raise ValueError(f"has type {type_name}, which an FMI 2.0 master cannot set")
+    raise ValueError(f"has type {type_name}, which this master does not set")
 
 
 def _listed(items: dict[str, int]) -> str:
@@ -113,6 +162,6 @@ def start_value(type_name: str, text: str | None, items: dict[str, int] | None =
         return text in ("true", "1")
     if type_name == "String":
         return text
-    if type_name in ("Integer", "Enumeration"):
+    if type_name in RANGES:
         return int(text)
     return float(text)

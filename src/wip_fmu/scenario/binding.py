@@ -195,12 +195,12 @@ def _offer_values(setup: Setup, keys: dict[Port, str]) -> None:
     values, its initialization, one step of the run's step size, its events' values. Each FMU
     refuses what its own rules refuse (the rules live in the FMUs only), and the refusal names the
     scenario's key."""
-    from ..cosim.slave import FmuError, Slave
+    from ..cosim.slave import FmuError, open_slave
 
     file, settings = setup.scenario.path, setup.settings
     for component in setup.system.components:
         events = [e for e in setup.scenario.events if e.port.component == component.name]
-        with Slave(component.fmu, component.name) as slave:
+        with open_slave(component.fmu, component.name) as slave:
             key = component.name
             try:
                 for variable, value in component.start_values.items():
