@@ -82,24 +82,13 @@ class Slave:
         self.log: list[str] = []
         self.time = 0.0
         self._unzip_dir = extract(str(self.path))
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = _LOGGER
-        _LOGS.setdefault(name, []).append(self.log)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(self._callbacks))
-        except Exception:  # noqa: BLE001 - without the proxy, messages arrive unformatted
-            pass
         # fmpy changes the process's working directory while it loads the library, and leaves it
         # there if the load fails: FMUs loaded from two threads at once (a sweep on threads) could
         # leave the process in another FMU's removed folder. One load at a time, and the folder put back.
         with _LOADING:
             work_dir = os.getcwd()
             try:
-                self.fmu = FMU2Slave(
+                self.fmu = self._fmpy_class()(
                     guid=self.description.guid,
                     unzipDirectory=self._unzip_dir,
                     modelIdentifier=self.description.coSimulation.modelIdentifier,
@@ -108,9 +97,36 @@ class Slave:
             finally:
                 os.chdir(work_dir)
         try:
-            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+            self._instantiate(logging_on)
         except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
-            raise FmuError(self.name, "fmi2Instantiate", self.time, 4, [*self.log, str(error)]) from None
+            raise FmuError(self.name, self.INSTANTIATE, self.time, 4, [*self.log, str(error)]) from None
+
+    INSTANTIATE = "fmi2Instantiate"
+    #: the FMU state calls: ours -> (the FMI function, fmpy's method)
+    STATE_CALLS = {
+        "get": ("fmi2GetFMUstate", "getFMUstate"),
+        "set": ("fmi2SetFMUstate", "setFMUstate"),
+        "free": ("fmi2FreeFMUstate", "freeFMUstate"),
+        "serialize": ("fmi2SerializeFMUstate", "serializeFMUstate"),
+        "deserialize": ("fmi2DeSerializeFMUstate", "deSerializeFMUstate"),
+    }
+
+    def _fmpy_class(self) -> type:
+        return FMU2Slave
+
+    def _instantiate(self, logging_on: bool) -> None:
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = _LOGGER
+        _LOGS.setdefault(self.name, []).append(self.log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(self._callbacks))
+        except Exception:  # noqa: BLE001 - without the proxy, messages arrive unformatted
+            pass
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
 
     def raw(self, name: str):  # noqa: ANN201 - a ctypes function of the FMU's library
         """The FMU library's own function ``name`` (``fmi2SetReal``, ...), for a per-step path
@@ -232,20 +248,24 @@ class Slave:
 
     # --- FMU state ------------------------------------------------------------------------------
 
+    def _state_call(self, which: str, *arguments: object) -> object:
+        call, method = self.STATE_CALLS[which]
+        return self._call(call, lambda: getattr(self.fmu, method)(*arguments))
+
     def get_state(self) -> object:
-        return self._call("fmi2GetFMUstate", self.fmu.getFMUstate)
+        return self._state_call("get")
 
     def set_state(self, state: object) -> None:
-        self._call("fmi2SetFMUstate", lambda: self.fmu.setFMUstate(state))
+        self._state_call("set", state)
 
     def free_state(self, state: object) -> None:
-        self._call("fmi2FreeFMUstate", lambda: self.fmu.freeFMUstate(state))
+        self._state_call("free", state)
 
     def serialize_state(self, state: object) -> bytes:
-        return self._call("fmi2SerializeFMUstate", lambda: self.fmu.serializeFMUstate(state))
+        return self._state_call("serialize", state)
 
     def deserialize_state(self, data: bytes) -> object:
-        return self._call("fmi2DeSerializeFMUstate", lambda: self.fmu.deSerializeFMUstate(data))
+        return self._state_call("deserialize", data)
 
     # --- end --------------------------------------------------------------------------------------
 
@@ -278,37 +298,28 @@ class Slave3(Slave):
 
     fmi = 3
 
-    def __init__(self, fmu: str | Path, name: str, logging_on: bool = True) -> None:
+    INSTANTIATE = "fmi3InstantiateCoSimulation"
+    STATE_CALLS = {
+        "get": ("fmi3GetFMUState", "getFMUState"),
+        "set": ("fmi3SetFMUState", "setFMUState"),
+        "free": ("fmi3FreeFMUState", "freeFMUState"),
+        "serialize": ("fmi3SerializeFMUState", "serializeFMUState"),
+        "deserialize": ("fmi3DeserializeFMUState", "deserializeFMUState"),
+    }
+
+    def _fmpy_class(self) -> type:
         from fmpy.fmi3 import FMU3Slave
 
-        self.path = Path(fmu)
-        self.name = name
-        self.description = read_model_description(str(self.path))
-        self.variables = {v.name: v for v in self.description.modelVariables}
-        self.log = []
-        self.time = 0.0
+        return FMU3Slave
+
+    def _instantiate(self, logging_on: bool) -> None:
         self._experiment: tuple[float, float | None, float | None] = (0.0, None, None)
-        self._unzip_dir = extract(str(self.path))
         log = self.log
 
         def logged(_environment: object, _status: int, _category: bytes, message: bytes) -> None:
             log.append(message.decode("utf-8", "replace") if message else "")
 
-        with _LOADING:  # fmpy changes the working directory while it loads the library (Slave)
-            work_dir = os.getcwd()
-            try:
-                self.fmu = FMU3Slave(
-                    guid=self.description.guid,
-                    unzipDirectory=self._unzip_dir,
-                    modelIdentifier=self.description.coSimulation.modelIdentifier,
-                    instanceName=name,
-                )
-            finally:
-                os.chdir(work_dir)
-        try:  # fmpy keeps the callback alive with the instance
-            self.fmu.instantiate(loggingOn=logging_on, logMessage=logged)
-        except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
-            raise FmuError(self.name, "fmi3InstantiateCoSimulation", self.time, 4, [*self.log, str(error)]) from None
+        self.fmu.instantiate(loggingOn=logging_on, logMessage=logged)  # fmpy keeps the callback alive
 
     def call_values(self, name: str, refs: ctypes.Array, n: int, values: ctypes.Array) -> int:
         """The FMU's own fmi3Set/Get function ``name``: FMI 3.0 takes the number of values too."""
@@ -341,29 +352,6 @@ class Slave3(Slave):
 
     def terminate(self) -> None:
         self._call("fmi3Terminate", self.fmu.terminate)
-
-    def get_state(self) -> object:
-        return self._call("fmi3GetFMUState", self.fmu.getFMUState)
-
-    def set_state(self, state: object) -> None:
-        self._call("fmi3SetFMUState", lambda: self.fmu.setFMUState(state))
-
-    def free_state(self, state: object) -> None:
-        self._call("fmi3FreeFMUState", lambda: self.fmu.freeFMUState(state))
-
-    def serialize_state(self, state: object) -> bytes:
-        return self._call("fmi3SerializeFMUState", lambda: self.fmu.serializeFMUState(state))
-
-    def deserialize_state(self, data: bytes) -> object:
-        return self._call("fmi3DeserializeFMUState", lambda: self.fmu.deserializeFMUState(data))
-
-    def free(self) -> None:
-        if self.fmu is not None:
-            try:
-                self.fmu.freeInstance()
-            finally:
-                self.fmu = None
-                shutil.rmtree(self._unzip_dir, ignore_errors=True)
 
 
 def open_slave(fmu: str | Path, name: str, logging_on: bool = True) -> Slave:
