@@ -26,7 +26,7 @@ from pathlib import Path
 
 from . import __version__
 from .model.disturbances import Sum, to_data
-from .native import SOURCE as RUNTIME_SOURCE
+from .native import SOURCES as RUNTIME_SOURCES
 from .native import compile_runtime, libpython_candidates
 
 PACKAGE_DIR = Path(__file__).parent
@@ -107,7 +107,8 @@ def bundle_name(files: dict[str, bytes] | None = None) -> str:
     digest = hashlib.sha256()
     for path, content in sorted((files or bundle_sources()).items()):
         digest.update(path.encode() + b"\0" + content + b"\0")
-    digest.update(RUNTIME_SOURCE.read_bytes())
+    for source in RUNTIME_SOURCES:
+        digest.update(source.read_bytes())
     digest.update(__version__.encode())
     return f"wipfmu_{digest.hexdigest()[:12]}"
 

@@ -169,11 +169,15 @@ def test_the_guid_changes_exactly_when_the_fmu_does(tmp_path):
     assert guid["a"] == guid["b"] != guid["c"]
 
 
-def test_a_change_of_the_runtime_makes_the_built_fmus_stale(tmp_path, monkeypatch):
+@pytest.mark.parametrize("which", [0, 1])
+def test_a_change_of_the_runtime_makes_the_built_fmus_stale(tmp_path, monkeypatch, which):
+    """A change of the runtime or of the Python loader it includes."""
     from wip_fmu import build
 
     before = build.bundle_name()
-    changed = tmp_path / "fmi2_runtime.c"
-    changed.write_bytes(build.RUNTIME_SOURCE.read_bytes() + b"\n/* changed */\n")
-    monkeypatch.setattr(build, "RUNTIME_SOURCE", changed)
+    sources = list(build.RUNTIME_SOURCES)
+    changed = tmp_path / sources[which].name
+    changed.write_bytes(sources[which].read_bytes() + b"\n/* changed */\n")
+    sources[which] = changed
+    monkeypatch.setattr(build, "RUNTIME_SOURCES", tuple(sources))
     assert build.bundle_name() != before

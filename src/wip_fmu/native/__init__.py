@@ -17,6 +17,8 @@ import tempfile
 from pathlib import Path
 
 SOURCE = Path(__file__).with_name("fmi2_runtime.c")
+#: the runtime's sources: the FMI 2.0 runtime and the Python loader it includes
+SOURCES = (SOURCE, Path(__file__).with_name("python_loader.h"))
 #: the Python versions whose libpython the runtime may load (the bundled code needs 3.11)
 PYTHONS = ((3, 13), (3, 12), (3, 11))
 FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-std=c11", "-Wall", "-Wno-format-truncation")
@@ -40,8 +42,9 @@ def compile_runtime() -> bytes:
     """The runtime's shared library for this platform (linux64), compiled from ``SOURCE``."""
     with tempfile.TemporaryDirectory(prefix="wipfmu_runtime_") as tmp:
         target = Path(tmp) / "runtime.so"
-        # the source is compiled from a fixed relative name, so that the binary does not depend on paths
-        shutil.copyfile(SOURCE, Path(tmp) / "fmi2_runtime.c")
+        # the sources are compiled from fixed relative names, so that the binary does not depend on paths
+        for source in SOURCES:
+            shutil.copyfile(source, Path(tmp) / source.name)
         command = [*compiler(), *FLAGS, "-o", str(target.name), "fmi2_runtime.c", "-ldl", "-lpthread"]
         done = subprocess.run(command, cwd=tmp, capture_output=True, text=True)
         if done.returncode != 0:

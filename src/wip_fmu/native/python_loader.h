@@ -1,0 +1,246 @@
+/*
+ * The Python loader of wip-fmu's FMI runtimes (fmi2_runtime.c; the FMI 3.0 one to come): the ~40
+ * functions of Python's stable C API that a runtime calls, resolved at run time from the process
+ * or from the first libpython that loads among $WIP_FMU_LIBPYTHON and the `libpython=` lines of
+ * resources/runtime.txt, and one interpreter per process (see the header of fmi2_runtime.c).
+ * Included once by each runtime: everything here is static.
+ */
+#ifndef WIP_FMU_PYTHON_LOADER_H
+#define WIP_FMU_PYTHON_LOADER_H
+
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <wchar.h>
+#include <sys/types.h>
+
+/* --- Python's C API, resolved at run time ------------------------------------------------------ */
+
+typedef struct _object PyObject;
+typedef ssize_t Py_ssize_t;
+
+#define PY_FUNCTIONS(X)                                                                           \
+    X(int, Py_IsInitialized, (void))                                                              \
+    X(void, Py_InitializeEx, (int))                                                               \
+    X(void *, PyEval_SaveThread, (void))                                                          \
+    X(int, PyGILState_Ensure, (void))                                                             \
+    X(void, PyGILState_Release, (int))                                                            \
+    X(void, Py_IncRef, (PyObject *))                                                              \
+    X(void, Py_DecRef, (PyObject *))                                                              \
+    X(PyObject *, PyImport_ImportModule, (const char *))                                          \
+    X(PyObject *, PyObject_GetAttrString, (PyObject *, const char *))                            \
+    X(int, PyObject_HasAttrString, (PyObject *, const char *))                                    \
+    X(PyObject *, PyObject_Call, (PyObject *, PyObject *, PyObject *))                            \
+    X(PyObject *, PyObject_CallObject, (PyObject *, PyObject *))                                  \
+    X(PyObject *, PyObject_Str, (PyObject *))                                                     \
+    X(int, PyObject_IsTrue, (PyObject *))                                                         \
+    X(PyObject *, PyTuple_New, (Py_ssize_t))                                                      \
+    X(int, PyTuple_SetItem, (PyObject *, Py_ssize_t, PyObject *))                                 \
+    X(PyObject *, PyList_New, (Py_ssize_t))                                                       \
+    X(int, PyList_SetItem, (PyObject *, Py_ssize_t, PyObject *))                                  \
+    X(int, PyList_Insert, (PyObject *, Py_ssize_t, PyObject *))                                   \
+    X(Py_ssize_t, PyList_Size, (PyObject *))                                                      \
+    X(PyObject *, PyList_GetItem, (PyObject *, Py_ssize_t))                                       \
+    X(int, PyList_SetSlice, (PyObject *, Py_ssize_t, Py_ssize_t, PyObject *))                     \
+    X(Py_ssize_t, PySequence_Size, (PyObject *))                                                  \
+    X(PyObject *, PySequence_GetItem, (PyObject *, Py_ssize_t))                                   \
+    X(int, PySequence_Contains, (PyObject *, PyObject *))                                         \
+    X(PyObject *, PyDict_New, (void))                                                             \
+    X(int, PyDict_SetItemString, (PyObject *, const char *, PyObject *))                          \
+    X(PyObject *, PyFloat_FromDouble, (double))                                                   \
+    X(double, PyFloat_AsDouble, (PyObject *))                                                     \
+    X(PyObject *, PyLong_FromLong, (long))                                                        \
+    X(PyObject *, PyLong_FromUnsignedLong, (unsigned long))                                       \
+    X(long, PyLong_AsLong, (PyObject *))                                                          \
+    X(PyObject *, PyBool_FromLong, (long))                                                        \
+    X(PyObject *, PyUnicode_FromString, (const char *))                                           \
+    X(const char *, PyUnicode_AsUTF8AndSize, (PyObject *, Py_ssize_t *))                          \
+    X(PyObject *, PyBytes_FromStringAndSize, (const char *, Py_ssize_t))                          \
+    X(int, PyBytes_AsStringAndSize, (PyObject *, char **, Py_ssize_t *))                          \
+    X(PyObject *, PyErr_Occurred, (void))                                                         \
+    X(void, PyErr_Fetch, (PyObject **, PyObject **, PyObject **))                                 \
+    X(void, PyErr_Clear, (void))                                                                  \
+    X(PyObject *, PySys_GetObject, (const char *))
+
+#define DECLARE(ret, name, args) ret(*name) args;
+static struct {
+    PY_FUNCTIONS(DECLARE)
+    PyObject *none;
+} py;
+#undef DECLARE
+
+static int py_ready = 0;       /* the table above is filled and the interpreter initialized */
+static char py_problem[4096];  /* why no Python could be had, for the log */
+
+/* Fill the table from `handle` (RTLD_DEFAULT: the process); 0 when a function is missing. */
+static int resolve(void *handle, char *missing, size_t size) {
+#define RESOLVE(ret, name, args)                                                                  \
+    *(void **)(&py.name) = dlsym(handle, #name);                                                 \
+    if (!py.name) {                                                                               \
+        snprintf(missing, size, "%s", #name);                                                     \
+        return 0;                                                                                 \
+    }
+    PY_FUNCTIONS(RESOLVE)
+#undef RESOLVE
+    py.none = (PyObject *)dlsym(handle, "_Py_NoneStruct");
+    if (!py.none) {
+        snprintf(missing, size, "_Py_NoneStruct");
+        return 0;
+    }
+    return 1;
+}
+
+/* Before a libpython we loaded starts: its home, the prefix it was installed with, found from where
+ * the library lies (<home>/lib/libpython3.x.so or <home>/lib/<multiarch>/libpython3.x.so), so that
+ * the interpreter does not take the standard library of whatever `python3` the host's PATH holds.
+ * An explicit PYTHONHOME wins. */
+static void set_home(void *handle) {
+    static char home[4096];
+    static wchar_t *wide_home;
+    const char *set = getenv("PYTHONHOME");
+    if (set && *set) return;
+    void (*set_python_home)(const wchar_t *) = (void (*)(const wchar_t *))dlsym(handle, "Py_SetPythonHome");
+    wchar_t *(*decode)(const char *, size_t *) = (wchar_t * (*)(const char *, size_t *)) dlsym(handle, "Py_DecodeLocale");
+    const char *(*version)(void) = (const char *(*)(void))dlsym(handle, "Py_GetVersion");
+    Dl_info info;
+    if (!set_python_home || !decode || !version || !dladdr((void *)py.Py_IsInitialized, &info) || !info.dli_fname)
+        return;
+    int major = 0, minor = 0;
+    if (sscanf(version(), "%d.%d", &major, &minor) != 2) return;
+    char dir[4096];
+    snprintf(dir, sizeof dir, "%s", info.dli_fname);
+    char *slash = strrchr(dir, '/');
+    if (!slash) return;
+    *slash = '\0';
+    const char *ups[] = {"/..", "/../.."};
+    for (int i = 0; i < 2; i++) {
+        char landmark[8400], up[8200];
+        snprintf(up, sizeof up, "%s%s", dir, ups[i]);
+        if (!realpath(up, home)) continue;
+        snprintf(landmark, sizeof landmark, "%s/lib/python%d.%d/os.py", home, major, minor);
+        FILE *f = fopen(landmark, "r");
+        if (f) {
+            fclose(f);
+            wide_home = decode(home, NULL); /* kept: Python keeps the pointer */
+            if (wide_home) set_python_home(wide_home);
+            return;
+        }
+    }
+}
+
+static void start_interpreter(void) {
+    if (!py.Py_IsInitialized()) {
+        py.Py_InitializeEx(0); /* 0: leave the host's signal handlers alone */
+        py.PyEval_SaveThread(); /* release the GIL; each call takes it with PyGILState_Ensure */
+    }
+    py_ready = 1;
+}
+
+static void strip(char *line) {
+    size_t n = strlen(line);
+    while (n > 0 && (line[n - 1] == '\n' || line[n - 1] == '\r' || line[n - 1] == ' ' || line[n - 1] == '\t'))
+        line[--n] = '\0';
+}
+
+static void note(size_t *used, const char *format, ...) {
+    if (*used >= sizeof py_problem) return;
+    va_list args;
+    va_start(args, format);
+    int n = vsnprintf(py_problem + *used, sizeof py_problem - *used, format, args);
+    va_end(args);
+    if (n > 0) *used += (size_t)n;
+}
+
+/* Try one libpython; 1 when it loaded and exports the API. */
+static int try_library(const char *path, size_t *used) {
+    void *handle = dlopen(path, RTLD_NOW | RTLD_GLOBAL);
+    if (!handle) {
+        const char *reason = dlerror();
+        note(used, "; %s (%s)", path, reason ? reason : "cannot load");
+        return 0;
+    }
+    char missing[128];
+    if (!resolve(handle, missing, sizeof missing)) {
+        note(used, "; %s (no %s: not a libpython)", path, missing);
+        return 0;
+    }
+    if (!py.Py_IsInitialized()) set_home(handle);
+    return 1;
+}
+
+/* The runtime's configuration: resources/runtime.txt, read whole. */
+typedef struct {
+    char text[16384];
+} Config;
+
+/* The value of the n-th line `key=value` (n from 0), or NULL. */
+static const char *config_value(const Config *config, const char *key, int n, char *out, size_t size) {
+    size_t k = strlen(key);
+    const char *line = config->text;
+    while (*line) {
+        const char *end = strchr(line, '\n');
+        size_t length = end ? (size_t)(end - line) : strlen(line);
+        if (length > k && strncmp(line, key, k) == 0 && line[k] == '=' && n-- == 0) {
+            size_t v = length - k - 1;
+            if (v >= size) v = size - 1;
+            memcpy(out, line + k + 1, v);
+            out[v] = '\0';
+            strip(out);
+            return out;
+        }
+        if (!end) break;
+        line = end + 1;
+    }
+    return NULL;
+}
+
+static pthread_mutex_t py_lock = PTHREAD_MUTEX_INITIALIZER; /* two first instantiations at once */
+
+static int find_python(const char *resources, const Config *config);
+
+/* One interpreter for the whole process: the host's if there is one, else the first we can load. */
+static int ensure_python(const char *resources, const Config *config) {
+    pthread_mutex_lock(&py_lock);
+    int ok = py_ready || find_python(resources, config);
+    pthread_mutex_unlock(&py_lock);
+    return ok;
+}
+
+static int find_python(const char *resources, const Config *config) {
+    char missing[128];
+    if (resolve(RTLD_DEFAULT, missing, sizeof missing)) {
+        start_interpreter();
+        return 1;
+    }
+    size_t used = 0;
+    py_problem[0] = '\0';
+    note(&used, "no Python interpreter in the process, and none could be loaded: tried");
+    const char *chosen = getenv("WIP_FMU_LIBPYTHON");
+    if (chosen && *chosen) {
+        if (try_library(chosen, &used)) {
+            start_interpreter();
+            return 1;
+        }
+    } else {
+        note(&used, " WIP_FMU_LIBPYTHON (not set)");
+    }
+    char line[4096];
+    for (int i = 0; config_value(config, "libpython", i, line, sizeof line); i++) {
+        char path[8192];
+        if (line[0] == '/' || !strchr(line, '/'))
+            snprintf(path, sizeof path, "%s", line);
+        else
+            snprintf(path, sizeof path, "%s/%s", resources, line);
+        if (try_library(path, &used)) {
+            start_interpreter();
+            return 1;
+        }
+    }
+    note(&used, ". Set WIP_FMU_LIBPYTHON to the path of a libpython3.x.so.1.0 (Python 3.11 or newer)");
+    return 0;
+}
+
+#endif
