@@ -41,6 +41,7 @@ class FmuSpec:
     name: str
     module: str
     model: str
+    exchange: bool = False  # FMI 3.0: also Model Exchange
 
 
 # All pythonfmu FMUs of a process share sys.modules: when an FMU built from the same code ran
@@ -71,14 +72,15 @@ WRAPPERS = {
     2: ("fmi/fmi2.py", "from {package}.fmi.fmi2 import WipSlave  # noqa: E402", "WipSlave", "2.0"),
     3: (
         "fmi/fmi3.py",
-        "from pythonfmu3 import Fmi3Slave  # noqa: E402\n\nfrom {package}.fmi.fmi3 import WipSlave3  # noqa: E402",
+        "from pythonfmu3 import Fmi3Slave  # noqa: E402\n\n"
+        "from {package}.fmi.fmi3 import ModelExchange, WipExchange3, WipSlave3  # noqa: E402, F401",
         "WipSlave3, Fmi3Slave",
         "3.0",
     ),
 }
 
 FMUS = (
-    FmuSpec("WipPlant", "plant", "PlantModel"),
+    FmuSpec("WipPlant", "plant", "PlantModel", exchange=True),
     FmuSpec("WipObserver", "observer", "ObserverModel"),
     FmuSpec("WipController", "controller", "ControllerModel"),
     FmuSpec("WipLqr", "lqr", "LqrModel"),
@@ -151,6 +153,8 @@ def build_fmus(
             script = root / f"{spec.name.lower()}_{package[len('wipfmu_') :]}.py"
             _, wrapper, base, version = WRAPPERS[fmi]
             wrapper = wrapper.format(package=package)
+            if fmi == 3 and spec.exchange:
+                base = "WipSlave3, WipExchange3, Fmi3Slave, ModelExchange"  # see fmi3.WipExchange3
             fields = dict(package=package, module=spec.module, name=spec.name, model=spec.model, version=version)
             script.write_text(SCRIPT.format(**fields, wrapper=wrapper, base=base))
             target = dest / f"{spec.name}.fmu"

@@ -34,13 +34,17 @@ def _variables(path):
     }
     dependencies = {o.variable.name: sorted(d.name for d in o.dependencies) for o in description.outputs}
     initial = {u.variable.name: sorted(d.name for d in u.dependencies) for u in description.initialUnknowns}
-    return found, dependencies, initial
+    experiment = description.defaultExperiment
+    about = (description.description, description.author, description.license, description.version)
+    times = (experiment.startTime, experiment.stopTime, experiment.stepSize, experiment.tolerance)
+    return found, dependencies, initial, about, times
 
 
 @pytest.mark.parametrize("name", [spec.name for spec in FMUS])
 def test_the_fmi3_fmus_declare_what_the_fmi2_ones_do(fmi3, fmus, name):
     """Names, types, causalities, variabilities, units, start values, descriptions, output
-    dependencies and initial dependencies: all equal (an FMI 3.0 Float64 is an FMI 2.0 Real)."""
+    dependencies and initial dependencies, the model's description, author, license, version and
+    default experiment: all equal (an FMI 3.0 Float64 is an FMI 2.0 Real)."""
     assert _variables(fmi3[name]) == _variables(fmus[name])
     (time,) = [v for v in read_model_description(str(fmi3[name])).modelVariables if v.causality == "independent"]
     assert time.name == "time" and time.unit == "s"  # FMI 3.0 asks for one independent variable
@@ -78,3 +82,31 @@ def test_the_fmi3_bundle_has_its_own_wrapper_only(fmi3, fmus, name):
             return {n.split("/")[1] for n in archive.namelist() if n.startswith("resources/wipfmu_")}
 
     assert package(fmi3[name]).isdisjoint(package(fmus[name]))
+
+
+def test_the_fmi3_plant_offers_model_exchange(fmi3):
+    """Its continuous states theta_w, theta_b, omega_w, omega_b, their derivatives (omega_w,
+    omega_b, alpha_w, alpha_b: outputs it has anyway), and a host's own solver: fmpy's CVode from
+    the FMU's defaults (relative tolerance 1e-8) matches the co-simulation plant over 1 s."""
+    description = read_model_description(str(fmi3["WipPlant"]))
+    assert description.modelExchange is not None and description.coSimulation is not None
+    states = {d.variable.name: d.variable.derivative.name for d in description.derivatives}
+    assert states == {"omega_w": "theta_w", "omega_b": "theta_b", "alpha_w": "omega_w", "alpha_b": "omega_b"}
+    assert description.defaultExperiment.tolerance == "1e-08"
+    start = {"theta_b_0": 0.01}  # the default tilt falls before 1 s
+    inputs = np.array([(0.0, 2.0, -1.0), (1.0, 2.0, -1.0)], dtype=[("time", float), ("u", float), ("tau_ex", float)])
+    me, cs = (
+        simulate_fmu(
+            str(fmi3["WipPlant"]),
+            fmi_type=kind,
+            solver="CVode",
+            stop_time=1.0,
+            step_size=1e-3,
+            output_interval=1e-3,
+            start_values=start,
+            input=inputs,
+        )
+        for kind in ("ModelExchange", "CoSimulation")
+    )
+    assert np.max(np.abs(me["theta_b"] - cs["theta_b"])) < 1e-5
+    assert abs(cs["theta_b"][-1] - cs["theta_b"][0]) > 0.01  # it moved

@@ -80,6 +80,7 @@ class Var:
     depends_on: tuple[str, ...] = ()
     init_params: tuple[str, ...] | None = None
     boolean: bool = False
+    derivative_of: str | None = None  # the continuous state this variable is the time derivative of
 
 
 def parameter(
@@ -105,9 +106,12 @@ def output(
     description: str,
     depends_on: tuple[str, ...] = (),
     init_params: tuple[str, ...] | None = None,
+    derivative_of: str | None = None,
 ) -> Var:
-    """A continuous Real output."""
-    return Var(name, "output", description, unit, None, "continuous", None, depends_on, init_params)
+    """A continuous Real output (``derivative_of``: the state it is the time derivative of)."""
+    return Var(
+        name, "output", description, unit, None, "continuous", None, depends_on, init_params, False, derivative_of
+    )
 
 
 def local(name: str, unit: str, description: str) -> Var:
@@ -131,6 +135,9 @@ class WipModel:
     STATE: tuple[str, ...] = ()
     #: outputs that ``_update_derived()`` computes, only when a get asks for one of them
     DERIVED: frozenset[str] = frozenset()
+    #: for Model Exchange: the continuous states, in the order of their derivatives' declarations,
+    #: whose time derivatives ``_derivatives()`` gives (empty: co-simulation only)
+    CONTINUOUS_STATES: tuple[str, ...] = ()
     author = "wip-fmu"
     license = "MIT"
     #: the wrapper's names of the calls that messages name
@@ -366,6 +373,9 @@ class WipModel:
 
     def _update_derived(self) -> None:
         pass
+
+    def _derivatives(self) -> list[float]:
+        raise NotImplementedError
 
     def _log_discard(self, message: str) -> None:
         raise NotImplementedError  # the wrapper logs with its version's discard status

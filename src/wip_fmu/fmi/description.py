@@ -81,23 +81,29 @@ def complete(root: Element, declared: Sequence[Var]) -> Element:
     return root
 
 
-def complete3(root: Element, declared: Sequence[Var], references: dict[str, int], options: dict[str, str]) -> Element:
+def complete3(
+    root: Element, declared: Sequence[Var], references: dict[str, int], options: dict[str, dict[str, str]]
+) -> Element:
     """``root`` (pythonfmu3's FMI 3.0 ``fmiModelDescription``) with ``UnitDefinitions``, the
-    interface ``options`` set on its ``CoSimulation`` (pythonfmu3 0.3.4 writes one value for
-    all of them), and ``ModelStructure`` by value reference (``references``: name -> vr): each
-    output's dependencies and its InitialUnknown entry."""
-    interface = root.find("CoSimulation")
-    for name, value in options.items():
-        interface.set(name, value)
+    capabilities ``options`` (interface element -> attribute -> value) set on its ``CoSimulation``
+    and ``ModelExchange`` (pythonfmu3 0.3.4 writes one value for all of them), and
+    ``ModelStructure`` by value reference (``references``: name -> vr): each output's dependencies,
+    the continuous states' derivatives as pythonfmu3 wrote them, and the InitialUnknowns."""
+    interfaces = [element for element in root if element.tag in options]
+    for element in interfaces:
+        for name, value in options[element.tag].items():
+            element.set(name, value)
     if root.find("UnitDefinitions") is None:
-        root.insert(list(root).index(interface) + 1, unit_definitions(declared))
+        root.insert(list(root).index(interfaces[-1]) + 1, unit_definitions(declared))
     structure = root.find("ModelStructure")
+    derivatives = [element for element in structure if element.tag == "ContinuousStateDerivative"]
     for child in list(structure):
         structure.remove(child)
     outputs = [var for var in declared if var.causality == "output"]
     for var in outputs:
         dependencies = " ".join(str(references[name]) for name in var.depends_on)
         SubElement(structure, "Output", valueReference=str(references[var.name]), dependencies=dependencies)
+    structure.extend(derivatives)  # Output, ContinuousStateDerivative, InitialUnknown (FMI 3.0's order)
     for var in outputs:
         knowns = " ".join(map(str, sorted(references[name] for name in initial_knowns(var, declared))))
         SubElement(structure, "InitialUnknown", valueReference=str(references[var.name]), dependencies=knowns)

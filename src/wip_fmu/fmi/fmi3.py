@@ -9,6 +9,7 @@ from xml.etree.ElementTree import Element
 
 from pythonfmu3 import Boolean, Float64, Fmi3Causality, Fmi3Initial, Fmi3Slave, Fmi3Variability
 from pythonfmu3.enums import Fmi3Status
+from pythonfmu3.modelexchange import ModelExchange  # noqa: F401 - for the slave scripts
 
 from .base import Var, WipModel
 from .description import complete3
@@ -24,6 +25,17 @@ OPTIONS = {
     "providesAdjointDerivatives": "false",
     "providesIntermediateUpdate": "false",
     "hasEventMode": "false",
+}
+#: the ModelExchange capabilities (pythonfmu3 0.3.4 writes one value for all of them too)
+EXCHANGE_OPTIONS = {
+    "needsExecutionTool": "true",
+    "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canGetAndSetFMUState": "true",
+    "canSerializeFMUState": "true",
+    "needsCompletedIntegratorStep": "false",
+    "providesDirectionalDerivatives": "false",
+    "providesAdjointDerivatives": "false",
+    "providesEvaluateDiscreteStates": "false",
 }
 
 
@@ -43,6 +55,9 @@ class WipSlave3(WipModel, Fmi3Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        # pythonfmu3's __init__ sets these on the instance, hiding the model's own
+        for name in ("description", "author", "license", "default_experiment"):
+            setattr(self, name, getattr(type(self), name, None))
         self.register_variable(self._fmi_variable(TIME))
         self._declared[len(self.vars) - 1] = TIME
 
@@ -58,6 +73,8 @@ class WipSlave3(WipModel, Fmi3Slave):
             del options["variability"]  # continuous by default; pythonfmu3 writes no start for it
         if var.boolean:
             return Boolean(var.name, **options)
+        if var.derivative_of is not None:  # by value reference: the variables' order (register_variable)
+            options["derivative"] = [v.name for v in self.VARIABLES].index(var.derivative_of)
         return Float64(var.name, unit=var.unit, **options)
 
     def _log_discard(self, message: str) -> None:
@@ -104,4 +121,29 @@ class WipSlave3(WipModel, Fmi3Slave):
 
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         references = {var.name: vr for vr, var in self.vars.items()}
-        return complete3(super().to_xml(model_options or {}), (*self.VARIABLES, TIME), references, OPTIONS)
+        options = {"CoSimulation": OPTIONS, "ModelExchange": EXCHANGE_OPTIONS}
+        return complete3(super().to_xml(model_options or {}), (*self.VARIABLES, TIME), references, options)
+
+
+class WipExchange3:
+    """Model Exchange for a :class:`WipSlave3` whose model declares ``CONTINUOUS_STATES`` and
+    gives their derivatives (``_derivatives``): the host integrates. Put it before Fmi3Slave (its
+    methods win over Fmi3SlaveBase's) and pythonfmu3's ModelExchange last among the bases (which
+    makes pythonfmu3 write the ModelExchange element; its __init__ does not call the next one)."""
+
+    def get_number_of_continuous_states(self) -> int:
+        return len(self.CONTINUOUS_STATES)
+
+    def get_continuous_states(self) -> list[float]:
+        return [float(getattr(self, name)) for name in self.CONTINUOUS_STATES]
+
+    def set_continuous_states(self, values: list[float]) -> None:
+        for name, value in zip(self.CONTINUOUS_STATES, values):
+            setattr(self, name, float(value))
+        self._stale = True  # the outputs computed from the states are read anew
+
+    def get_continuous_state_derivatives(self) -> list[float]:
+        return self._derivatives()
+
+    def set_time(self, time: float) -> None:
+        self.time = time

@@ -20,17 +20,20 @@ class PlantModel(WipModel):
         "Inputs held over each communication step; fixed-step RK4 with substeps of at most "
         "max_step. Discards the step at which |theta_b| reaches pi/2 (the body on the ground)."
     )
-    default_experiment = Experiment(start_time=0.0, stop_time=0.8, step_size=1e-3)
+    # tolerance: for a host that integrates the FMI 3.0 plant itself (Model Exchange)
+    default_experiment = Experiment(start_time=0.0, stop_time=0.8, step_size=1e-3, tolerance=1e-8)
 
     VARIABLES: tuple[Var, ...] = (
         real_input("u", "N.m", "Motor torque between body and wheel"),
         real_input("tau_ex", "N.m", "External disturbance torque, first row of eq. (1)"),
         output("theta_w", "rad", "Wheel rotation angle (wheel centre at x = r theta_w)", (), ("theta_w_0",)),
         output("theta_b", "rad", "Body pitch from the upright", (), ("theta_b_0",)),
-        output("omega_w", "rad/s", "Wheel angular velocity", (), ("omega_w_0",)),
-        output("omega_b", "rad/s", "Body pitch rate", (), ("omega_b_0",)),
-        output("alpha_w", "rad/s2", "Wheel angular acceleration with the inputs last set", FEEDTHROUGH),
-        output("alpha_b", "rad/s2", "Body pitch acceleration with the inputs last set", FEEDTHROUGH),
+        output("omega_w", "rad/s", "Wheel angular velocity", (), ("omega_w_0",), "theta_w"),
+        output("omega_b", "rad/s", "Body pitch rate", (), ("omega_b_0",), "theta_b"),
+        output(
+            "alpha_w", "rad/s2", "Wheel angular acceleration with the inputs last set", FEEDTHROUGH, None, "omega_w"
+        ),
+        output("alpha_b", "rad/s2", "Body pitch acceleration with the inputs last set", FEEDTHROUGH, None, "omega_b"),
         output(
             "ground_contact",
             "1",
@@ -67,6 +70,7 @@ class PlantModel(WipModel):
         ),
     )
     DERIVED = frozenset(("alpha_w", "alpha_b", "energy"))
+    CONTINUOUS_STATES = ("theta_w", "theta_b", "omega_w", "omega_b")
 
     def _configure(self) -> str | None:
         self._body = BodyWheel(self.m_b, self.m_w, self.I_b, self.I_w, self.l, self.r, self.g)
@@ -103,6 +107,11 @@ class PlantModel(WipModel):
 
     def _update_outputs(self) -> None:
         pass  # the state variables are the outputs
+
+    def _derivatives(self) -> list[float]:
+        """d/dt (theta_w, theta_b, omega_w, omega_b), eq. (1)-(3), with the inputs last set."""
+        alpha_w, alpha_b = self._accelerations(self.theta_b, self.omega_w, self.omega_b, self.u + self.tau_ex)
+        return [self.omega_w, self.omega_b, alpha_w, alpha_b]
 
     def _update_derived(self) -> None:
         self.alpha_w, self.alpha_b = self._accelerations(self.theta_b, self.omega_w, self.omega_b, self.u + self.tau_ex)
