@@ -4,6 +4,8 @@ dependencies and the same numbers; valid by fmpy's checks of the FMI 3.0 schema 
 (Their refusals wait for our own FMI 3.0 runtime: pythonfmu3 0.3.4's binary answers a refused
 value with fmi3Fatal and then crashes the host when the instance is freed.)"""
 
+import math
+
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
@@ -110,3 +112,23 @@ def test_the_fmi3_plant_offers_model_exchange(fmi3):
     )
     assert np.max(np.abs(me["theta_b"] - cs["theta_b"])) < 1e-5
     assert abs(cs["theta_b"][-1] - cs["theta_b"][0]) > 0.01  # it moved
+
+
+def test_the_fall_is_an_event_of_model_exchange(fmi3):
+    """ground_margin = pi/2 - |theta_b| is the plant's event indicator: CVode finds the fall and
+    the run ends there, on the ground, within the co-simulation step that the plant discards."""
+    description = read_model_description(str(fmi3["WipPlant"]))
+    assert [e.variable.name for e in description.eventIndicators] == ["ground_margin"]
+    me = simulate_fmu(str(fmi3["WipPlant"]), fmi_type="ModelExchange", solver="CVode", stop_time=2.0)
+    fell = me["time"][-1]
+    assert 0.5 < fell < 2.0 and abs(abs(me["theta_b"][-1]) - math.pi / 2) < 1e-9
+    from wip_fmu.cosim.slave import open_slave
+
+    with open_slave(fmi3["WipPlant"], "plant") as plant:
+        plant.setup(0.0, 2.0)
+        plant.enter_initialization()
+        plant.exit_initialization()
+        k, h = 0, 1e-3
+        while plant.step(k * h, h):
+            k += 1
+    assert k * h - 1e-6 < fell <= (k + 1) * h + 1e-6  # the discarded step holds the crossing

@@ -81,6 +81,7 @@ class Var:
     init_params: tuple[str, ...] | None = None
     boolean: bool = False
     derivative_of: str | None = None  # the continuous state this variable is the time derivative of
+    event_indicator: bool = False  # for Model Exchange: an event where it crosses zero
 
 
 def parameter(
@@ -114,9 +115,10 @@ def output(
     )
 
 
-def local(name: str, unit: str, description: str) -> Var:
-    """A continuous Real local variable (internal state made visible)."""
-    return Var(name, "local", description, unit, None, "continuous")
+def local(name: str, unit: str, description: str, event_indicator: bool = False) -> Var:
+    """A continuous Real local variable (internal state made visible; ``event_indicator``: Model
+    Exchange's hosts look for its zero crossings)."""
+    return Var(name, "local", description, unit, None, "continuous", event_indicator=event_indicator)
 
 
 class WipModel:
@@ -376,6 +378,10 @@ class WipModel:
 
     def _derivatives(self) -> list[float]:
         raise NotImplementedError
+
+    def _event(self) -> str | None:
+        """At an event of Model Exchange (an event indicator crossed zero): why the run must end, or None."""
+        return None
 
     def _log_discard(self, message: str) -> None:
         raise NotImplementedError  # the wrapper logs with its version's discard status

@@ -88,7 +88,8 @@ def complete3(
     capabilities ``options`` (interface element -> attribute -> value) set on its ``CoSimulation``
     and ``ModelExchange`` (pythonfmu3 0.3.4 writes one value for all of them), and
     ``ModelStructure`` by value reference (``references``: name -> vr): each output's dependencies,
-    the continuous states' derivatives as pythonfmu3 wrote them, and the InitialUnknowns."""
+    the continuous states' derivatives and the event indicators as pythonfmu3 wrote them, and the
+    InitialUnknowns."""
     interfaces = [element for element in root if element.tag in options]
     for element in interfaces:
         for name, value in options[element.tag].items():
@@ -97,14 +98,16 @@ def complete3(
         root.insert(list(root).index(interfaces[-1]) + 1, unit_definitions(declared))
     structure = root.find("ModelStructure")
     derivatives = [element for element in structure if element.tag == "ContinuousStateDerivative"]
+    indicators = [element for element in structure if element.tag == "EventIndicator"]
     for child in list(structure):
         structure.remove(child)
     outputs = [var for var in declared if var.causality == "output"]
     for var in outputs:
         dependencies = " ".join(str(references[name]) for name in var.depends_on)
         SubElement(structure, "Output", valueReference=str(references[var.name]), dependencies=dependencies)
-    structure.extend(derivatives)  # Output, ContinuousStateDerivative, InitialUnknown (FMI 3.0's order)
+    structure.extend(derivatives)  # Output, ContinuousStateDerivative, InitialUnknown, EventIndicator
     for var in outputs:
         knowns = " ".join(map(str, sorted(references[name] for name in initial_knowns(var, declared))))
         SubElement(structure, "InitialUnknown", valueReference=str(references[var.name]), dependencies=knowns)
+    structure.extend(indicators)  # last, by FMI 3.0's order
     return root

@@ -9,7 +9,10 @@ from xml.etree.ElementTree import Element
 
 from pythonfmu3 import Boolean, Float64, Fmi3Causality, Fmi3Initial, Fmi3Slave, Fmi3Variability
 from pythonfmu3.enums import Fmi3Status
-from pythonfmu3.modelexchange import ModelExchange  # noqa: F401 - for the slave scripts
+from pythonfmu3.modelexchange import (
+    Fmi3UpdateDiscreteStatesResult,
+    ModelExchange,  # noqa: F401 - for the slave scripts
+)
 
 from .base import Var, WipModel
 from .description import complete3
@@ -60,6 +63,9 @@ class WipSlave3(WipModel, Fmi3Slave):
             setattr(self, name, getattr(type(self), name, None))
         self.register_variable(self._fmi_variable(TIME))
         self._declared[len(self.vars) - 1] = TIME
+        for vr, var in self._declared.items():
+            if var.event_indicator:
+                self.register_event_indicator(vr)
 
     def _fmi_variable(self, var: Var) -> Float64 | Boolean:
         options: dict[str, Any] = {
@@ -147,3 +153,14 @@ class WipExchange3:
 
     def set_time(self, time: float) -> None:
         self.time = time
+
+    def get_event_indicators(self) -> list[float]:
+        return self._get_floats("fmi3GetEventIndicators", self.event_indicators)
+
+    def update_discrete_states(self) -> Fmi3UpdateDiscreteStatesResult:
+        """At an event: the model says whether the run ends (the body on the ground)."""
+        reason = self._event()
+        if reason is not None:
+            self.log(f"{self._who()}: {reason}", Fmi3Status.ok)
+        self._stale = True
+        return Fmi3UpdateDiscreteStatesResult(terminateSimulation=reason is not None)

@@ -7,7 +7,7 @@ import math
 from ..model import plant
 from ..model.integrator import integrate, rk4_step_mechanical, substep_count
 from ..model.parameters import PAPER_INITIAL_STATE, TRUE_BODY, TRUE_FRICTION, BodyWheel, Friction
-from .base import Experiment, Var, WipModel, nonnegative, output, parameter, positive, real_input
+from .base import Experiment, Var, WipModel, local, nonnegative, output, parameter, positive, real_input
 
 FEEDTHROUGH = ("u", "tau_ex")
 
@@ -68,8 +68,14 @@ class PlantModel(WipModel):
             "Largest internal RK4 substep: the integration accuracy (global error ~ max_step^4)",
             positive,
         ),
+        local(
+            "ground_margin",
+            "rad",
+            "pi/2 - |theta_b|: how far the body is from the ground (0 on it; the fall's event indicator)",
+            event_indicator=True,
+        ),
     )
-    DERIVED = frozenset(("alpha_w", "alpha_b", "energy"))
+    DERIVED = frozenset(("alpha_w", "alpha_b", "energy", "ground_margin"))
     CONTINUOUS_STATES = ("theta_w", "theta_b", "omega_w", "omega_b")
 
     def _configure(self) -> str | None:
@@ -116,6 +122,13 @@ class PlantModel(WipModel):
     def _update_derived(self) -> None:
         self.alpha_w, self.alpha_b = self._accelerations(self.theta_b, self.omega_w, self.omega_b, self.u + self.tau_ex)
         self.energy = plant.mechanical_energy(self._body, (self.theta_w, self.theta_b, self.omega_w, self.omega_b))
+        self.ground_margin = 0.5 * math.pi - abs(self.theta_b)
+
+    def _event(self) -> str | None:
+        if _on_ground((self.theta_w, self.theta_b)):
+            self.ground_contact = 1.0
+            return f"the body reached the ground (|theta_b| = pi/2) at t = {self.time:.9g} s"
+        return None
 
 
 def _on_ground(state: tuple[float, ...]) -> bool:
