@@ -23,6 +23,7 @@ import uuid
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from . import __version__
 from .model.disturbances import Sum, to_data
@@ -59,23 +60,37 @@ if not all(os.path.isdir(path) for path in getattr(sys.modules.get("{package}"),
         del sys.modules[_module]
 
 from {package}.fmi.{module} import {model}  # noqa: E402
-{wrapper}
+{imports}
 
 
-class {name}({model}, {base}):
+class {name}({model}, {bases}):
     \"\"\"{name} as an FMI {version} co-simulation FMU.\"\"\"
 """
-#: per FMI version: the wrapper's module (the other's is not bundled), its import in the slave
-#: script and the bases after the model. pythonfmu3 finds the class by matching
-#: `class X(...Fmi3Slave...):` in the script's text; pythonfmu takes the longest hierarchy.
+
+
+class Wrapper(NamedTuple):
+    """One FMI version's wrapper: its module (the other version's is not bundled), its imports in
+    the slave script, the bases after the model, and those of a model that also offers Model
+    Exchange (None: co-simulation only)."""
+
+    module: str
+    imports: str
+    bases: str
+    version: str
+    exchange_bases: str | None = None
+
+
+# pythonfmu3 finds the slave class by matching `class X(...Fmi3Slave...):` in the script's text;
+# pythonfmu takes the longest hierarchy. fmi3.WipExchange3 says why its bases come in this order.
 WRAPPERS = {
-    2: ("fmi/fmi2.py", "from {package}.fmi.fmi2 import WipSlave  # noqa: E402", "WipSlave", "2.0"),
-    3: (
+    2: Wrapper("fmi/fmi2.py", "from {package}.fmi.fmi2 import WipSlave  # noqa: E402", "WipSlave", "2.0"),
+    3: Wrapper(
         "fmi/fmi3.py",
         "from pythonfmu3 import Fmi3Slave  # noqa: E402\n\n"
         "from {package}.fmi.fmi3 import ModelExchange, WipExchange3, WipSlave3  # noqa: E402, F401",
         "WipSlave3, Fmi3Slave",
         "3.0",
+        "WipSlave3, WipExchange3, Fmi3Slave, ModelExchange",
     ),
 }
 
@@ -94,7 +109,7 @@ VERSIONS = (2, 3)
 def bundle_sources(fmi: int = 2) -> dict[str, bytes]:
     """Relative path -> content of every file bundled into the FMUs of FMI version ``fmi`` (the
     models, and the wrapper of that version only: the other's imports a package not bundled)."""
-    others = {wrapper for version, (wrapper, *_) in WRAPPERS.items() if version != fmi}
+    others = {wrapper.module for version, wrapper in WRAPPERS.items() if version != fmi}
     files = {}
     for sub in BUNDLED:
         for path in sorted((PACKAGE_DIR / sub).glob("*.py")):
@@ -151,12 +166,11 @@ def build_fmus(
             # the two versions' bundles differ (their wrappers), so do their package and script names:
             # FMUs of both in one process share sys.modules, where the first import of a name wins
             script = root / f"{spec.name.lower()}_{package[len('wipfmu_') :]}.py"
-            _, wrapper, base, version = WRAPPERS[fmi]
-            wrapper = wrapper.format(package=package)
-            if fmi == 3 and spec.exchange:
-                base = "WipSlave3, WipExchange3, Fmi3Slave, ModelExchange"  # see fmi3.WipExchange3
-            fields = dict(package=package, module=spec.module, name=spec.name, model=spec.model, version=version)
-            script.write_text(SCRIPT.format(**fields, wrapper=wrapper, base=base))
+            wrapper = WRAPPERS[fmi]
+            bases = wrapper.exchange_bases if spec.exchange and wrapper.exchange_bases else wrapper.bases
+            fields = dict(package=package, module=spec.module, name=spec.name, model=spec.model)
+            imports = wrapper.imports.format(package=package)
+            script.write_text(SCRIPT.format(**fields, imports=imports, bases=bases, version=wrapper.version))
             target = dest / f"{spec.name}.fmu"
             target.unlink(missing_ok=True)
             draft = root / f"{spec.name}.draft.fmu"

@@ -53,7 +53,14 @@ def _disturbance_source(setup: Setup) -> Sum | None:
 
 
 def _members(setup: Setup, work: Path) -> tuple[dict[str, Path], list[Connection]]:
-    """Component -> FMU file (with the disturbance FMU, if any) and the connections (with its own)."""
+    """Component -> FMU file (with the disturbance FMU, if any) and the connections (with its own).
+    Both exports hold FMI 2.0 FMUs only (SSP 1.0 and fmucontainer predate FMI 3.0)."""
+    newer = [name for name, interface in setup.system.interfaces.items() if interface.fmi != 2]
+    if newer:
+        raise ExportError(
+            f"{setup.scenario.path}: {', '.join(newer)}: an FMI 3.0 FMU; "
+            "the exports (SSP 1.0, fmucontainer) hold FMI 2.0 FMUs"
+        )
     fmus = {c.name: Path(c.fmu) for c in setup.system.components}
     connections = list(setup.system.connections)
     total = _disturbance_source(setup)

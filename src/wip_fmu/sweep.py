@@ -33,6 +33,7 @@ import numpy as np
 
 from .analysis import METRICS, SWEEP_METRICS
 from .cosim.master import Settings
+from .cosim.values import numeric
 from .errors import InputError
 from .locations import folder_problem
 from .parcel import Parcel, pack, unpack
@@ -164,7 +165,7 @@ def _parameter(table: TomlTable, mode: str) -> Parameter:
             raise table.error(None, "give values = [...] or start, stop and count")
         if table.has("values"):
             raw = table.raw("values", None)
-            numbers = isinstance(raw, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in raw)
+            numbers = isinstance(raw, list) and all(map(numeric, raw))
             words = isinstance(raw, list) and all(isinstance(v, str) for v in raw)
             flags = isinstance(raw, list) and all(isinstance(v, bool) for v in raw)  # a Boolean parameter
             if not raw or not (numbers or words or flags):
@@ -189,7 +190,7 @@ def _parameter(table: TomlTable, mode: str) -> Parameter:
         raise table.error(None, "give uniform = [low, high] or normal = [mean, std]")
     kind = "uniform" if table.has("uniform") else "normal"
     pair = table.raw(kind, None)
-    numbers = isinstance(pair, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in pair)
+    numbers = isinstance(pair, list) and all(map(numeric, pair))
     if not (numbers and len(pair) == 2 and all(math.isfinite(v) for v in pair)):
         raise table.error(kind, f"must be two finite numbers, got {pair!r}")
     log = table.boolean("log", False)
@@ -233,7 +234,7 @@ def with_values(document: dict[str, Any], values: dict[str, float | str], where:
                     raise SweepError(f"{where}: parameter {key}: {name} is not a table")
     simulation = document.get("simulation", {})
     step, interval = values.get("simulation.step"), simulation.get("output_interval")
-    numbers = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (step, interval))
+    numbers = numeric(step) and numeric(interval)
     # a swept step takes the rule of `wip-fmu run --step` (Settings.with_step) for the output interval
     if numbers and Settings(step=step, output_interval=interval).with_step(step).output_interval is None:
         del simulation["output_interval"]
@@ -292,7 +293,7 @@ def _steps(document: dict[str, Any], values: dict[str, float | str]) -> float:
     base scenario (1 where one of them is not a number: the scenario check will say)."""
     simulation = document.get("simulation", {})
     span = [values.get(f"simulation.{key}", simulation.get(key)) for key in ("start", "stop", "step")]
-    start, stop, step = (v if isinstance(v, int | float) and not isinstance(v, bool) else None for v in span)
+    start, stop, step = (v if numeric(v) else None for v in span)
     start = 0.0 if start is None else start
     if stop is None or step is None or not step > 0:
         return 1.0

@@ -335,3 +335,7 @@ def test_fmi3_ports_connect_to_fmi2_ones(tmp_path, typed, fmu_dir):
     np.testing.assert_array_equal(result["sink3.negated"], 1 - result["stair.tilted"])
     np.testing.assert_array_equal(result["sink3.length"], np.where(count % 2 == 1, 3, 4))
     np.testing.assert_array_equal(result["sink3.rate"], 3.0 * result["plant.theta_b"])
+    # the exports hold FMI 2.0 FMUs only (SSP 1.0 predates FMI 3.0): a clear refusal, nothing written
+    package = tmp_path / "typed.ssp"
+    assert main(["export-ssp", str(path), "--fmus", str(fmu_dir), "-o", str(package)]) == 2
+    assert not package.exists()

@@ -35,20 +35,11 @@ class Channel:
         self.functions: list[tuple[int, Source]] = []  # input <- a function of time
         rest = len(outputs) - len(connected)
         self.rest = (view(self.out_refs, len(connected), rest), view(self.out_values, len(connected), rest), rest)
-        self.set = _function(slave, kind, kind.setter)
-        self.get = _function(slave, kind, kind.getter)
+        self.set = slave.values_function(kind.setter)
+        self.get = slave.values_function(kind.getter)
 
     def value(self, output: str) -> float | int | str:
         return from_c(self.out_values[self.outputs.index(output)])
-
-
-def _function(slave: Slave, kind: Kind, name: str):  # noqa: ANN202 - a ctypes function or a lambda
-    """The FMU's own set/get function ``name`` as ``f(instance, refs, n, values)``: FMI 3.0's
-    takes the number of values too (one scalar each: n again)."""
-    raw = slave.raw(name)
-    if kind.fmi == 3:
-        return lambda instance, refs, n, values: raw(instance, refs, n, values, n)
-    return raw
 
 
 class BoundSlave:

@@ -294,7 +294,7 @@ def _recorder(system, order, bound, sources, overrides, rows, strings):  # noqa:
     of one kind read from its array in one go) and the sources; a String output's value in
     ``strings`` where it changed."""
     segments = []  # (array, [indices]) in column order
-    texts = []  # (column, array, index, changes)
+    texts = []  # (array, index, the column's changes)
     for name in order:
         b, interface = bound[name], system.interfaces[name]
         for output in interface.columns:

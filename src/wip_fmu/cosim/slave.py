@@ -99,9 +99,15 @@ class Slave:
         try:
             self._instantiate(logging_on)
         except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
-            raise FmuError(self.name, self.INSTANTIATE, self.time, 4, [*self.log, str(error)]) from None
+            raise FmuError(self.name, self.CALLS["instantiate"], self.time, 4, [*self.log, str(error)]) from None
 
-    INSTANTIATE = "fmi2Instantiate"
+    #: the names of the FMI functions behind fmpy's methods of the same name in both versions
+    CALLS = {
+        "instantiate": "fmi2Instantiate",
+        "exitInitializationMode": "fmi2ExitInitializationMode",
+        "doStep": "fmi2DoStep",
+        "terminate": "fmi2Terminate",
+    }
     #: the FMU state calls: ours -> (the FMI function, fmpy's method)
     STATE_CALLS = {
         "get": ("fmi2GetFMUstate", "getFMUstate"),
@@ -134,9 +140,14 @@ class Slave:
         place that reaches into it (fmpy is bounded in pyproject.toml; a test checks the table)."""
         return self.fmu._functions[name]
 
+    def values_function(self, name: str):  # noqa: ANN201 - a ctypes function, or a lambda around one
+        """The FMU's own set or get function ``name`` as ``f(instance, refs, n, values) -> status``,
+        for the per-step path."""
+        return self.raw(name)
+
     def call_values(self, name: str, refs: ctypes.Array, n: int, values: ctypes.Array) -> int:
-        """The FMU's own fmi2Set/Get function ``name`` on ``n`` values: its status."""
-        return self.raw(name)(self.fmu.component, refs, n, values)
+        """The FMU's own set or get function ``name`` on ``n`` values: its status."""
+        return self.values_function(name)(self.fmu.component, refs, n, values)
 
     def failure(self, call: str, status: int, time: float) -> FmuError:
         """The error for an FMI call that returned ``status`` at ``time``."""
@@ -195,20 +206,6 @@ class Slave:
                 found[i] = bool(value) if kind.name == "Boolean" else from_c(value)
         return found
 
-    def set_reals(self, refs: ctypes.Array, values: ctypes.Array) -> None:
-        """fmi2SetReal with prepared arrays (no allocation)."""
-        try:
-            self.fmu.fmi2SetReal(self.fmu.component, refs, len(refs), values)
-        except FMICallException as error:
-            raise FmuError(self.name, "fmi2SetReal", self.time, error.status, self.log) from None
-
-    def get_reals(self, refs: ctypes.Array, values: ctypes.Array) -> None:
-        """fmi2GetReal into a prepared array."""
-        try:
-            self.fmu.fmi2GetReal(self.fmu.component, refs, len(refs), values)
-        except FMICallException as error:
-            raise FmuError(self.name, "fmi2GetReal", self.time, error.status, self.log) from None
-
     def get_one(self, name: str) -> Value:
         return self.get([name])[0]
 
@@ -222,7 +219,7 @@ class Slave:
         self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
 
     def exit_initialization(self) -> None:
-        self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
+        self._call(self.CALLS["exitInitializationMode"], self.fmu.exitInitializationMode)
 
     def initialize(
         self, start_time: float = 0.0, values: dict[str, Value] | None = None, stop_time: float | None = None
@@ -235,14 +232,14 @@ class Slave:
         self.exit_initialization()
 
     def step(self, t: float, h: float) -> bool:
-        """doStep from ``t`` over ``h``: True when done, False on fmi2Discard."""
+        """doStep from ``t`` over ``h``: True when done, False on a discard."""
         self.time = t
         try:
             self.fmu.doStep(t, h)
         except FMICallException as error:
             if error.status == 2:
                 return False
-            raise FmuError(self.name, "fmi2DoStep", t, error.status, self.log) from None
+            raise FmuError(self.name, self.CALLS["doStep"], t, error.status, self.log) from None
         self.time = t + h
         return True
 
@@ -270,7 +267,7 @@ class Slave:
     # --- end --------------------------------------------------------------------------------------
 
     def terminate(self) -> None:
-        self._call("fmi2Terminate", self.fmu.terminate)
+        self._call(self.CALLS["terminate"], self.fmu.terminate)
 
     def free(self) -> None:
         """Free the instance and remove its extracted files; safe to call twice."""
@@ -298,7 +295,12 @@ class Slave3(Slave):
 
     fmi = 3
 
-    INSTANTIATE = "fmi3InstantiateCoSimulation"
+    CALLS = {
+        "instantiate": "fmi3InstantiateCoSimulation",
+        "exitInitializationMode": "fmi3ExitInitializationMode",
+        "doStep": "fmi3DoStep",
+        "terminate": "fmi3Terminate",
+    }
     STATE_CALLS = {
         "get": ("fmi3GetFMUState", "getFMUState"),
         "set": ("fmi3SetFMUState", "setFMUState"),
@@ -321,9 +323,10 @@ class Slave3(Slave):
 
         self.fmu.instantiate(loggingOn=logging_on, logMessage=logged)  # fmpy keeps the callback alive
 
-    def call_values(self, name: str, refs: ctypes.Array, n: int, values: ctypes.Array) -> int:
-        """The FMU's own fmi3Set/Get function ``name``: FMI 3.0 takes the number of values too."""
-        return self.raw(name)(self.fmu.component, refs, n, values, n)
+    def values_function(self, name: str):  # noqa: ANN201 - a lambda around a ctypes function
+        """FMI 3.0's set and get take the number of values too (one scalar each: n again)."""
+        raw = self.raw(name)
+        return lambda instance, refs, n, values: raw(instance, refs, n, values, n)
 
     def setup(self, start_time: float = 0.0, stop_time: float | None = None, tolerance: float | None = None) -> None:
         self.time = start_time
@@ -335,23 +338,6 @@ class Slave3(Slave):
             "fmi3EnterInitializationMode",
             lambda: self.fmu.enterInitializationMode(tolerance=tolerance, startTime=start, stopTime=stop),
         )
-
-    def exit_initialization(self) -> None:
-        self._call("fmi3ExitInitializationMode", self.fmu.exitInitializationMode)
-
-    def step(self, t: float, h: float) -> bool:
-        self.time = t
-        try:
-            self.fmu.doStep(t, h)
-        except FMICallException as error:
-            if error.status == 2:
-                return False
-            raise FmuError(self.name, "fmi3DoStep", t, error.status, self.log) from None
-        self.time = t + h
-        return True
-
-    def terminate(self) -> None:
-        self._call("fmi3Terminate", self.fmu.terminate)
 
 
 def open_slave(fmu: str | Path, name: str, logging_on: bool = True) -> Slave:

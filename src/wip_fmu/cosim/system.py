@@ -112,6 +112,7 @@ class Interface:
     outputs: list[str]  # of every type
     feedthrough: dict[str, list[str]]  # output -> inputs it depends on
     variables: dict[str, VariableInfo]
+    fmi: int = 2  # the FMI version
 
     @property
     def columns(self) -> list[str]:
@@ -142,7 +143,7 @@ class Interface:
                 inputs if deps is None else [d.name for d in deps if d.causality == "input"]
             )
         variables = {v.name: VariableInfo.of(v, fmi) for v in md.modelVariables}
-        return cls(md.modelName, inputs, outputs, feedthrough, variables)
+        return cls(md.modelName, inputs, outputs, feedthrough, variables, fmi)
 
 
 @dataclass
@@ -216,7 +217,7 @@ class System:
     def check_source(self, port: Port) -> None:
         """A function of time (a disturbance) drives a Real input."""
         self.check_port(port, "input")
-        if self.info(port).type not in ("Real", "Float64"):
+        if not values.joinable(self.info(port).type, "Real"):
             kind = values.named(self.info(port).type)
             raise SystemConfigError(f"{port} is {kind} input; a function of time drives a Real input")
 

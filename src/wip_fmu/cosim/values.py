@@ -27,7 +27,6 @@ class Kind:
     setter: str  # fmi2SetReal, fmi3SetFloat64, ...
     getter: str
     column: bool  # recorded as a results.csv column (a String is not: summary.json)
-    fmi: int = 2  # FMI 3.0's calls take the number of values after the values
 
 
 KINDS = {
@@ -52,7 +51,7 @@ _CTYPES3 = {
     "String": ctypes.c_char_p,
 }
 KINDS3 = {
-    name: Kind(name, ctype, f"fmi3Set{name}", f"fmi3Get{name}", name != "String", 3) for name, ctype in _CTYPES3.items()
+    name: Kind(name, ctype, f"fmi3Set{name}", f"fmi3Get{name}", name != "String") for name, ctype in _CTYPES3.items()
 }
 #: the whole numbers' ranges: FMI 2.0's Integer and Enumeration, FMI 3.0's integer types
 RANGES = {
@@ -93,18 +92,19 @@ def named(type_name: str) -> str:
     return f"{'an' if type_name[0] in 'AEIOU' else 'a'} {type_name}"
 
 
-def _number(value: object) -> bool:
-    """A real number, numpy's included, but not a bool (which Python counts as an int)."""
+def numeric(value: object) -> bool:
+    """A real number, numpy's included, but not a bool (which Python counts as an int): the one
+    test of a number given in a TOML file or a sweep."""
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def convert(type_name: str, value: object, items: dict[str, int] | None = None) -> Value:
-    """``value`` as a value of an FMI 2.0 variable of type ``type_name`` (an Enumeration's
+    """``value`` as a value of an FMI variable of type ``type_name`` (an Enumeration's
     ``items``: name -> value), or ValueError with the reason. A Real takes a number; an Integer a
     whole number in a C int's range (3.0 is 3: sweeps make floats); an Enumeration one of its
     items' values or names; a Boolean true or false; a String a string."""
     if type_name in ("Real", "Float64", "Float32"):
-        if not _number(value):
+        if not numeric(value):
             raise ValueError(f"is {named(type_name)}, got {value!r}")
         return float(value)
     if type_name in RANGES:
@@ -112,7 +112,7 @@ def convert(type_name: str, value: object, items: dict[str, int] | None = None) 
             if value not in items:
                 raise ValueError(f"is an Enumeration of {_listed(items)}, got {value!r}")
             return items[value]
-        if not (_number(value) and math.isfinite(value) and value == int(value)):
+        if not (numeric(value) and math.isfinite(value) and value == int(value)):
             raise ValueError(f"is {named(type_name)}, got {value!r}")
         number, (low, high) = int(value), RANGES[type_name]
         if not low <= number <= high:

@@ -1,7 +1,7 @@
 """What every one of our FMUs shares, whatever the FMI version: declared variables, checked
-setters, stepping and FMU state (:class:`WipModel`). The FMI 2.0 wrapper (``fmi2.py``, on
-pythonfmu) adds only the interface: the FMI variables, the calls' names and the model
-description.
+setters, stepping and FMU state (:class:`WipModel`). The wrapper of each FMI version
+(``fmi2.py`` on pythonfmu, ``fmi3.py`` on pythonfmu3) adds only the interface: the FMI
+variables, the calls' names and the model description.
 
 The FMUs run on wip-fmu's own FMI runtime (``native/fmi2_runtime.c``), which holds the FMI 2.0
 state machine and turns what the slave does into statuses:
@@ -111,14 +111,14 @@ def output(
 ) -> Var:
     """A continuous Real output (``derivative_of``: the state it is the time derivative of)."""
     return Var(
-        name, "output", description, unit, None, "continuous", None, depends_on, init_params, False, derivative_of
+        name, "output", description, unit, depends_on=depends_on, init_params=init_params, derivative_of=derivative_of
     )
 
 
 def local(name: str, unit: str, description: str, event_indicator: bool = False) -> Var:
     """A continuous Real local variable (internal state made visible; ``event_indicator``: Model
     Exchange's hosts look for its zero crossings)."""
-    return Var(name, "local", description, unit, None, "continuous", event_indicator=event_indicator)
+    return Var(name, "local", description, unit, event_indicator=event_indicator)
 
 
 class WipModel:
@@ -276,16 +276,15 @@ class WipModel:
         self._stale = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        call = self.CALLS["do_step"]
         if abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)) + 1e-6 * step_size:
             raise RefusedCallError(
-                f"{self._who()}: {call}: currentCommunicationPoint = {current_time:.17g} s refused: "
+                f"{self._who()}: {self.CALLS['do_step']}: currentCommunicationPoint = {current_time:.17g} s refused: "
                 f"the FMU is at t = {self.time:.17g} s"
             )
         max_step = getattr(self, "max_step", None)
         if max_step is not None and not step_size / max_step <= MAX_SUBSTEPS:
             raise RefusedCallError(
-                f"{self._who()}: {call}: communicationStepSize = {step_size:g} s refused: it needs "
+                f"{self._who()}: {self.CALLS['do_step']}: communicationStepSize = {step_size:g} s refused: it needs "
                 f"{step_size / max_step:.3g} substeps of at most max_step = {max_step:g} s; the limit is "
                 f"{MAX_SUBSTEPS:.0e} per step"
             )

@@ -114,13 +114,16 @@ class PlantModel(WipModel):
     def _update_outputs(self) -> None:
         pass  # the state variables are the outputs
 
+    def _alphas(self) -> tuple[float, float]:
+        """The wheel's and the body's angular accelerations [rad/s2], eq. (1)-(3), with the inputs last set."""
+        return self._accelerations(self.theta_b, self.omega_w, self.omega_b, self.u + self.tau_ex)
+
     def _derivatives(self) -> list[float]:
-        """d/dt (theta_w, theta_b, omega_w, omega_b), eq. (1)-(3), with the inputs last set."""
-        alpha_w, alpha_b = self._accelerations(self.theta_b, self.omega_w, self.omega_b, self.u + self.tau_ex)
-        return [self.omega_w, self.omega_b, alpha_w, alpha_b]
+        """d/dt (theta_w, theta_b, omega_w, omega_b)."""
+        return [self.omega_w, self.omega_b, *self._alphas()]
 
     def _update_derived(self) -> None:
-        self.alpha_w, self.alpha_b = self._accelerations(self.theta_b, self.omega_w, self.omega_b, self.u + self.tau_ex)
+        self.alpha_w, self.alpha_b = self._alphas()
         self.energy = plant.mechanical_energy(self._body, (self.theta_w, self.theta_b, self.omega_w, self.omega_b))
         self.ground_margin = 0.5 * math.pi - abs(self.theta_b)
 

@@ -10,6 +10,7 @@ from typing import Any
 
 from ..cosim.master import ALGORITHMS, Settings
 from ..cosim.system import Connection, Port, SystemConfigError
+from ..cosim.values import numeric
 from ..model import disturbances as dist
 from ..wip_system import DEFAULT_FMUS
 from .reader import MISSING, Files, ScenarioError, TomlTable, is_number, read_toml, show
@@ -114,11 +115,7 @@ def _lqr_weights(table: TomlTable) -> tuple[tuple[float, ...], float]:
     from ..lqr_design import Q_DEFAULT, R_DEFAULT
 
     q = table.raw("q", list(Q_DEFAULT))
-    if not (
-        isinstance(q, list)
-        and len(q) == 4
-        and all(isinstance(v, int | float) and not isinstance(v, bool) and v >= 0 for v in q)
-    ):
+    if not (isinstance(q, list) and len(q) == 4 and all(numeric(v) and v >= 0 for v in q)):
         raise table.error("q", "must be four numbers >= 0: the weights of theta_w, theta_b, omega_w, omega_b")
     r = table.number("r", R_DEFAULT, minimum=0.0, above=True)
     table.done()

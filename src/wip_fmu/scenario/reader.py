@@ -7,6 +7,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from ..cosim.values import numeric
 from ..errors import InputError
 
 
@@ -67,7 +68,7 @@ class TomlTable:
         value = self.raw(name, default)
         if value is default:
             return value
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if not numeric(value):
             raise self.error(name, f"must be a number, got {show(value)}")
         value = float(value)
         if not math.isfinite(value):
@@ -81,7 +82,7 @@ class TomlTable:
         type judges it when the scenario is bound to the FMUs)."""
         if isinstance(self.data.get(name), bool | str):
             return self.raw(name, default)
-        if name in self.data and not isinstance(self.data[name], int | float):
+        if name in self.data and not numeric(self.data[name]):
             raise self.error(name, f"must be a number, true or false, or a string, got {show(self.data[name])}")
         return self.number(name, default)
 
