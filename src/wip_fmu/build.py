@@ -70,20 +70,34 @@ class {name}({model}, {bases}):
 
 class Wrapper(NamedTuple):
     """One FMI version's wrapper: its module (the other version's is not bundled), its imports in
-    the slave script, the bases after the model, and those of a model that also offers Model
-    Exchange (None: co-simulation only)."""
+    the slave script, the bases after the model, those of a model that also offers Model
+    Exchange (None: co-simulation only); and how its FMU is finished: the path of the runtime in
+    the archive, the pythonfmu distribution whose Python side is bundled, and the model
+    description's attribute that holds the token the runtime checks."""
 
     module: str
     imports: str
     bases: str
     version: str
-    exchange_bases: str | None = None
+    exchange_bases: str | None
+    binary: str
+    package: str
+    token: str
 
 
 # pythonfmu3 finds the slave class by matching `class X(...Fmi3Slave...):` in the script's text;
 # pythonfmu takes the longest hierarchy. fmi3.WipExchange3 says why its bases come in this order.
 WRAPPERS = {
-    2: Wrapper("fmi/fmi2.py", "from {package}.fmi.fmi2 import WipSlave  # noqa: E402", "WipSlave", "2.0"),
+    2: Wrapper(
+        "fmi/fmi2.py",
+        "from {package}.fmi.fmi2 import WipSlave  # noqa: E402",
+        "WipSlave",
+        "2.0",
+        None,
+        "binaries/linux64/{identifier}.so",
+        "pythonfmu",
+        "guid",
+    ),
     3: Wrapper(
         "fmi/fmi3.py",
         "from pythonfmu3 import Fmi3Slave  # noqa: E402\n\n"
@@ -91,6 +105,9 @@ WRAPPERS = {
         "WipSlave3, Fmi3Slave",
         "3.0",
         "WipSlave3, WipExchange3, Fmi3Slave, ModelExchange",
+        "binaries/x86_64-linux/{identifier}.so",
+        "pythonfmu3",
+        "instantiationToken",
     ),
 }
 
@@ -144,7 +161,7 @@ def build_fmus(
         from pythonfmu.builder import FmuBuilder
 
     dest.mkdir(parents=True, exist_ok=True)
-    runtime = compile_runtime() if fmi == 2 else b""
+    runtime = compile_runtime(fmi)
     files = bundle_sources(fmi)
     package = bundle_name(files)
     built = []
@@ -176,7 +193,7 @@ def build_fmus(
             draft = root / f"{spec.name}.draft.fmu"
             if fmi == 3:  # its capabilities are set on the model description (fmi/fmi3.py)
                 # pythonfmu3 takes a folder and names the archive after the model
-                finish_fmu3(FmuBuilder.build_FMU(script, dest=root / "fmi3", project_files=[bundle, *extra]), target)
+                draft = FmuBuilder.build_FMU(script, dest=root / "fmi3", project_files=[bundle, *extra])
             else:
                 FmuBuilder.build_FMU(
                     script,
@@ -186,53 +203,45 @@ def build_fmus(
                     canGetAndSetFMUstate=True,
                     canSerializeFMUstate=True,
                 )
-                finish_fmu(draft, target, spec.name, runtime)
+            finish_fmu(draft, target, spec.name, runtime, fmi)
             built.append(target)
         _forget(package)  # pythonfmu imported it from this temporary folder to write the model descriptions
     return built
 
 
-#: pythonfmu's own binaries, replaced by the runtime (linux64) or left out (win64: not built yet)
-_PYTHONFMU_BINARIES = re.compile(r"binaries/[^/]+/")
-_GUID = re.compile(r' guid="[^"]*"')
-_TOKEN = re.compile(r' instantiationToken="[^"]*"')
+#: what pythonfmu and pythonfmu3 write and the finished FMU does not hold: their binaries (replaced
+#: by the runtime for x86_64 Linux; Windows is not built yet), their Python side as it was found in
+#: this process (bundled again from the installed distribution), and pythonfmu3's C++ sources
+_NOT_KEPT = re.compile(r"binaries/|sources/|resources/pythonfmu3?/")
 _STAMP = re.compile(r' generationDateAndTime="[^"]*"')
 _TOOL = re.compile(r' generationTool="[^"]*"')
 _DATE = (1980, 1, 1, 0, 0, 0)
-#: what the runtime reads at fmi2Instantiate (the header of native/fmi2_runtime.c)
+#: what the runtime reads when it is instantiated (the header of native/fmi2_runtime.c)
 RUNTIME_CONFIG = "resources/runtime.txt"
+#: the interfaces of the model description that the runtime serves
+INTERFACES = ("CoSimulation", "ModelExchange")
 
 
-def finish_fmu(draft: Path, target: Path, identifier: str, runtime: bytes) -> None:
-    """Write ``target`` from pythonfmu's ``draft``: the runtime as ``binaries/linux64/<identifier>.so``
-    with its configuration, no time stamp, a GUID from the content, a reproducible archive."""
-    entries = _entries(draft)
-    entries = {name: data for name, data in entries.items() if not _PYTHONFMU_BINARIES.match(name)}
-    entries = {name: data for name, data in entries.items() if not name.startswith("resources/pythonfmu/")}
-    entries.update(_package_sources("pythonfmu"))
-    entries[f"binaries/linux64/{identifier}.so"] = runtime
+def finish_fmu(draft: Path, target: Path, identifier: str, runtime: bytes, fmi: int = 2) -> None:
+    """Write ``target`` from pythonfmu's (``fmi`` 2) or pythonfmu3's (3) ``draft``: the runtime as
+    the binary of the model ``identifier`` with its configuration, the Python side of pythonfmu(3)
+    bundled (a host needs none installed), no time stamp, a token (GUID) from the content, a
+    reproducible archive."""
+    wrapper = WRAPPERS[fmi]
+    token = re.compile(f' {wrapper.token}="[^"]*"')
+    entries = {name: data for name, data in _entries(draft).items() if not _NOT_KEPT.match(name)}
+    entries.update(_package_sources(wrapper.package))
+    entries[wrapper.binary.format(identifier=identifier)] = runtime
     module = entries["resources/slavemodule.txt"].decode().strip()
-    config = [f"class={identifier}", f"module={module}", *(f"libpython={line}" for line in libpython_candidates())]
     xml = entries.pop("modelDescription.xml").decode("utf-8")
-    xml = _TOOL.sub(
-        f' generationTool="wip-fmu {__version__} (PythonFMU, wip-fmu runtime)"', _STAMP.sub("", xml, count=1)
-    )
-    guid = _content_token(xml, _GUID, "\n".join(config).encode(), entries)
-    entries["modelDescription.xml"] = _GUID.sub(f' guid="{guid}"', xml, count=1).encode("utf-8")
+    offered = [f"interface={name}" for name in INTERFACES if f"<{name} " in xml or f"<{name}>" in xml]
+    config = [f"class={identifier}", f"module={module}", *offered]
+    config += [f"libpython={line}" for line in libpython_candidates()]
+    tool = f"wip-fmu {__version__} ({'PythonFMU3' if fmi == 3 else 'PythonFMU'}, wip-fmu runtime)"
+    xml = _TOOL.sub(f' generationTool="{tool}"', _STAMP.sub("", xml, count=1))
+    guid = _content_token(xml, token, "\n".join(config).encode(), entries)
+    entries["modelDescription.xml"] = token.sub(f' {wrapper.token}="{guid}"', xml, count=1).encode("utf-8")
     entries[RUNTIME_CONFIG] = "".join(f"{line}\n" for line in [f"guid={guid}", *config]).encode()
-    _write_archive(target, entries)
-
-
-def finish_fmu3(draft: Path, target: Path) -> None:
-    """Write ``target`` from pythonfmu3's ``draft``: pythonfmu3's Python side bundled (a host needs
-    no pythonfmu3 installed), no time stamp, an instantiation token from the content, a
-    reproducible archive. Its binary is pythonfmu3's own, which runs only in a Python host."""
-    entries = _entries(draft)
-    entries.update(_package_sources("pythonfmu3"))
-    xml = entries.pop("modelDescription.xml").decode("utf-8")
-    xml = _TOOL.sub(f' generationTool="wip-fmu {__version__} (PythonFMU3)"', _STAMP.sub("", xml, count=1))
-    token = _content_token(xml, _TOKEN, b"", entries)
-    entries["modelDescription.xml"] = _TOKEN.sub(f' instantiationToken="{token}"', xml, count=1).encode("utf-8")
     _write_archive(target, entries)
 
 

@@ -1,8 +1,7 @@
-"""The FMI 3.0 FMUs (``build_fmus(fmi=3)``, issue: FMI 3.0; not yet on the command line): the same
-models as the FMI 2.0 ones behind another wrapper, so the same variables, units, start values and
-dependencies and the same numbers; valid by fmpy's checks of the FMI 3.0 schema and rules.
-(Their refusals wait for our own FMI 3.0 runtime: pythonfmu3 0.3.4's binary answers a refused
-value with fmi3Fatal and then crashes the host when the instance is freed.)"""
+"""The FMI 3.0 FMUs (``build_fmus(fmi=3)``, ``wip-fmu build --fmi 3``): the same models as the
+FMI 2.0 ones behind another wrapper, so the same variables, units, start values and dependencies
+and the same numbers; valid by fmpy's checks of the FMI 3.0 schema and rules. Their runtime's
+refusals and hosts: test_fmi3_runtime.py."""
 
 import math
 
@@ -11,12 +10,12 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from wip_fmu.build import FMUS, build_fmus
+from wip_fmu.build import FMUS
 
 
 @pytest.fixture(scope="module")
-def fmi3(tmp_path_factory):
-    return {path.stem: path for path in build_fmus(tmp_path_factory.mktemp("fmi3"), fmi=3)}
+def fmi3(fmus3):
+    return fmus3
 
 
 @pytest.mark.parametrize("name", [spec.name for spec in FMUS])

@@ -169,9 +169,9 @@ def test_the_guid_changes_exactly_when_the_fmu_does(tmp_path):
     assert guid["a"] == guid["b"] != guid["c"]
 
 
-@pytest.mark.parametrize("which", [0, 1])
+@pytest.mark.parametrize("which", [0, 1, 2, 3])
 def test_a_change_of_the_runtime_makes_the_built_fmus_stale(tmp_path, monkeypatch, which):
-    """A change of the runtime or of the Python loader it includes."""
+    """A change of either runtime or of a header they include."""
     from wip_fmu import build
 
     before = build.bundle_name()

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wip_fmu.build import build_fmus
 from wip_fmu.cosim.master import simulate
 from wip_fmu.cosim.slave import Slave3, open_slave
 from wip_fmu.scenario import bind, load
@@ -18,8 +17,8 @@ PAPER = Path(__file__).parents[2] / "scenarios" / "paper.toml"
 
 
 @pytest.fixture(scope="module")
-def fmi3(tmp_path_factory):
-    return build_fmus(tmp_path_factory.mktemp("fmi3"), fmi=3)[0].parent
+def fmi3(fmus3):
+    return fmus3["WipPlant"].parent
 
 
 @pytest.fixture(scope="module")

@@ -3,16 +3,16 @@ setters, stepping and FMU state (:class:`WipModel`). The wrapper of each FMI ver
 (``fmi2.py`` on pythonfmu, ``fmi3.py`` on pythonfmu3) adds only the interface: the FMI
 variables, the calls' names and the model description.
 
-The FMUs run on wip-fmu's own FMI runtime (``native/fmi2_runtime.c``), which holds the FMI 2.0
-state machine and turns what the slave does into statuses:
+The FMUs run on wip-fmu's own FMI runtimes (``native/fmi2_runtime.c``, ``native/fmi3_runtime.c``),
+which hold each version's state machine and turn what the slave does into statuses:
 
 * a refusal (:class:`RefusedCallError`: a value out of range, a value set on an output or a fixed
   parameter after initialization, an unknown value reference, a wrong communication point, a
   configuration that cannot initialize, a state that fails the checks of the values it holds)
-  is ``fmi2Error``: nothing of the refused call is taken, and its message names the call, the
-  variable and the value;
+  is ``fmi2Error`` / ``fmi3Error``: nothing of the refused call is taken, and its message names
+  the call, the variable and the value;
 * a step that cannot be taken (a non-finite result, the body on the ground): ``do_step``
-  returns False, which is ``fmi2Discard``, with a log message giving the time.
+  returns False, which is ``fmi2Discard`` / ``fmi3Discard``, with a log message giving the time.
 """
 
 from __future__ import annotations
@@ -30,10 +30,10 @@ Check = Callable[[float], "str | None"]
 
 
 class RefusedCallError(ValueError):
-    """A call the slave does not carry out; the runtime answers it with ``fmi2Error`` (3, the
-    same number as fmi3Error)."""
+    """A call the slave does not carry out; the runtime answers it with the status ``fmi_status``:
+    3, fmi2Error and fmi3Error."""
 
-    fmi2_status = 3
+    fmi_status = 3
 
 
 def finite(value: float) -> str | None:

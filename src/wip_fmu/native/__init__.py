@@ -1,8 +1,11 @@
-"""The FMUs' binary: wip-fmu's FMI 2.0 runtime for pythonfmu slaves (``fmi2_runtime.c``).
+"""The FMUs' binary: wip-fmu's FMI runtimes for pythonfmu slaves (``fmi2_runtime.c``) and
+pythonfmu3 slaves (``fmi3_runtime.c``), which share the Python loader (``python_loader.h``) and the
+calls into the slave (``python_slave.h``).
 
-It is compiled when the FMUs are built, once per build, with the C compiler of ``$CC`` (else
-``cc``), and it finds its Python at run time (see the header of ``fmi2_runtime.c``):
-``libpython_candidates`` is what the build writes into ``resources/libpython.txt``.
+A runtime is compiled when the FMUs are built, once per build, with the C compiler of ``$CC``
+(else ``cc``), and it finds its Python at run time (see the header of ``fmi2_runtime.c``):
+``libpython_candidates`` is what the build writes as the ``libpython=`` lines of
+``resources/runtime.txt``.
 """
 
 from __future__ import annotations
@@ -16,9 +19,13 @@ import sysconfig
 import tempfile
 from pathlib import Path
 
-SOURCE = Path(__file__).with_name("fmi2_runtime.c")
-#: the runtime's sources: the FMI 2.0 runtime and the Python loader it includes
-SOURCES = (SOURCE, Path(__file__).with_name("python_loader.h"))
+HERE = Path(__file__).parent
+#: each FMI version's runtime
+RUNTIMES = {2: HERE / "fmi2_runtime.c", 3: HERE / "fmi3_runtime.c"}
+#: the headers both include
+HEADERS = (HERE / "python_loader.h", HERE / "python_slave.h")
+#: every source of the runtimes (a change of any makes the built FMUs stale)
+SOURCES = (*RUNTIMES.values(), *HEADERS)
 #: the Python versions whose libpython the runtime may load (the bundled code needs 3.11)
 PYTHONS = ((3, 13), (3, 12), (3, 11))
 FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-std=c11", "-Wall", "-Wno-format-truncation")
@@ -38,17 +45,18 @@ def compiler() -> list[str]:
     return command
 
 
-def compile_runtime() -> bytes:
-    """The runtime's shared library for this platform (linux64), compiled from ``SOURCE``."""
+def compile_runtime(fmi: int = 2) -> bytes:
+    """The shared library of FMI version ``fmi``'s runtime for this platform (x86_64 Linux)."""
+    source = RUNTIMES[fmi]
     with tempfile.TemporaryDirectory(prefix="wipfmu_runtime_") as tmp:
         target = Path(tmp) / "runtime.so"
         # the sources are compiled from fixed relative names, so that the binary does not depend on paths
-        for source in SOURCES:
-            shutil.copyfile(source, Path(tmp) / source.name)
-        command = [*compiler(), *FLAGS, "-o", str(target.name), "fmi2_runtime.c", "-ldl", "-lpthread"]
+        for path in (source, *HEADERS):
+            shutil.copyfile(path, Path(tmp) / path.name)
+        command = [*compiler(), *FLAGS, "-o", str(target.name), source.name, "-ldl", "-lpthread"]
         done = subprocess.run(command, cwd=tmp, capture_output=True, text=True)
         if done.returncode != 0:
-            raise NativeBuildError(f"compiling {SOURCE.name} failed ({shlex.join(command)}):\n{done.stderr.strip()}")
+            raise NativeBuildError(f"compiling {source.name} failed ({shlex.join(command)}):\n{done.stderr.strip()}")
         return target.read_bytes()
 
 

@@ -1,5 +1,5 @@
 /*
- * The Python loader of wip-fmu's FMI runtimes (fmi2_runtime.c; the FMI 3.0 one to come): the ~40
+ * The Python loader of wip-fmu's FMI runtimes (fmi2_runtime.c, fmi3_runtime.c): the ~40
  * functions of Python's stable C API that a runtime calls, resolved at run time from the process
  * or from the first libpython that loads among $WIP_FMU_LIBPYTHON and the `libpython=` lines of
  * resources/runtime.txt, and one interpreter per process (see the header of fmi2_runtime.c).
@@ -55,6 +55,7 @@ typedef ssize_t Py_ssize_t;
     X(PyObject *, PyLong_FromLong, (long))                                                        \
     X(PyObject *, PyLong_FromUnsignedLong, (unsigned long))                                       \
     X(long, PyLong_AsLong, (PyObject *))                                                          \
+    X(unsigned long, PyLong_AsUnsignedLong, (PyObject *))                                         \
     X(PyObject *, PyBool_FromLong, (long))                                                        \
     X(PyObject *, PyUnicode_FromString, (const char *))                                           \
     X(const char *, PyUnicode_AsUTF8AndSize, (PyObject *, Py_ssize_t *))                          \

@@ -1,0 +1,847 @@
+/*
+ * wip-fmu's FMI 3.0 runtime for pythonfmu3 slaves: the FMU's binary, for Co-Simulation and for
+ * Model Exchange.
+ *
+ * It replaces pythonfmu3 0.3.4's libpythonfmu-export, which loads only in a process that already
+ * holds an interpreter and answers every Python exception with fmi3Fatal (after which fmpy
+ * crashes freeing the instance). It finds its Python as the FMI 2.0 runtime does
+ * (python_loader.h: the process's interpreter, else $WIP_FMU_LIBPYTHON, else the `libpython=`
+ * lines of resources/runtime.txt; one interpreter per process, never finalized), and shares that
+ * runtime's calls into the slave (python_slave.h).
+ *
+ * It holds the FMI 3.0 state machines of Co-Simulation (section 4.2) and Model Exchange (section
+ * 3.2) for FMUs without event mode in Co-Simulation, clocks, configuration mode or intermediate
+ * update: a call in a state where the standard does not allow it, a NULL or non-finite argument, a
+ * wrong instantiation token, an interface the FMU does not offer, or a Python exception in the
+ * slave is answered with fmi3Error (NULL from the fmi3Instantiate functions) and a log line naming
+ * the call. As the standard says (2.2.3), after fmi3Error only fmi3SetFMUState, fmi3FreeFMUState,
+ * fmi3Reset and fmi3FreeInstance are allowed, and after fmi3Fatal only fmi3FreeInstance. A slave's
+ * refusal (an exception with `fmi_status`) gives its status; do_step returning False is fmi3Discard,
+ * after which the instance is StepDiscarded: it can be asked for values, restored or terminated.
+ *
+ * The slave's methods: setup_experiment(start_time), enter_initialization_mode(),
+ * exit_initialization_mode(), do_step(t, h), terminate(), set_<type>(refs, values) and
+ * get_<type>(refs) for Float64, Float32, the integer types, Boolean and String (a type the slave has
+ * no methods for is refused with "this FMU has no ... variables"), the FMU state methods, and for
+ * Model Exchange pythonfmu3's: get_number_of_continuous_states(), get_number_of_event_indicators(),
+ * set_time(t), set_continuous_states(x), get_continuous_states(),
+ * get_continuous_state_derivatives(), get_event_indicators(),
+ * get_nominals_of_continuous_states(n), update_discrete_states().
+ *
+ * resources/runtime.txt: as for FMI 2.0 (its `guid` line is the instantiationToken), and one
+ * `interface=` line for each interface the model description declares (CoSimulation, ModelExchange).
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <wchar.h>
+#include <sys/types.h>
+
+#define EXPORT __attribute__((visibility("default")))
+
+/* --- FMI 3.0 types (fmi3PlatformTypes.h, fmi3FunctionTypes.h) ---------------------------------- */
+
+/* Built with -DWIP_FMU_STANDARD_HEADERS and the standard's include folder on the path, the
+ * definitions below are checked against the standard's own prototypes (the build does not need it). */
+#ifdef WIP_FMU_STANDARD_HEADERS
+#include "fmi3Functions.h"
+#else
+
+typedef void *fmi3Instance;
+typedef void *fmi3InstanceEnvironment;
+typedef void *fmi3FMUState;
+typedef uint32_t fmi3ValueReference;
+typedef float fmi3Float32;
+typedef double fmi3Float64;
+typedef int8_t fmi3Int8;
+typedef uint8_t fmi3UInt8;
+typedef int16_t fmi3Int16;
+typedef uint16_t fmi3UInt16;
+typedef int32_t fmi3Int32;
+typedef uint32_t fmi3UInt32;
+typedef int64_t fmi3Int64;
+typedef uint64_t fmi3UInt64;
+typedef bool fmi3Boolean;
+typedef char fmi3Char;
+typedef const fmi3Char *fmi3String;
+typedef uint8_t fmi3Byte;
+typedef const fmi3Byte *fmi3Binary;
+typedef bool fmi3Clock;
+
+typedef enum { fmi3OK, fmi3Warning, fmi3Discard, fmi3Error, fmi3Fatal } fmi3Status;
+typedef enum { fmi3Independent, fmi3Constant, fmi3Fixed, fmi3Tunable, fmi3Discrete, fmi3Dependent } fmi3DependencyKind;
+typedef enum { fmi3IntervalNotYetKnown, fmi3IntervalUnchanged, fmi3IntervalChanged } fmi3IntervalQualifier;
+
+typedef void (*fmi3LogMessageCallback)(fmi3InstanceEnvironment, fmi3Status, fmi3String, fmi3String);
+typedef void (*fmi3ClockUpdateCallback)(fmi3InstanceEnvironment);
+typedef void (*fmi3IntermediateUpdateCallback)(fmi3InstanceEnvironment, fmi3Float64, fmi3Boolean, fmi3Boolean,
+                                               fmi3Boolean, fmi3Boolean, fmi3Boolean *, fmi3Float64 *);
+typedef void (*fmi3LockPreemptionCallback)(void);
+typedef void (*fmi3UnlockPreemptionCallback)(void);
+#endif
+
+#include "python_loader.h"
+
+/* --- the instance ------------------------------------------------------------------------------ */
+
+enum {
+    S_INSTANTIATED = 1 << 0,
+    S_INITIALIZATION = 1 << 1,
+    S_EVENT = 1 << 2,          /* Model Exchange only: Co-Simulation without event mode never enters it */
+    S_CONTINUOUS = 1 << 3,     /* Model Exchange */
+    S_STEP = 1 << 4,           /* Co-Simulation */
+    S_STEP_DISCARDED = 1 << 5, /* Co-Simulation, after fmi3DoStep answered fmi3Discard */
+    S_TERMINATED = 1 << 6,
+    S_ERROR = 1 << 7,
+    S_FATAL = 1 << 8,
+};
+#define S_RUNNING (S_INSTANTIATED | S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP | S_STEP_DISCARDED | S_TERMINATED)
+#define S_ANY_BUT_FATAL (S_RUNNING | S_ERROR)
+#define S_GETTABLE (S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP | S_STEP_DISCARDED | S_TERMINATED)
+#define S_SETTABLE (S_INSTANTIATED | S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP)
+#define S_MODEL_VALUES (S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)
+
+#define FMI "fmi3"
+#define INSTANCE_FIELDS                                                                           \
+    fmi3InstanceEnvironment environment;                                                          \
+    fmi3LogMessageCallback log_message;                                                           \
+    int model_exchange;                                                                           \
+    size_t n_states, n_indicators; /* Model Exchange */
+#include "python_slave.h"
+
+static const char *mode_name(int mode) {
+    switch (mode) {
+    case S_INSTANTIATED: return "Instantiated";
+    case S_INITIALIZATION: return "InitializationMode";
+    case S_EVENT: return "EventMode";
+    case S_CONTINUOUS: return "ContinuousTimeMode";
+    case S_STEP: return "StepMode";
+    case S_STEP_DISCARDED: return "StepDiscarded";
+    case S_TERMINATED: return "Terminated";
+    case S_ERROR: return "Error";
+    case S_FATAL: return "Fatal";
+    default: return "unknown";
+    }
+}
+
+static void emit(Instance *c, int status, const char *category, const char *message) {
+    if (c->log_message) c->log_message(c->environment, (fmi3Status)status, category, message);
+}
+
+#define BEGIN(call, modes)                                                                        \
+    Instance *c = (Instance *)instance;                                                           \
+    if (!c) return fmi3Error;                                                                     \
+    if (!allowed(c, modes, call)) return c->mode == S_FATAL ? fmi3Error : settle(c, fmi3Error);
+
+/* The guard of the calls of one interface: `model_exchange` 1 for Model Exchange's, 0 for Co-Simulation's. */
+#define ONLY(call, exchange)                                                                      \
+    if (c->model_exchange != (exchange)) {                                                        \
+        logf_(c, fmi3Error, "%s: not a function of %s, which this instance is for", call,         \
+              c->model_exchange ? "Model Exchange" : "Co-Simulation");                            \
+        return settle(c, fmi3Error);                                                              \
+    }
+
+/* A call this FMU never supports: the capability or element of the model description that says so. */
+#define UNSUPPORTED(call, modes, why)                                                             \
+    BEGIN(call, modes)                                                                            \
+    logf_(c, fmi3Error, "%s: not supported (%s)", call, why);                                     \
+    return settle(c, fmi3Error);
+
+/* --- instances ------------------------------------------------------------------------------------ */
+
+EXPORT const char *fmi3GetVersion(void) { return "3.0"; }
+
+EXPORT fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
+                                      const fmi3String categories[]) {
+    BEGIN("fmi3SetDebugLogging", S_ANY_BUT_FATAL)
+    return set_logging(c, "fmi3SetDebugLogging", loggingOn, nCategories, categories);
+}
+
+/* With the GIL: slave.<method>() as a count; 0 with the exception logged when it is none. */
+static int count(Instance *c, const char *fmi_call, const char *method, size_t *out) {
+    PyObject *result = call(c->slave, method, 0);
+    long n = result ? py.PyLong_AsLong(result) : -1;
+    if (result) py.Py_DecRef(result);
+    if (n < 0) {
+        if (py.PyErr_Occurred()) failed(c, fmi_call);
+        else logf_(c, fmi3Error, "%s: the slave's %s gave %ld", fmi_call, method, n);
+        return 0;
+    }
+    *out = (size_t)n;
+    return 1;
+}
+
+/* Whether the configuration declares `interface` (an `interface=` line). */
+static int offers(const Config *config, const char *interface) {
+    char line[64];
+    for (int i = 0; config_value(config, "interface", i, line, sizeof line); i++)
+        if (strcmp(line, interface) == 0) return 1;
+    return 0;
+}
+
+static fmi3Instance instantiate(const char *fmi_call, fmi3String instanceName, fmi3String instantiationToken,
+                                fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                fmi3InstanceEnvironment environment, fmi3LogMessageCallback logMessage,
+                                int model_exchange) {
+#define REFUSE(...)                                                                               \
+    do {                                                                                          \
+        char text_[4800];                                                                         \
+        snprintf(text_, sizeof text_, __VA_ARGS__);                                               \
+        if (logMessage) logMessage(environment, fmi3Error, "logStatusError", text_);              \
+        return NULL;                                                                              \
+    } while (0)
+    const char *interface = model_exchange ? "ModelExchange" : "CoSimulation";
+    if (!instanceName || !*instanceName) REFUSE("%s: instanceName must be a non-empty string", fmi_call);
+    if (!resourcePath) REFUSE("%s: resourcePath is NULL: this FMU needs its resources folder", fmi_call);
+    if (strncmp(resourcePath, "file:", 5) == 0)
+        REFUSE("%s: resourcePath '%s' is a URI: FMI 3.0 gives the folder's path", fmi_call, resourcePath);
+    char resources[4096];
+    snprintf(resources, sizeof resources, "%s", resourcePath);
+    size_t length = strlen(resources);
+    while (length > 1 && resources[length - 1] == '/') resources[--length] = '\0';
+    Config config;
+    char model[256], module[512], problem[4600];
+    if (!load_config(fmi_call, resources, "instantiationToken", instantiationToken, &config, module, sizeof module,
+                     model, sizeof model, problem, sizeof problem))
+        REFUSE("%s", problem);
+    if (!offers(&config, interface))
+        REFUSE("%s: this FMU offers no %s (see its model description)", fmi_call, interface);
+    Instance *c = new_instance(instanceName, resources, module, model, visible, loggingOn, S_INSTANTIATED,
+                               "set_float64", "get_float64");
+    if (!c) REFUSE("%s: out of memory", fmi_call);
+    c->environment = environment;
+    c->log_message = logMessage;
+    c->model_exchange = model_exchange;
+    if (!start_slave(c, fmi_call)) return NULL;
+    if (model_exchange) {
+        int gil = py.PyGILState_Ensure();
+        int ok = count(c, fmi_call, "get_number_of_continuous_states", &c->n_states) &&
+                 count(c, fmi_call, "get_number_of_event_indicators", &c->n_indicators);
+        py.PyGILState_Release(gil);
+        if (!ok) {
+            free_instance(c);
+            return NULL;
+        }
+    }
+    return c;
+#undef REFUSE
+}
+
+EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
+                                                fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                                fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
+                                                const fmi3ValueReference requiredIntermediateVariables[],
+                                                size_t nRequiredIntermediateVariables,
+                                                fmi3InstanceEnvironment instanceEnvironment,
+                                                fmi3LogMessageCallback logMessage,
+                                                fmi3IntermediateUpdateCallback intermediateUpdate) {
+    (void)earlyReturnAllowed, (void)requiredIntermediateVariables, (void)intermediateUpdate;
+    const char *refusal = NULL;
+    if (eventModeUsed) refusal = "eventModeUsed refused: this FMU has no event mode (hasEventMode is false)";
+    else if (nRequiredIntermediateVariables > 0)
+        refusal = "requiredIntermediateVariables refused: this FMU provides no intermediate update";
+    if (refusal) {
+        if (logMessage) {
+            char text[512];
+            snprintf(text, sizeof text, "fmi3InstantiateCoSimulation: %s", refusal);
+            logMessage(instanceEnvironment, fmi3Error, "logStatusError", text);
+        }
+        return NULL;
+    }
+    return instantiate("fmi3InstantiateCoSimulation", instanceName, instantiationToken, resourcePath, visible,
+                       loggingOn, instanceEnvironment, logMessage, 0);
+}
+
+EXPORT fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
+                                                 fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                                 fmi3InstanceEnvironment instanceEnvironment,
+                                                 fmi3LogMessageCallback logMessage) {
+    return instantiate("fmi3InstantiateModelExchange", instanceName, instantiationToken, resourcePath, visible,
+                       loggingOn, instanceEnvironment, logMessage, 1);
+}
+
+EXPORT fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
+                                                      fmi3String resourcePath, fmi3Boolean visible,
+                                                      fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                                      fmi3LogMessageCallback logMessage,
+                                                      fmi3ClockUpdateCallback clockUpdate,
+                                                      fmi3LockPreemptionCallback lockPreemption,
+                                                      fmi3UnlockPreemptionCallback unlockPreemption) {
+    (void)instanceName, (void)instantiationToken, (void)resourcePath, (void)visible, (void)loggingOn;
+    (void)clockUpdate, (void)lockPreemption, (void)unlockPreemption;
+    if (logMessage)
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                   "fmi3InstantiateScheduledExecution: this FMU offers no ScheduledExecution");
+    return NULL;
+}
+
+EXPORT void fmi3FreeInstance(fmi3Instance instance) {
+    if (instance) free_instance((Instance *)instance);
+}
+
+/* --- initialization and the end -------------------------------------------------------------- */
+
+EXPORT fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
+                                              fmi3Float64 tolerance, fmi3Float64 startTime,
+                                              fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
+    BEGIN("fmi3EnterInitializationMode", S_INSTANTIATED)
+    if (experiment_refused(c, "fmi3EnterInitializationMode", toleranceDefined, tolerance, startTime, stopTimeDefined,
+                           stopTime))
+        return settle(c, fmi3Error);
+    int gil = py.PyGILState_Ensure();
+    int status = call_void(c, "fmi3EnterInitializationMode",
+                           call(c->slave, "setup_experiment", 1, py.PyFloat_FromDouble(startTime)));
+    py.PyGILState_Release(gil);
+    if (status > fmi3Warning) return settle(c, status);
+    c->time = startTime;
+    return simple_call(c, "fmi3EnterInitializationMode", "enter_initialization_mode", S_INITIALIZATION);
+}
+
+EXPORT fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+    BEGIN("fmi3ExitInitializationMode", S_INITIALIZATION)
+    return simple_call(c, "fmi3ExitInitializationMode", "exit_initialization_mode",
+                       c->model_exchange ? S_EVENT : S_STEP);
+}
+
+EXPORT fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    BEGIN("fmi3EnterEventMode", S_CONTINUOUS | S_STEP)
+    ONLY("fmi3EnterEventMode", 1) /* in Co-Simulation only with event mode, which this FMU has not */
+    c->mode = S_EVENT;
+    return fmi3OK;
+}
+
+EXPORT fmi3Status fmi3Terminate(fmi3Instance instance) {
+    BEGIN("fmi3Terminate", S_EVENT | S_CONTINUOUS | S_STEP | S_STEP_DISCARDED)
+    return simple_call(c, "fmi3Terminate", "terminate", S_TERMINATED);
+}
+
+EXPORT fmi3Status fmi3Reset(fmi3Instance instance) {
+    BEGIN("fmi3Reset", S_ANY_BUT_FATAL)
+    return reset_slave(c, "fmi3Reset", S_INSTANTIATED);
+}
+
+/* --- values --------------------------------------------------------------------------------------- */
+
+/* The types FMI 3.0 has and pythonfmu3 has not: Python ints, range-checked when read back. */
+#define INTEGER_TYPE(name, type, low, high)                                                       \
+    static PyObject *make_##name(const void *v, size_t i) { return py.PyLong_FromLong((long)((const type *)v)[i]); } \
+    static int store_##name(Instance *c, PyObject *item, void *v, size_t i) {                     \
+        (void)c;                                                                                  \
+        long x = py.PyLong_AsLong(item);                                                          \
+        if (x == -1 && py.PyErr_Occurred()) return 0;                                             \
+        if (x < (long)(low) || x > (long)(high)) return -1;                                       \
+        ((type *)v)[i] = (type)x;                                                                 \
+        return 1;                                                                                 \
+    }
+INTEGER_TYPE(int8, int8_t, INT8_MIN, INT8_MAX)
+INTEGER_TYPE(uint8, uint8_t, 0, UINT8_MAX)
+INTEGER_TYPE(int16, int16_t, INT16_MIN, INT16_MAX)
+INTEGER_TYPE(uint16, uint16_t, 0, UINT16_MAX)
+INTEGER_TYPE(uint32, uint32_t, 0, UINT32_MAX)
+
+static PyObject *make_float32(const void *v, size_t i) { return py.PyFloat_FromDouble(((const float *)v)[i]); }
+static int store_float32(Instance *c, PyObject *item, void *v, size_t i) {
+    (void)c;
+    double x = py.PyFloat_AsDouble(item);
+    if (x == -1.0 && py.PyErr_Occurred()) return 0;
+    ((float *)v)[i] = (float)x;
+    return 1;
+}
+
+/* The guard of the value functions: nothing asked is OK; NULL arrays are refused. */
+#define CHECK_ARRAYS(call)                                                                        \
+    if (nValueReferences == 0) return fmi3OK;                                                     \
+    if (!valueReferences || (nValues > 0 && !values)) {                                           \
+        logf_(c, fmi3Error, "%s: valueReferences or values is NULL with nValueReferences = %zu", call, \
+              nValueReferences);                                                                  \
+        return settle(c, fmi3Error);                                                              \
+    }
+
+/* With the slave's set/get method of a type, or a refusal when it has none. */
+static int has_method(Instance *c, const char *fmi_call, const char *method, const char *type) {
+    int gil = py.PyGILState_Ensure();
+    int found = py.PyObject_HasAttrString(c->slave, method);
+    py.PyGILState_Release(gil);
+    if (!found) logf_(c, fmi3Error, "%s: this FMU has no %s variables", fmi_call, type);
+    return found;
+}
+
+#define SETTER(Type, ctype, method, bound, make)                                                  \
+    EXPORT fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
+                                    size_t nValueReferences, const ctype values[], size_t nValues) { \
+        BEGIN("fmi3Set" #Type, S_SETTABLE)                                                        \
+        CHECK_ARRAYS("fmi3Set" #Type)                                                             \
+        if (!(bound) && !has_method(c, "fmi3Set" #Type, method, #Type)) return settle(c, fmi3Error); \
+        return set_values(c, "fmi3Set" #Type, method, bound, valueReferences, nValueReferences, make, values, \
+                          nValues);                                                               \
+    }
+#define GETTER(Type, ctype, method, bound, store)                                                 \
+    EXPORT fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
+                                    size_t nValueReferences, ctype values[], size_t nValues) {    \
+        BEGIN("fmi3Get" #Type, S_GETTABLE)                                                        \
+        CHECK_ARRAYS("fmi3Get" #Type)                                                             \
+        if (!(bound) && !has_method(c, "fmi3Get" #Type, method, #Type)) return settle(c, fmi3Error); \
+        return get_values(c, "fmi3Get" #Type, method, bound, valueReferences, nValueReferences, store, values, \
+                          nValues);                                                               \
+    }
+SETTER(Float64, fmi3Float64, "set_float64", c->set_float, make_double)
+SETTER(Float32, fmi3Float32, "set_float32", NULL, make_float32)
+SETTER(Int8, fmi3Int8, "set_int8", NULL, make_int8)
+SETTER(UInt8, fmi3UInt8, "set_uint8", NULL, make_uint8)
+SETTER(Int16, fmi3Int16, "set_int16", NULL, make_int16)
+SETTER(UInt16, fmi3UInt16, "set_uint16", NULL, make_uint16)
+SETTER(Int32, fmi3Int32, "set_int32", NULL, make_int32)
+SETTER(UInt32, fmi3UInt32, "set_uint32", NULL, make_uint32)
+SETTER(Int64, fmi3Int64, "set_int64", NULL, make_int64)
+SETTER(UInt64, fmi3UInt64, "set_uint64", NULL, make_uint64)
+SETTER(Boolean, fmi3Boolean, "set_boolean", NULL, make_c_bool)
+GETTER(Float64, fmi3Float64, "get_float64", c->get_float, store_double)
+GETTER(Float32, fmi3Float32, "get_float32", NULL, store_float32)
+GETTER(Int8, fmi3Int8, "get_int8", NULL, store_int8)
+GETTER(UInt8, fmi3UInt8, "get_uint8", NULL, store_uint8)
+GETTER(Int16, fmi3Int16, "get_int16", NULL, store_int16)
+GETTER(UInt16, fmi3UInt16, "get_uint16", NULL, store_uint16)
+GETTER(Int32, fmi3Int32, "get_int32", NULL, store_int32)
+GETTER(UInt32, fmi3UInt32, "get_uint32", NULL, store_uint32)
+GETTER(Int64, fmi3Int64, "get_int64", NULL, store_int64)
+GETTER(UInt64, fmi3UInt64, "get_uint64", NULL, store_uint64)
+GETTER(Boolean, fmi3Boolean, "get_boolean", NULL, store_c_bool)
+
+EXPORT fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, const fmi3String values[], size_t nValues) {
+    BEGIN("fmi3SetString", S_SETTABLE)
+    CHECK_ARRAYS("fmi3SetString")
+    for (size_t i = 0; i < nValues; i++)
+        if (!values[i]) {
+            logf_(c, fmi3Error, "fmi3SetString: values[%zu] is NULL", i);
+            return settle(c, fmi3Error);
+        }
+    if (!has_method(c, "fmi3SetString", "set_string", "String")) return settle(c, fmi3Error);
+    return set_values(c, "fmi3SetString", "set_string", NULL, valueReferences, nValueReferences, make_string, values,
+                      nValues);
+}
+
+EXPORT fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, fmi3String values[], size_t nValues) {
+    BEGIN("fmi3GetString", S_GETTABLE)
+    CHECK_ARRAYS("fmi3GetString")
+    if (!has_method(c, "fmi3GetString", "get_string", "String")) return settle(c, fmi3Error);
+    if (!renew_strings(c)) {
+        logf_(c, fmi3Error, "fmi3GetString: out of memory");
+        return settle(c, fmi3Error);
+    }
+    return get_values(c, "fmi3GetString", "get_string", NULL, valueReferences, nValueReferences, store_string, values,
+                      nValues);
+}
+
+EXPORT fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, const size_t valueSizes[], const fmi3Binary values[],
+                                size_t nValues) {
+    (void)valueReferences, (void)nValueReferences, (void)valueSizes, (void)values, (void)nValues;
+    UNSUPPORTED("fmi3SetBinary", S_SETTABLE, "this FMU has no Binary variables")
+}
+
+EXPORT fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, size_t valueSizes[], fmi3Binary values[], size_t nValues) {
+    (void)valueReferences, (void)nValueReferences, (void)valueSizes, (void)values, (void)nValues;
+    UNSUPPORTED("fmi3GetBinary", S_GETTABLE, "this FMU has no Binary variables")
+}
+
+EXPORT fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, const fmi3Clock values[]) {
+    (void)valueReferences, (void)nValueReferences, (void)values;
+    UNSUPPORTED("fmi3SetClock", S_RUNNING, "this FMU has no clocks")
+}
+
+EXPORT fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, fmi3Clock values[]) {
+    (void)valueReferences, (void)nValueReferences, (void)values;
+    UNSUPPORTED("fmi3GetClock", S_RUNNING, "this FMU has no clocks")
+}
+
+/* --- what this FMU does not offer --------------------------------------------------------------- */
+
+EXPORT fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
+                                                      size_t *nDependencies) {
+    (void)valueReference, (void)nDependencies;
+    UNSUPPORTED("fmi3GetNumberOfVariableDependencies", S_RUNNING,
+                "the dependencies are those of the model description's ModelStructure")
+}
+
+EXPORT fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
+                                              size_t elementIndicesOfDependent[], fmi3ValueReference independents[],
+                                              size_t elementIndicesOfIndependents[],
+                                              fmi3DependencyKind dependencyKinds[], size_t nDependencies) {
+    (void)dependent, (void)elementIndicesOfDependent, (void)independents, (void)elementIndicesOfIndependents;
+    (void)dependencyKinds, (void)nDependencies;
+    UNSUPPORTED("fmi3GetVariableDependencies", S_RUNNING,
+                "the dependencies are those of the model description's ModelStructure")
+}
+
+EXPORT fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
+                                               size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns,
+                                               const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
+                                               size_t nSensitivity) {
+    (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity;
+    (void)nSensitivity;
+    UNSUPPORTED("fmi3GetDirectionalDerivative", S_MODEL_VALUES | S_STEP, "providesDirectionalDerivatives is false")
+}
+
+EXPORT fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
+                                           size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns,
+                                           const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
+                                           size_t nSensitivity) {
+    (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity;
+    (void)nSensitivity;
+    UNSUPPORTED("fmi3GetAdjointDerivative", S_MODEL_VALUES | S_STEP, "providesAdjointDerivatives is false")
+}
+
+EXPORT fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
+    UNSUPPORTED("fmi3EnterConfigurationMode", S_INSTANTIATED | S_STEP | S_EVENT, "this FMU has no structural parameters")
+}
+
+EXPORT fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
+    UNSUPPORTED("fmi3ExitConfigurationMode", 0, "this FMU has no configuration mode")
+}
+
+#define NO_CLOCKS(call) UNSUPPORTED(call, S_RUNNING, "this FMU has no clocks")
+
+EXPORT fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                         size_t nValueReferences, fmi3Float64 intervals[],
+                                         fmi3IntervalQualifier qualifiers[]) {
+    (void)valueReferences, (void)nValueReferences, (void)intervals, (void)qualifiers;
+    NO_CLOCKS("fmi3GetIntervalDecimal")
+}
+
+EXPORT fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                          size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
+                                          fmi3IntervalQualifier qualifiers[]) {
+    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions, (void)qualifiers;
+    NO_CLOCKS("fmi3GetIntervalFraction")
+}
+
+EXPORT fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                      size_t nValueReferences, fmi3Float64 shifts[]) {
+    (void)valueReferences, (void)nValueReferences, (void)shifts;
+    NO_CLOCKS("fmi3GetShiftDecimal")
+}
+
+EXPORT fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                       size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
+    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
+    NO_CLOCKS("fmi3GetShiftFraction")
+}
+
+EXPORT fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                         size_t nValueReferences, const fmi3Float64 intervals[]) {
+    (void)valueReferences, (void)nValueReferences, (void)intervals;
+    NO_CLOCKS("fmi3SetIntervalDecimal")
+}
+
+EXPORT fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                          size_t nValueReferences, const fmi3UInt64 counters[],
+                                          const fmi3UInt64 resolutions[]) {
+    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
+    NO_CLOCKS("fmi3SetIntervalFraction")
+}
+
+EXPORT fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                      size_t nValueReferences, const fmi3Float64 shifts[]) {
+    (void)valueReferences, (void)nValueReferences, (void)shifts;
+    NO_CLOCKS("fmi3SetShiftDecimal")
+}
+
+EXPORT fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                       size_t nValueReferences, const fmi3UInt64 counters[],
+                                       const fmi3UInt64 resolutions[]) {
+    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
+    NO_CLOCKS("fmi3SetShiftFraction")
+}
+
+EXPORT fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
+                                             fmi3Float64 activationTime) {
+    (void)clockReference, (void)activationTime;
+    UNSUPPORTED("fmi3ActivateModelPartition", 0, "this FMU offers no ScheduledExecution")
+}
+
+EXPORT fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
+    UNSUPPORTED("fmi3EvaluateDiscreteStates", S_INITIALIZATION | S_EVENT | S_STEP,
+                "providesEvaluateDiscreteStates is false")
+}
+
+EXPORT fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                           size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],
+                                           size_t nValues) {
+    (void)valueReferences, (void)nValueReferences, (void)orders, (void)values, (void)nValues;
+    UNSUPPORTED("fmi3GetOutputDerivatives", S_STEP | S_STEP_DISCARDED | S_TERMINATED, "maxOutputDerivativeOrder is 0")
+}
+
+/* --- Co-Simulation ------------------------------------------------------------------------------ */
+
+EXPORT fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+    BEGIN("fmi3EnterStepMode", S_EVENT) /* an instance without event mode is in step mode from initialization */
+    ONLY("fmi3EnterStepMode", 0)
+    return fmi3OK;
+}
+
+EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
+                             fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                             fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
+                             fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
+    (void)noSetFMUStatePriorToCurrentPoint;
+    BEGIN("fmi3DoStep", S_STEP)
+    ONLY("fmi3DoStep", 0)
+    if (!eventHandlingNeeded || !terminateSimulation || !earlyReturn || !lastSuccessfulTime) {
+        logf_(c, fmi3Error, "fmi3DoStep: eventHandlingNeeded, terminateSimulation, earlyReturn or lastSuccessfulTime is NULL");
+        return settle(c, fmi3Error);
+    }
+    int status = step_slave(c, "fmi3DoStep", currentCommunicationPoint, communicationStepSize);
+    *eventHandlingNeeded = false;
+    *terminateSimulation = false;
+    *earlyReturn = false;
+    *lastSuccessfulTime = c->time;
+    if (status == fmi3Discard) c->mode = S_STEP_DISCARDED;
+    return status;
+}
+
+/* --- Model Exchange ------------------------------------------------------------------------------ */
+
+EXPORT fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
+    BEGIN("fmi3EnterContinuousTimeMode", S_EVENT)
+    ONLY("fmi3EnterContinuousTimeMode", 1)
+    c->mode = S_CONTINUOUS;
+    return fmi3OK;
+}
+
+EXPORT fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                              fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
+    (void)noSetFMUStatePriorToCurrentPoint;
+    BEGIN("fmi3CompletedIntegratorStep", S_CONTINUOUS)
+    ONLY("fmi3CompletedIntegratorStep", 1)
+    if (!enterEventMode || !terminateSimulation) {
+        logf_(c, fmi3Error, "fmi3CompletedIntegratorStep: enterEventMode or terminateSimulation is NULL");
+        return settle(c, fmi3Error);
+    }
+    *enterEventMode = false; /* the model has no step events: its events are the event indicators' */
+    *terminateSimulation = false;
+    return fmi3OK;
+}
+
+EXPORT fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
+    BEGIN("fmi3SetTime", S_EVENT | S_CONTINUOUS)
+    ONLY("fmi3SetTime", 1)
+    if (!isfinite(time)) {
+        logf_(c, fmi3Error, "fmi3SetTime: time = %.17g refused: not a finite number", time);
+        return settle(c, fmi3Error);
+    }
+    int gil = py.PyGILState_Ensure();
+    int status = call_void(c, "fmi3SetTime", call(c->slave, "set_time", 1, py.PyFloat_FromDouble(time)));
+    py.PyGILState_Release(gil);
+    if (status <= fmi3Warning) c->time = time;
+    return settle(c, status);
+}
+
+/* The guard of the arrays of Model Exchange: `n` must be the model's count `expected`. */
+#define CHECK_COUNT(call, array, n, expected, what)                                               \
+    if ((n) != (expected)) {                                                                      \
+        logf_(c, fmi3Error, "%s: %s = %zu refused: this FMU has %zu", call, #n, (size_t)(n), (size_t)(expected)); \
+        return settle(c, fmi3Error);                                                              \
+    }                                                                                             \
+    if ((n) > 0 && !(array)) {                                                                    \
+        logf_(c, fmi3Error, "%s: %s is NULL", call, what);                                        \
+        return settle(c, fmi3Error);                                                              \
+    }
+
+EXPORT fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
+                                          size_t nContinuousStates) {
+    BEGIN("fmi3SetContinuousStates", S_CONTINUOUS)
+    ONLY("fmi3SetContinuousStates", 1)
+    CHECK_COUNT("fmi3SetContinuousStates", continuousStates, nContinuousStates, c->n_states, "continuousStates")
+    for (size_t i = 0; i < nContinuousStates; i++)
+        if (!isfinite(continuousStates[i])) {
+            logf_(c, fmi3Error, "fmi3SetContinuousStates: continuousStates[%zu] = %.17g refused: not a finite number",
+                  i, continuousStates[i]);
+            return settle(c, fmi3Error);
+        }
+    int gil = py.PyGILState_Ensure();
+    PyObject *values = py.PyList_New((Py_ssize_t)nContinuousStates);
+    for (size_t i = 0; values && i < nContinuousStates; i++)
+        py.PyList_SetItem(values, (Py_ssize_t)i, py.PyFloat_FromDouble(continuousStates[i]));
+    int status = call_void(c, "fmi3SetContinuousStates", call(c->slave, "set_continuous_states", 1, values));
+    py.PyGILState_Release(gil);
+    return settle(c, status);
+}
+
+/* With the GIL taken here: slave.<method>(*args), a sequence of `n` floats into `out`. */
+static int get_model_values(Instance *c, const char *fmi_call, const char *method, PyObject *argument, double out[],
+                            size_t n) {
+    int gil = py.PyGILState_Ensure();
+    PyObject *result = argument ? call(c->slave, method, 1, argument) : call(c->slave, method, 0);
+    int status = ST_OK;
+    if (!result) {
+        status = failed(c, fmi_call);
+    } else {
+        Py_ssize_t size = py.PySequence_Size(result);
+        if (size != (Py_ssize_t)n) {
+            py.PyErr_Clear();
+            drain_log(c);
+            logf_(c, ST_ERROR, "%s: the slave's %s gave %zd values for %zu", fmi_call, method, size, n);
+            status = ST_ERROR;
+        }
+        for (size_t i = 0; status == ST_OK && i < n; i++) {
+            PyObject *item = py.PySequence_GetItem(result, (Py_ssize_t)i);
+            int ok = item && store_double(c, item, out, i);
+            if (item) py.Py_DecRef(item);
+            if (!ok) status = failed(c, fmi_call);
+        }
+        if (status == ST_OK) drain_log(c);
+        py.Py_DecRef(result);
+    }
+    py.PyGILState_Release(gil);
+    return settle(c, status);
+}
+
+#define MODEL_VALUES(Name, array, count_name, count, method, argument)                            \
+    EXPORT fmi3Status fmi3Get##Name(fmi3Instance instance, fmi3Float64 array[], size_t count_name) { \
+        BEGIN("fmi3Get" #Name, S_MODEL_VALUES)                                                    \
+        ONLY("fmi3Get" #Name, 1)                                                                  \
+        CHECK_COUNT("fmi3Get" #Name, array, count_name, count, #array)                            \
+        if (count_name == 0) return fmi3OK;                                                       \
+        return get_model_values(c, "fmi3Get" #Name, method, argument, array, count_name);         \
+    }
+MODEL_VALUES(ContinuousStateDerivatives, derivatives, nContinuousStates, c->n_states,
+             "get_continuous_state_derivatives", NULL)
+MODEL_VALUES(EventIndicators, eventIndicators, nEventIndicators, c->n_indicators, "get_event_indicators", NULL)
+MODEL_VALUES(ContinuousStates, continuousStates, nContinuousStates, c->n_states, "get_continuous_states", NULL)
+
+EXPORT fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
+                                                    size_t nContinuousStates) {
+    BEGIN("fmi3GetNominalsOfContinuousStates", S_MODEL_VALUES)
+    ONLY("fmi3GetNominalsOfContinuousStates", 1)
+    CHECK_COUNT("fmi3GetNominalsOfContinuousStates", nominals, nContinuousStates, c->n_states, "nominals")
+    if (nContinuousStates == 0) return fmi3OK;
+    int gil = py.PyGILState_Ensure();
+    PyObject *size = py.PyLong_FromUnsignedLong(nContinuousStates);
+    py.PyGILState_Release(gil);
+    return get_model_values(c, "fmi3GetNominalsOfContinuousStates", "get_nominals_of_continuous_states", size,
+                            nominals, nContinuousStates);
+}
+
+EXPORT fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
+    BEGIN("fmi3GetNumberOfEventIndicators", S_RUNNING)
+    ONLY("fmi3GetNumberOfEventIndicators", 1)
+    if (!nEventIndicators) {
+        logf_(c, fmi3Error, "fmi3GetNumberOfEventIndicators: nEventIndicators is NULL");
+        return settle(c, fmi3Error);
+    }
+    *nEventIndicators = c->n_indicators;
+    return fmi3OK;
+}
+
+EXPORT fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
+    BEGIN("fmi3GetNumberOfContinuousStates", S_RUNNING)
+    ONLY("fmi3GetNumberOfContinuousStates", 1)
+    if (!nContinuousStates) {
+        logf_(c, fmi3Error, "fmi3GetNumberOfContinuousStates: nContinuousStates is NULL");
+        return settle(c, fmi3Error);
+    }
+    *nContinuousStates = c->n_states;
+    return fmi3OK;
+}
+
+/* With the GIL: the Boolean attribute `name` of `result` (0 when it has none), -1 on an exception. */
+static int flag_of(PyObject *result, const char *name) {
+    if (!py.PyObject_HasAttrString(result, name)) return 0;
+    PyObject *value = py.PyObject_GetAttrString(result, name);
+    int set = value ? py.PyObject_IsTrue(value) : -1;
+    if (value) py.Py_DecRef(value);
+    return set;
+}
+
+EXPORT fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                           fmi3Boolean *terminateSimulation,
+                                           fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                           fmi3Boolean *valuesOfContinuousStatesChanged,
+                                           fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime) {
+    BEGIN("fmi3UpdateDiscreteStates", S_EVENT)
+    ONLY("fmi3UpdateDiscreteStates", 1)
+    int gil = py.PyGILState_Ensure();
+    PyObject *result = call(c->slave, "update_discrete_states", 0);
+    int status = ST_OK;
+    int flags[6] = {0};
+    double next = 0.0;
+    if (!result) {
+        status = failed(c, "fmi3UpdateDiscreteStates");
+    } else {
+        /* pythonfmu3 0.3.4's result class spells the first "discreteStateNeedsUpdate" */
+        int need = flag_of(result, "discreteStatesNeedUpdate");
+        int misspelled = need == 0 ? flag_of(result, "discreteStateNeedsUpdate") : 0;
+        flags[0] = need < 0 || misspelled < 0 ? -1 : (need || misspelled);
+        flags[1] = flag_of(result, "terminateSimulation");
+        flags[2] = flag_of(result, "nominalsOfContinuousStatesChanged");
+        flags[3] = flag_of(result, "valuesOfContinuousStatesChanged");
+        flags[4] = flag_of(result, "nextEventTimeDefined");
+        if (flags[4] > 0) {
+            PyObject *time = py.PyObject_GetAttrString(result, "nextEventTime");
+            next = time ? py.PyFloat_AsDouble(time) : -1.0;
+            if (time) py.Py_DecRef(time);
+            if (py.PyErr_Occurred()) flags[4] = -1;
+        }
+        py.Py_DecRef(result);
+        int broken = 0;
+        for (int i = 0; i < 5; i++) broken |= flags[i] < 0;
+        if (broken) status = failed(c, "fmi3UpdateDiscreteStates");
+        else drain_log(c);
+    }
+    py.PyGILState_Release(gil);
+    if (status > fmi3Warning) return settle(c, status);
+    if (discreteStatesNeedUpdate) *discreteStatesNeedUpdate = flags[0];
+    if (terminateSimulation) *terminateSimulation = flags[1];
+    if (nominalsOfContinuousStatesChanged) *nominalsOfContinuousStatesChanged = flags[2];
+    if (valuesOfContinuousStatesChanged) *valuesOfContinuousStatesChanged = flags[3];
+    if (nextEventTimeDefined) *nextEventTimeDefined = flags[4];
+    if (nextEventTime) *nextEventTime = next;
+    return fmi3OK;
+}
+
+/* --- FMU states ---------------------------------------------------------------------------------- */
+
+EXPORT fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    BEGIN("fmi3GetFMUState", S_RUNNING)
+    return state_get(c, "fmi3GetFMUState", FMUState);
+}
+
+EXPORT fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
+    BEGIN("fmi3SetFMUState", S_RUNNING | S_ERROR)
+    return state_set(c, "fmi3SetFMUState", FMUState, S_INSTANTIATED, c->model_exchange ? S_EVENT : S_STEP);
+}
+
+EXPORT fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    BEGIN("fmi3FreeFMUState", S_RUNNING | S_ERROR)
+    return state_free(c, "fmi3FreeFMUState", FMUState);
+}
+
+EXPORT fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
+    BEGIN("fmi3SerializedFMUStateSize", S_RUNNING)
+    return state_size(c, "fmi3SerializedFMUStateSize", FMUState, size);
+}
+
+EXPORT fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
+                                        size_t size) {
+    BEGIN("fmi3SerializeFMUState", S_RUNNING)
+    return state_serialize(c, "fmi3SerializeFMUState", FMUState, serializedState, size);
+}
+
+EXPORT fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
+                                          fmi3FMUState *FMUState) {
+    BEGIN("fmi3DeserializeFMUState", S_RUNNING)
+    return state_deserialize(c, "fmi3DeserializeFMUState", serializedState, size, FMUState);
+}

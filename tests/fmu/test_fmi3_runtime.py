@@ -1,0 +1,153 @@
+"""The FMI 3.0 FMUs on wip-fmu's FMI 3.0 runtime (native/fmi3_runtime.c): in a C host with no
+Python in its process (Co-Simulation, and Model Exchange integrated by the host), every misuse
+refused with fmi3Error in a fresh process that must not crash, the interfaces each FMU offers,
+and reproducible builds."""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi3 import FMU3Model
+
+from wip_fmu.build import RUNTIME_CONFIG, build_fmus
+from wip_fmu.cosim.slave import open_slave
+
+from .helpers import run
+from .misuse_host import CASES, CASES3, EXCHANGE
+from .test_hosts import OUTPUTS
+
+HERE = Path(__file__).parent
+STEPS, H = 20, 1e-3
+
+
+@pytest.fixture(scope="module")
+def c_host3(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        pytest.skip("no C compiler to build the C host")
+    target = tmp_path_factory.mktemp("c_host3") / "c_host3"
+    subprocess.run([compiler, "-O1", "-o", str(target), str(HERE / "native" / "c_host3.c"), "-ldl"], check=True)
+    return target
+
+
+def in_c_host3(c_host3: Path, fmu: Path, folder: Path, output: str, *mode: str, token: str | None = None):
+    zipfile.ZipFile(fmu).extractall(folder)
+    description = read_model_description(str(fmu))
+    binary = folder / "binaries" / "x86_64-linux" / f"{fmu.stem}.so"
+    ref = next(v.valueReference for v in description.modelVariables if v.name == output)
+    command = [str(c_host3), str(binary), f"{folder / 'resources'}/", token or description.guid, str(ref)]
+    # no Python in the process and nothing preloaded: only PATH is passed on
+    return subprocess.run(
+        [*command, str(STEPS), str(H), *mode],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={"PATH": "/usr/bin:/bin"},
+    )
+
+
+@pytest.mark.parametrize("name", list(OUTPUTS))
+def test_runs_in_a_c_host_without_python(fmus3, c_host3, tmp_path, name):
+    done = in_c_host3(c_host3, fmus3[name], tmp_path, OUTPUTS[name])
+    assert done.returncode == 0, done.stderr
+    with open_slave(fmus3[name], "reference") as slave:
+        slave.initialize(0.0)
+        run(slave, STEPS, H, [OUTPUTS[name]])
+        assert float(done.stdout) == slave.get_one(OUTPUTS[name])
+
+
+def euler_in_python(fmu: Path, output: str) -> float:
+    """The C host's forward Euler, done here through fmpy on the same FMU."""
+    description = read_model_description(str(fmu))
+    model = FMU3Model(
+        guid=description.guid, unzipDirectory=extract(str(fmu)), modelIdentifier=fmu.stem, instanceName="euler"
+    )
+    model.instantiate()
+    model.enterInitializationMode(startTime=0.0)
+    model.exitInitializationMode()
+    while model.updateDiscreteStates()[0]:
+        pass
+    model.enterContinuousTimeMode()
+    n = model.getNumberOfContinuousStates()
+    x, dx = (ctypes.c_double * n)(), (ctypes.c_double * n)()
+    model.getContinuousStates(x, n)
+    for k in range(STEPS):
+        model.getContinuousStateDerivatives(dx, n)
+        for i in range(n):
+            x[i] += H * dx[i]
+        model.setTime((k + 1) * H)
+        model.setContinuousStates(x, n)
+        model.completedIntegratorStep()
+    ref = next(v.valueReference for v in description.modelVariables if v.name == output)
+    value = model.getFloat64([ref])[0]
+    model.terminate()
+    model.freeInstance()
+    return value
+
+
+def test_model_exchange_in_a_c_host_without_python(fmus3, c_host3, tmp_path):
+    """The host integrates (forward Euler): the same numbers as the same steps in a Python host,
+    and within Euler's error of the co-simulation plant (its own integrator, the same equations)."""
+    done = in_c_host3(c_host3, fmus3["WipPlant"], tmp_path, "theta_b", "me")
+    assert done.returncode == 0, done.stderr
+    theta_b = float(done.stdout)
+    assert theta_b == euler_in_python(fmus3["WipPlant"], "theta_b")
+    with open_slave(fmus3["WipPlant"], "co-simulation") as slave:
+        slave.initialize(0.0)
+        run(slave, STEPS, H, ["theta_b"])
+        exact = slave.get_one("theta_b")
+    assert theta_b != exact and abs(theta_b - exact) < 1e-4  # Euler's global error: O(h) of a ~0.2 rad motion
+
+
+def test_a_wrong_token_is_refused(fmus3, c_host3, tmp_path):
+    token = "{00000000-0000-0000-0000-000000000000}"
+    done = in_c_host3(c_host3, fmus3["WipPlant"], tmp_path, "theta_b", token=token)
+    assert done.returncode == 3  # fmi3InstantiateCoSimulation returned NULL
+    assert f"instantiationToken '{token}' refused" in done.stderr
+
+
+def test_an_interface_the_fmu_does_not_offer_is_refused(fmus3, c_host3, tmp_path):
+    """The observer is co-simulation only: its model description has no ModelExchange."""
+    done = in_c_host3(c_host3, fmus3["WipObserver"], tmp_path, OUTPUTS["WipObserver"], "me")
+    assert done.returncode == 3
+    assert "fmi3InstantiateModelExchange: this FMU offers no ModelExchange" in done.stderr
+
+
+@pytest.mark.parametrize("name", list(OUTPUTS))
+def test_the_runtime_serves_the_interfaces_of_the_model_description(fmus3, name):
+    with zipfile.ZipFile(fmus3[name]) as fmu:
+        config = fmu.read(RUNTIME_CONFIG).decode().splitlines()
+        binaries = [n for n in fmu.namelist() if n.startswith("binaries/")]
+    description = read_model_description(str(fmus3[name]))
+    declared = ["CoSimulation"] + (["ModelExchange"] if description.modelExchange else [])
+    assert [line.split("=", 1)[1] for line in config if line.startswith("interface=")] == declared
+    assert binaries == [f"binaries/x86_64-linux/{name}.so"]  # ours, not pythonfmu3's
+
+
+NAMES = list(OUTPUTS)
+ALL = {**CASES, **CASES3}
+
+
+@pytest.mark.parametrize("case", [*ALL, *EXCHANGE])
+def test_misuse_is_refused_and_never_crashes_the_host(fmus3, case):
+    """Each case 20 times in one fresh process, on one of the four FMUs in turn (Model Exchange on the plant)."""
+    fmu = fmus3["WipPlant"] if case in EXCHANGE else fmus3[NAMES[list(ALL).index(case) % len(NAMES)]]
+    done = subprocess.run(
+        [sys.executable, str(HERE / "misuse_host.py"), str(fmu), case, "20"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-3000:]
+
+
+def test_two_builds_are_byte_identical(fmus3, tmp_path):
+    again = {path.stem: path.read_bytes() for path in build_fmus(tmp_path, fmi=3)}
+    assert again == {name: path.read_bytes() for name, path in fmus3.items()}
