@@ -28,32 +28,42 @@ def cmd_build(args: argparse.Namespace) -> int:
     from .build import build_fmus
     from .locations import fmu_folder
 
-    for path in build_fmus(Path(args.output) if args.output else fmu_folder()):
+    for path in build_fmus(Path(args.output) if args.output else fmu_folder(args.fmi), fmi=args.fmi):
         print(path)
     return 0
 
 
-def _fmu_dir(given: str | None) -> Path:
-    """The FMU folder; the default one (the checkout's fmus/, else a per-user cache) is (re)built
-    when missing or built from other code."""
+def _fmu_dir(given: str | None, fmi: int = 2) -> Path:
+    """The folder of the FMUs of FMI version ``fmi``; the default one (the checkout's fmus/ or
+    fmus/fmi3/, else a per-user cache) is (re)built when missing or built from other code."""
     from .build import build_fmus, is_current
     from .locations import fmu_folder
 
     if given is not None:
         return Path(given)
-    folder = fmu_folder()
-    if not is_current(folder):
-        print(f"building the FMUs into {folder}/", file=sys.stderr)
-        build_fmus(folder)
+    folder = fmu_folder(fmi)
+    if not is_current(folder, fmi):
+        print(f"building the FMI {fmi}.0 FMUs into {folder}/", file=sys.stderr)
+        build_fmus(folder, fmi=fmi)
     return folder
+
+
+def _loaded(args: argparse.Namespace, *settings: float | None):  # noqa: ANN202
+    """The scenario of the command line, with its settings and FMI version (``--fmi``) applied."""
+    from dataclasses import replace
+
+    from . import scenario
+
+    loaded = scenario.load(find(args.scenario, "scenarios")).with_settings(*settings)
+    return replace(loaded, fmi=args.fmi) if args.fmi is not None else loaded
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from . import analysis, results, scenario
     from .cosim.master import simulate
 
-    loaded = scenario.load(find(args.scenario, "scenarios")).with_settings(args.step, args.stop, args.output_interval)
-    setup = scenario.bind(loaded, _fmu_dir(args.fmus))
+    loaded = _loaded(args, args.step, args.stop, args.output_interval)
+    setup = scenario.bind(loaded, _fmu_dir(args.fmus, loaded.fmi))
     out = Path(args.output) if args.output else Path("results") / loaded.name
     results.check_folder(out)  # before the run, not after it
 
@@ -132,9 +142,11 @@ class Progress:
 
 def _bound(args: argparse.Namespace):  # noqa: ANN202
     from . import scenario
+    from .export import check_version
 
-    loaded = scenario.load(find(args.scenario, "scenarios")).with_settings(args.step, args.stop)
-    return scenario.bind(loaded, _fmu_dir(args.fmus))
+    loaded = _loaded(args, args.step, args.stop)
+    check_version(loaded)  # before FMUs of a version the exports cannot hold are built
+    return scenario.bind(loaded, _fmu_dir(args.fmus, loaded.fmi))
 
 
 def cmd_export_ssp(args: argparse.Namespace) -> int:
@@ -157,7 +169,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .plots import sweep_figures
 
     loaded = sweeps.load(find(args.sweep, "sweeps"))
-    fmu_dir = _fmu_dir(args.fmus or loaded.fmus)
+    fmu_dir = _fmu_dir(args.fmus or loaded.fmus, loaded.fmi)
     out = Path(args.output) if args.output else Path("results") / f"sweep_{loaded.path.stem}"
     total = len(loaded.runs())
     from tqdm import tqdm
@@ -237,12 +249,18 @@ def version_text() -> str:
     from . import __version__
 
     found = []
-    for package in ("pythonfmu", "fmpy"):
+    for package in ("pythonfmu", "pythonfmu3", "fmpy"):
         try:
             found.append(f"{package} {metadata.version(package)}")
         except metadata.PackageNotFoundError:
             found.append(f"{package} (not installed)")
     return f"wip-fmu {__version__} ({', '.join(found)}, Python {platform.python_version()})"
+
+
+def _fmi_option(command: argparse.ArgumentParser, text: str, default: int | None = None) -> None:
+    from .build import VERSIONS
+
+    command.add_argument("--fmi", type=int, choices=VERSIONS, default=default, help=text)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -254,8 +272,11 @@ def parser() -> argparse.ArgumentParser:
 
     build = sub.add_parser("build", help="build the FMUs: WipPlant, WipObserver, WipController and WipLqr")
     build.add_argument(
-        "-o", "--output", help="folder for the FMUs (default: the checkout's fmus/, else a per-user cache)"
+        "-o",
+        "--output",
+        help="folder for the FMUs (default: the checkout's fmus/, or fmus/fmi3/ with --fmi 3; else a per-user cache)",
     )
+    _fmi_option(build, "the FMI version of the FMUs: 2 (default) or 3", 2)
     build.set_defaults(func=cmd_build)
 
     run = sub.add_parser("run", help="run a scenario: results.csv, summary.json and, with --plot, the figures")
@@ -270,6 +291,7 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--show", action="store_true", help="--plot, then open the overview figure")
     run.add_argument("--animate", action="store_true", help="also write animation.gif: the unicycle as it ran")
     run.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+    _fmi_option(run, "run on the FMI 3.0 FMUs (3) or the FMI 2.0 ones (2) instead of [system] fmi")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
 
@@ -283,6 +305,7 @@ def parser() -> argparse.ArgumentParser:
         export.add_argument("--step", type=float, help="communication step [s] instead of the scenario's")
         export.add_argument("--stop", type=float, help="stop time [s] instead of the scenario's")
         export.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+        _fmi_option(export, "the FMI version of the FMUs to export (SSP 1.0 and fmucontainer hold FMI 2.0 FMUs)")
         export.set_defaults(func=func)
 
     sweep = sub.add_parser("sweep", help="many runs of a scenario with values varied (grid or Monte Carlo)")

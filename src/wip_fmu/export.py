@@ -23,7 +23,7 @@ from .cosim.system import Connection, Port, VariableInfo
 from .cosim.values import Value
 from .errors import InputError
 from .model.disturbances import Sum
-from .scenario import Setup
+from .scenario import Scenario, Setup
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -36,6 +36,20 @@ for prefix, uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP)):
 
 class ExportError(InputError):
     """A scenario that cannot be exported as asked: one line saying why."""
+
+
+#: the FMI version of the FMUs the exports hold: SSP 1.0 and fmucontainer predate FMI 3.0
+EXPORTED_FMI = 2
+
+
+def _version_error(scenario: Path, what: str) -> ExportError:
+    return ExportError(f"{scenario}: {what}; the exports (SSP 1.0, fmucontainer) hold FMI 2.0 FMUs only")
+
+
+def check_version(scenario: Scenario) -> None:
+    """Refuse a scenario on built FMUs of a version the exports cannot hold, before they are built."""
+    if scenario.fmi != EXPORTED_FMI:
+        raise _version_error(scenario.path, f"the run is on FMI {scenario.fmi}.0 FMUs ([system] fmi or --fmi)")
 
 
 def _disturbance_source(setup: Setup) -> Sum | None:
@@ -53,14 +67,10 @@ def _disturbance_source(setup: Setup) -> Sum | None:
 
 
 def _members(setup: Setup, work: Path) -> tuple[dict[str, Path], list[Connection]]:
-    """Component -> FMU file (with the disturbance FMU, if any) and the connections (with its own).
-    Both exports hold FMI 2.0 FMUs only (SSP 1.0 and fmucontainer predate FMI 3.0)."""
-    newer = [name for name, interface in setup.system.interfaces.items() if interface.fmi != 2]
+    """Component -> FMU file (with the disturbance FMU, if any) and the connections (with its own)."""
+    newer = [name for name, interface in setup.system.interfaces.items() if interface.fmi != EXPORTED_FMI]
     if newer:
-        raise ExportError(
-            f"{setup.scenario.path}: {', '.join(newer)}: an FMI 3.0 FMU; "
-            "the exports (SSP 1.0, fmucontainer) hold FMI 2.0 FMUs"
-        )
+        raise _version_error(setup.scenario.path, f"{', '.join(newer)}: an FMI 3.0 FMU")
     fmus = {c.name: Path(c.fmu) for c in setup.system.components}
     connections = list(setup.system.connections)
     total = _disturbance_source(setup)

@@ -38,15 +38,18 @@ def find(given: str, kind: str) -> Path:
     raise InputError(f"{given}: no such file, and no shipped {kind[:-1]} of that name in {folder} (shipped: {names})")
 
 
-def fmu_folder() -> Path:
-    """Where the FMUs are built by default: the checkout's ``fmus/``, else the per-user cache."""
+def fmu_folder(fmi: int = 2) -> Path:
+    """Where the FMUs of FMI version ``fmi`` are built by default: the checkout's ``fmus/``, else
+    the per-user cache; the FMI 3.0 ones in its ``fmi3/``."""
     if CHECKOUT is not None:
-        return CHECKOUT / "fmus"
-    from . import __version__
-    from .build import bundle_name
+        folder = CHECKOUT / "fmus"
+    else:
+        from . import __version__
+        from .build import bundle_name
 
-    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return cache / "wip-fmu" / f"{__version__}-{bundle_name().removeprefix('wipfmu_')}"
+        cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+        folder = cache / "wip-fmu" / f"{__version__}-{bundle_name().removeprefix('wipfmu_')}"
+    return folder / "fmi3" if fmi == 3 else folder
 
 
 def folder_problem(folder: Path, names: tuple[str, ...], what: str) -> str | None:

@@ -25,7 +25,7 @@ import signal
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +80,7 @@ class Sweep:
     seed: int
     reference: bool  # compute each run's difference from the monolithic reference
     fmus: str | None
+    fmi: int = 2  # the FMI version of the built FMUs the runs are on (the base scenario's [system] fmi)
 
     @property
     def digest(self) -> str:
@@ -150,10 +151,10 @@ def load(path: str | Path) -> Sweep:
     )
     first = sweep.runs()[0]
     try:
-        from_document(with_values(base, first, path), scenario)
+        made = from_document(with_values(base, first, path), scenario)
     except (ScenarioError, SweepError) as error:
         raise SweepError(f"{path}: the first run does not make a valid scenario: {error}") from None
-    return sweep
+    return replace(sweep, fmi=made.fmi)
 
 
 def _parameter(table: TomlTable, mode: str) -> Parameter:

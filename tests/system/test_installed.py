@@ -29,7 +29,8 @@ def test_an_installed_wheel_works_from_an_empty_folder(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     for shipped in ("scenarios/paper.toml", "scenarios/data", "sweeps/sampling_rate.toml"):
         assert any(n.startswith(f"wip_fmu/shipped/{shipped}") for n in names), shipped
-    assert "wip_fmu/native/fmi2_runtime.c" in names
+    for source in ("fmi2_runtime.c", "fmi3_runtime.c", "python_loader.h", "python_slave.h"):
+        assert f"wip_fmu/native/{source}" in names
 
     venv = tmp_path / "venv"
     run(sys.executable, "-m", "venv", str(venv))
@@ -39,17 +40,21 @@ def test_an_installed_wheel_works_from_an_empty_folder(tmp_path):
     command = str(venv / "bin" / "wip-fmu")
 
     version = run(command, "--version", cwd=empty).stdout
-    assert version.startswith("wip-fmu ") and "pythonfmu 0.7.0" in version and "Python" in version
+    assert version.startswith("wip-fmu ") and "pythonfmu 0.7.0" in version and "pythonfmu3 0.3.4" in version
     assert run(str(venv / "bin" / "python"), "-m", "wip_fmu", "--version", cwd=empty).stdout == version
     listed = run(command, "list", cwd=empty).stdout
     assert {line.split()[0] for line in listed.splitlines()} >= {"paper", "cannot_hold", "rough_road"}
 
     first = run(command, "run", "paper", "--stop", "1.0", "-o", "out", "-q", cwd=empty)
     cache = tmp_path / "cache" / "wip-fmu"
-    assert f"building the FMUs into {cache}" in first.stderr
+    assert f"building the FMI 2.0 FMUs into {cache}" in first.stderr
     assert (empty / "out" / "results.csv").is_file() and not (empty / "fmus").exists()
     again = run(command, "run", "rough_road", "--stop", "1.0", "--step", "1e-3", "-o", "out2", "-q", cwd=empty)
     assert "building" not in again.stderr  # the cached FMUs are reused (rough_road also reads a CSV table)
+    three = run(command, "run", "paper", "--fmi", "3", "--stop", "1.0", "-o", "out3", "-q", cwd=empty)
+    folder = next(cache.iterdir()) / "fmi3"
+    assert f"building the FMI 3.0 FMUs into {folder}" in three.stderr and (folder / "WipPlant.fmu").is_file()
+    assert (empty / "out" / "results.csv").read_text() == (empty / "out3" / "results.csv").read_text()
 
     unknown = run(command, "run", "nosuch", cwd=empty, check=False)
     assert unknown.returncode == 2 and unknown.stderr.count("\n") == 1

@@ -311,11 +311,13 @@ def test_jacobi_carries_every_type_from_the_last_point(tmp_path, typed, fmu_dir)
 
 
 def test_fmi3_ports_connect_to_fmi2_ones(tmp_path, typed, fmu_dir):
-    """An FMI 3.0 sink (pythonfmu3) beside the FMI 2.0 loop and stair: Integer -> Int32, Boolean
-    -> Boolean, String -> String, Real -> Float64, carried at the same point and recorded."""
+    """An FMI 3.0 sink (pythonfmu3, on our FMI 3.0 runtime: its Int32, Boolean and String calls)
+    beside the FMI 2.0 loop and stair: Integer -> Int32, Boolean -> Boolean, String -> String,
+    Real -> Float64, carried at the same point and recorded."""
     from pythonfmu3.builder import FmuBuilder
 
-    sink3 = FmuBuilder.build_FMU(HERE / "sink3.py", dest=tmp_path)
+    sink3 = tmp_path / "Sink3.fmu"
+    finish_fmu(FmuBuilder.build_FMU(HERE / "sink3.py", dest=tmp_path / "draft"), sink3, "Sink3", compile_runtime(3), 3)
     assert validate_fmu(str(sink3)) == []
     connections = [
         "plant.theta_b -> stair.theta_b",

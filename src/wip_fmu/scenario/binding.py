@@ -81,6 +81,12 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
         interfaces = {name: Interface.read(fmu) for name, fmu in fmus.items()}
     except Exception as error:  # fmpy raises several kinds on a broken FMU
         raise ScenarioError(f"{file}: system: cannot read a model description: {error}") from None
+    for name, interface in interfaces.items():
+        if name not in scenario.fmus and interface.fmi != scenario.fmi:
+            raise ScenarioError(
+                f"{file}: system: {fmus[name]} ('{name}') is an FMI {interface.fmi}.0 FMU, and the run is on FMI "
+                f"{scenario.fmi}.0 FMUs ([system] fmi or --fmi): build them with `wip-fmu build --fmi {scenario.fmi}`"
+            )
 
     def check(key: str, port: Port, need: str) -> None:
         if port.component not in interfaces:

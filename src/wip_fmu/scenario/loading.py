@@ -49,6 +49,7 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
         if name in SECTIONS or not name.isidentifier():
             raise system.error(f"fmus.{name}", "a component name must be an identifier and not a section name")
     controller = system.string("controller", "tsmc", CONTROLLERS)
+    fmi = _fmi_version(system)
     connect = system.strings("connect")
     disconnect = system.strings("disconnect")
     for key, texts in (("connect", connect), ("disconnect", disconnect)):
@@ -108,7 +109,19 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
         controller=controller,
         lqr_weights=lqr_weights,
         files=tuple(dict.fromkeys(top.files.named)),
+        fmi=fmi,
     )
+
+
+def _fmi_version(table: TomlTable) -> int:
+    from ..build import VERSIONS
+
+    version = table.raw("fmi", 2)
+    if isinstance(version, bool) or not isinstance(version, int) or version not in VERSIONS:
+        raise table.error(
+            "fmi", f"must be the FMI version of the built FMUs, {' or '.join(map(str, VERSIONS))}, got {show(version)}"
+        )
+    return version
 
 
 def _lqr_weights(table: TomlTable) -> tuple[tuple[float, ...], float]:

@@ -102,6 +102,7 @@ class Scenario:
     controller: str = "tsmc"  # or "lqr": WipLqr in the controller's place
     lqr_weights: tuple[tuple[float, ...], float] | None = None  # (Q diagonal, R) of [lqr]
     files: tuple[Path, ...] = ()  # every file the scenario names (FMUs, tables), as named
+    fmi: int = 2  # the FMI version of the built FMUs it runs on ([system] fmi); its own FMUs may differ
 
     @property
     def name(self) -> str:
