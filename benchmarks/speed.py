@@ -9,7 +9,8 @@ Prints a table (times are the best of --repeat runs; ratios are what carry acros
 - our master stepping those three trivial FMUs: its own overhead;
 - our master on scenarios/paper.toml at 0.1 ms and 1 ms: wall time, us per step, ratio to the
   floor, peak memory (RSS of a process that does only that run); and at 0.1 ms on the FMI 3.0
-  versions of the same FMUs (built into a temporary folder);
+  versions of the same FMUs (built into a temporary folder); each run in ROUNDS interleaved rounds,
+  the best kept;
 - the same three FMUs stepped by a hand-written loop (prepared ctypes calls, no master): the least
   any master can spend with these FMUs;
 - where the time goes: inside each FMU's set / doStep / get calls, and the master's own share;
@@ -43,14 +44,16 @@ from wip_fmu.scenario import bind, load  # noqa: E402
 
 ROOT = Path(__file__).parents[1]
 PAPER = ROOT / "scenarios" / "paper.toml"
+#: interleaved rounds of the paper runs (the best of each is kept)
+ROUNDS = 2
 
 
 def best(repeat: int, run) -> float:  # noqa: ANN001
     return min(run() for _ in range(repeat))
 
 
-def timed_master(fmu_dir: Path, step: float, stop: float) -> float:
-    setup = bind(load(PAPER).with_settings(step=step, stop=stop), fmu_dir)
+def timed_master(fmu_dir: Path, step: float, stop: float, fmi: int = 2) -> float:
+    setup = bind(replace(load(PAPER).with_settings(step=step, stop=stop), fmi=fmi), fmu_dir)
     started = time.perf_counter()
     result = simulate(setup.system, setup.settings, setup.sources, setup.events)
     wall = time.perf_counter() - started
@@ -58,10 +61,10 @@ def timed_master(fmu_dir: Path, step: float, stop: float) -> float:
     return wall
 
 
-def child_master(fmu_dir: Path, step: float, stop: float, repeat: int) -> dict:
+def child_master(fmu_dir: Path, step: float, stop: float, repeat: int, fmi: int = 2) -> dict:
     """Run in a process of its own, so that its peak RSS is this run's."""
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    wall = best(repeat, lambda: timed_master(fmu_dir, step, stop))
+    wall = best(repeat, lambda: timed_master(fmu_dir, step, stop, fmi))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return {"wall": wall, "peak_rss_mb": peak / 1024, "rss_before_mb": before / 1024}
 
@@ -249,12 +252,13 @@ def main() -> None:
     parser.add_argument("--stop", type=float, default=10.0, help="simulated time of the paper runs [s]")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--fmus", default=str(ROOT / "fmus"))
-    parser.add_argument("--child", nargs=2, metavar=("STEP", "STOP"), help=argparse.SUPPRESS)
+    parser.add_argument("--child", nargs=3, metavar=("STEP", "STOP", "FMI"), help=argparse.SUPPRESS)
     parser.add_argument("--long", action="store_true", help="also the command line on a 1000 s run (about 70 s)")
     args = parser.parse_args()
     fmu_dir = Path(args.fmus)
     if args.child:
-        print(json.dumps(child_master(fmu_dir, float(args.child[0]), float(args.child[1]), args.repeat)))
+        step, stop, fmi = float(args.child[0]), float(args.child[1]), int(args.child[2])
+        print(json.dumps(child_master(fmu_dir, step, stop, args.repeat, fmi)))
         return
 
     floor_us = best(args.repeat, lambda: floor.floor(100_000))
@@ -263,32 +267,30 @@ def main() -> None:
     rows.append(("our master, the 3 trivial FMUs", "", f"{on_floor:.1f}", f"{on_floor / floor_us:.2f}", ""))
     fmi3 = tempfile.TemporaryDirectory(prefix="wipfmu_speed_fmi3_")
     fmi3_dir = build_fmus(Path(fmi3.name), fmi=3)[0].parent  # the same models as FMI 3.0 FMUs
-    for step, folder, version in ((1e-4, fmu_dir, ""), (1e-3, fmu_dir, ""), (1e-4, fmi3_dir, ", FMI 3.0 FMUs")):
-        out = subprocess.run(
-            [
-                sys.executable,
-                __file__,
-                "--child",
-                str(step),
-                str(args.stop),
-                "--repeat",
-                str(args.repeat),
-                "--fmus",
-                str(folder),
-            ],
-            capture_output=True,
-            text=True,
-            check=True,
-        )
-        measured = json.loads(out.stdout.strip().splitlines()[-1])
-        us = measured["wall"] / round(args.stop / step) * 1e6
+    runs = ((1e-4, fmu_dir, 2), (1e-3, fmu_dir, 2), (1e-4, fmi3_dir, 3))
+    # in ROUNDS interleaved rounds, the best of each: the machine's speed drifts from minute to
+    # minute, and the FMI 2.0 and 3.0 rows are compared
+    measured: dict[tuple, dict] = {}
+    for _ in range(ROUNDS):
+        for step, folder, fmi in runs:
+            child = [sys.executable, __file__, "--child", str(step), str(args.stop), str(fmi), "--repeat"]
+            out = subprocess.run(
+                [*child, str(args.repeat), "--fmus", str(folder)], capture_output=True, text=True, check=True
+            )
+            this = json.loads(out.stdout.strip().splitlines()[-1])
+            best_so_far = measured.get((step, fmi))
+            if best_so_far is None or this["wall"] < best_so_far["wall"]:
+                measured[(step, fmi)] = this
+    for step, _folder, fmi in runs:
+        this = measured[(step, fmi)]
+        us = this["wall"] / round(args.stop / step) * 1e6
         rows.append(
             (
-                f"our master, paper.toml at {step * 1e3:g} ms{version}",
-                f"{measured['wall']:.2f} s",
+                f"our master, paper.toml at {step * 1e3:g} ms{', FMI 3.0 FMUs' if fmi == 3 else ''}",
+                f"{this['wall']:.2f} s",
                 f"{us:.1f}",
                 f"{us / floor_us:.2f}",
-                f"{measured['peak_rss_mb']:.0f} MB",
+                f"{this['peak_rss_mb']:.0f} MB",
             )
         )
     if args.long:

@@ -171,10 +171,14 @@ def exchange_call_in_co_simulation(s: Slave) -> None:
     )
 
 
-def more_values_than_variables(s: Slave) -> None:
+def more_values_than_variables(call: str, ctype):  # noqa: ANN001, ANN202
     """nValues must be what the value references hold: one each, all scalars here."""
-    refs, values = (ctypes.c_uint32 * 1)(0), (ctypes.c_double * 2)()
-    refused(stepping(s), "fmi3GetFloat64", lambda: raw(s, "fmi3GetFloat64", refs, 1, values, 2))
+
+    def case(s: Slave) -> None:
+        refs, values = (ctypes.c_uint32 * 1)(0), (ctype * 2)()
+        refused(stepping(s), call, lambda: raw(s, call, refs, 1, values, 2))
+
+    return case
 
 
 def after_error_only_restore(s: Slave) -> None:
@@ -207,7 +211,9 @@ CASES3 = {
     "string": type_without_variables("fmi3GetString", ctypes.c_char_p),
     "event-mode": event_mode_in_co_simulation,
     "exchange-call": exchange_call_in_co_simulation,
-    "more-values": more_values_than_variables,
+    "more-values-get": more_values_than_variables("fmi3GetFloat64", ctypes.c_double),
+    "more-values-set": more_values_than_variables("fmi3SetFloat64", ctypes.c_double),
+    "more-booleans-set": more_values_than_variables("fmi3SetBoolean", ctypes.c_bool),
     "after-error-restore": after_error_only_restore,
     "clock": clock,
     "binary": binary,

@@ -125,10 +125,12 @@ def test_the_runtime_serves_the_interfaces_of_the_model_description(fmus3, name)
     with zipfile.ZipFile(fmus3[name]) as fmu:
         config = fmu.read(RUNTIME_CONFIG).decode().splitlines()
         binaries = [n for n in fmu.namelist() if n.startswith("binaries/")]
+        sources = [n for n in fmu.namelist() if n.startswith("sources/")]
     description = read_model_description(str(fmus3[name]))
     declared = ["CoSimulation"] + (["ModelExchange"] if description.modelExchange else [])
     assert [line.split("=", 1)[1] for line in config if line.startswith("interface=")] == declared
     assert binaries == [f"binaries/x86_64-linux/{name}.so"]  # ours, not pythonfmu3's
+    assert sources == []  # pythonfmu3's C++ sources, which build its binary, are left out
 
 
 NAMES = list(OUTPUTS)

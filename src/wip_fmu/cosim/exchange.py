@@ -34,9 +34,14 @@ class Channel:
         self.links: list[tuple[int, object, int]] = []  # input <- (output array, index)
         self.functions: list[tuple[int, Source]] = []  # input <- a function of time
         rest = len(outputs) - len(connected)
-        self.rest = (view(self.out_refs, len(connected), rest), view(self.out_values, len(connected), rest), rest)
-        self.set = slave.values_function(kind.setter)
-        self.get = slave.values_function(kind.getter)
+        self.set, self.get = slave.raw(kind.setter), slave.raw(kind.getter)
+        # the per-step calls' arguments, made once: function(*arguments)
+        arguments = slave.values_arguments
+        self.set_all = arguments(self.in_refs, self.n_in, self.in_values)
+        self.get_all = arguments(self.out_refs, self.n_out, self.out_values)
+        self.get_connected = arguments(self.out_refs, self.n_connected, self.out_values)
+        rest_refs, rest_values = view(self.out_refs, len(connected), rest), view(self.out_values, len(connected), rest)
+        self.get_rest = arguments(rest_refs, rest, rest_values) if rest else None
 
     def value(self, output: str) -> float | int | str:
         return from_c(self.out_values[self.outputs.index(output)])
@@ -74,7 +79,7 @@ class BoundSlave:
     def prepare(self) -> None:
         """The per-step calls of :meth:`push` and :meth:`pull`, from the channels' functions as they are now."""
         with_inputs = [c for c in self.channels.values() if c.n_in]
-        self._sets = [(c.set, c.in_refs, c.n_in, c.in_values, c.links, c.functions, c.kind.setter) for c in with_inputs]
+        self._sets = [(c.set, c.set_all, c.in_values, c.links, c.functions, c.kind.setter) for c in with_inputs]
         self._reads = [c for c in self.channels.values() if c.n_out]
 
     def channel(self, variable: str) -> tuple[Channel, int]:
@@ -87,12 +92,12 @@ class BoundSlave:
 
     def push(self, t: float) -> None:
         """Fill all the inputs from their sources and set them."""
-        for function, refs, n, values, links, functions, name in self._sets:
+        for function, arguments, values, links, functions, name in self._sets:
             for i, array, j in links:
                 values[i] = array[j]
             for i, fn in functions:
                 values[i] = fn(t)
-            status = function(self.component, refs, n, values)
+            status = function(*arguments)
             if status > 1:
                 raise self.slave.failure(name, status, t)
 
@@ -117,18 +122,16 @@ class BoundSlave:
     def pull(self, t: float, every_output: bool = True) -> None:
         """Read the outputs (only the connected ones unless ``every_output``)."""
         for c in self._reads:
-            n = c.n_out if every_output else c.n_connected
-            if n:
-                status = c.get(self.component, c.out_refs, n, c.out_values)
+            if every_output or c.n_connected:
+                status = c.get(*(c.get_all if every_output else c.get_connected))
                 if status > 1:
                     raise self.slave.failure(c.kind.getter, status, t)
 
     def pull_rest(self, t: float) -> None:
         """Read the outputs that nothing is connected to."""
         for c in self._reads:
-            refs, values, n = c.rest
-            if n:
-                status = c.get(self.component, refs, n, values)
+            if c.get_rest is not None:
+                status = c.get(*c.get_rest)
                 if status > 1:
                     raise self.slave.failure(c.kind.getter, status, t)
 
@@ -156,20 +159,22 @@ class Exchange:
         for b, c, action, start, n in self.runs:
             if action == "get":
                 refs, values = view(c.out_refs, start, n), view(c.out_values, start, n)
-                self.calls.append((c.get, b.component, refs, n, values, (), (), b, c.kind.getter))
+                arguments = b.slave.values_arguments(refs, n, values)
+                self.calls.append((c.get, arguments, values, (), (), b, c.kind.getter))
             else:
                 links = [(i - start, array, j) for i, array, j in c.links if start <= i < start + n]
                 functions = [(i - start, fn) for i, fn in c.functions if start <= i < start + n]
                 refs, values = view(c.in_refs, start, n), view(c.in_values, start, n)
-                self.calls.append((c.set, b.component, refs, n, values, links, functions, b, c.kind.setter))
+                arguments = b.slave.values_arguments(refs, n, values)
+                self.calls.append((c.set, arguments, values, links, functions, b, c.kind.setter))
 
     def __call__(self, t: float) -> None:
-        for function, component, refs, n, values, links, functions, b, name in self.calls:
+        for function, arguments, values, links, functions, b, name in self.calls:
             for i, array, j in links:
                 values[i] = array[j]
             for i, fn in functions:
                 values[i] = fn(t)
-            status = function(component, refs, n, values)
+            status = function(*arguments)
             if status > 1:
                 raise b.slave.failure(name, status, t)
 

@@ -140,14 +140,14 @@ class Slave:
         place that reaches into it (fmpy is bounded in pyproject.toml; a test checks the table)."""
         return self.fmu._functions[name]
 
-    def values_function(self, name: str):  # noqa: ANN201 - a ctypes function, or a lambda around one
-        """The FMU's own set or get function ``name`` as ``f(instance, refs, n, values) -> status``,
-        for the per-step path."""
-        return self.raw(name)
+    def values_arguments(self, refs: ctypes.Array, n: int, values: ctypes.Array) -> tuple:
+        """The arguments of the FMU's own set or get functions on ``n`` scalars, for the per-step
+        path to call ``raw(name)(*arguments)`` with a tuple made once."""
+        return (self.fmu.component, refs, n, values)
 
     def call_values(self, name: str, refs: ctypes.Array, n: int, values: ctypes.Array) -> int:
         """The FMU's own set or get function ``name`` on ``n`` values: its status."""
-        return self.values_function(name)(self.fmu.component, refs, n, values)
+        return self.raw(name)(*self.values_arguments(refs, n, values))
 
     def failure(self, call: str, status: int, time: float) -> FmuError:
         """The error for an FMI call that returned ``status`` at ``time``."""
@@ -323,10 +323,9 @@ class Slave3(Slave):
 
         self.fmu.instantiate(loggingOn=logging_on, logMessage=logged)  # fmpy keeps the callback alive
 
-    def values_function(self, name: str):  # noqa: ANN201 - a lambda around a ctypes function
+    def values_arguments(self, refs: ctypes.Array, n: int, values: ctypes.Array) -> tuple:
         """FMI 3.0's set and get take the number of values too (one scalar each: n again)."""
-        raw = self.raw(name)
-        return lambda instance, refs, n, values: raw(instance, refs, n, values, n)
+        return (self.fmu.component, refs, n, values, n)
 
     def setup(self, start_time: float = 0.0, stop_time: float | None = None, tolerance: float | None = None) -> None:
         self.time = start_time

@@ -205,9 +205,19 @@ class WipModel:
     def _who(self) -> str:
         return f"{self.modelName} '{self.instance_name}'"
 
+    def _count(self, call: str, vrs: list[int], values: list) -> None:
+        """Every variable is a scalar: one value per value reference (FMI 3.0 passes both counts)."""
+        if len(values) != len(vrs):
+            raise RefusedCallError(
+                f"{self._who()}: {call}: {len(values)} values for {len(vrs)} value references (every variable "
+                "of this FMU is a scalar)"
+            )
+
     def _set_floats(self, call: str, vrs: list[int], values: list[float]) -> None:
         # the per-step path: a finite value for an input is taken as it is (x - x is 0 only
         # for a finite x); anything else goes through the checked setter
+        if len(values) != len(vrs):
+            self._count(call, vrs, values)
         inputs = self._inputs
         for vr, value in zip(vrs, values):
             name = inputs.get(vr)
@@ -218,6 +228,7 @@ class WipModel:
         self._stale = True
 
     def _set_booleans(self, call: str, vrs: list[int], values: list[bool]) -> None:
+        self._count(call, vrs, values)
         for vr, value in zip(vrs, values):
             self._set_checked(call, vr, value, True)
 

@@ -69,7 +69,7 @@ typedef ssize_t Py_ssize_t;
 #define DECLARE(ret, name, args) ret(*name) args;
 static struct {
     PY_FUNCTIONS(DECLARE)
-    PyObject *none;
+    PyObject *none, *true_, *false_;
 } py;
 #undef DECLARE
 
@@ -86,10 +86,14 @@ static int resolve(void *handle, char *missing, size_t size) {
     }
     PY_FUNCTIONS(RESOLVE)
 #undef RESOLVE
-    py.none = (PyObject *)dlsym(handle, "_Py_NoneStruct");
-    if (!py.none) {
-        snprintf(missing, size, "_Py_NoneStruct");
-        return 0;
+    const char *objects[] = {"_Py_NoneStruct", "_Py_TrueStruct", "_Py_FalseStruct"};
+    PyObject **found[] = {&py.none, &py.true_, &py.false_};
+    for (int i = 0; i < 3; i++) {
+        *found[i] = (PyObject *)dlsym(handle, objects[i]);
+        if (!*found[i]) {
+            snprintf(missing, size, "%s", objects[i]);
+            return 0;
+        }
     }
     return 1;
 }

@@ -316,6 +316,10 @@ static int step_slave(Instance *c, const char *fmi_call, double t, double h) {
     int status;
     if (!result) {
         status = failed(c, fmi_call);
+    } else if (result == py.true_ || result == py.false_) { /* the per-step case: no attribute looked up */
+        py.Py_DecRef(result);
+        drain_log(c);
+        status = result == py.true_ ? ST_OK : ST_DISCARD;
     } else if (py.PyObject_HasAttrString(result, "status")) {
         PyObject *code = py.PyObject_GetAttrString(result, "status");
         long level = code ? py.PyLong_AsLong(code) : -1;
