@@ -20,6 +20,7 @@ import numpy as np
 
 from .cosim.master import communication_steps
 from .cosim.system import Port
+from .cosim.values import joinable
 from .scenario import Setup
 
 ENGINES = ("libcosim", "ecos")
@@ -84,6 +85,9 @@ class _Libcosim(_Engine):
 
     @classmethod
     def from_setup(cls, setup: Setup) -> _Libcosim:
+        newer = [name for name, interface in setup.system.interfaces.items() if interface.fmi != 2]
+        if newer:  # libcosim 0.11 reads FMI 1.0 and 2.0 only, and crashes its process on an FMI 3.0 FMU
+            raise EngineError(f"libcosim: {', '.join(newer)}: an FMI 3.0 FMU; libcosim runs FMI 1.0 and 2.0 FMUs")
         lib = _libcosimpy()
         execution = lib.CosimExecution.CosimExecution.from_step_size(_nanoseconds(setup.settings.step))
         slaves, index = [], {}
@@ -264,12 +268,13 @@ def run(engine: str, setup: Setup) -> tuple[dict[str, np.ndarray], float]:
         raise EngineError(f"{engine}: the span is not a whole number of steps of {settings.step:g} s")
     every = settings.every
     interfaces = setup.system.interfaces
-    # the comparison reads Reals (the engines' getters per type differ); other outputs are left out
+    # the comparison reads Reals and FMI 3.0 Float64s (the engines' getters per type differ); other
+    # outputs are left out
     ports = [
         Port(c.name, o)
         for c in setup.system.components
         for o in interfaces[c.name].outputs
-        if interfaces[c.name].variables[o].type == "Real"
+        if joinable(interfaces[c.name].variables[o].type, "Real")
     ]
     sources = [(Port.parse(p), fn) for p, fn in setup.sources.items()]
     instance = cls.from_setup(setup)

@@ -66,3 +66,23 @@ def test_events_are_refused_by_name(fmus, tmp_path):
     setup = bind(load(scenario), next(iter(fmus.values())).parent)
     with pytest.raises(engines.EngineError, match="events are not carried over"):
         engines.run("ecos", setup)
+
+
+def test_ecos_runs_the_fmi3_fmus_as_our_jacobi_master_does(fmus3):
+    """Ecos (fmi4c, C++: a host with its own FMI 3.0 importer) on the FMI 3.0 FMUs: the plant's
+    states equal our Jacobi master's on the same FMUs, within the tolerance above, over 2 s."""
+    setup = bind(replace(load(PAPER).with_settings(step=1e-3, stop=2.0), fmi=3), fmus3["WipPlant"].parent)
+    setup.settings = replace(setup.settings, algorithm="jacobi")
+    ours = simulate(setup.system, setup.settings, setup.sources, setup.events)
+    theirs, _ = engines.run("ecos", setup)
+    assert ours.complete and len(theirs["time"]) == 2000
+    for column in ["plant.theta_w", "plant.theta_b", "plant.omega_w", "plant.omega_b"]:
+        scale = float(np.ptp(ours[column]))
+        assert np.max(np.abs(theirs[column] - ours[column][1:])) < 1e-6 * scale, column
+
+
+def test_libcosim_is_not_given_fmi3_fmus(fmus3):
+    """libcosim reads FMI 1.0 and 2.0 only, and its process crashes on an FMI 3.0 FMU: refused first."""
+    setup = bind(replace(load(PAPER).with_settings(step=1e-3, stop=0.1), fmi=3), fmus3["WipPlant"].parent)
+    with pytest.raises(engines.EngineError, match="libcosim: plant, observer, controller: an FMI 3.0 FMU"):
+        engines.run("libcosim", setup)
