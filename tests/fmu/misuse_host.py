@@ -12,7 +12,9 @@ from __future__ import annotations
 import ctypes
 import json
 import math
+import subprocess
 import sys
+from pathlib import Path
 
 from fmpy.fmi1 import FMICallException
 
@@ -295,6 +297,14 @@ def _exchange_instance(fmu: str, instance: str):  # noqa: ANN202
     model.log = []
     model.logged = lambda _env, _status, _category, message: model.log.append(message.decode())
     return model
+
+
+def in_fresh_process(fmu: Path, case: str, repeats: int) -> None:
+    """Run ``case`` ``repeats`` times on ``fmu`` in a new Python process, which must end normally
+    and print ``ok`` (a crash of the host shows as its exit status)."""
+    command = [sys.executable, __file__, str(fmu), case, str(repeats)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-3000:]
 
 
 def main(fmu: str, case: str, repeats: int) -> None:

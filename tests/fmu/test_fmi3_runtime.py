@@ -8,7 +8,6 @@ from __future__ import annotations
 import ctypes
 import shutil
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -20,7 +19,7 @@ from wip_fmu.build import RUNTIME_CONFIG, build_fmus
 from wip_fmu.cosim.slave import open_slave
 
 from .helpers import run
-from .misuse_host import CASES, CASES3, EXCHANGE
+from .misuse_host import CASES, CASES3, EXCHANGE, in_fresh_process
 from .test_hosts import OUTPUTS
 
 HERE = Path(__file__).parent
@@ -141,13 +140,7 @@ ALL = {**CASES, **CASES3}
 def test_misuse_is_refused_and_never_crashes_the_host(fmus3, case):
     """Each case 20 times in one fresh process, on one of the four FMUs in turn (Model Exchange on the plant)."""
     fmu = fmus3["WipPlant"] if case in EXCHANGE else fmus3[NAMES[list(ALL).index(case) % len(NAMES)]]
-    done = subprocess.run(
-        [sys.executable, str(HERE / "misuse_host.py"), str(fmu), case, "20"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-3000:]
+    in_fresh_process(fmu, case, 20)
 
 
 def test_two_builds_are_byte_identical(fmus3, tmp_path):

@@ -17,7 +17,7 @@ from wip_fmu.cosim.slave import Slave
 from wip_fmu.model import disturbances
 
 from .helpers import run
-from .misuse_host import CASES
+from .misuse_host import CASES, in_fresh_process
 
 HERE = Path(__file__).parent
 OUTPUTS = {"WipPlant": "theta_b", "WipObserver": "tau_d2_hat", "WipController": "u", "WipLqr": "u"}
@@ -146,14 +146,7 @@ NAMES = list(OUTPUTS)
 @pytest.mark.parametrize("case", list(CASES))
 def test_misuse_is_refused_and_never_crashes_the_host(fmus, case):
     """Each case 50 times in one fresh process, on one of the four FMUs in turn."""
-    fmu = fmus[NAMES[list(CASES).index(case) % len(NAMES)]]
-    done = subprocess.run(
-        [sys.executable, str(HERE / "misuse_host.py"), str(fmu), case, "50"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-3000:]
+    in_fresh_process(fmus[NAMES[list(CASES).index(case) % len(NAMES)]], case, 50)
 
 
 def test_two_builds_are_byte_identical(fmus, tmp_path):
