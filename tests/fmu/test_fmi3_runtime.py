@@ -8,6 +8,7 @@ from __future__ import annotations
 import ctypes
 import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -36,7 +37,9 @@ def c_host3(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return target
 
 
-def in_c_host3(c_host3: Path, fmu: Path, folder: Path, output: str, *mode: str, token: str | None = None):
+def in_c_host3(
+    c_host3: Path, fmu: Path, folder: Path, output: str, *mode: str, token: str | None = None, env: dict | None = None
+):
     zipfile.ZipFile(fmu).extractall(folder)
     description = read_model_description(str(fmu))
     binary = folder / "binaries" / "x86_64-linux" / f"{fmu.stem}.so"
@@ -48,7 +51,7 @@ def in_c_host3(c_host3: Path, fmu: Path, folder: Path, output: str, *mode: str, 
         capture_output=True,
         text=True,
         timeout=120,
-        env={"PATH": "/usr/bin:/bin"},
+        env={"PATH": "/usr/bin:/bin", **(env or {})},
     )
 
 
@@ -103,6 +106,27 @@ def test_model_exchange_in_a_c_host_without_python(fmus3, c_host3, tmp_path):
         run(slave, STEPS, H, ["theta_b"])
         exact = slave.get_one("theta_b")
     assert theta_b != exact and abs(theta_b - exact) < 1e-4  # Euler's global error: O(h) of a ~0.2 rad motion
+
+
+def test_without_a_python_to_load_instantiate_says_what_it_tried(fmus3, c_host3, tmp_path):
+    """The same loader as FMI 2.0's: its reasons reach FMI 3.0's logMessage, and WIP_FMU_LIBPYTHON points it."""
+    fmu = tmp_path / "WipPlant.fmu"
+    with zipfile.ZipFile(fmus3["WipPlant"]) as source, zipfile.ZipFile(fmu, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == RUNTIME_CONFIG:
+                lines = [line for line in data.decode().splitlines() if not line.startswith("libpython=")]
+                data = "\n".join([*lines, "libpython=/nowhere/libpython3.11.so.1.0", ""]).encode()
+            target.writestr(item, data)
+    done = in_c_host3(c_host3, fmu, tmp_path / "x", "theta_b")
+    assert done.returncode == 3  # fmi3InstantiateCoSimulation returned NULL
+    assert "fmi3InstantiateCoSimulation: no Python interpreter in the process" in done.stderr
+    assert "/nowhere/libpython3.11.so.1.0" in done.stderr and "Set WIP_FMU_LIBPYTHON" in done.stderr
+    library = Path(sys.base_prefix) / "lib" / f"libpython{sys.version_info.major}.{sys.version_info.minor}.so.1.0"
+    if not library.is_file():
+        pytest.skip(f"{library} not found: this Python has no shared libpython")
+    done = in_c_host3(c_host3, fmu, tmp_path / "y", "theta_b", env={"WIP_FMU_LIBPYTHON": str(library)})
+    assert done.returncode == 0, done.stderr
 
 
 def test_a_wrong_token_is_refused(fmus3, c_host3, tmp_path):

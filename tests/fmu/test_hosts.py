@@ -13,7 +13,7 @@ import pytest
 from fmpy import read_model_description
 
 from wip_fmu.build import RUNTIME_CONFIG, build_disturbance_fmu, build_fmus
-from wip_fmu.cosim.slave import Slave
+from wip_fmu.cosim.slave import open_slave
 from wip_fmu.model import disturbances
 
 from .helpers import run
@@ -60,7 +60,7 @@ def in_c_host(
 
 
 def reference_value(fmu: Path) -> float:  # noqa: D103
-    with Slave(fmu, "reference") as slave:
+    with open_slave(fmu, "reference") as slave:
         slave.initialize(0.0)
         run(slave, STEPS, H, [OUTPUTS[fmu.stem]])
         return slave.get_one(OUTPUTS[fmu.stem])
@@ -120,9 +120,12 @@ INTERPRETERS = {
 }
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("label", list(INTERPRETERS))
-def test_runs_in_other_python_interpreters(fmus, label):
-    """A ctypes host (bare_host.py) in each interpreter: the FMU uses the interpreter it finds."""
+def test_runs_in_other_python_interpreters(request, label, fmi):
+    """A ctypes host (bare_host.py) in each interpreter, with neither site packages nor the user's
+    (-I -S): the FMU of each FMI version uses the interpreter it finds."""
+    fmus = request.getfixturevalue("fmus3" if fmi == 3 else "fmus")
     python = INTERPRETERS[label]
     if not python or not Path(python).exists():
         pytest.skip(f"{label} is not installed here")

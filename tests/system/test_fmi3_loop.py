@@ -3,6 +3,7 @@ fmpy's fmi3 functions on the same per-step path as FMI 2.0, gives the FMI 2.0 lo
 FMUs of both versions connect (an FMI 2.0 Real to an FMI 3.0 Float64); and the command line:
 ``build --fmi 3``, ``run --fmi 3`` and ``[system] fmi``, the exports' refusal, sweeps."""
 
+import csv
 import json
 from dataclasses import replace
 from pathlib import Path
@@ -152,9 +153,22 @@ def test_the_exports_refuse_fmi3_before_building_anything(command, tmp_path, cap
     assert not target.exists()
 
 
-def test_a_sweep_runs_on_the_version_of_its_base_scenario(tmp_path):
+def test_a_sweep_runs_on_the_version_of_its_base_scenario(fmi3, fmu_dir, tmp_path):
+    """Its rows are the FMI 3.0 loop's: the same as the FMI 2.0 sweep's, run for run."""
     base = tmp_path / "base.toml"
     base.write_text(PAPER.read_text() + "\n[system]\nfmi = 3\n")
     file = tmp_path / "sweep.toml"
-    file.write_text('scenario = "base.toml"\n\n[[parameter]]\nkey = "simulation.step"\nvalues = [1e-3, 2e-3]\n')
+    file.write_text(
+        'scenario = "base.toml"\n\n[[parameter]]\nkey = "simulation.step"\nvalues = [1e-3, 2e-3]\n'
+        '[[parameter]]\nkey = "simulation.stop"\nvalues = [0.5]\n'
+    )
     assert sweeps.load(file).fmi == 3 and sweeps.load(SWEEPS / "sampling_rate.toml").fmi == 2
+    assert main(["sweep", str(file), "-o", str(tmp_path / "three"), "--fmus", str(fmi3), "--workers", "1", "-q"]) == 0
+    base.write_text(PAPER.read_text())
+    assert main(["sweep", str(file), "-o", str(tmp_path / "two"), "--fmus", str(fmu_dir), "--workers", "1", "-q"]) == 0
+    three, two = (list(csv.DictReader(open(tmp_path / name / "runs.csv"))) for name in ("three", "two"))
+    assert len(three) == 2 and [r["status"] for r in three] == ["completed"] * 2
+    varying = {"wall_time"}  # the only column of a row that is not a result of the run
+    assert [{k: v for k, v in r.items() if k not in varying} for r in three] == [
+        {k: v for k, v in r.items() if k not in varying} for r in two
+    ]
