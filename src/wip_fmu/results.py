@@ -39,7 +39,7 @@ class ResultsError(InputError):
 
 def versions() -> dict[str, str]:
     found = {"wip-fmu": __version__, "python": platform.python_version(), "platform": platform.platform()}
-    for package in ("fmpy", "pythonfmu", "numpy", "scipy"):
+    for package in ("fmpy", "pythonfmu", "pythonfmu3", "numpy", "scipy"):
         try:
             found[package] = metadata.version(package)
         except metadata.PackageNotFoundError:
@@ -73,6 +73,7 @@ def summary(setup: Setup, result: Result, metrics: dict[str, Any], verdicts: lis
             c.name: {
                 "file": c.fmu.resolve(),
                 "model": setup.system.interfaces[c.name].model_name,
+                "fmi": f"{setup.system.interfaces[c.name].fmi}.0",
                 "guid": result.guids.get(c.name),
                 "parameters": setup.parameters(c.name),
             }

@@ -101,7 +101,10 @@ def test_run_fmi3_on_the_command_line_gives_the_fmi2_runs_table(fmi3, fmu_dir, t
     assert list(three) == list(two) and len(three["time"]) == 2001
     assert np.max(np.abs(three["plant.theta_b"] - two["plant.theta_b"])) <= 1e-9
     summary = json.loads((tmp_path / "three" / "summary.json").read_text())
-    assert summary["status"] == "completed"
+    assert summary["status"] == "completed" and summary["versions"]["pythonfmu3"] == "0.3.4"
+    assert {fmu["fmi"] for fmu in summary["fmus"].values()} == {"3.0"}
+    before = json.loads((tmp_path / "two" / "summary.json").read_text())
+    assert {fmu["fmi"] for fmu in before["fmus"].values()} == {"2.0"}
 
 
 def test_the_scenario_key_chooses_the_version_and_the_option_overrides_it(fmi3, fmu_dir, tmp_path, capsys):
