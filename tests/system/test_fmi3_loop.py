@@ -175,3 +175,18 @@ def test_a_sweep_runs_on_the_version_of_its_base_scenario(fmi3, fmu_dir, tmp_pat
     assert [{k: v for k, v in r.items() if k not in varying} for r in three] == [
         {k: v for k, v in r.items() if k not in varying} for r in two
     ]
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in PAPER.parent.glob("*.toml")))
+def test_every_shipped_scenario_gives_the_same_run_on_both_versions(name, fmi3, fmu_dir):
+    """Events (tunable parameters, input overrides), falls, tables and mismatches: every column of
+    the FMI 3.0 run equals the FMI 2.0 run's, over 1.5 s at 1 ms, and both end alike."""
+    scenario = load(PAPER.parent / f"{name}.toml").with_settings(step=1e-3, stop=1.5)
+    runs = []
+    for folder, fmi in ((fmu_dir, 2), (fmi3, 3)):
+        setup = bind(replace(scenario, fmi=fmi), folder)
+        runs.append(simulate(setup.system, setup.settings, setup.sources, setup.events))
+    two, three = runs
+    assert (three.status, three.stop_time, three.columns) == (two.status, two.stop_time, two.columns)
+    for column in two.columns:
+        np.testing.assert_array_equal(three[column], two[column], err_msg=column)
