@@ -6,7 +6,6 @@ and reproducible builds."""
 from __future__ import annotations
 
 import ctypes
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -19,7 +18,7 @@ from fmpy.fmi3 import FMU3Model
 from wip_fmu.build import RUNTIME_CONFIG, build_fmus
 from wip_fmu.cosim.slave import open_slave
 
-from .helpers import run
+from .helpers import compile_c_host, run, with_libpython
 from .misuse_host import CASES, CASES3, EXCHANGE, in_fresh_process
 from .test_hosts import OUTPUTS
 
@@ -29,12 +28,7 @@ STEPS, H = 20, 1e-3
 
 @pytest.fixture(scope="module")
 def c_host3(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    compiler = shutil.which("cc") or shutil.which("gcc")
-    if compiler is None:
-        pytest.skip("no C compiler to build the C host")
-    target = tmp_path_factory.mktemp("c_host3") / "c_host3"
-    subprocess.run([compiler, "-O1", "-o", str(target), str(HERE / "native" / "c_host3.c"), "-ldl"], check=True)
-    return target
+    return compile_c_host("c_host3", tmp_path_factory.mktemp("c_host3"))
 
 
 def in_c_host3(
@@ -111,13 +105,7 @@ def test_model_exchange_in_a_c_host_without_python(fmus3, c_host3, tmp_path):
 def test_without_a_python_to_load_instantiate_says_what_it_tried(fmus3, c_host3, tmp_path):
     """The same loader as FMI 2.0's: its reasons reach FMI 3.0's logMessage, and WIP_FMU_LIBPYTHON points it."""
     fmu = tmp_path / "WipPlant.fmu"
-    with zipfile.ZipFile(fmus3["WipPlant"]) as source, zipfile.ZipFile(fmu, "w") as target:
-        for item in source.infolist():
-            data = source.read(item)
-            if item.filename == RUNTIME_CONFIG:
-                lines = [line for line in data.decode().splitlines() if not line.startswith("libpython=")]
-                data = "\n".join([*lines, "libpython=/nowhere/libpython3.11.so.1.0", ""]).encode()
-            target.writestr(item, data)
+    with_libpython(fmus3["WipPlant"], fmu, "/nowhere/libpython3.11.so.1.0")
     done = in_c_host3(c_host3, fmu, tmp_path / "x", "theta_b")
     assert done.returncode == 3  # fmi3InstantiateCoSimulation returned NULL
     assert "fmi3InstantiateCoSimulation: no Python interpreter in the process" in done.stderr

@@ -12,11 +12,11 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from wip_fmu.build import RUNTIME_CONFIG, build_disturbance_fmu, build_fmus
+from wip_fmu.build import build_disturbance_fmu, build_fmus
 from wip_fmu.cosim.slave import open_slave
 from wip_fmu.model import disturbances
 
-from .helpers import run
+from .helpers import compile_c_host, run, with_libpython
 from .misuse_host import CASES, in_fresh_process
 
 HERE = Path(__file__).parent
@@ -26,13 +26,7 @@ STEPS, H = 20, 1e-3
 
 @pytest.fixture(scope="module")
 def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    compiler = shutil.which("cc") or shutil.which("gcc")
-    if compiler is None:
-        pytest.skip("no C compiler to build the C host")
-    target = tmp_path_factory.mktemp("c_host") / "c_host"
-    source = str(HERE / "native" / "c_host.c")
-    subprocess.run([compiler, "-O1", "-o", str(target), source, "-ldl", "-lpthread"], check=True)
-    return target
+    return compile_c_host("c_host", tmp_path_factory.mktemp("c_host"))
 
 
 def extract(fmu: Path, folder: Path) -> tuple[Path, str, str]:
@@ -82,13 +76,7 @@ def test_instances_started_at_once_in_threads_of_a_c_host_share_one_interpreter(
 
 def test_without_a_python_to_load_instantiate_says_what_it_tried(fmus, c_host, tmp_path):
     fmu = tmp_path / "WipPlant.fmu"
-    with zipfile.ZipFile(fmus["WipPlant"]) as source, zipfile.ZipFile(fmu, "w") as target:
-        for item in source.infolist():
-            data = source.read(item)
-            if item.filename == RUNTIME_CONFIG:
-                lines = [line for line in data.decode().splitlines() if not line.startswith("libpython=")]
-                data = "\n".join([*lines, "libpython=/nowhere/libpython3.11.so.1.0", ""]).encode()
-            target.writestr(item, data)
+    with_libpython(fmus["WipPlant"], fmu, "/nowhere/libpython3.11.so.1.0")
     done = in_c_host(c_host, fmu, tmp_path / "x")
     assert done.returncode == 3  # fmi2Instantiate returned NULL
     assert "WIP_FMU_LIBPYTHON (not set)" in done.stderr and "/nowhere/libpython3.11.so.1.0" in done.stderr

@@ -680,31 +680,12 @@ EXPORT fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float
     return settle(c, status);
 }
 
-/* With the GIL taken here: slave.<method>(*args), a sequence of `n` floats into `out`. */
+/* slave.<method>() or slave.<method>(argument) (stolen), a sequence of `n` floats into `out`. */
 static int get_model_values(Instance *c, const char *fmi_call, const char *method, PyObject *argument, double out[],
                             size_t n) {
     int gil = py.PyGILState_Ensure();
     PyObject *result = argument ? call(c->slave, method, 1, argument) : call(c->slave, method, 0);
-    int status = ST_OK;
-    if (!result) {
-        status = failed(c, fmi_call);
-    } else {
-        Py_ssize_t size = py.PySequence_Size(result);
-        if (size != (Py_ssize_t)n) {
-            py.PyErr_Clear();
-            drain_log(c);
-            logf_(c, ST_ERROR, "%s: the slave's %s gave %zd values for %zu", fmi_call, method, size, n);
-            status = ST_ERROR;
-        }
-        for (size_t i = 0; status == ST_OK && i < n; i++) {
-            PyObject *item = py.PySequence_GetItem(result, (Py_ssize_t)i);
-            int ok = item && store_double(c, item, out, i);
-            if (item) py.Py_DecRef(item);
-            if (!ok) status = failed(c, fmi_call);
-        }
-        if (status == ST_OK) drain_log(c);
-        py.Py_DecRef(result);
-    }
+    int status = store_result(c, fmi_call, method, result, store_double, out, n);
     py.PyGILState_Release(gil);
     return settle(c, status);
 }

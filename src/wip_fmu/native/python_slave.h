@@ -570,39 +570,44 @@ static int set_values(Instance *c, const char *fmi_call, const char *method, PyO
     return settle(c, status);
 }
 
-/* slave.<method>(refs), each of its `nvalues` results stored with `store`; a result of the wrong
- * length or type is an error. */
+/* With the GIL: the slave's `result` of `method` (NULL: its exception is pending), each of its
+ * `nvalues` items stored with `store`; a result of the wrong length or type is an error. The
+ * result is released. */
+static int store_result(Instance *c, const char *fmi_call, const char *method, PyObject *result, Storer store,
+                        void *value, size_t nvalues) {
+    if (!result) return failed(c, fmi_call);
+    int status = ST_OK;
+    Py_ssize_t n = py.PySequence_Size(result);
+    if (n != (Py_ssize_t)nvalues) {
+        py.PyErr_Clear();
+        drain_log(c);
+        logf_(c, ST_ERROR, "%s: the slave's %s gave %zd values for %zu", fmi_call, method, n, nvalues);
+        status = ST_ERROR;
+    }
+    for (size_t i = 0; status == ST_OK && i < nvalues; i++) {
+        PyObject *item = py.PySequence_GetItem(result, (Py_ssize_t)i);
+        int ok = item ? store(c, item, value, i) : 0;
+        if (item) py.Py_DecRef(item);
+        if (ok < 0) {
+            drain_log(c);
+            logf_(c, ST_ERROR, "%s: value %zu of the slave's %s is out of the type's range", fmi_call, i, method);
+            status = ST_ERROR;
+        } else if (!ok) {
+            status = failed(c, fmi_call);
+        }
+    }
+    if (status == ST_OK) drain_log(c);
+    py.Py_DecRef(result);
+    return status;
+}
+
+/* slave.<method>(refs) (`bound`: the method, bound), its results stored with `store`. */
 static int get_values(Instance *c, const char *fmi_call, const char *method, PyObject *bound, const ValueReference vr[],
                       size_t nvr, Storer store, void *value, size_t nvalues) {
     int gil = py.PyGILState_Ensure();
     PyObject *refs = cached_vr_list(c, vr, nvr);
     PyObject *result = bound ? call_bound(bound, 1, refs, NULL) : call(c->slave, method, 1, refs);
-    int status = ST_OK;
-    if (!result) {
-        status = failed(c, fmi_call);
-    } else {
-        Py_ssize_t n = py.PySequence_Size(result);
-        if (n != (Py_ssize_t)nvalues) {
-            py.PyErr_Clear();
-            drain_log(c);
-            logf_(c, ST_ERROR, "%s: the slave's %s gave %zd values for %zu", fmi_call, method, n, nvalues);
-            status = ST_ERROR;
-        }
-        for (size_t i = 0; status == ST_OK && i < nvalues; i++) {
-            PyObject *item = py.PySequence_GetItem(result, (Py_ssize_t)i);
-            int ok = item ? store(c, item, value, i) : 0;
-            if (item) py.Py_DecRef(item);
-            if (ok < 0) {
-                drain_log(c);
-                logf_(c, ST_ERROR, "%s: value %zu of the slave's %s is out of the type's range", fmi_call, i, method);
-                status = ST_ERROR;
-            } else if (!ok) {
-                status = failed(c, fmi_call);
-            }
-        }
-        if (status == ST_OK) drain_log(c);
-        py.Py_DecRef(result);
-    }
+    int status = store_result(c, fmi_call, method, result, store, value, nvalues);
     py.PyGILState_Release(gil);
     return settle(c, status);
 }
