@@ -109,11 +109,22 @@ enum {
 #define S_SETTABLE (S_INSTANTIATED | S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP)
 #define S_MODEL_VALUES (S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)
 
+/* The value types and the slave's methods for them; which of these its class has is looked up once
+ * per instance (Instance.setters, .getters: one bit per type), not at every call. */
+#define VALUE_TYPES(X)                                                                            \
+    X(Float64, float64) X(Float32, float32) X(Int8, int8) X(UInt8, uint8) X(Int16, int16) X(UInt16, uint16) \
+    X(Int32, int32) X(UInt32, uint32) X(Int64, int64) X(UInt64, uint64) X(Boolean, boolean) X(String, string)
+#define TYPE_BIT(Type, name) TYPE_##Type,
+enum { VALUE_TYPES(TYPE_BIT) N_TYPES };
+#define TYPE_METHODS(Type, name) {"set_" #name, "get_" #name},
+static const char *const METHODS[N_TYPES][2] = {VALUE_TYPES(TYPE_METHODS)};
+
 #define FMI "fmi3"
 #define INSTANCE_FIELDS                                                                           \
     fmi3InstanceEnvironment environment;                                                          \
     fmi3LogMessageCallback log_message;                                                           \
     int model_exchange;                                                                           \
+    unsigned setters, getters;     /* bit TYPE_X: the slave has set_x / get_x */                  \
     size_t n_states, n_indicators; /* Model Exchange */
 #include "python_slave.h"
 
@@ -221,15 +232,17 @@ static fmi3Instance instantiate(const char *fmi_call, fmi3String instanceName, f
     c->log_message = logMessage;
     c->model_exchange = model_exchange;
     if (!start_slave(c, fmi_call)) return NULL;
-    if (model_exchange) {
-        int gil = py.PyGILState_Ensure();
-        int ok = count(c, fmi_call, "get_number_of_continuous_states", &c->n_states) &&
-                 count(c, fmi_call, "get_number_of_event_indicators", &c->n_indicators);
-        py.PyGILState_Release(gil);
-        if (!ok) {
-            free_instance(c);
-            return NULL;
-        }
+    int gil = py.PyGILState_Ensure();
+    for (int type = 0; type < N_TYPES; type++) { /* fmi3Reset makes a slave of the same class */
+        if (py.PyObject_HasAttrString(c->slave, METHODS[type][0])) c->setters |= 1u << type;
+        if (py.PyObject_HasAttrString(c->slave, METHODS[type][1])) c->getters |= 1u << type;
+    }
+    int ok = !model_exchange || (count(c, fmi_call, "get_number_of_continuous_states", &c->n_states) &&
+                                 count(c, fmi_call, "get_number_of_event_indicators", &c->n_indicators));
+    py.PyGILState_Release(gil);
+    if (!ok) {
+        free_instance(c);
+        return NULL;
     }
     return c;
 #undef REFUSE
@@ -365,55 +378,53 @@ static int store_float32(Instance *c, PyObject *item, void *v, size_t i) {
         return settle(c, fmi3Error);                                                              \
     }
 
-/* With the slave's set/get method of a type, or a refusal when it has none. */
-static int has_method(Instance *c, const char *fmi_call, const char *method, const char *type) {
-    int gil = py.PyGILState_Ensure();
-    int found = py.PyObject_HasAttrString(c->slave, method);
-    py.PyGILState_Release(gil);
-    if (!found) logf_(c, fmi3Error, "%s: this FMU has no %s variables", fmi_call, type);
-    return found;
+/* Whether the slave has the method of `type` (bit `type` of `methods`); a refusal when not. */
+static int offered(Instance *c, const char *fmi_call, unsigned methods, int type, const char *name) {
+    if (methods >> type & 1u) return 1;
+    logf_(c, fmi3Error, "%s: this FMU has no %s variables", fmi_call, name);
+    return 0;
 }
 
-#define SETTER(Type, ctype, method, bound, make)                                                  \
+#define SETTER(Type, ctype, bound, make)                                                          \
     EXPORT fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
                                     size_t nValueReferences, const ctype values[], size_t nValues) { \
         BEGIN("fmi3Set" #Type, S_SETTABLE)                                                        \
         CHECK_ARRAYS("fmi3Set" #Type)                                                             \
-        if (!(bound) && !has_method(c, "fmi3Set" #Type, method, #Type)) return settle(c, fmi3Error); \
-        return set_values(c, "fmi3Set" #Type, method, bound, valueReferences, nValueReferences, make, values, \
-                          nValues);                                                               \
+        if (!(bound) && !offered(c, "fmi3Set" #Type, c->setters, TYPE_##Type, #Type)) return settle(c, fmi3Error); \
+        return set_values(c, "fmi3Set" #Type, METHODS[TYPE_##Type][0], bound, valueReferences, nValueReferences, \
+                          make, values, nValues);                                                 \
     }
-#define GETTER(Type, ctype, method, bound, store)                                                 \
+#define GETTER(Type, ctype, bound, store)                                                         \
     EXPORT fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
                                     size_t nValueReferences, ctype values[], size_t nValues) {    \
         BEGIN("fmi3Get" #Type, S_GETTABLE)                                                        \
         CHECK_ARRAYS("fmi3Get" #Type)                                                             \
-        if (!(bound) && !has_method(c, "fmi3Get" #Type, method, #Type)) return settle(c, fmi3Error); \
-        return get_values(c, "fmi3Get" #Type, method, bound, valueReferences, nValueReferences, store, values, \
-                          nValues);                                                               \
+        if (!(bound) && !offered(c, "fmi3Get" #Type, c->getters, TYPE_##Type, #Type)) return settle(c, fmi3Error); \
+        return get_values(c, "fmi3Get" #Type, METHODS[TYPE_##Type][1], bound, valueReferences, nValueReferences, \
+                          store, values, nValues);                                                \
     }
-SETTER(Float64, fmi3Float64, "set_float64", c->set_float, make_double)
-SETTER(Float32, fmi3Float32, "set_float32", NULL, make_float32)
-SETTER(Int8, fmi3Int8, "set_int8", NULL, make_int8)
-SETTER(UInt8, fmi3UInt8, "set_uint8", NULL, make_uint8)
-SETTER(Int16, fmi3Int16, "set_int16", NULL, make_int16)
-SETTER(UInt16, fmi3UInt16, "set_uint16", NULL, make_uint16)
-SETTER(Int32, fmi3Int32, "set_int32", NULL, make_int32)
-SETTER(UInt32, fmi3UInt32, "set_uint32", NULL, make_uint32)
-SETTER(Int64, fmi3Int64, "set_int64", NULL, make_int64)
-SETTER(UInt64, fmi3UInt64, "set_uint64", NULL, make_uint64)
-SETTER(Boolean, fmi3Boolean, "set_boolean", NULL, make_c_bool)
-GETTER(Float64, fmi3Float64, "get_float64", c->get_float, store_double)
-GETTER(Float32, fmi3Float32, "get_float32", NULL, store_float32)
-GETTER(Int8, fmi3Int8, "get_int8", NULL, store_int8)
-GETTER(UInt8, fmi3UInt8, "get_uint8", NULL, store_uint8)
-GETTER(Int16, fmi3Int16, "get_int16", NULL, store_int16)
-GETTER(UInt16, fmi3UInt16, "get_uint16", NULL, store_uint16)
-GETTER(Int32, fmi3Int32, "get_int32", NULL, store_int32)
-GETTER(UInt32, fmi3UInt32, "get_uint32", NULL, store_uint32)
-GETTER(Int64, fmi3Int64, "get_int64", NULL, store_int64)
-GETTER(UInt64, fmi3UInt64, "get_uint64", NULL, store_uint64)
-GETTER(Boolean, fmi3Boolean, "get_boolean", NULL, store_c_bool)
+SETTER(Float64, fmi3Float64, c->set_float, make_double)
+SETTER(Float32, fmi3Float32, NULL, make_float32)
+SETTER(Int8, fmi3Int8, NULL, make_int8)
+SETTER(UInt8, fmi3UInt8, NULL, make_uint8)
+SETTER(Int16, fmi3Int16, NULL, make_int16)
+SETTER(UInt16, fmi3UInt16, NULL, make_uint16)
+SETTER(Int32, fmi3Int32, NULL, make_int32)
+SETTER(UInt32, fmi3UInt32, NULL, make_uint32)
+SETTER(Int64, fmi3Int64, NULL, make_int64)
+SETTER(UInt64, fmi3UInt64, NULL, make_uint64)
+SETTER(Boolean, fmi3Boolean, NULL, make_c_bool)
+GETTER(Float64, fmi3Float64, c->get_float, store_double)
+GETTER(Float32, fmi3Float32, NULL, store_float32)
+GETTER(Int8, fmi3Int8, NULL, store_int8)
+GETTER(UInt8, fmi3UInt8, NULL, store_uint8)
+GETTER(Int16, fmi3Int16, NULL, store_int16)
+GETTER(UInt16, fmi3UInt16, NULL, store_uint16)
+GETTER(Int32, fmi3Int32, NULL, store_int32)
+GETTER(UInt32, fmi3UInt32, NULL, store_uint32)
+GETTER(Int64, fmi3Int64, NULL, store_int64)
+GETTER(UInt64, fmi3UInt64, NULL, store_uint64)
+GETTER(Boolean, fmi3Boolean, NULL, store_c_bool)
 
 EXPORT fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                 size_t nValueReferences, const fmi3String values[], size_t nValues) {
@@ -424,7 +435,7 @@ EXPORT fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference 
             logf_(c, fmi3Error, "fmi3SetString: values[%zu] is NULL", i);
             return settle(c, fmi3Error);
         }
-    if (!has_method(c, "fmi3SetString", "set_string", "String")) return settle(c, fmi3Error);
+    if (!offered(c, "fmi3SetString", c->setters, TYPE_String, "String")) return settle(c, fmi3Error);
     return set_values(c, "fmi3SetString", "set_string", NULL, valueReferences, nValueReferences, make_string, values,
                       nValues);
 }
@@ -433,7 +444,7 @@ EXPORT fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference 
                                 size_t nValueReferences, fmi3String values[], size_t nValues) {
     BEGIN("fmi3GetString", S_GETTABLE)
     CHECK_ARRAYS("fmi3GetString")
-    if (!has_method(c, "fmi3GetString", "get_string", "String")) return settle(c, fmi3Error);
+    if (!offered(c, "fmi3GetString", c->getters, TYPE_String, "String")) return settle(c, fmi3Error);
     if (!renew_strings(c)) {
         logf_(c, fmi3Error, "fmi3GetString: out of memory");
         return settle(c, fmi3Error);
