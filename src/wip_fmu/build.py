@@ -5,7 +5,10 @@ The FMU code (``wip_fmu.model`` and ``wip_fmu.fmi``) is bundled into each FMU's 
 package named ``wipfmu_<hash of its source>``, and each slave script gets a module name of its
 own: all pythonfmu FMUs in a process share one ``sys.modules`` (first import wins), so FMUs built
 from the same code share one copy, FMUs from other code never pick up ours, and a host that has
-imported the installed ``wip_fmu`` still runs the bundled code.
+imported the installed ``wip_fmu`` still runs the bundled code. The Python side of pythonfmu
+(or pythonfmu3) is bundled the same way, as ``wipfmu_pythonfmu_<hash>`` (its builder left out), so
+that another exporter's ``pythonfmu`` in the same process is never ours, nor ours theirs. Each FMU
+also carries the interpreter its slaves need (``native/carried.py``), for hosts with no Python.
 
 Reproducible: the archive's entries are sorted, dated 1980-01-01 and compressed alike, the model
 description loses pythonfmu's time stamp, and the GUID is a hash of everything else in the FMU:
@@ -28,7 +31,8 @@ from typing import NamedTuple
 from . import __version__
 from .model.disturbances import Sum, to_data
 from .native import SOURCES as RUNTIME_SOURCES
-from .native import compile_runtime, libpython_candidates
+from .native import compile_runtime
+from .native.carried import Carried, carry
 
 PACKAGE_DIR = Path(__file__).parent
 BUNDLED = ("model", "fmi")
@@ -55,9 +59,10 @@ SCRIPT = """\
 import os
 import sys
 
-if not all(os.path.isdir(path) for path in getattr(sys.modules.get("{package}"), "__path__", ())):
-    for _module in [m for m in sys.modules if m == "{package}" or m.startswith("{package}.")]:
-        del sys.modules[_module]
+for _package in ("{package}", "{vendored}"):
+    if not all(os.path.isdir(path) for path in getattr(sys.modules.get(_package), "__path__", ())):
+        for _module in [m for m in sys.modules if m == _package or m.startswith(_package + ".")]:
+            del sys.modules[_module]
 
 from {package}.fmi.{module} import {model}  # noqa: E402
 {imports}
@@ -100,7 +105,7 @@ WRAPPERS = {
     ),
     3: Wrapper(
         "fmi/fmi3.py",
-        "from pythonfmu3 import Fmi3Slave  # noqa: E402\n\n"
+        "from {vendored} import Fmi3Slave  # noqa: E402\n\n"
         "from {package}.fmi.fmi3 import ModelExchange, WipExchange3, WipSlave3  # noqa: E402, F401",
         "WipSlave3, Fmi3Slave",
         "3.0",
@@ -135,16 +140,50 @@ def bundle_sources(fmi: int = 2) -> dict[str, bytes]:
     return files
 
 
-def bundle_name(files: dict[str, bytes] | None = None) -> str:
-    """The bundled package's name: ``wipfmu_`` and a hash of the bundled source and of the runtime's
-    (so that FMUs built before either changed are not taken as current)."""
+def bundle_name(files: dict[str, bytes] | None = None, fmi: int = 2) -> str:
+    """The bundled package's name: ``wipfmu_`` and a hash of the bundled source, of the runtime's,
+    of the pythonfmu(3) bundled beside it and of the building Python, which the FMUs carry (so that
+    FMUs built before any of them changed are not taken as current)."""
     digest = hashlib.sha256()
-    for path, content in sorted((files or bundle_sources()).items()):
+    for path, content in sorted((files or bundle_sources(fmi)).items()):
         digest.update(path.encode() + b"\0" + content + b"\0")
     for source in RUNTIME_SOURCES:
         digest.update(source.read_bytes())
-    digest.update(__version__.encode())
+    digest.update(vendored_name(WRAPPERS[fmi].package).encode())
+    digest.update(f"{__version__}\0{sys.version}".encode())
     return f"wipfmu_{digest.hexdigest()[:12]}"
+
+
+#: pythonfmu(3) modules that only build FMUs: not bundled (they import much of the standard library)
+_BUILD_ONLY = ("builder.py", "csvbuilder.py", "deploy.py", "__main__.py")
+_BUILDER_IMPORT = re.compile(rb"^from \.builder import .*\n", re.MULTILINE)
+_UPSTREAM_IMPORT = re.compile(rb"^(\s*from )(pythonfmu3?)\b", re.MULTILINE)
+
+
+def vendored_sources(package: str) -> dict[str, bytes]:
+    """File name -> content of the Python side of ``package`` (pythonfmu or pythonfmu3, from the
+    installed distribution) as bundled: without the modules that build FMUs. (pythonfmu's builder
+    would copy the files beside the ``pythonfmu`` that this process imported, which is an FMU's
+    bundled copy, its folder since deleted, once an FMU was loaded here first.)"""
+    from importlib import metadata
+
+    folder = Path(metadata.distribution(package).locate_file(package))
+    files = {path.name: path.read_bytes() for path in sorted(folder.glob("*.py")) if path.name not in _BUILD_ONLY}
+    files["__init__.py"] = _BUILDER_IMPORT.sub(b"", files["__init__.py"])
+    return files
+
+
+def vendored_name(package: str) -> str:
+    """The name of our copy of ``package`` in an FMU: ``wipfmu_<package>_<hash of its files>``."""
+    digest = hashlib.sha256()
+    for name, content in sorted(vendored_sources(package).items()):
+        digest.update(name.encode() + b"\0" + content + b"\0")
+    return f"wipfmu_{package}_{digest.hexdigest()[:12]}"
+
+
+def _point_at_vendored(source: bytes, package: str, vendored: str) -> bytes:
+    """``source`` with its ``from <package>...`` imports taken from our copy, ``vendored``."""
+    return _UPSTREAM_IMPORT.sub(lambda m: m[1] + (vendored.encode() if m[2] == package.encode() else m[2]), source)
 
 
 def build_fmus(
@@ -163,8 +202,9 @@ def build_fmus(
     dest.mkdir(parents=True, exist_ok=True)
     runtime = compile_runtime(fmi)
     files = bundle_sources(fmi)
-    package = bundle_name(files)
-    built = []
+    package = bundle_name(files, fmi)
+    wrapper = WRAPPERS[fmi]
+    drafts = []
     _forget(package)  # an earlier build or run in this process may have left it pointing at nothing
     with tempfile.TemporaryDirectory(prefix="wipfmu_build_") as tmp:
         root = Path(tmp)
@@ -183,13 +223,13 @@ def build_fmus(
             # the two versions' bundles differ (their wrappers), so do their package and script names:
             # FMUs of both in one process share sys.modules, where the first import of a name wins
             script = root / f"{spec.name.lower()}_{package[len('wipfmu_') :]}.py"
-            wrapper = WRAPPERS[fmi]
             bases = wrapper.exchange_bases if spec.exchange and wrapper.exchange_bases else wrapper.bases
-            fields = dict(package=package, module=spec.module, name=spec.name, model=spec.model)
-            imports = wrapper.imports.format(package=package)
-            script.write_text(SCRIPT.format(**fields, imports=imports, bases=bases, version=wrapper.version))
-            target = dest / f"{spec.name}.fmu"
-            target.unlink(missing_ok=True)
+            # pythonfmu(3)'s builder looks for a subclass of its own slave class: the script imports the
+            # installed one here, and our copy once the FMU is finished (_finished_entries)
+            fields = dict(package=package, vendored=vendored_name(wrapper.package), module=spec.module)
+            fields.update(name=spec.name, model=spec.model, bases=bases, version=wrapper.version)
+            imports = wrapper.imports.format(package=package, vendored=wrapper.package)
+            script.write_text(SCRIPT.format(**fields, imports=imports))
             draft = root / f"{spec.name}.draft.fmu"
             if fmi == 3:  # its capabilities are set on the model description (fmi/fmi3.py)
                 # pythonfmu3 takes a folder and names the archive after the model
@@ -202,16 +242,36 @@ def build_fmus(
                     canHandleVariableCommunicationStepSize=True,
                     canGetAndSetFMUstate=True,
                     canSerializeFMUstate=True,
+                    needsExecutionTool=False,
                 )
-            finish_fmu(draft, target, spec.name, runtime, fmi)
-            built.append(target)
+            drafts.append((spec, draft))
         _forget(package)  # pythonfmu imported it from this temporary folder to write the model descriptions
+        carried = _carry([draft for _, draft in drafts], root / "probe", runtime, fmi)
+        built = []
+        for spec, draft in drafts:
+            target = dest / f"{spec.name}.fmu"
+            target.unlink(missing_ok=True)
+            finish_fmu(draft, target, spec.name, runtime, fmi, carried)
+            built.append(target)
     return built
+
+
+def _carry(drafts: list[Path], folder: Path, runtime: bytes, fmi: int) -> Carried:
+    """The interpreter that the slaves of ``drafts`` need, found with their resources as finished."""
+    modules = []
+    for draft in drafts:
+        for name, data in _finished_entries(draft, fmi).items():
+            if name.startswith("resources/"):
+                (folder / name).parent.mkdir(parents=True, exist_ok=True)
+                (folder / name).write_bytes(data)
+        modules.append((folder / "resources/slavemodule.txt").read_text().strip())
+    return carry(folder / "resources", modules, runtime)
 
 
 #: what pythonfmu and pythonfmu3 write and the finished FMU does not hold: their binaries (replaced
 #: by the runtime for x86_64 Linux; Windows is not built yet), their Python side as it was found in
-#: this process (bundled again from the installed distribution), and pythonfmu3's C++ sources
+#: this process (bundled again from the installed distribution, under a name of our own), and
+#: pythonfmu3's C++ sources
 _NOT_KEPT = re.compile(r"binaries/|sources/|resources/pythonfmu3?/")
 _STAMP = re.compile(r' generationDateAndTime="[^"]*"')
 _TOOL = re.compile(r' generationTool="[^"]*"')
@@ -222,21 +282,38 @@ RUNTIME_CONFIG = "resources/runtime.txt"
 INTERFACES = ("CoSimulation", "ModelExchange")
 
 
-def finish_fmu(draft: Path, target: Path, identifier: str, runtime: bytes, fmi: int = 2) -> None:
+def _finished_entries(draft: Path, fmi: int) -> dict[str, bytes]:
+    """``draft``'s entries as the finished FMU holds them, but for the binary and runtime.txt: the
+    Python side of pythonfmu(3) bundled under a name of its own, and every import of it pointed there."""
+    package = WRAPPERS[fmi].package
+    vendored = vendored_name(package)
+    entries = {name: data for name, data in _entries(draft).items() if not _NOT_KEPT.match(name)}
+    for name, data in entries.items():
+        if name.startswith("resources/") and name.endswith(".py"):
+            entries[name] = _point_at_vendored(data, package, vendored)
+    entries.update({f"resources/{vendored}/{name}": data for name, data in vendored_sources(package).items()})
+    return entries
+
+
+def finish_fmu(
+    draft: Path, target: Path, identifier: str, runtime: bytes, fmi: int = 2, carried: Carried | None = None
+) -> None:
     """Write ``target`` from pythonfmu's (``fmi`` 2) or pythonfmu3's (3) ``draft``: the runtime as
     the binary of the model ``identifier`` with its configuration, the Python side of pythonfmu(3)
-    bundled (a host needs none installed), no time stamp, a token (GUID) from the content, a
-    reproducible archive."""
+    bundled (a host needs none installed), the ``carried`` interpreter (None: the FMU runs only in
+    a process that has a Python), no time stamp, a token (GUID) from the content, a reproducible
+    archive."""
     wrapper = WRAPPERS[fmi]
     token = re.compile(f' {wrapper.token}="[^"]*"')
-    entries = {name: data for name, data in _entries(draft).items() if not _NOT_KEPT.match(name)}
-    entries.update(_package_sources(wrapper.package))
+    entries = _finished_entries(draft, fmi)
     entries[wrapper.binary.format(identifier=identifier)] = runtime
     module = entries["resources/slavemodule.txt"].decode().strip()
     xml = entries.pop("modelDescription.xml").decode("utf-8")
     offered = [f"interface={name}" for name in INTERFACES if f"<{name} " in xml or f"<{name}>" in xml]
     config = [f"class={identifier}", f"module={module}", *offered]
-    config += [f"libpython={line}" for line in libpython_candidates()]
+    if carried is not None:
+        config += carried.config
+        entries.update({f"resources/{name}": data for name, data in carried.files.items()})
     tool = f"wip-fmu {__version__} ({'PythonFMU3' if fmi == 3 else 'PythonFMU'}, wip-fmu runtime)"
     xml = _TOOL.sub(f' generationTool="{tool}"', _STAMP.sub("", xml, count=1))
     guid = _content_token(xml, token, "\n".join(config).encode(), entries)
@@ -264,19 +341,9 @@ def _write_archive(target: Path, entries: dict[str, bytes]) -> None:
         for name in sorted(entries):
             info = zipfile.ZipInfo(name, date_time=_DATE)
             info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = (0o755 if name.startswith("binaries/") else 0o644) << 16
-            archive.writestr(info, entries[name], compresslevel=9)
-
-
-def _package_sources(package: str) -> dict[str, bytes]:
-    """``resources/<package>/*.py`` from the installed distribution (pythonfmu or pythonfmu3).
-    pythonfmu's builder copies the files beside the ``pythonfmu`` that this process imported, which
-    is an FMU's bundled copy, its folder since deleted, once an FMU was loaded here first (all
-    pythonfmu FMUs share sys.modules)."""
-    from importlib import metadata
-
-    folder = Path(metadata.distribution(package).locate_file(package))
-    return {f"resources/{package}/{path.name}": path.read_bytes() for path in sorted(folder.glob("*.py"))}
+            executable = name.startswith("binaries/") or name.endswith(".so") or ".so." in name
+            info.external_attr = (0o755 if executable else 0o644) << 16
+            archive.writestr(info, entries[name], compresslevel=6)  # 9: 4x the time for 1 % less
 
 
 def _forget(package: str) -> None:
@@ -297,7 +364,7 @@ def is_current(dest: Path, fmi: int = 2) -> bool:
     from the code installed now."""
     import zipfile
 
-    package = bundle_name(bundle_sources(fmi))
+    package = bundle_name(bundle_sources(fmi), fmi)
     for spec in FMUS:
         try:
             with zipfile.ZipFile(dest / f"{spec.name}.fmu") as fmu:

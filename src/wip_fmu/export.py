@@ -23,6 +23,7 @@ from .cosim.system import Connection, Port, VariableInfo
 from .cosim.values import Value
 from .errors import InputError
 from .model.disturbances import Sum
+from .native import carried
 from .scenario import Scenario, Setup
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -252,14 +253,21 @@ def export_container(setup: Setup, target: Path) -> Path:
 
 def _with_experiment(source: Path, target: Path, start: float, stop: float) -> None:
     """Copy the container FMU with the scenario's start and stop time in its DefaultExperiment
-    (fmucontainer takes the largest of the embedded FMUs' stop times)."""
+    (fmucontainer takes the largest of the embedded FMUs' stop times), and the interpreter its
+    FMUs carry held once (``carried.share``: one copy instead of four, 3 MB instead of 12)."""
     with zipfile.ZipFile(source) as archive:
-        entries = [(info, archive.read(info)) for info in archive.infolist()]
+        infos = {info.filename: info for info in archive.infolist() if not info.is_dir()}
+        entries = {name: archive.read(info) for name, info in infos.items()}
+    entries = carried.share(entries)
     with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
-        for info, data in entries:
-            if info.filename == "modelDescription.xml":
+        for name, data in entries.items():
+            if name == "modelDescription.xml":
                 xml = data.decode("utf-8")
                 xml = re.sub(r'(<DefaultExperiment\b[^>]*?) startTime="[^"]*"', rf'\1 startTime="{start!r}"', xml)
                 xml = re.sub(r'(<DefaultExperiment\b[^>]*?) stopTime="[^"]*"', rf'\1 stopTime="{stop!r}"', xml)
                 data = xml.encode("utf-8")
+            info = infos.get(name) or zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+            if name not in infos:
+                info.external_attr = (0o755 if ".so" in name else 0o644) << 16
+            info.compress_type = zipfile.ZIP_DEFLATED
             archive.writestr(info, data)

@@ -11,6 +11,7 @@ import pytest
 
 from wip_fmu.build import RUNTIME_CONFIG
 from wip_fmu.cosim.slave import Slave
+from wip_fmu.native.carried import CONFIG_KEYS, is_carried
 
 
 def run(slave: Slave, steps: int, h: float, outputs: list[str], inputs=None, t0: float = 0.0) -> list[list[float]]:
@@ -25,15 +26,28 @@ def run(slave: Slave, steps: int, h: float, outputs: list[str], inputs=None, t0:
     return rows
 
 
-def with_libpython(source: Path, target: Path, library: str) -> None:
-    """``source`` copied to ``target`` with ``library`` as the only libpython its runtime may load."""
+def rewritten(source: Path, target: Path, change) -> None:
+    """``source`` copied to ``target`` with each entry's content ``change(name, data)`` (None: left out)."""
     with zipfile.ZipFile(source) as original, zipfile.ZipFile(target, "w") as copy:
         for item in original.infolist():
-            data = original.read(item)
-            if item.filename == RUNTIME_CONFIG:
-                lines = [line for line in data.decode().splitlines() if not line.startswith("libpython=")]
-                data = "\n".join([*lines, f"libpython={library}", ""]).encode()
-            copy.writestr(item, data)
+            data = change(item.filename, original.read(item))
+            if data is not None:
+                copy.writestr(item, data)
+
+
+def without_carried(source: Path, target: Path) -> None:
+    """``source`` copied to ``target`` without its carried interpreter: an FMU that runs only where
+    the process has a Python, or WIP_FMU_LIBPYTHON names one."""
+
+    def change(name: str, data: bytes) -> bytes | None:
+        if is_carried(name):
+            return None
+        if name == RUNTIME_CONFIG:
+            lines = [line for line in data.decode().splitlines() if line.split("=", 1)[0] not in CONFIG_KEYS]
+            return "\n".join([*lines, ""]).encode()
+        return data
+
+    rewritten(source, target, change)
 
 
 def compile_c_host(name: str, folder: Path) -> Path:

@@ -67,11 +67,14 @@ def test_the_fmi3_plant_gives_the_fmi2_plants_numbers(fmi3, fmus):
 def test_the_fmi3_bundle_has_its_own_wrapper_only(fmi3, fmus, name):
     """Each version's FMU bundles the models and its own wrapper (the other's imports a package it
     does not carry), under a package name of its own: both kinds can share one process."""
+    import re
     import zipfile
+
+    bundle = re.compile(r"resources/wipfmu_[0-9a-f]{12}/")  # the models' package, not pythonfmu's
 
     def files(path):
         with zipfile.ZipFile(path) as archive:
-            return {n.split("/", 2)[2] for n in archive.namelist() if n.startswith("resources/wipfmu_")}
+            return {n.split("/", 2)[2] for n in archive.namelist() if bundle.match(n)}
 
     three, two = files(fmi3[name]), files(fmus[name])
     assert "fmi/fmi3.py" in three and "fmi/fmi2.py" not in three
@@ -82,7 +85,7 @@ def test_the_fmi3_bundle_has_its_own_wrapper_only(fmi3, fmus, name):
         with zipfile.ZipFile(path) as archive:
             return {n.split("/")[1] for n in archive.namelist() if n.startswith("resources/wipfmu_")}
 
-    assert package(fmi3[name]).isdisjoint(package(fmus[name]))
+    assert package(fmi3[name]).isdisjoint(package(fmus[name]))  # pythonfmu's and pythonfmu3's copies too
 
 
 def test_the_fmi3_plant_offers_model_exchange(fmi3):

@@ -18,7 +18,7 @@ from fmpy.fmi3 import FMU3Model
 from wip_fmu.build import RUNTIME_CONFIG, build_fmus
 from wip_fmu.cosim.slave import open_slave
 
-from .helpers import compile_c_host, run, with_libpython
+from .helpers import compile_c_host, run, without_carried
 from .misuse_host import CASES, CASES3, EXCHANGE, in_fresh_process
 from .test_hosts import OUTPUTS
 
@@ -32,13 +32,21 @@ def c_host3(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def in_c_host3(
-    c_host3: Path, fmu: Path, folder: Path, output: str, *mode: str, token: str | None = None, env: dict | None = None
+    c_host3: Path,
+    fmu: Path,
+    folder: Path,
+    output: str,
+    *mode: str,
+    token: str | None = None,
+    env: dict | None = None,
+    prefix: tuple[str, ...] = (),
 ):
+    """``c_host3`` on ``fmu`` unpacked into ``folder``, run under the command ``prefix`` (a namespace)."""
     zipfile.ZipFile(fmu).extractall(folder)
     description = read_model_description(str(fmu))
     binary = folder / "binaries" / "x86_64-linux" / f"{fmu.stem}.so"
     ref = next(v.valueReference for v in description.modelVariables if v.name == output)
-    command = [str(c_host3), str(binary), f"{folder / 'resources'}/", token or description.guid, str(ref)]
+    command = [*prefix, str(c_host3), str(binary), f"{folder / 'resources'}/", token or description.guid, str(ref)]
     # no Python in the process and nothing preloaded: only PATH is passed on
     return subprocess.run(
         [*command, str(STEPS), str(H), *mode],
@@ -105,11 +113,11 @@ def test_model_exchange_in_a_c_host_without_python(fmus3, c_host3, tmp_path):
 def test_without_a_python_to_load_instantiate_says_what_it_tried(fmus3, c_host3, tmp_path):
     """The same loader as FMI 2.0's: its reasons reach FMI 3.0's logMessage, and WIP_FMU_LIBPYTHON points it."""
     fmu = tmp_path / "WipPlant.fmu"
-    with_libpython(fmus3["WipPlant"], fmu, "/nowhere/libpython3.11.so.1.0")
+    without_carried(fmus3["WipPlant"], fmu)
     done = in_c_host3(c_host3, fmu, tmp_path / "x", "theta_b")
     assert done.returncode == 3  # fmi3InstantiateCoSimulation returned NULL
     assert "fmi3InstantiateCoSimulation: no Python interpreter in the process" in done.stderr
-    assert "/nowhere/libpython3.11.so.1.0" in done.stderr and "Set WIP_FMU_LIBPYTHON" in done.stderr
+    assert "the FMU carries none, and WIP_FMU_LIBPYTHON is not set" in done.stderr
     library = Path(sys.base_prefix) / "lib" / f"libpython{sys.version_info.major}.{sys.version_info.minor}.so.1.0"
     if not library.is_file():
         pytest.skip(f"{library} not found: this Python has no shared libpython")

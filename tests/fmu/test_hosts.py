@@ -16,7 +16,7 @@ from wip_fmu.build import build_disturbance_fmu, build_fmus
 from wip_fmu.cosim.slave import open_slave
 from wip_fmu.model import disturbances
 
-from .helpers import compile_c_host, run, with_libpython
+from .helpers import compile_c_host, run, without_carried
 from .misuse_host import CASES, in_fresh_process
 
 HERE = Path(__file__).parent
@@ -42,11 +42,18 @@ def value_reference(fmu: Path, name: str) -> int:
 
 
 def in_c_host(
-    c_host: Path, fmu: Path, folder: Path, env: dict[str, str] | None = None, guid: str | None = None, threads: int = 1
+    c_host: Path,
+    fmu: Path,
+    folder: Path,
+    env: dict[str, str] | None = None,
+    guid: str | None = None,
+    threads: int = 1,
+    prefix: tuple[str, ...] = (),
 ):
+    """``c_host`` on ``fmu`` unpacked into ``folder``, run under the command ``prefix`` (a namespace)."""
     binary, resources, own = extract(fmu, folder)
     ref = value_reference(fmu, OUTPUTS[fmu.stem])
-    command = [str(c_host), str(binary), resources, guid or own, str(ref), str(STEPS), str(H), str(threads)]
+    command = [*prefix, str(c_host), str(binary), resources, guid or own, str(ref), str(STEPS), str(H), str(threads)]
     # no Python in the process and nothing preloaded: only PATH is passed on
     return subprocess.run(
         command, capture_output=True, text=True, timeout=120, env={"PATH": "/usr/bin:/bin", **(env or {})}
@@ -75,17 +82,20 @@ def test_instances_started_at_once_in_threads_of_a_c_host_share_one_interpreter(
 
 
 def test_without_a_python_to_load_instantiate_says_what_it_tried(fmus, c_host, tmp_path):
+    """An FMU stripped of its carried interpreter, in a host without Python: NULL and a line that
+    names the way out, WIP_FMU_LIBPYTHON, which then points the runtime at a libpython."""
     fmu = tmp_path / "WipPlant.fmu"
-    with_libpython(fmus["WipPlant"], fmu, "/nowhere/libpython3.11.so.1.0")
+    without_carried(fmus["WipPlant"], fmu)
     done = in_c_host(c_host, fmu, tmp_path / "x")
     assert done.returncode == 3  # fmi2Instantiate returned NULL
-    assert "WIP_FMU_LIBPYTHON (not set)" in done.stderr and "/nowhere/libpython3.11.so.1.0" in done.stderr
-    assert "Set WIP_FMU_LIBPYTHON" in done.stderr
-    # and the variable it names is what points it elsewhere
+    assert "the FMU carries none, and WIP_FMU_LIBPYTHON is not set" in done.stderr
+    done = in_c_host(c_host, fmu, tmp_path / "y", {"WIP_FMU_LIBPYTHON": "/nowhere/libpython3.11.so.1.0"})
+    assert done.returncode == 3 and "WIP_FMU_LIBPYTHON names one that cannot be used" in done.stderr
+    assert "/nowhere/libpython3.11.so.1.0" in done.stderr
     library = Path(sys.base_prefix) / "lib" / f"libpython{sys.version_info.major}.{sys.version_info.minor}.so.1.0"
     if not library.is_file():
         pytest.skip(f"{library} not found: this Python has no shared libpython")
-    done = in_c_host(c_host, fmu, tmp_path / "y", {"WIP_FMU_LIBPYTHON": str(library)})
+    done = in_c_host(c_host, fmu, tmp_path / "z", {"WIP_FMU_LIBPYTHON": str(library)})
     assert done.returncode == 0, done.stderr
 
 

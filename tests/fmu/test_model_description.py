@@ -92,11 +92,12 @@ def test_observer_and_controller_feedthrough(fmus):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_bundled_code_imports_only_the_standard_library(fmus, name):
-    allowed = set(sys.stdlib_module_names) | {"pythonfmu"}
+    """And the bundle's own packages: the models' and our copy of pythonfmu, never another's ``pythonfmu``."""
+    allowed = set(sys.stdlib_module_names)
     with zipfile.ZipFile(fmus[name]) as archive:
         sources = {n: archive.read(n) for n in archive.namelist() if n.endswith(".py")}
     bundle = {n.split("/")[1] for n in sources if n.count("/") >= 2 and n.split("/")[1].startswith("wipfmu_")}
-    assert len(bundle) == 1
+    assert len(bundle) == 2  # wipfmu_<hash> and wipfmu_pythonfmu_<hash>
     for path, source in sources.items():
         for node in ast.walk(ast.parse(source)):
             if isinstance(node, ast.Import):

@@ -15,7 +15,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.ssp.ssd import read_ssd
 
 from wip_fmu import engines
-from wip_fmu.build import build_disturbance_fmu
+from wip_fmu.build import build_disturbance_fmu, vendored_name
 from wip_fmu.cli import main
 from wip_fmu.cosim.master import simulate
 from wip_fmu.export import SSD, SSV, export_container, export_ssp
@@ -185,7 +185,7 @@ def test_an_fmu_built_after_one_was_loaded_still_carries_pythonfmu(fmus, tmp_pat
         disturbance = package.read("resources/disturbance.fmu")
     (tmp_path / "disturbance.fmu").write_bytes(disturbance)
     with zipfile.ZipFile(tmp_path / "disturbance.fmu") as fmu:
-        assert "resources/pythonfmu/fmi2slave.py" in fmu.namelist()
+        assert f"resources/{vendored_name('pythonfmu')}/fmi2slave.py" in fmu.namelist()
 
 
 def test_libcosim_is_not_run_with_another_parameter_set_than_asked(package):

@@ -21,6 +21,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.model_description import ModelDescription
 
+from ..native.carried import is_carried
 from .system import VariableInfo
 from .values import Kind, Value, c_value, from_c
 
@@ -81,7 +82,8 @@ class Slave:
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log: list[str] = []
         self.time = 0.0
-        self._unzip_dir = extract(str(self.path))
+        # this process has a Python: the interpreter the FMU carries for hosts without one is not unpacked
+        self._unzip_dir = extract(str(self.path), include=lambda name: not is_carried(name))
         # fmpy changes the process's working directory while it loads the library, and leaves it
         # there if the load fails: FMUs loaded from two threads at once (a sweep on threads) could
         # leave the process in another FMU's removed folder. One load at a time, and the folder put back.

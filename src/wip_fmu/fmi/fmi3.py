@@ -22,7 +22,7 @@ OPTIONS = {
     "canHandleVariableCommunicationStepSize": "true",
     "canGetAndSetFMUState": "true",
     "canSerializeFMUState": "true",
-    "needsExecutionTool": "true",
+    "needsExecutionTool": "false",
     "canBeInstantiatedOnlyOncePerProcess": "false",
     "providesDirectionalDerivatives": "false",
     "providesAdjointDerivatives": "false",
@@ -31,7 +31,7 @@ OPTIONS = {
 }
 #: the ModelExchange capabilities (pythonfmu3 0.3.4 writes one value for all of them too)
 EXCHANGE_OPTIONS = {
-    "needsExecutionTool": "true",
+    "needsExecutionTool": "false",
     "canBeInstantiatedOnlyOncePerProcess": "false",
     "canGetAndSetFMUState": "true",
     "canSerializeFMUState": "true",

@@ -1,8 +1,8 @@
 /*
  * The Python loader of wip-fmu's FMI runtimes (fmi2_runtime.c, fmi3_runtime.c): the ~40
- * functions of Python's stable C API that a runtime calls, resolved at run time from the process
- * or from the first libpython that loads among $WIP_FMU_LIBPYTHON and the `libpython=` lines of
- * resources/runtime.txt, and one interpreter per process (see the header of fmi2_runtime.c).
+ * functions of Python's stable C API that a runtime calls, resolved at run time from the process,
+ * else from $WIP_FMU_LIBPYTHON, else from the interpreter the FMU carries under resources/
+ * (carried_python.c), and one interpreter per process (see the header of fmi2_runtime.c).
  * Included once by each runtime: everything here is static.
  */
 #ifndef WIP_FMU_PYTHON_LOADER_H
@@ -16,6 +16,8 @@
 #include <string.h>
 #include <wchar.h>
 #include <sys/types.h>
+
+#include "carried_python.h"
 
 /* --- Python's C API, resolved at run time ------------------------------------------------------ */
 
@@ -64,7 +66,8 @@ typedef ssize_t Py_ssize_t;
     X(PyObject *, PyErr_Occurred, (void))                                                         \
     X(void, PyErr_Fetch, (PyObject **, PyObject **, PyObject **))                                 \
     X(void, PyErr_Clear, (void))                                                                  \
-    X(PyObject *, PySys_GetObject, (const char *))
+    X(PyObject *, PySys_GetObject, (const char *))                                                \
+    X(int, PySys_SetObject, (const char *, PyObject *))
 
 #define DECLARE(ret, name, args) ret(*name) args;
 static struct {
@@ -164,12 +167,12 @@ static int try_library(const char *path, size_t *used) {
     void *handle = dlopen(path, RTLD_NOW | RTLD_GLOBAL);
     if (!handle) {
         const char *reason = dlerror();
-        note(used, "; %s (%s)", path, reason ? reason : "cannot load");
+        note(used, " %s (%s)", path, reason ? reason : "cannot load");
         return 0;
     }
     char missing[128];
     if (!resolve(handle, missing, sizeof missing)) {
-        note(used, "; %s (no %s: not a libpython)", path, missing);
+        note(used, " %s (no %s: not a libpython)", path, missing);
         return 0;
     }
     if (!py.Py_IsInitialized()) set_home(handle);
@@ -202,6 +205,10 @@ static const char *config_value(const Config *config, const char *key, int n, ch
     return NULL;
 }
 
+static const char *carried_value(const void *config, const char *key, int n, char *out, size_t size) {
+    return config_value((const Config *)config, key, n, out, size);
+}
+
 static pthread_mutex_t py_lock = PTHREAD_MUTEX_INITIALIZER; /* two first instantiations at once */
 
 static int find_python(const char *resources, const Config *config);
@@ -214,38 +221,85 @@ static int ensure_python(const char *resources, const Config *config) {
     return ok;
 }
 
+/* The sys attribute that names the carried interpreter an FMU's runtime started (its folder). */
+#define CARRIED_MARK "_wip_fmu_carried"
+
+/* The carried interpreter's start failed: it cannot be tried again in this process. */
+static char carried_failure[4096];
+
 static int find_python(const char *resources, const Config *config) {
     char missing[128];
     if (resolve(RTLD_DEFAULT, missing, sizeof missing)) {
-        start_interpreter();
+        start_interpreter(); /* the host's, or the one an FMU loaded before this one started */
         return 1;
     }
     size_t used = 0;
     py_problem[0] = '\0';
-    note(&used, "no Python interpreter in the process, and none could be loaded: tried");
     const char *chosen = getenv("WIP_FMU_LIBPYTHON");
     if (chosen && *chosen) {
+        note(&used, "no Python interpreter in the process, and WIP_FMU_LIBPYTHON names one that cannot be used:");
         if (try_library(chosen, &used)) {
             start_interpreter();
             return 1;
         }
-    } else {
-        note(&used, " WIP_FMU_LIBPYTHON (not set)");
+        return 0;
     }
-    char line[4096];
-    for (int i = 0; config_value(config, "libpython", i, line, sizeof line); i++) {
-        char path[8192];
-        if (line[0] == '/' || !strchr(line, '/'))
-            snprintf(path, sizeof path, "%s", line);
-        else
-            snprintf(path, sizeof path, "%s/%s", resources, line);
-        if (try_library(path, &used)) {
-            start_interpreter();
-            return 1;
+    if (carried_failure[0]) {
+        note(&used, "%s", carried_failure);
+        return 0;
+    }
+    if (!carried_present(config, carried_value)) {
+        note(&used, "no Python interpreter in the process, the FMU carries none, and WIP_FMU_LIBPYTHON is not set");
+        return 0;
+    }
+    char problem[4096];
+    void *handle = carried_load(resources, config, carried_value, problem, sizeof problem);
+    if (!handle) {
+        note(&used, "no Python interpreter in the process, and %s", problem);
+        return 0;
+    }
+    if (!resolve(handle, missing, sizeof missing)) {
+        note(&used, "no Python interpreter in the process, and the carried libpython has no %s", missing);
+        return 0;
+    }
+    if (!py.Py_IsInitialized()) {
+        if (!carried_initialize(handle, resources, config, carried_value, problem, sizeof problem)) {
+            snprintf(carried_failure, sizeof carried_failure, "no Python interpreter in the process, and %s", problem);
+            note(&used, "%s", carried_failure);
+            return 0;
         }
+        /* which carried interpreter this is, for the FMUs that come after (lend_carried_path) */
+        char home[4096];
+        PyObject *name = py.PyUnicode_FromString(config_value(config, "python", 0, home, sizeof home) ? home : "");
+        if (!name || py.PySys_SetObject(CARRIED_MARK, name) != 0) py.PyErr_Clear();
+        if (name) py.Py_DecRef(name);
+        py.PyEval_SaveThread(); /* release the GIL; each call takes it with PyGILState_Ensure */
     }
-    note(&used, ". Set WIP_FMU_LIBPYTHON to the path of a libpython3.x.so.1.0 (Python 3.11 or newer)");
-    return 0;
+    py_ready = 1;
+    return 1;
+}
+
+/* An interpreter that another FMU's runtime started from what that FMU carries has only that FMU's
+ * subset of the standard library on its path. This FMU's own subset (its `path=` lines) is appended
+ * when both carry the same version, so that whatever this FMU's slaves import is found too, e.g.
+ * ctypes for an FMI 3.0 FMU after an FMI 2.0 one, or random for the disturbance FMU. A host's own
+ * interpreter is left alone: its standard library is whole. */
+static void lend_carried_path(const char *resources, const Config *config) {
+    char home[4096], line[4096], entry[8200];
+    if (!config_value(config, "python", 0, home, sizeof home)) return;
+    int gil = py.PyGILState_Ensure();
+    PyObject *started = py.PySys_GetObject(CARRIED_MARK); /* borrowed */
+    PyObject *path = py.PySys_GetObject("path");         /* borrowed */
+    const char *version = started ? py.PyUnicode_AsUTF8AndSize(started, NULL) : NULL;
+    for (int i = 0; version && path && strcmp(version, home) == 0 && config_value(config, "path", i, line, sizeof line);
+         i++) {
+        snprintf(entry, sizeof entry, "%s/%s", resources, line);
+        PyObject *item = py.PyUnicode_FromString(entry);
+        if (item && py.PySequence_Contains(path, item) == 0) py.PyList_Insert(path, py.PyList_Size(path), item);
+        if (item) py.Py_DecRef(item);
+    }
+    py.PyErr_Clear();
+    py.PyGILState_Release(gil);
 }
 
 #endif

@@ -539,6 +539,7 @@ static int load_config(const char *fmi_call, const char *resources, const char *
         snprintf(problem, problem_size, "%s: %s", fmi_call, py_problem);
         return 0;
     }
+    lend_carried_path(resources, config);
     return 1;
 }
 

@@ -2,7 +2,8 @@
  * extracted binary, steps it and prints one output, to check that the FMU runs where no
  * interpreter is. Usage: c_host BINARY RESOURCES_URI GUID VALUE_REFERENCE STEPS STEP_SIZE [THREADS]:
  * with THREADS, that many instances run at once, each in its own thread, from a library loaded once
- * (the first instantiations race to find and start the interpreter). */
+ * (the first instantiations race to find and start the interpreter). With C_HOST_FIRST set to
+ * "BINARY RESOURCES_URI GUID", that other FMU is instantiated first, in the same process, and kept. */
 #include <dlfcn.h>
 #include <pthread.h>
 #include <stdarg.h>
@@ -69,8 +70,25 @@ static void *run(void *arg) {
     return NULL;
 }
 
+/* C_HOST_FIRST's FMU, instantiated and kept: 0, or 6 when it cannot be. */
+static int instantiate_first(const char *spec) {
+    static char binary[4096], uri[4096], guid[256];
+    if (sscanf(spec, "%4095s %4095s %255s", binary, uri, guid) != 3) return 64;
+    void *lib = dlopen(binary, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) return 6;
+    void *(*instantiate)(const char *, int, const char *, const char *, const Callbacks *, int, int) =
+        (void *(*)(const char *, int, const char *, const char *, const Callbacks *, int, int))dlsym(lib, "fmi2Instantiate");
+    static Callbacks callbacks = {logger, calloc, free, NULL, NULL};
+    return instantiate && instantiate("first", 1, guid, uri, &callbacks, 0, 0) ? 0 : 6;
+}
+
 int main(int argc, char **argv) {
     if (argc != 7 && argc != 8) return 64;
+    const char *first = getenv("C_HOST_FIRST");
+    if (first && *first) {
+        int status = instantiate_first(first);
+        if (status) return status;
+    }
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         fprintf(stderr, "dlopen: %s\n", dlerror());
