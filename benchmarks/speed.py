@@ -35,7 +35,6 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 import floor  # noqa: E402
 
-from wip_fmu.build import build_fmus  # noqa: E402
 from wip_fmu.cosim import exchange  # noqa: E402
 from wip_fmu.cosim.master import Settings, simulate  # noqa: E402
 from wip_fmu.cosim.slave import open_slave  # noqa: E402
@@ -266,7 +265,10 @@ def main() -> None:
     on_floor = master_on_floor(100_000, args.repeat)
     rows.append(("our master, the 3 trivial FMUs", "", f"{on_floor:.1f}", f"{on_floor / floor_us:.2f}", ""))
     fmi3 = tempfile.TemporaryDirectory(prefix="wipfmu_speed_fmi3_")
-    fmi3_dir = build_fmus(Path(fmi3.name), fmi=3)[0].parent  # the same models as FMI 3.0 FMUs
+    # the same models as FMI 3.0 FMUs, built in a process of their own: a child's peak RSS counts the
+    # memory of the process it was forked from (Linux keeps ru_maxrss across exec)
+    fmi3_dir = Path(fmi3.name)
+    subprocess.run([sys.executable, "-m", "wip_fmu.cli", "build", "--fmi", "3", "-o", str(fmi3_dir)], check=True)
     runs = ((1e-4, fmu_dir, 2), (1e-3, fmu_dir, 2), (1e-4, fmi3_dir, 3))
     # in ROUNDS interleaved rounds, the best of each: the machine's speed drifts from minute to
     # minute, and the FMI 2.0 and 3.0 rows are compared
