@@ -51,8 +51,10 @@ def test_outputs_match_the_equations(fmus):
         assert initial == pytest.approx(law(0.0, *inputs0.values(), -0.15, 0.2), rel=1e-12)
         assert initial["s"] == pytest.approx(0.0, abs=1e-15)
         h = 1e-3
+        # the first samples continue the one planned from (samples.continues); then anything
+        start = [(-0.15 + 0.2 * h, 0.2, 200.0, -30.0), (-0.15 + 0.4 * h, 0.2, 200.0, -30.0)]
         for k, (theta_b, omega_b, tau1, tau2) in enumerate(
-            [(-0.14, 0.3, 210.0, -25.0), (-0.1, 0.25, 190.0, 10.0)] * 300
+            start + [(-0.14, 0.3, 210.0, -25.0), (-0.1, 0.25, 190.0, 10.0)] * 300
         ):
             slave.set({"theta_b": theta_b, "omega_b": omega_b, "tau_d1_hat": tau1, "tau_d2_hat": tau2})
             assert slave.step(k * h, h)
@@ -60,6 +62,27 @@ def test_outputs_match_the_equations(fmus):
             if k % 97 == 0:
                 got = dict(zip(OUTPUTS, slave.get(OUTPUTS)))
                 assert got == pytest.approx(law(t, theta_b, omega_b, tau1, tau2, -0.15, 0.2), rel=1e-10, abs=1e-12)
+
+
+def test_a_first_sample_that_is_no_measurement_is_planned_again_from_the_next(fmus):
+    """A host that leaves the inputs at 0 through initialization and sets the plant's samples only
+    after the first step: the terminal function starts from the sample at t1, at t1, as it would
+    have at t0 from the plant's initial state; while a sample continues the last, nothing changes."""
+    h = 1e-3
+    with Slave(fmus["WipController"], "controller") as slave:
+        slave.initialize(0.0, {"theta_b": 0.0, "omega_b": 0.0})
+        assert slave.step(0.0, h)  # the inputs still 0: the plan from (0, 0)
+        assert slave.get_one("v") == 0.0
+        sample = {"theta_b": -0.1745, "omega_b": 0.01, "tau_d1_hat": 0.0, "tau_d2_hat": 0.0}
+        slave.set(sample)
+        assert slave.step(h, h)
+        got = dict(zip(OUTPUTS, slave.get(OUTPUTS)))
+        assert got == pytest.approx(law(h, *sample.values(), -0.1745, 0.01), rel=1e-10, abs=1e-12)
+        theta_b = -0.1745 + 0.01 * h  # continues the last: the plan of t1 stays
+        slave.set({"theta_b": theta_b})
+        assert slave.step(2 * h, h)
+        got = dict(zip(OUTPUTS, slave.get(OUTPUTS)))
+        assert got == pytest.approx(law(2 * h, theta_b, 0.01, 0.0, 0.0, -0.1745, 0.01), rel=1e-10, abs=1e-12)
 
 
 def test_actuator_limit_and_set_point_change(fmus):

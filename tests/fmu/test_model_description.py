@@ -14,11 +14,11 @@ NAMES = ["WipPlant", "WipObserver", "WipController", "WipLqr"]
 INTERFACE = {
     "WipPlant": (
         ["u", "tau_ex"],
-        ["theta_w", "theta_b", "omega_w", "omega_b", "alpha_w", "alpha_b"],
+        ["theta_w", "theta_b", "omega_w", "omega_b", "alpha_w", "alpha_b", "u_applied", "state_time"],
         "m_b m_w I_b I_w l r D_b D_w g theta_w_0 theta_b_0 omega_w_0 omega_b_0".split(),
     ),
     "WipObserver": (
-        ["theta_b", "omega_w", "omega_b", "u"],
+        ["theta_b", "omega_w", "omega_b", "u", "sample_time"],
         ["tau_d1_hat", "tau_d2_hat"],
         "m_b_hat m_w_hat I_b_hat I_w_hat l_hat r_hat g c1 c2 c3 c4 z1_0 z2_0".split(),
     ),
@@ -85,8 +85,8 @@ def test_plant_states_depend_on_no_input(fmus):
 
 
 def test_observer_and_controller_feedthrough(fmus):
-    # the step under way ends on the samples at the output's time: all three measured inputs feed through
-    assert dependencies(fmus, "WipObserver")["tau_d1_hat"] == ["omega_b", "omega_w", "theta_b"]
+    # the step under way ends on the sample at the output's time: its every input feeds through
+    assert dependencies(fmus, "WipObserver")["tau_d1_hat"] == ["omega_b", "omega_w", "sample_time", "theta_b", "u"]
     assert dependencies(fmus, "WipController")["u"] == sorted(["theta_b", "omega_b", "tau_d1_hat", "tau_d2_hat"])
 
 

@@ -64,3 +64,52 @@ def test_outputs_read_before_the_samples_are_set_extrapolate_the_estimate(fmus):
                 prediction = [2 * a - b for a, b in zip(estimates[-2], estimates[-3])]
                 assert early == pytest.approx(prediction, rel=1e-12)
             assert jacobi.get(["tau_d1_hat", "tau_d2_hat"]) == pytest.approx(estimates[-1], rel=1e-12)
+
+
+def _sample(k: int, h: float) -> dict[str, float]:
+    """A made-up motion of the plant at t = k h, with the torque that acted up to it."""
+    t = k * h
+    return {
+        "theta_b": -0.17 + 0.1 * math.sin(3.0 * t),
+        "omega_w": 2.0 * math.cos(t),
+        "omega_b": 0.3 * math.cos(3.0 * t),
+        "u": 40.0 * math.sin(5.0 * t),
+        "sample_time": t,
+    }
+
+
+def test_the_same_plant_sample_twice_costs_nothing(fmus):
+    """A host that steps the observer before the plant at one step and after it at the next hands
+    it the plant's sample twice, then skips one: over the plant's time (sample_time) the estimates
+    are those of an observer that got each sample once, at steps of 2 h."""
+    h = 1e-3
+    with Slave(fmus["WipObserver"], "twice") as twice, Slave(fmus["WipObserver"], "once") as once:
+        twice.initialize(0.0, _sample(0, h))
+        once.initialize(0.0, _sample(0, h))
+        for k in range(200):
+            if k % 2 == 0:
+                assert once.step(k * h, 2 * h)
+                once.set(_sample(k + 2, h))
+            assert twice.step(k * h, h)
+            twice.set(_sample(k + 1 if k % 2 else k, h))  # 0, 2, 2, 4, 4, ...: each plant sample twice
+            if k % 2 == 1:  # the same up to the rounding of the samples' times' differences
+                expected = once.get(["tau_d1_hat", "tau_d2_hat"])
+                assert twice.get(["tau_d1_hat", "tau_d2_hat"]) == pytest.approx(expected, rel=1e-12)
+
+
+def test_a_first_sample_of_zeros_is_no_measurement(fmus):
+    """A host that leaves the inputs at 0 through initialization and the first step: the observer
+    starts from the first sample that is the plant's, as one that got that sample first."""
+    h = 1e-3
+    zero = dict.fromkeys(_sample(0, h), 0.0)
+    with Slave(fmus["WipObserver"], "late") as late, Slave(fmus["WipObserver"], "first") as first:
+        late.initialize(0.0, {**zero, "theta_b": 0.0})
+        assert late.step(0.0, h)
+        late.set(_sample(1, h))
+        first.initialize(h, _sample(1, h))
+        for k in range(1, 100):
+            assert late.step(k * h, h)
+            assert first.step(k * h, h)
+            late.set(_sample(k + 1, h))
+            first.set(_sample(k + 1, h))
+            assert late.get(["tau_d1_hat", "tau_d2_hat"]) == first.get(["tau_d1_hat", "tau_d2_hat"])

@@ -106,7 +106,7 @@ def test_what_cannot_be_exported_is_one_line_and_exit_2(fmus, tmp_path, capsys):
     assert not (tmp_path / "s.ssp").exists()
     other = tmp_path / "other.toml"
     other.write_text(
-        "[system]\ndisconnect = ['controller.u -> observer.u']\n"
+        "[system]\ndisconnect = ['plant.u_applied -> observer.u']\n"
         "[[disturbance]]\nkind = 'step'\ntime = 0.0\nvalue = 1.0\ninput = 'observer.u'\n"
     )
     code = main(["export-container", str(other), "-o", str(tmp_path / "o.fmu"), "--fmus", fmu_dir])

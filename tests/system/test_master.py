@@ -77,7 +77,7 @@ def test_jacobi_runs_and_stays_close_to_gauss_seidel(fmu_dir):
 def test_integer_time_base(fmu_dir):
     result = simulate(paper_loop(fmu_dir), Settings(stop=1.0, step=0.1))
     assert result["time"].tolist() == [k * 0.1 for k in range(11)]
-    assert len(CONNECTIONS) == 9
+    assert len(CONNECTIONS) == 10
 
 
 def test_a_refused_event_value_stops_with_its_reason(fmu_dir):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..model import controller
+from ..model import controller, samples
 from ..model.controller import TsmcGains
 from .base import Experiment, Var, WipModel, flag, nonnegative, output, parameter, positive, real_input
 from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
@@ -18,6 +18,9 @@ class ControllerModel(WipModel):
     The terminal function starts when initialization ends, from e and e' = omega_b then
     (a0, a1 of eq. (20)), and again whenever ``theta_b_desired`` changes (from the error at
     the first output evaluation after the change), so that each new set point is reached in T_f.
+    The sample it first plans from is taken for a measurement only if the sample at its next
+    step continues it (``samples.continues``): a host that left the inputs at zero or at their
+    start values through initialization makes it plan again from that next sample.
     """
 
     description = (
@@ -52,10 +55,11 @@ class ControllerModel(WipModel):
             "and 3 (MODEL.md, why Figure 8 differs)",
         ),
     )
-    STATE = ("plan_time", "plan_e", "plan_de", "planned_desired")
+    STATE = ("plan_time", "plan_e", "plan_de", "planned_desired", "plan_checked")
 
     def __init__(self, **kwargs: object) -> None:
         self.plan_time = self.plan_e = self.plan_de = self.planned_desired = 0.0
+        self.plan_checked = False
         super().__init__(**kwargs)
 
     def _configure(self) -> str | None:
@@ -68,6 +72,7 @@ class ControllerModel(WipModel):
 
     def _start(self) -> None:
         self._plan()
+        self.plan_checked = False
 
     def _plan(self) -> None:
         self.plan_time = self.time
@@ -76,6 +81,11 @@ class ControllerModel(WipModel):
         self.planned_desired = self.theta_b_desired
 
     def _advance(self, t: float, h: float) -> str | None:
+        if not self.plan_checked and t > self.plan_time:
+            self.plan_checked = True
+            theta_b0 = self.plan_e + self.planned_desired
+            if not samples.continues(theta_b0, self.plan_de, self.theta_b, self.omega_b, t - self.plan_time):
+                self._plan()  # from the samples at t, the first that are the plant's
         return None
 
     def _update_outputs(self) -> None:

@@ -4,24 +4,31 @@ from __future__ import annotations
 
 import math
 
-from ..model import observer
+from ..model import observer, samples
 from ..model.integrator import integrate, rk4_step_2
 from ..model.observer import ObserverGains
 from .base import Experiment, Var, WipModel, flag, local, output, parameter, positive, real_input
 from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
 
-MEASURED = ("theta_b", "omega_w", "omega_b")
+#: the inputs of one sample of the plant: the estimates at a communication point integrate up to them
+SAMPLE = ("theta_b", "omega_w", "omega_b", "u", "sample_time")
 
 
 class ObserverModel(WipModel):
-    """Inputs set before ``doStep(t, h)`` are the samples at t, as FMI 2.0 defines them. The
-    integration of eq. (12) over [t, t + h] needs the measured theta_b, omega_w, omega_b
-    between the samples at t and t + h, so it ends when the sample at t + h is known: the
-    outputs at t + h (and the next ``doStep``) integrate from the samples at t to the inputs
-    then set, interpolated linearly, with u held at its value at t (the torque the plant saw).
-    The X q' term of eq. (14) needs those rates between samples. So tau_d_hat at t + h depends
-    on the inputs at t + h (declared as direct feedthrough), and every host that sets inputs
-    before it reads the outputs that depend on them gets the same answer, whatever its order."""
+    """The observer integrates eq. (12) from one sample of the plant to the next: the measured
+    theta_b, omega_w, omega_b linear between them (the X q' term of eq. (14) needs the rates
+    between samples), and u the torque that acted between them, which comes with the later
+    sample (the plant's ``u_applied``), over the plant's time between them (its ``state_time``,
+    connected to ``sample_time``: a host that steps the FMUs in an order of its own may hand on
+    the same plant sample twice, or skip one). Inputs set before ``doStep(t, h)`` are the sample at t;
+    the outputs at t + h integrate up to the inputs then set, so they depend on them (declared
+    as direct feedthrough); read before those are set, they are the estimate at t extrapolated
+    from the one before. A sample and the torque that led to it come from the same plant step
+    whatever order a host steps the FMUs in, so any order costs at most a one-step delay.
+
+    The first sample is taken for a measurement only if the next one continues it
+    (``samples.continues``): a host that left the inputs at zero or at their start values
+    through initialization makes the observer start from its next sample instead."""
 
     description = (
         "Nonlinear disturbance observer of the equivalent disturbance tau_d (eq. (4)-(16)). "
@@ -35,9 +42,16 @@ class ObserverModel(WipModel):
         MEASURED_PITCH[0],
         real_input("omega_w", "rad/s", "Measured wheel angular velocity"),
         MEASURED_PITCH[1],
-        real_input("u", "N.m", "Motor torque applied to the plant"),
-        output("tau_d1_hat", "N.m", "Estimated equivalent disturbance, first row (eq. (15))", MEASURED),
-        output("tau_d2_hat", "N.m", "Estimated equivalent disturbance, second row (eq. (15))", MEASURED),
+        real_input("u", "N.m", "Motor torque that acted on the plant up to this sample (the plant's u_applied)"),
+        real_input(
+            "sample_time",
+            "s",
+            "When the plant was at the measured sample (the plant's state_time); negative, as it starts: "
+            "not connected, the observer's own communication points are the sample times",
+            -1.0,
+        ),
+        output("tau_d1_hat", "N.m", "Estimated equivalent disturbance, first row (eq. (15))", SAMPLE),
+        output("tau_d2_hat", "N.m", "Estimated equivalent disturbance, second row (eq. (15))", SAMPLE),
         local("z1", "N.m", "Observer state z1 (eq. (12))"),
         local("z2", "N.m", "Observer state z2 (eq. (12))"),
         *NOMINAL_VARIABLES,
@@ -63,20 +77,21 @@ class ObserverModel(WipModel):
         ),
     )
     #: the step under way: z, the inputs and the estimate at its start, its length (0: none),
-    #: whether a measured input was set since it began (its end samples are known), and the
-    #: estimate one step earlier (0: none)
+    #: whether a measured input was set since it began (its end samples are known), the estimate
+    #: one step earlier (0: none), and whether the first sample has been found a measurement
     STATE = (
-        *("z1_from", "z2_from", "theta_b_from", "omega_w_from", "omega_b_from", "u_from", "h_from", "end_set"),
-        *("tau_d1_from", "tau_d2_from", "tau_d1_before", "tau_d2_before", "h_before"),
+        *("z1_from", "z2_from", "theta_b_from", "omega_w_from", "omega_b_from", "sample_time_from", "h_from"),
+        "end_set",
+        *("tau_d1_from", "tau_d2_from", "tau_d1_before", "tau_d2_before", "h_before", "measuring"),
     )
 
     def __init__(self, **kwargs: object) -> None:
         self.z1_from = self.z2_from = self.h_from = self.h_before = 0.0
-        self.theta_b_from = self.omega_w_from = self.omega_b_from = self.u_from = 0.0
+        self.theta_b_from = self.omega_w_from = self.omega_b_from = self.sample_time_from = 0.0
         self.tau_d1_from = self.tau_d2_from = self.tau_d1_before = self.tau_d2_before = 0.0
-        self.end_set = self._z_fresh = False
+        self.end_set = self._z_fresh = self.measuring = False
         super().__init__(**kwargs)
-        self._measured = frozenset(vr for vr, name in self._inputs.items() if name in MEASURED)
+        self._measured = frozenset(vr for vr, name in self._inputs.items() if name in SAMPLE)
 
     def _set_floats(self, call: str, vrs: list[int], values: list[float]) -> None:
         super()._set_floats(call, vrs, values)
@@ -101,9 +116,36 @@ class ObserverModel(WipModel):
 
     def _start(self) -> None:
         self.h_from = self.h_before = 0.0
+        self.measuring = False
+
+    def _span(self) -> float:
+        """The plant's time from the sample the step under way started from to the one present now
+        [s]: by the samples' times when they are connected, else the observer's own step."""
+        if self.sample_time >= 0.0 and self.sample_time_from >= 0.0:
+            span = max(0.0, self.sample_time - self.sample_time_from)
+            # one step of the observer's own, but for the rounding of the times' difference
+            if abs(span - self.h_from) > 1e-9 * max(1.0, abs(self.sample_time)):
+                return span
+        return self.h_from
+
+    def _restarts(self) -> bool:
+        """Whether the sample present now shows that the first one was no measurement."""
+        return (
+            not self.measuring
+            and self.h_from > 0.0
+            and not samples.continues(self.theta_b_from, self.omega_b_from, self.theta_b, self.omega_b, self._span())
+        )
 
     def _advance(self, t: float, h: float) -> str | None:
-        self.tau_d1_before, self.tau_d2_before, self.h_before = self.tau_d1_from, self.tau_d2_from, self.h_from
+        if self._restarts():  # start again from the sample present now, from z_0
+            self.h_from = 0.0
+            self.z1_from, self.z2_from = self.z1_0, self.z2_0
+        elif self.h_from > 0.0 and self._span() > 0.0:
+            self.measuring = True
+        # h_before: the plant's time over the step that ends now, which the slope of the estimate
+        # is taken over when it is extrapolated (0: the same plant sample, or none: held)
+        span = self._span() if self.h_from > 0.0 else 0.0
+        self.tau_d1_before, self.tau_d2_before, self.h_before = self.tau_d1_from, self.tau_d2_from, span
         if self.h_from > 0.0 and self.end_set and self._z_fresh:
             # the outputs were just evaluated on the samples present now: z and the estimate at t
             self.tau_d1_from, self.tau_d2_from = self.tau_d1_hat, self.tau_d2_hat
@@ -117,22 +159,23 @@ class ObserverModel(WipModel):
             self.tau_d1_from, self.tau_d2_from = observer.estimate(self._gains, z, self.omega_w, self.omega_b)
         if not all(map(math.isfinite, (self.z1, self.z2))):
             return f"the observer state is not finite: z = {(self.z1, self.z2)}"
-        self.z1_from, self.z2_from, self.u_from = self.z1, self.z2, self.u
+        self.z1_from, self.z2_from = self.z1, self.z2
         self.theta_b_from, self.omega_w_from, self.omega_b_from = self.theta_b, self.omega_w, self.omega_b
+        self.sample_time_from = self.sample_time
         self.h_from, self.end_set, self._z_fresh = h, False, False
-        if self.hold_inputs:  # the step can be taken now: its inputs are those at t
-            self.z1_from, self.z2_from = self._integrate(self.theta_b, self.omega_w, self.omega_b)
-            self.h_from = 0.0
         return None
 
     def _integrate(self, theta_b1: float, omega_w1: float, omega_b1: float) -> tuple[float, float]:
-        """z at the end of the step under way, the measured inputs linear from its start to these."""
-        rate, u, h = self._rate, self.u_from, self.h_from
+        """z at the end of the step under way, the measured inputs linear from its start to these
+        (held at the start with ``hold_inputs``), u the torque that acted over it."""
+        rate, u, h = self._rate, self.u, self._span()
+        if h <= 0.0:  # the same plant sample again: no time has passed
+            return self.z1_from, self.z2_from
         theta_b0, omega_w0, omega_b0 = self.theta_b_from, self.omega_w_from, self.omega_b_from
         d_theta_b, d_omega_w, d_omega_b = (
-            (theta_b1 - theta_b0) / h,
-            (omega_w1 - omega_w0) / h,
-            (omega_b1 - omega_b0) / h,
+            (0.0, 0.0, 0.0)
+            if self.hold_inputs
+            else ((theta_b1 - theta_b0) / h, (omega_w1 - omega_w0) / h, (omega_b1 - omega_b0) / h)
         )
 
         def f(dt: float, z1: float, z2: float) -> tuple[float, float]:  # dt: time into the step [s]
@@ -153,7 +196,7 @@ class ObserverModel(WipModel):
                 self.tau_d1_hat += ratio * (self.tau_d1_from - self.tau_d1_before)
                 self.tau_d2_hat += ratio * (self.tau_d2_from - self.tau_d2_before)
             return
-        if self.h_from > 0.0:
+        if self.h_from > 0.0 and not self._restarts():
             if not self._z_fresh:
                 self.z1, self.z2 = self._integrate(self.theta_b, self.omega_w, self.omega_b)
                 self._z_fresh = True

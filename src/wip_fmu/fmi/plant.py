@@ -13,7 +13,9 @@ FEEDTHROUGH = ("u", "tau_ex")
 
 
 class PlantModel(WipModel):
-    """Inputs are held over each step; RK4 substeps of at most ``max_step`` integrate it."""
+    """Inputs are held over each step; RK4 substeps of at most ``max_step`` integrate it. After a
+    step, ``u_applied`` is the torque that acted over it and ``state_time`` the time at its end:
+    what an observer of the plant needs with the state, whatever order a host calls the FMUs in."""
 
     description = (
         "Wheeled inverted pendulum (rider on a unicycle), eq. (1)-(3) of the TSMC+NDO paper. "
@@ -34,6 +36,8 @@ class PlantModel(WipModel):
             "alpha_w", "rad/s2", "Wheel angular acceleration with the inputs last set", FEEDTHROUGH, None, "omega_w"
         ),
         output("alpha_b", "rad/s2", "Body pitch acceleration with the inputs last set", FEEDTHROUGH, None, "omega_b"),
+        output("u_applied", "N.m", "Motor torque that acted over the last step (0 before the first)", (), ()),
+        output("state_time", "s", "The time of the outputs: the end of the last step (the start time before)", (), ()),
         output(
             "ground_contact",
             "1",
@@ -109,10 +113,11 @@ class PlantModel(WipModel):
                 f"the body reached the ground (|theta_b| = pi/2) between t = {t_end - substep:.9g} s and {t_end:.9g} s"
             )
         self.theta_w, self.theta_b, self.omega_w, self.omega_b = state
+        self.u_applied = self.u
         return None
 
     def _update_outputs(self) -> None:
-        pass  # the state variables are the outputs
+        self.state_time = self.time  # the state variables are the other outputs
 
     def _alphas(self) -> tuple[float, float]:
         """The wheel's and the body's angular accelerations [rad/s2], eq. (1)-(3), with the inputs last set."""
