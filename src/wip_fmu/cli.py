@@ -163,6 +163,17 @@ def cmd_export_container(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_crosscheck(args: argparse.Namespace) -> int:
+    from .build import FMUS
+    from .crosscheck import write_tree
+
+    folder = _fmu_dir(args.fmus, args.fmi)
+    fmus = {spec.name: folder / f"{spec.name}.fmu" for spec in FMUS}
+    for written in write_tree(Path(args.output), fmus, args.fmi):
+        print(written)
+    return 0
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from . import sweep as sweeps
     from . import workers
@@ -307,6 +318,14 @@ def parser() -> argparse.ArgumentParser:
         export.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
         _fmi_option(export, "the FMI version of the FMUs to export (SSP 1.0 and fmucontainer hold FMI 2.0 FMUs)")
         export.set_defaults(func=func)
+
+    crosscheck = sub.add_parser(
+        "crosscheck", help="the FMUs in the FMI Cross-Check's exporter layout, with input and reference files"
+    )
+    crosscheck.add_argument("-o", "--output", required=True, help="the folder of the tree (DIR/fmus/...)")
+    crosscheck.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+    _fmi_option(crosscheck, "the FMI version of the FMUs: 2 (default) or 3", 2)
+    crosscheck.set_defaults(func=cmd_crosscheck)
 
     sweep = sub.add_parser("sweep", help="many runs of a scenario with values varied (grid or Monte Carlo)")
     sweep.add_argument("sweep", help="sweep file (TOML), e.g. sweeps/sampling_rate.toml")
