@@ -221,8 +221,14 @@ static int ensure_python(const char *resources, const Config *config) {
     return ok;
 }
 
-/* The sys attribute that names the carried interpreter an FMU's runtime started (its folder). */
+/* The sys attribute that names the carried interpreter an FMU's runtime started: its folder's
+ * name, pythonX.Y (the `python=` line's last part: a container's FMUs share one folder above). */
 #define CARRIED_MARK "_wip_fmu_carried"
+
+static const char *last_part(const char *path) {
+    const char *slash = strrchr(path, '/');
+    return slash ? slash + 1 : path;
+}
 
 /* The carried interpreter's start failed: it cannot be tried again in this process. */
 static char carried_failure[4096];
@@ -270,7 +276,8 @@ static int find_python(const char *resources, const Config *config) {
         }
         /* which carried interpreter this is, for the FMUs that come after (lend_carried_path) */
         char home[4096];
-        PyObject *name = py.PyUnicode_FromString(config_value(config, "python", 0, home, sizeof home) ? home : "");
+        const char *folder = config_value(config, "python", 0, home, sizeof home) ? last_part(home) : "";
+        PyObject *name = py.PyUnicode_FromString(folder);
         if (!name || py.PySys_SetObject(CARRIED_MARK, name) != 0) py.PyErr_Clear();
         if (name) py.Py_DecRef(name);
         py.PyEval_SaveThread(); /* release the GIL; each call takes it with PyGILState_Ensure */
@@ -291,7 +298,7 @@ static void lend_carried_path(const char *resources, const Config *config) {
     PyObject *started = py.PySys_GetObject(CARRIED_MARK); /* borrowed */
     PyObject *path = py.PySys_GetObject("path");         /* borrowed */
     const char *version = started ? py.PyUnicode_AsUTF8AndSize(started, NULL) : NULL;
-    for (int i = 0; version && path && strcmp(version, home) == 0 && config_value(config, "path", i, line, sizeof line);
+    for (int i = 0; version && path && strcmp(version, last_part(home)) == 0 && config_value(config, "path", i, line, sizeof line);
          i++) {
         snprintf(entry, sizeof entry, "%s/%s", resources, line);
         PyObject *item = py.PyUnicode_FromString(entry);
