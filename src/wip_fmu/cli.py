@@ -174,6 +174,22 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_matrix(args: argparse.Namespace) -> int:
+    from .matrix import git_commit, loop_errors, markdown, regressions, run_all
+
+    root = Path(args.tree)
+    if not (root / "fmus").is_dir():
+        raise UsageError(f"{root}: no fmus/ folder: write the tree first (wip-fmu crosscheck -o {root})")
+    text = markdown(run_all(root), loop_errors(_fmu_dir(args.fmus, 2)), git_commit())
+    target = Path(args.output) if args.output else root / "matrix.md"
+    failed = regressions(Path(args.compare).read_text(), text) if args.compare else []
+    target.write_text(text)
+    print(target)
+    for cell in failed:
+        print(f"wip-fmu matrix: passed in {args.compare}, failed now: {cell}", file=sys.stderr)
+    return 1 if failed else 0
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from . import sweep as sweeps
     from . import workers
@@ -326,6 +342,13 @@ def parser() -> argparse.ArgumentParser:
     crosscheck.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
     _fmi_option(crosscheck, "the FMI version of the FMUs: 2 (default) or 3", 2)
     crosscheck.set_defaults(func=cmd_crosscheck)
+
+    matrix = sub.add_parser("matrix", help="the cross-check tree run by each importing tool found here, as a matrix")
+    matrix.add_argument("tree", help="the folder `wip-fmu crosscheck` wrote")
+    matrix.add_argument("-o", "--output", help="the Markdown matrix to write (default: TREE/matrix.md)")
+    matrix.add_argument("--compare", help="an earlier matrix: exit 1 when a cell that passed there fails now")
+    matrix.add_argument("--fmus", help="folder of the FMI 2.0 FMUs for the closed loop (default: fmus/)")
+    matrix.set_defaults(func=cmd_matrix)
 
     sweep = sub.add_parser("sweep", help="many runs of a scenario with values varied (grid or Monte Carlo)")
     sweep.add_argument("sweep", help="sweep file (TOML), e.g. sweeps/sampling_rate.toml")

@@ -1,0 +1,64 @@
+"""wip-fmu matrix: the cross-check tree run by the importers installed here, judged by the
+cross-check's rule; the committed matrix (docs/compatibility.md) regenerated, and no cell that
+passed there fails now."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from wip_fmu.cli import main
+from wip_fmu.matrix import Fmpy, Outcome, cases, judge, markdown, regressions
+
+COMMITTED = Path(__file__).parents[2] / "docs" / "compatibility.md"
+
+
+@pytest.fixture(scope="module")
+def regenerated(fmus, fmus3, tmp_path_factory):
+    root = tmp_path_factory.mktemp("tree")
+    for fmi, built in ((2, fmus), (3, fmus3)):
+        assert main(["crosscheck", "-o", str(root), "--fmi", str(fmi), "--fmus", str(built["WipPlant"].parent)]) == 0
+    code = main(["matrix", str(root), "--compare", str(COMMITTED), "--fmus", str(fmus["WipPlant"].parent)])
+    return root, code, (root / "matrix.md").read_text()
+
+
+def test_no_cell_that_passed_in_the_committed_matrix_fails_now(regenerated):
+    root, code, text = regenerated
+    assert code == 0, regressions(COMMITTED.read_text(), text)
+    assert "| WipPlant | 2.0 | cs | passed" in text and "| WipPlant | 3.0 | me | passed" in text
+
+
+def test_each_run_leaves_the_cross_checks_result_files(regenerated):
+    root, _, _ = regenerated
+    passed = list((root / "results").rglob("passed"))
+    assert len(passed) >= 9  # fmpy: 4 FMI 2.0, 4 FMI 3.0 co-simulation and the plant's Model Exchange
+    for marker in passed:
+        assert (marker.parent / f"{marker.parent.name}_out.csv").stat().st_size > 0
+
+
+def test_a_result_that_strays_from_the_reference_fails(regenerated, tmp_path):
+    """The judge is the cross-check's own rule: the plant's result with theta_b moved by 0.1 rad
+    from the middle on fails, with the reason; the untouched one passes."""
+    from fmpy.cross_check.validate_vendor_repo import read_csv
+    from fmpy.util import write_csv
+
+    root, _, _ = regenerated
+    case = next(c for c in cases(root) if c.model == "WipPlant" and c.fmi == 2)
+    out = tmp_path / "out.csv"
+    assert Fmpy().run(case, out) is None
+    assert judge(case, out).passed
+    result = read_csv(str(out))
+    result["theta_b"][len(result) // 2 :] += 0.1  # the rule's band is a tenth of the range (0.17 rad here)
+    write_csv(str(out), result)
+    outcome = judge(case, out)
+    assert not outcome.passed and outcome.reason
+    out.write_text("")
+    assert judge(case, out) == Outcome(False, "the importer wrote no result")
+
+
+def test_a_cell_that_turns_failed_is_a_regression():
+    before = markdown({("X", "1", "WipPlant", 2, "cs"): Outcome(True)}, {}, "a")
+    after = markdown({("X", "1", "WipPlant", 2, "cs"): Outcome(False, "why")}, {}, "b")
+    assert regressions(before, after) == ["WipPlant 2.0 cs: X 1"]
+    assert regressions(after, before) == []
