@@ -28,6 +28,8 @@ from .crosscheck import PLATFORMS
 
 #: where ../shared/tools/build-fmucheck.sh installs the FMI Compliance Checker
 FMUCHECK = Path.home() / ".cache" / "fmucheck" / "bin" / "fmuCheck.linux64"
+#: where ../shared/tools/build-fmusim.sh installs fmusim
+FMUSIM = Path.home() / ".cache" / "fmusim" / "bin" / "fmusim"
 
 
 @dataclass(frozen=True)
@@ -143,12 +145,44 @@ class FmuCheck(Importer):
         return None
 
 
+class Fmusim(Importer):
+    """fmusim, the Reference-FMUs' importer (FMI 2.0 and 3.0, CS and ME), from
+    ../shared/tools/build-fmusim.sh, or $WIP_FMU_FMUSIM; its input file option."""
+
+    name = "fmusim"
+
+    def _binary(self) -> Path | None:
+        found = Path(os.environ.get("WIP_FMU_FMUSIM") or FMUSIM)
+        return found if found.is_file() else None
+
+    def version(self) -> str | None:
+        binary = self._binary()
+        if binary is None:
+            return None
+        done = subprocess.run([str(binary), "--version"], capture_output=True, text=True, timeout=60)
+        words = (done.stdout + done.stderr).split()  # "fmusim v0.0.39 (x86_64-linux)"
+        return words[1].lstrip("v") if done.returncode == 0 and len(words) > 1 else "unknown"
+
+    def run(self, case: Case, out: Path) -> str | None:
+        options = case.options()
+        command = [str(self._binary()), "--interface-type", case.kind, "--stop-time", repr(options["StopTime"])]
+        command += ["--output-interval", repr(options["StepSize"]), "--output-file", str(out)]
+        if case.kind == "me":  # CVode on the FMU's tolerance (fmusim does not read it from the FMU)
+            command += ["--solver", "cvode", "--tolerance", "1e-8"]
+        if case.file("_in.csv").is_file():
+            command += ["--input-file", str(case.file("_in.csv"))]
+        done = subprocess.run([*command, str(case.fmu)], capture_output=True, text=True, timeout=600, env=_bare_env())
+        if done.returncode != 0:
+            return f"exit {done.returncode}: {(done.stderr or done.stdout).strip()[-500:]}"
+        return None
+
+
 def _bare_env() -> dict[str, str]:
     """A native importer's environment: PATH only (no Python of ours preloaded or pointed at)."""
     return {"PATH": "/usr/bin:/bin"}
 
 
-IMPORTERS: tuple[Importer, ...] = (Fmpy(), FmuCheck())
+IMPORTERS: tuple[Importer, ...] = (Fmpy(), FmuCheck(), Fmusim())
 
 
 def cases(root: Path) -> list[Case]:
