@@ -315,6 +315,10 @@ def _exported_loop_errors(setup, reference: np.ndarray) -> dict[str, float | str
             0,
         ),
         f"cofmupy {version} (no initial exchange)": (lambda p, f: hosts.cofmupy(p, f, setup), 1),
+        f"the Ecos command line (ecospy {_version('ecospy')}), no Python in its process": (
+            lambda p, f: hosts.ecos_cli(p, f, setup, setup.scenario.name)[1:],
+            1,
+        ),
     }
     with tempfile.TemporaryDirectory(prefix="wipfmu_matrix_") as tmp:
         package = export_ssp(setup, Path(tmp) / "loop.ssp")

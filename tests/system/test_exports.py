@@ -1,7 +1,6 @@
 """The loop handed to other tools: the disturbance FMU, the SSP package run by libcosim and Ecos,
 the container FMU run by fmpy; each against our master on paper.toml at 1 ms for 10 s."""
 
-import csv
 import subprocess
 import sys
 import zipfile
@@ -14,7 +13,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.ssp.ssd import read_ssd
 
-from wip_fmu import engines
+from wip_fmu import engines, hosts
 from wip_fmu.build import build_disturbance_fmu, vendored_name
 from wip_fmu.cli import main
 from wip_fmu.cosim.master import simulate
@@ -133,26 +132,14 @@ def test_the_container_takes_the_scenarios_stop_time(fmus, tmp_path):
     assert (float(experiment.startTime), float(experiment.stopTime)) == (0.0, 3.7)
 
 
-def test_the_ecos_command_line_runs_the_package_without_python(package, tmp_path):
+def test_the_ecos_command_line_runs_the_package_without_python(paper, package, tmp_path):
     """The ``ecos`` program of the ecospy wheel (native, no Python in its process, nothing
     preloaded) gives ecospy's answer on the exported package."""
+    setup = replace(paper[0], settings=replace(paper[0].settings, stop=2.0))
     try:
-        folder = Path(engines._ecospy().__file__).parent / "binaries"
+        theta_b = hosts.ecos_cli(package, tmp_path, setup, "paper")
     except engines.EngineError as error:
         pytest.skip(str(error))
-    for name in ("ecos", "proxyfmu"):
-        (folder / name).chmod(0o755)
-    env = {"PATH": "/usr/bin:/bin"}
-    if engines.tbb_library() is not None:  # the ecos program's own libtbb, from the tbb wheel
-        env["LD_LIBRARY_PATH"] = str(engines.tbb_library().parent)
-    command = [str(folder / "ecos"), "simulate", "--path", str(package), "--stepSize", "0.001"]
-    command += ["--stopTime", "2.0005", "--parameterSet", "paper"]  # ecos adds float steps: half a step more
-    done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
-    with open(tmp_path / "paper.csv") as file:
-        rows = list(csv.reader(file, skipinitialspace=True))
-    column = rows[0].index("plant::theta_b[REAL]")
-    theta_b = np.array([float(row[column]) for row in rows[1:]])
     ours = engines.run_ssp("ecos", package, 1e-3, 2_000, "paper", ["plant.theta_b"])[:, 0]
     # the CSV holds six decimals: agreement to its rounding
     assert len(theta_b) == 2_001 and np.max(np.abs(theta_b[1:] - ours)) <= 5.0001e-7
