@@ -13,7 +13,7 @@ from ..cosim.system import Connection, Port, SystemConfigError
 from ..cosim.values import numeric
 from ..model import disturbances as dist
 from ..wip_system import DEFAULT_FMUS
-from .reader import MISSING, Files, ScenarioError, TomlTable, is_number, read_toml, show
+from .reader import MISSING, Files, ScenarioError, TomlTable, file_problem, is_number, read_bounded, read_toml, show
 from .specs import (
     CONTROLLERS,
     INITIAL_KEYS,
@@ -154,8 +154,9 @@ def _fmu_path(table: TomlTable, key: str, name: str, value: Any) -> Path:
     if not isinstance(value, str):
         raise table.error(f"{key}.{name}", f"must be the path of an FMU, got {show(value)}")
     path, here = table.find(value)
-    if not here.is_file():
-        raise table.error(f"{key}.{name}", f"FMU file {path} not found")
+    problem = file_problem(here)
+    if problem is not None:
+        raise table.error(f"{key}.{name}", f"FMU file {path}: {problem}")
     return here
 
 
@@ -236,14 +237,15 @@ def _csv_table(table: TomlTable, name: str, column: str | None) -> dist.Table:
     path, here = table.find(name)
     where = f"{table.file}: {table.key('file')}"
     try:
-        with open(here, "rb") as file:
-            data = file.read(MAX_TABLE_BYTES + 1)
+        data = read_bounded(here, MAX_TABLE_BYTES)
         if len(data) > MAX_TABLE_BYTES:
             raise ScenarioError(f"{where}: {path} is larger than {MAX_TABLE_BYTES >> 20} MiB")
         rows = list(csv.reader(data.decode("utf-8").splitlines()))
     except FileNotFoundError:
         raise ScenarioError(f"{where}: CSV file {path} not found") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
+    except OSError as error:
+        raise ScenarioError(f"{where}: cannot read {path}: {error.strerror or error}") from None
+    except (UnicodeDecodeError, csv.Error) as error:
         raise ScenarioError(f"{where}: cannot read {path}: {error}") from None
     if len(rows) < 2:
         raise ScenarioError(f"{where}: {path} needs a header row and at least one data row")

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import errno
 import math
+import os
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -29,7 +32,8 @@ class Files:
 
     def find(self, folder: Path, value: str) -> tuple[Path, Path]:
         """(the file as named, where to read it here) for ``value`` written in a document of ``folder``."""
-        named = (folder / value).resolve()
+        # realpath, not resolve: a symbolic link loop is then refused where the file is read (ELOOP)
+        named = Path(os.path.realpath(folder / value))
         self.named.append(named)
         return named, self.located.get(named, named)
 
@@ -157,6 +161,46 @@ def show(value: Any) -> str:
     return f"{kind} {value!r}" if kind and not isinstance(value, list | dict) else kind or repr(value)
 
 
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"))
+
+
+def _kind(mode: int) -> str | None:
+    """What a file of ``mode`` is when it is no regular file (None for a regular one)."""
+    if stat.S_ISREG(mode):
+        return None
+    return next((name for test, name in _KINDS if test(mode)), "a device")
+
+
+def file_problem(path: Path) -> str | None:
+    """Why ``path`` cannot be read as a file: None, or what it is instead ('not found', 'a folder',
+    'a FIFO', 'a device', 'a symbolic link loop', ...)."""
+    try:
+        kind = _kind(os.stat(path).st_mode)
+    except FileNotFoundError:
+        return "not found"
+    except OSError as error:
+        return "a symbolic link loop" if error.errno == errno.ELOOP else (error.strerror or str(error))
+    return None if kind is None else f"{kind}, not a file"
+
+
+def read_bounded(path: Path, limit: int) -> bytes:
+    """At most ``limit`` + 1 bytes of ``path``, which must be a regular file: anything else (a FIFO,
+    a device, a folder, a symbolic link loop) is an OSError before a byte is read, so that no read
+    waits for ever or runs without end. The one rule for every file a user names."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)  # a FIFO opens at once
+    except OSError as error:
+        if error.errno == errno.ELOOP:
+            raise OSError(errno.ELOOP, "a symbolic link loop", str(path)) from None
+        raise
+    kind = _kind(os.fstat(fd).st_mode)
+    if kind is not None:
+        os.close(fd)
+        raise OSError(errno.EINVAL, f"{kind}, not a file", str(path))
+    with os.fdopen(fd, "rb") as file:
+        return file.read(limit + 1)
+
+
 def read_description(path: Path) -> str:
     """The scenario's one-line ``description`` ('' when the file has none or cannot be read)."""
     try:
@@ -189,8 +233,7 @@ MAX_DEPTH = 16
 
 
 def _parse(path: Path) -> dict[str, Any]:
-    with open(path, "rb") as file:
-        data = file.read(MAX_FILE_BYTES + 1)
+    data = read_bounded(path, MAX_FILE_BYTES)
     if len(data) > MAX_FILE_BYTES:
         raise ScenarioError(f"{path}: larger than {MAX_FILE_BYTES >> 20} MiB: not a scenario or sweep file")
     document = tomllib.loads(data.decode("utf-8"))

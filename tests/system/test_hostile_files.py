@@ -1,0 +1,86 @@
+"""Every file a user names is read as what it must be (scenario/reader.py's read_bounded and
+file_problem): a FIFO, a folder, a device or a symbolic link loop in its place, for each kind of
+named file (a scenario, a sweep, a CSV table, an FMU of [system.fmus], a folder that `list`
+reads), is one line and exit 2, at once, never a hang or a traceback."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[2]
+
+
+def plant(where: Path, kind: str) -> None:
+    """Something that is no regular file at ``where``."""
+    if kind == "fifo":
+        os.mkfifo(where)
+    elif kind == "folder":
+        where.mkdir()
+    elif kind == "device":
+        where.symlink_to("/dev/zero")  # endless: a read without a bound would never end
+    elif kind == "loop":
+        where.symlink_to(where.name + ".other")
+        (where.parent / (where.name + ".other")).symlink_to(where.name)
+
+
+KINDS = ["fifo", "folder", "device", "loop"]
+SAYS = {"fifo": "a FIFO", "folder": "a folder", "device": "a device", "loop": "a symbolic link loop"}
+
+
+def wip_fmu(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "wip_fmu.cli", *args], capture_output=True, text=True, timeout=60, cwd=cwd
+    )
+
+
+def one_line(done: subprocess.CompletedProcess, says: str) -> None:
+    assert done.returncode == 2, (done.returncode, done.stderr)
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in done.stderr, done.stderr
+    assert says in lines[0], lines[0]
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_scenario_file(tmp_path, kind):
+    plant(tmp_path / "odd.toml", kind)
+    one_line(wip_fmu("run", str(tmp_path / "odd.toml"), "-o", str(tmp_path / "out"), cwd=tmp_path), SAYS[kind])
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_sweep_file(tmp_path, kind):
+    plant(tmp_path / "odd.toml", kind)
+    one_line(wip_fmu("sweep", str(tmp_path / "odd.toml"), "-o", str(tmp_path / "out"), cwd=tmp_path), SAYS[kind])
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_csv_table(tmp_path, kind):
+    plant(tmp_path / "lean.csv", kind)
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[[disturbance]]\nkind = "table"\nfile = "lean.csv"\n')
+    one_line(wip_fmu("run", str(scenario), "-o", str(tmp_path / "out"), cwd=tmp_path), SAYS[kind])
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_an_fmu_of_the_system(fmus, tmp_path, kind):
+    plant(tmp_path / "My.fmu", kind)
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[system.fmus]\ncontroller = "My.fmu"\n')
+    fmu_dir = str(fmus["WipPlant"].parent)
+    one_line(wip_fmu("run", str(scenario), "-o", str(tmp_path / "out"), "--fmus", fmu_dir, cwd=tmp_path), SAYS[kind])
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device", "loop"])
+def test_list_skips_what_is_no_file(tmp_path, kind):
+    """`list` of a folder that holds one: the scenarios are listed, the odd entry without a
+    description, and nothing waits on it."""
+    (tmp_path / "good.toml").write_text('description = "a good one"\n')
+    plant(tmp_path / "odd.toml", kind)
+    done = wip_fmu("list", str(tmp_path), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "a good one" in done.stdout
