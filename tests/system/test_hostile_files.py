@@ -84,3 +84,37 @@ def test_list_skips_what_is_no_file(tmp_path, kind):
     done = wip_fmu("list", str(tmp_path), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "a good one" in done.stdout
+
+
+def _broken_fmu(source: Path, target: Path, how: str) -> None:
+    """``source`` with its binary garbage, for another platform only, or with another GUID."""
+    import re
+    import zipfile
+
+    with zipfile.ZipFile(source) as original, zipfile.ZipFile(target, "w") as copy:
+        for item in original.infolist():
+            name, data = item.filename, original.read(item)
+            if how == "garbage binary" and name.startswith("binaries/"):
+                data = b"garbage"
+            elif how == "another platform" and name.startswith("binaries/"):
+                name = name.replace("linux64", "win64").replace(".so", ".dll")
+            elif how == "another GUID" and name == "modelDescription.xml":
+                data = re.sub(rb'guid="[^"]*"', b'guid="{00000000-0000-0000-0000-000000000000}"', data)
+            copy.writestr(name, data)
+
+
+@pytest.mark.parametrize("how", ["garbage binary", "another platform", "another GUID"])
+def test_an_fmu_that_cannot_run_here_is_one_line_and_leaves_nothing(fmus, tmp_path, how):
+    _broken_fmu(fmus["WipController"], tmp_path / "My.fmu", how)
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[system.fmus]\ncontroller = "My.fmu"\n')
+    temporary = tmp_path / "tmp"
+    temporary.mkdir()
+    command = [sys.executable, "-m", "wip_fmu.cli", "run", str(scenario), "-o", str(tmp_path / "out")]
+    command += ["--fmus", str(fmus["WipPlant"].parent)]
+    done = subprocess.run(
+        command, capture_output=True, text=True, timeout=60, cwd=tmp_path, env={**os.environ, "TMPDIR": str(temporary)}
+    )
+    one_line(done, "controller")
+    assert list(temporary.iterdir()) == []  # no extracted copy left behind
+    assert not (tmp_path / "out").exists()

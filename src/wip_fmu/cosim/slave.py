@@ -96,11 +96,15 @@ class Slave:
                     modelIdentifier=self.description.coSimulation.modelIdentifier,
                     instanceName=name,
                 )
+            except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when the library does not load
+                shutil.rmtree(self._unzip_dir, ignore_errors=True)
+                raise FmuError(self.name, "load", self.time, 4, [f"its binary does not load: {error}"]) from None
             finally:
                 os.chdir(work_dir)
         try:
             self._instantiate(logging_on)
         except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
             raise FmuError(self.name, self.CALLS["instantiate"], self.time, 4, [*self.log, str(error)]) from None
 
     #: the names of the FMI functions behind fmpy's methods of the same name in both versions

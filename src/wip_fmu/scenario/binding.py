@@ -206,7 +206,11 @@ def _offer_values(setup: Setup, keys: dict[Port, str]) -> None:
     file, settings = setup.scenario.path, setup.settings
     for component in setup.system.components:
         events = [e for e in setup.scenario.events if e.port.component == component.name]
-        with open_slave(component.fmu, component.name) as slave:
+        try:
+            opened = open_slave(component.fmu, component.name)
+        except FmuError as error:
+            raise ScenarioError(f"{file}: {component.name}: {error.log[-1] if error.log else error}") from None
+        with opened as slave:
             key = component.name
             try:
                 for variable, value in component.start_values.items():
