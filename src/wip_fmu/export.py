@@ -22,6 +22,7 @@ from .build import build_disturbance_fmu
 from .cosim.system import Connection, Port, VariableInfo
 from .cosim.values import Value
 from .errors import InputError
+from .files import check_output, writing
 from .model.disturbances import Sum
 from .native import carried
 from .scenario import Scenario, Setup
@@ -178,6 +179,7 @@ def system_structure(setup: Setup, resources: dict[str, str], connections: list[
 
 def export_ssp(setup: Setup, target: Path) -> Path:
     """Write the SSP 1.0 package of ``setup`` to ``target`` (``SystemStructure.ssd`` and ``resources/``)."""
+    check_output(target)
     with tempfile.TemporaryDirectory(prefix="wipfmu_ssp_") as tmp:
         fmus, connections = _members(setup, Path(tmp))
         resources: dict[str, str] = {}
@@ -186,16 +188,13 @@ def export_ssp(setup: Setup, target: Path) -> Path:
             digest = hashlib.sha256(fmu.read_bytes()).hexdigest()
             resources[component] = by_content.setdefault(digest, f"resources/{component}.fmu")
         ssd = system_structure(setup, resources, connections)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        partial = target.with_name(f".{target.name}.tmp")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as package:
+        with writing(target) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as package:
             package.writestr("SystemStructure.ssd", ssd)
             written = set()
             for component, entry in resources.items():
                 if entry not in written:
                     package.write(fmus[component], entry)
                     written.add(entry)
-        partial.replace(target)
     return target
 
 
@@ -204,6 +203,7 @@ def export_container(setup: Setup, target: Path) -> Path:
     on the values of the last point: our master's Jacobi) that exposes every component output as
     ``component.variable``. (A sequential container would set each FMU's inputs just before its
     step, which FMI 2.0 reads as the inputs at the step's start, not its end.)"""
+    check_output(target)
     try:
         from fmu_manipulation_toolbox.assembly import Assembly
     except ImportError as error:
@@ -246,8 +246,8 @@ def export_container(setup: Setup, target: Path) -> Path:
         built = work / target.name
         if not built.is_file():
             raise ExportError(f"fmucontainer wrote no {built.name}")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        _with_experiment(built, target, setup.settings.start, setup.settings.stop)
+        with writing(target) as partial:
+            _with_experiment(built, partial, setup.settings.start, setup.settings.stop)
     return target
 
 

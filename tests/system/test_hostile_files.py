@@ -118,3 +118,36 @@ def test_an_fmu_that_cannot_run_here_is_one_line_and_leaves_nothing(fmus, tmp_pa
     one_line(done, "controller")
     assert list(temporary.iterdir()) == []  # no extracted copy left behind
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("export", ["export-ssp", "export-container"])
+@pytest.mark.parametrize("kind", ["device", "folder", "fifo"])
+def test_an_export_onto_what_is_no_file_is_refused_and_leaves_it(fmus, tmp_path, export, kind):
+    """-o /dev/null, a folder or a FIFO: one line, exit 2; the node is still what it was."""
+    target = Path("/dev/null") if kind == "device" else tmp_path / "out.fmu"
+    if kind == "folder":
+        target.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(target)
+    fmu_dir = str(fmus["WipPlant"].parent)
+    done = wip_fmu(export, str(ROOT / "scenarios" / "paper.toml"), "-o", str(target), "--fmus", fmu_dir, cwd=tmp_path)
+    one_line(done, {"device": "a device", "folder": "a folder", "fifo": "a FIFO"}[kind])
+    assert {"device": target.is_char_device, "folder": target.is_dir, "fifo": target.is_fifo}[kind]()
+    assert [p.name for p in target.parent.iterdir() if p.name.startswith(f".{target.name}.")] == []
+
+
+def test_an_export_through_a_planted_link_writes_only_its_target(fmus, tmp_path):
+    """A symbolic link planted where the old temporary name was (.paper.ssp.tmp) is not followed:
+    the file it points to stays as it was, and the package is written whole."""
+    victim = tmp_path / "victim"
+    victim.write_text("untouched")
+    (tmp_path / ".paper.ssp.tmp").symlink_to(victim)
+    fmu_dir = str(fmus["WipPlant"].parent)
+    done = wip_fmu(
+        "export-ssp", str(ROOT / "scenarios" / "paper.toml"), "-o", "paper.ssp", "--fmus", fmu_dir, cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr
+    assert victim.read_text() == "untouched"
+    import zipfile
+
+    assert "SystemStructure.ssd" in zipfile.ZipFile(tmp_path / "paper.ssp").namelist()

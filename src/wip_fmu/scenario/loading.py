@@ -11,9 +11,10 @@ from typing import Any
 from ..cosim.master import ALGORITHMS, Settings
 from ..cosim.system import Connection, Port, SystemConfigError
 from ..cosim.values import numeric
+from ..files import file_problem, read_bounded
 from ..model import disturbances as dist
 from ..wip_system import DEFAULT_FMUS
-from .reader import MISSING, Files, ScenarioError, TomlTable, file_problem, is_number, read_bounded, read_toml, show
+from .reader import MISSING, Files, ScenarioError, TomlTable, is_number, read_toml, show
 from .specs import (
     CONTROLLERS,
     INITIAL_KEYS,

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-import errno
 import math
 import os
-import stat
 import tomllib
 from pathlib import Path
 from typing import Any
 
 from ..cosim.values import numeric
 from ..errors import InputError
+from ..files import read_bounded
 
 
 class ScenarioError(InputError):
@@ -159,46 +158,6 @@ def is_number(text: str) -> bool:
 def show(value: Any) -> str:
     kind = {bool: "a boolean", str: "a string", list: "a list", dict: "a table"}.get(type(value))
     return f"{kind} {value!r}" if kind and not isinstance(value, list | dict) else kind or repr(value)
-
-
-_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"))
-
-
-def _kind(mode: int) -> str | None:
-    """What a file of ``mode`` is when it is no regular file (None for a regular one)."""
-    if stat.S_ISREG(mode):
-        return None
-    return next((name for test, name in _KINDS if test(mode)), "a device")
-
-
-def file_problem(path: Path) -> str | None:
-    """Why ``path`` cannot be read as a file: None, or what it is instead ('not found', 'a folder',
-    'a FIFO', 'a device', 'a symbolic link loop', ...)."""
-    try:
-        kind = _kind(os.stat(path).st_mode)
-    except FileNotFoundError:
-        return "not found"
-    except OSError as error:
-        return "a symbolic link loop" if error.errno == errno.ELOOP else (error.strerror or str(error))
-    return None if kind is None else f"{kind}, not a file"
-
-
-def read_bounded(path: Path, limit: int) -> bytes:
-    """At most ``limit`` + 1 bytes of ``path``, which must be a regular file: anything else (a FIFO,
-    a device, a folder, a symbolic link loop) is an OSError before a byte is read, so that no read
-    waits for ever or runs without end. The one rule for every file a user names."""
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)  # a FIFO opens at once
-    except OSError as error:
-        if error.errno == errno.ELOOP:
-            raise OSError(errno.ELOOP, "a symbolic link loop", str(path)) from None
-        raise
-    kind = _kind(os.fstat(fd).st_mode)
-    if kind is not None:
-        os.close(fd)
-        raise OSError(errno.EINVAL, f"{kind}, not a file", str(path))
-    with os.fdopen(fd, "rb") as file:
-        return file.read(limit + 1)
 
 
 def read_description(path: Path) -> str:

@@ -1,0 +1,85 @@
+"""What a file a user names must be, read and written by one rule each: a regular file, read with
+a bound (a FIFO, a device, a folder or a symbolic link loop is refused before a byte is read), and
+written through a temporary file in a private folder beside it, created exclusively, then moved in
+(a device, a folder or a FIFO in the output's place is refused; nothing planted is followed)."""
+
+from __future__ import annotations
+
+import errno
+import os
+import shutil
+import stat
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from .errors import InputError
+
+
+class OutputError(InputError):
+    """An output that cannot be written where it was asked: one line saying why."""
+
+
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"))
+
+
+def _kind(mode: int) -> str | None:
+    """What a file of ``mode`` is when it is no regular file (None for a regular one)."""
+    if stat.S_ISREG(mode):
+        return None
+    return next((name for test, name in _KINDS if test(mode)), "a device")
+
+
+def file_problem(path: Path) -> str | None:
+    """Why ``path`` cannot be read as a file: None, or what it is instead ('not found', 'a folder',
+    'a FIFO', 'a device', 'a symbolic link loop', ...)."""
+    try:
+        kind = _kind(os.stat(path).st_mode)
+    except FileNotFoundError:
+        return "not found"
+    except OSError as error:
+        return "a symbolic link loop" if error.errno == errno.ELOOP else (error.strerror or str(error))
+    return None if kind is None else f"{kind}, not a file"
+
+
+def read_bounded(path: Path, limit: int) -> bytes:
+    """At most ``limit`` + 1 bytes of ``path``, which must be a regular file: anything else (a FIFO,
+    a device, a folder, a symbolic link loop) is an OSError before a byte is read, so that no read
+    waits for ever or runs without end. The one rule for every file a user names."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)  # a FIFO opens at once
+    except OSError as error:
+        if error.errno == errno.ELOOP:
+            raise OSError(errno.ELOOP, "a symbolic link loop", str(path)) from None
+        raise
+    kind = _kind(os.fstat(fd).st_mode)
+    if kind is not None:
+        os.close(fd)
+        raise OSError(errno.EINVAL, f"{kind}, not a file", str(path))
+    with os.fdopen(fd, "rb") as file:
+        return file.read(limit + 1)
+
+
+def check_output(target: Path) -> None:
+    """Refuse ``target`` as an output when it exists and is no regular file (before any work)."""
+    problem = file_problem(target)
+    if problem not in (None, "not found"):
+        raise OutputError(f"{target}: {problem}: the output must be a file")
+
+
+@contextmanager
+def writing(target: Path) -> Iterator[Path]:
+    """A temporary path to write ``target``'s content to, moved onto ``target`` when the block ends
+    without an error (and removed otherwise): in a folder of its own beside the target, made by
+    ``mkdtemp`` (mode 0700, a name no one can plant in advance). A target that exists and is no
+    regular file is refused first."""
+    check_output(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    private = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    try:
+        partial = private / target.name
+        yield partial
+        os.replace(partial, target)
+    finally:
+        shutil.rmtree(private, ignore_errors=True)
