@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from .errors import InputError
-from .locations import find, shipped
+from .locations import find, results_folder, shipped
 
 
 class UsageError(InputError):
@@ -64,7 +64,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     loaded = _loaded(args, args.step, args.stop, args.output_interval)
     setup = scenario.bind(loaded, _fmu_dir(args.fmus, loaded.fmi))
-    out = Path(args.output) if args.output else Path("results") / loaded.name
+    out = Path(args.output) if args.output else results_folder(loaded.name, loaded.path)
     results.check_folder(out)  # before the run, not after it
 
     started = time.perf_counter()
@@ -197,7 +197,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     loaded = sweeps.load(find(args.sweep, "sweeps"))
     fmu_dir = _fmu_dir(args.fmus or loaded.fmus, loaded.fmi)
-    out = Path(args.output) if args.output else Path("results") / f"sweep_{loaded.path.stem}"
+    out = Path(args.output) if args.output else results_folder(f"sweep_{loaded.path.stem}", loaded.path)
     total = len(loaded.runs())
     from tqdm import tqdm
 

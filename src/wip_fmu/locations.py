@@ -67,3 +67,13 @@ def folder_problem(folder: Path, names: tuple[str, ...], what: str) -> str | Non
         if target.exists() and not target.is_file():
             return f"{target}: is in the way of the {what} (not a file)"
     return None
+
+
+def results_folder(name: str, source: Path) -> Path:
+    """The default results folder ``results/<name>`` of a scenario or sweep file ``source``; a name
+    that would lead out of ``results/`` or hide the folder (``..``, ``.``, a leading dot) is refused."""
+    from .errors import InputError
+
+    if not name or name.startswith(".") or "/" in name:
+        raise InputError(f"{source}: its name '{name}' cannot name a folder under results/: give -o FOLDER")
+    return Path("results") / name

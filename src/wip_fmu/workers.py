@@ -43,6 +43,8 @@ def local(workers: int | None = None, runs: int | None = None) -> Iterator[Worke
 
     from pebble import ProcessPool
 
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise WorkersError(f"--workers {workers}: must be a whole number of processes, 1 or more")
     pool = ProcessPool(
         max_workers=min(workers or os.cpu_count() or 1, runs or 1 << 30),
         context=multiprocessing.get_context("spawn"),  # each worker loads the FMUs in a clean interpreter
@@ -95,6 +97,8 @@ def dask(scheduler: str) -> Iterator[Workers]:
         raise WorkersError("--scheduler needs dask.distributed: pip install -e '.[cluster]'") from None
     try:
         client = Client(scheduler, timeout=10)
+    except ValueError as error:  # not an address dask knows: 'foo', 'http://...'
+        raise WorkersError(f"--scheduler {scheduler}: not a scheduler address (tcp://host:port): {error}") from None
     except OSError as error:
         raise WorkersError(f"--scheduler {scheduler}: cannot connect: {error}") from None
     from . import parcel_plugin

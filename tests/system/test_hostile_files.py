@@ -151,3 +151,32 @@ def test_an_export_through_a_planted_link_writes_only_its_target(fmus, tmp_path)
     import zipfile
 
     assert "SystemStructure.ssd" in zipfile.ZipFile(tmp_path / "paper.ssp").namelist()
+
+
+@pytest.mark.parametrize(
+    "option, says",
+    [
+        (["--workers", "-1"], "--workers -1: must be a whole number"),
+        (["--workers", "0"], "--workers 0: must be a whole number"),
+        (["--scheduler", "foo"], "not a scheduler address"),
+        (["--scheduler", "http://127.0.0.1:1"], "not a scheduler address"),
+    ],
+)
+def test_sweep_workers_that_cannot_be_had(tmp_path, option, says):
+    """Each at once, one line, exit 2: no hang (a pool of -1 workers waited for ever), no traceback."""
+    pytest.importorskip("dask.distributed")
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(
+        f'scenario = "{ROOT / "scenarios" / "paper.toml"}"\nmode = "grid"\n'
+        '[[parameter]]\nkey = "simulation.stop"\nvalues = [0.01, 0.02]\n'
+    )
+    one_line(wip_fmu("sweep", str(sweep), "-o", str(tmp_path / "out"), *option, cwd=tmp_path), says)
+
+
+@pytest.mark.parametrize("stem", ["..", ".", ".hidden"])
+def test_a_scenario_whose_name_leads_out_of_results_is_refused(tmp_path, stem):
+    """`..toml`'s stem is '.', `...toml`'s '..': results/<stem> would be results/ itself or its parent."""
+    scenario = tmp_path / f"{stem}.toml"
+    scenario.write_text('description = "an odd name"\n')
+    one_line(wip_fmu("run", str(scenario), cwd=tmp_path), "cannot name a folder under results/")
+    assert list(tmp_path.iterdir()) == [scenario]
