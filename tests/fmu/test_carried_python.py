@@ -413,3 +413,17 @@ def test_each_fmu_is_at_most_10_mb_and_says_it_needs_no_tool(fmus, fmus3):
         with zipfile.ZipFile(fmu) as archive:
             config = archive.read(RUNTIME_CONFIG).decode()
         assert "/root" not in config and str(Path.home()) not in config and sys.prefix not in config
+
+
+def test_a_python_host_maps_no_second_libpython(fmus):
+    """fmpy's simulate_fmu unpacks the whole FMU, the carried interpreter included, but the FMU runs
+    on the host's interpreter: no libpython from the FMU's folder is mapped into the process."""
+    code = (
+        "import sys; from fmpy import simulate_fmu; "
+        "simulate_fmu(sys.argv[1], stop_time=0.01, step_size=1e-3); "
+        "print(open('/proc/self/maps').read())"
+    )
+    done = subprocess.run([sys.executable, "-c", code, str(fmus["WipPlant"])], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    mapped = {line.split()[-1] for line in done.stdout.splitlines() if "libpython" in line}
+    assert not any(f"{FOLDER}/" in path for path in mapped), mapped
