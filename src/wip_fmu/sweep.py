@@ -458,7 +458,8 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, shared) -> Path:  #
     done = {int(row["run"]) for row in read_rows(folder) if row.get("run", "").isdigit()}
     # the longest runs first, so that the sweep does not end waiting for one that started last
     todo = sorted((i for i in range(len(runs)) if i not in done), key=lambda i: -_steps(sweep.document, runs[i]))
-    new_file = not (folder / RUNS).exists()
+    # a sweep killed before its header was written leaves an empty file: it gets the header too
+    new_file = not (folder / RUNS).exists() or (folder / RUNS).stat().st_size == 0
 
     def arguments(i: int) -> tuple:
         document = with_values(sweep.document, runs[i], sweep.path)

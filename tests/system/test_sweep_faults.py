@@ -67,6 +67,20 @@ def test_a_torn_last_row_is_run_again_on_resume(tmp_path, fmu_dir):
     assert sorted(int(r["run"]) for r in rows) == [0, 1] and all(r["status"] == "completed" for r in rows)
 
 
+def test_a_sweep_killed_before_its_first_row_resumes(tmp_path, fmu_dir):
+    """Killed after runs.csv was made, before its header was written: the file is empty; the rerun
+    writes the header and every row (it read the first row as a header: KeyError 'fell')."""
+    path, out = sweep_file(tmp_path, [0.01, 0.02]), tmp_path / "out"
+    with ThreadPoolExecutor(1) as pool:
+        sweeps.execute(sweeps.load(path), out, fmu_dir, pool.submit)
+    (out / sweeps.RUNS).write_text("")
+    with ThreadPoolExecutor(1) as pool:
+        sweeps.execute(sweeps.load(path), out, fmu_dir, pool.submit)
+    with open(out / sweeps.RUNS, newline="") as file:
+        rows = list(csv.DictReader(file))
+    assert sorted(int(r["run"]) for r in rows) == [0, 1] and all(r["fell"] == "False" for r in rows)
+
+
 def children(pid: int) -> set[int]:
     found = set()
     for entry in Path("/proc").iterdir():
