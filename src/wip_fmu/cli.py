@@ -8,8 +8,11 @@ failed (results are written and say why), 2 a mistake in the input (one line, no
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from .errors import InputError
@@ -63,14 +66,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .cosim.master import simulate
 
     loaded = _loaded(args, args.step, args.stop, args.output_interval)
-    setup = scenario.bind(loaded, _fmu_dir(args.fmus, loaded.fmi))
-    out = Path(args.output) if args.output else results_folder(loaded.name, loaded.path)
-    results.check_folder(out)  # before the run, not after it
+    with signals_noted() as noted:
+        setup = scenario.bind(loaded, _fmu_dir(args.fmus, loaded.fmi))
+        if noted:
+            raise Interrupted(noted[0], None)
+        out = Path(args.output) if args.output else results_folder(loaded.name, loaded.path)
+        results.check_folder(out)  # before the run, not after it
 
-    started = time.perf_counter()
-    with Progress(setup.settings, args.quiet) as progress:
-        result = simulate(setup.system, setup.settings, setup.sources, setup.events, progress)
-    wall = time.perf_counter() - started
+        started = time.perf_counter()
+        with Progress(setup.settings, args.quiet, noted) as progress:
+            result = simulate(setup.system, setup.settings, setup.sources, setup.events, progress)
+        wall = time.perf_counter() - started
+        if noted:  # after the last communication point the run looked at
+            raise Interrupted(noted[0], result.stop_time)
 
     truth = analysis.truth_columns(result, setup)
     metrics = analysis.metrics(result, setup, truth)
@@ -114,11 +122,40 @@ def _show(figure: Path) -> None:
         print(f"  (no viewer to show {figure}: open it yourself)")
 
 
-class Progress:
-    """A tqdm bar over simulated time, shown on a terminal only."""
+class Interrupted(KeyboardInterrupt):
+    """A run that a signal ended at a communication point: which signal, and when (None: before
+    the run began)."""
 
-    def __init__(self, settings, quiet: bool) -> None:  # noqa: ANN001
+    def __init__(self, signum: int, time: float | None) -> None:
+        super().__init__(signum, time)
+        self.signum, self.time = signum, time
+
+
+@contextlib.contextmanager
+def signals_noted() -> Iterator[list[int]]:
+    """SIGINT and SIGTERM only noted while a run's FMUs execute Python in this process: raised
+    there, the exception would end the FMU's call (an FMU error) instead of the run. The run looks
+    at the list at its communication points (``Progress``)."""
+    noted: list[int] = []
+    handlers = {number: signal.signal(number, lambda n, _frame: noted.append(n)) for number in STOPPING}
+    try:
+        yield noted
+    finally:
+        for number, handler in handlers.items():
+            signal.signal(number, handler)
+
+
+#: the signals that end a run cleanly
+STOPPING = (signal.SIGINT, signal.SIGTERM)
+
+
+class Progress:
+    """A tqdm bar over simulated time, shown on a terminal only; it ends the run at a
+    communication point when a stopping signal has been noted."""
+
+    def __init__(self, settings, quiet: bool, noted: list[int] | None = None) -> None:  # noqa: ANN001
         self.settings, self.quiet, self.bar = settings, quiet, None
+        self.noted = noted if noted is not None else []
 
     def __enter__(self):  # noqa: ANN204
         from tqdm import tqdm
@@ -134,6 +171,8 @@ class Progress:
         return self.update
 
     def update(self, t: float) -> None:
+        if self.noted:
+            raise Interrupted(self.noted[0], t)
         self.bar.update(t - self.settings.start - self.bar.n)
 
     def __exit__(self, *_: object) -> None:
@@ -378,11 +417,22 @@ def parser() -> argparse.ArgumentParser:
     return main
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the process is, so that it ends as on Ctrl-C: the FMUs freed and their
+    extracted copies removed, workers stopped, no results pair written."""
+
+
+def _terminate(_signal: int, _frame: object) -> None:
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
     from .cosim.recording import give_back_large_buffers
 
     args = parser().parse_args(argv)
     give_back_large_buffers()  # a long run's memory stays bounded
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:  # a caller's own handler is kept
+        signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.func(args)
     except InputError as error:
@@ -393,9 +443,15 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as error:
         print(f"wip-fmu {args.command}: {error.filename or ''}: {error.strerror or error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"wip-fmu {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except Interrupted as interrupt:  # 128 + the signal's number, as a shell reports it
+        when = "before the run began" if interrupt.time is None else f"at t = {interrupt.time:g} s"
+        name = signal.Signals(interrupt.signum).name
+        print(f"wip-fmu {args.command}: interrupted {when} ({name}); nothing written", file=sys.stderr)
+        return 128 + interrupt.signum
+    except KeyboardInterrupt as interrupt:
+        terminated = isinstance(interrupt, Terminated)
+        print(f"wip-fmu {args.command}: {'terminated (SIGTERM)' if terminated else 'interrupted'}", file=sys.stderr)
+        return 143 if terminated else 130
 
 
 if __name__ == "__main__":
