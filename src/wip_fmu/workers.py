@@ -111,9 +111,13 @@ def dask(scheduler: str) -> Iterator[Workers]:
 
 
 def _end_with_parent(parent: int) -> None:
-    """In a worker: end when the sweep's process does, however it ends (kill -9 included)."""
+    """In a worker: end when the sweep's process does, however it ends (kill -9 included). A
+    Ctrl-C reaches the whole process group: the sweep's process alone decides (it stops the pool),
+    so that no run of a worker ends as an FMU error written as a row."""
     import signal
     import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     try:  # Linux: the kernel signals the worker when its parent dies
         libc = ctypes.CDLL(None)

@@ -10,10 +10,11 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
-LONG = '[simulation]\nstop = 60.0\nstep = 1e-4\n'
+LONG = "[simulation]\nstop = 60.0\nstep = 1e-4\n"
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
@@ -38,3 +39,37 @@ def test_a_signal_ends_the_run_cleanly(fmus, tmp_path, signum):
     assert {name: (out / name).read_bytes() for name in pair} == pair
     assert list(temporary.iterdir()) == []
     assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == sorted(pair)
+
+
+def test_ctrl_c_in_a_sweep_stops_it_with_only_whole_rows(fmus, tmp_path):
+    """Ctrl-C reaches the sweep's whole process group: the workers ignore it, the sweep's process
+    stops them; exit 130, one line, every row written is a completed run (none an FMU error from a
+    worker's interrupted call), and no process of the group is left."""
+    sweep = tmp_path / "s.toml"
+    stops = ", ".join(str(5.0 + k) for k in range(8))
+    sweep.write_text(
+        f'scenario = "{Path(__file__).parents[2] / "scenarios" / "paper.toml"}"\nmode = "grid"\n'
+        f'[[parameter]]\nkey = "simulation.stop"\nvalues = [{stops}]\n'
+    )
+    command = [sys.executable, "-m", "wip_fmu.cli", "sweep", str(sweep), "-o", str(tmp_path / "out"), "-q"]
+    command += ["--workers", "2", "--fmus", str(fmus["WipPlant"].parent)]
+    process = subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    time.sleep(6.0)  # the workers started and running
+    os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert err.strip().splitlines()[-1].endswith("interrupted"), err
+    rows = (
+        (tmp_path / "out" / "runs.csv").read_text().splitlines()[1:] if (tmp_path / "out" / "runs.csv").exists() else []
+    )
+    assert all(",completed," in row for row in rows), rows
+    for _ in range(100):  # nothing of the group is left (a zombie until init reaps it)
+        try:
+            os.killpg(process.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("processes of the sweep's group outlived it")
