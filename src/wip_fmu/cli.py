@@ -66,7 +66,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .cosim.master import simulate
 
     loaded = _loaded(args, args.step, args.stop, args.output_interval)
-    with signals_noted() as noted:
+    with signals_noted() as noted, deadline(args.timeout):
         setup = scenario.bind(loaded, _fmu_dir(args.fmus, loaded.fmi))
         if noted:
             raise Interrupted(noted[0], None)
@@ -147,6 +147,38 @@ def signals_noted() -> Iterator[list[int]]:
 
 #: the signals that end a run cleanly
 STOPPING = (signal.SIGINT, signal.SIGTERM)
+#: the exit status of a run that ran out of time (as timeout(1)'s)
+TIMED_OUT = 124
+
+
+@contextlib.contextmanager
+def deadline(seconds: float | None) -> Iterator[None]:
+    """End the process after ``seconds`` [s] of wall time in the block, with one line and exit 124:
+    an FMU that hangs in a call never hands control back, so the end cannot wait for it. The open
+    FMUs' extracted folders are removed first; no results are written."""
+    if seconds is None:
+        yield
+        return
+    if not seconds > 0 or seconds == float("inf"):
+        raise UsageError(f"--timeout {seconds:g}: must be a number of seconds > 0")
+    import os
+    import threading
+
+    from .cosim.slave import remove_extracted
+
+    def expire() -> None:
+        print(f"wip-fmu run: timed out after {seconds:g} s (an FMU call may hang); nothing written", file=sys.stderr)
+        remove_extracted()
+        sys.stderr.flush()
+        os._exit(TIMED_OUT)
+
+    timer = threading.Timer(seconds, expire)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
 
 
 class Progress:
@@ -246,7 +278,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         bar.update(done - bar.n)
 
     started = time.perf_counter()
-    with workers.dask(args.scheduler) if args.scheduler else workers.local(args.workers, total) as pool:
+    if args.scheduler and args.timeout is not None:
+        raise UsageError("--timeout is for local workers: a Dask cluster's runs are not stopped by it")
+    local = workers.local(args.workers, total, args.timeout)
+    with workers.dask(args.scheduler) if args.scheduler else local as pool:
         table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress, pool.share)
     bar.close()
     rows = sweeps.read_rows(out)
@@ -359,6 +394,9 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
     _fmi_option(run, "run on the FMI 3.0 FMUs (3) or the FMI 2.0 ones (2) instead of [system] fmi")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--timeout", type=float, help="end after this many seconds of wall time (exit 124), e.g. for an FMU that hangs"
+    )
     run.set_defaults(func=cmd_run)
 
     for name, func, suffix, what in (
@@ -394,6 +432,9 @@ def parser() -> argparse.ArgumentParser:
     sweep.add_argument("-o", "--output", help="results folder (default: results/sweep_<name>); reruns resume there")
     sweep.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     sweep.add_argument("--scheduler", help="a Dask scheduler address, tcp://host:port, instead of local workers")
+    sweep.add_argument(
+        "--timeout", type=float, help="local workers: a run taking longer [s] is stopped, a row with status timeout"
+    )
     sweep.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
     sweep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(func=cmd_sweep)

@@ -44,6 +44,8 @@ LOCK = ".lock"
 DEFINITION = "sweep.json"
 #: the status of a run whose worker was lost (it died each time the run was tried)
 LOST = "lost"
+#: the status of a run that took longer than the sweep's --timeout
+TIMEOUT = "timeout"
 _KEY = re.compile(r"^[A-Za-z_]\w*(\[\d+\])?(\.[A-Za-z_]\w*(\[\d+\])?)*$")
 
 
@@ -281,6 +283,8 @@ def _outcome(future: Future) -> dict[str, Any]:
     is a row too, with status ``lost``: the other runs go on."""
     try:
         return future.result()
+    except TimeoutError as error:  # the pool stopped the run's process (sweep --timeout)
+        return {"status": TIMEOUT, "message": f"the run took longer than its timeout ({error or 'stopped'})"}
     except Exception as error:  # noqa: BLE001 - run_one never raises: this is the worker's end
         reason = str(error).replace("\n", " ") or "no message"
         code = getattr(error, "exitcode", None)  # a local worker process's (pebble.ProcessExpired)

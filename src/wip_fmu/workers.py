@@ -33,18 +33,21 @@ class Workers(NamedTuple):
 
 
 @contextlib.contextmanager
-def local(workers: int | None = None, runs: int | None = None) -> Iterator[Workers]:
+def local(workers: int | None = None, runs: int | None = None, timeout: float | None = None) -> Iterator[Workers]:
     """Local worker processes, which see the client's files. A worker that dies costs only its
     run: the pool (pebble's) starts a new process, the run goes once more to a fresh one, and a
     second death is the run's ``pebble.ProcessExpired``. ``workers`` processes (default: one per
     core), no more than ``runs``. On an error or Ctrl-C the workers are stopped; the rows so far
-    are on disk."""
+    are on disk. A run that takes longer than ``timeout`` [s] has its process stopped, and its
+    future raises TimeoutError (a row with status ``timeout``)."""
     import multiprocessing
 
     from pebble import ProcessPool
 
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise WorkersError(f"--workers {workers}: must be a whole number of processes, 1 or more")
+    if timeout is not None and not 0 < timeout < float("inf"):
+        raise WorkersError(f"--timeout {timeout:g}: must be a number of seconds > 0")
     pool = ProcessPool(
         max_workers=min(workers or os.cpu_count() or 1, runs or 1 << 30),
         context=multiprocessing.get_context("spawn"),  # each worker loads the FMUs in a clean interpreter
@@ -52,7 +55,7 @@ def local(workers: int | None = None, runs: int | None = None) -> Iterator[Worke
         initargs=(os.getpid(),),
     )
     try:
-        yield Workers(lambda fn, *args: _retried(pool, fn, args))
+        yield Workers(lambda fn, *args: _retried(pool, fn, args, timeout=timeout))
     except BaseException:
         pool.stop()
         pool.join()
@@ -61,15 +64,17 @@ def local(workers: int | None = None, runs: int | None = None) -> Iterator[Worke
     pool.join()
 
 
-def _retried(pool: Any, fn: Callable, args: tuple, retries: int = RETRIES) -> Future:
+def _retried(
+    pool: Any, fn: Callable, args: tuple, retries: int = RETRIES, timeout: float | None = None
+) -> Future:
     """``fn(*args)`` on ``pool``, run again on a fresh process while its process dies, ``retries``
-    times at most: a future of the last attempt's result."""
+    times at most (not when it ran out of ``timeout``): a future of the last attempt's result."""
     from pebble import ProcessExpired
 
     outcome: Future = Future()
 
     def attempt(left: int) -> None:
-        pool.schedule(fn, args=args).add_done_callback(lambda done: finished(done, left))
+        pool.schedule(fn, args=args, timeout=timeout).add_done_callback(lambda done: finished(done, left))
 
     def finished(done: Future, left: int) -> None:
         error = done.exception() if not done.cancelled() else None

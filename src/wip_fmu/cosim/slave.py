@@ -45,6 +45,16 @@ def _dispatch_log(_env: object, instance: bytes, status: int, _category: bytes, 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)
 _LOADING = threading.Lock()
+#: the folders the open slaves were extracted into: what a process that must end at once (a run's
+#: timeout) removes before it goes (``remove_extracted``)
+EXTRACTED: set[str] = set()
+
+
+def remove_extracted() -> None:
+    """Remove the extracted folders of every open slave (their instances are left as they are)."""
+    for folder in list(EXTRACTED):
+        shutil.rmtree(folder, ignore_errors=True)
+        EXTRACTED.discard(folder)
 
 
 class FmuError(Exception):
@@ -84,6 +94,7 @@ class Slave:
         self.time = 0.0
         # this process has a Python: the interpreter the FMU carries for hosts without one is not unpacked
         self._unzip_dir = extract(str(self.path), include=lambda name: not is_carried(name))
+        EXTRACTED.add(str(self._unzip_dir))
         # fmpy changes the process's working directory while it loads the library, and leaves it
         # there if the load fails: FMUs loaded from two threads at once (a sweep on threads) could
         # leave the process in another FMU's removed folder. One load at a time, and the folder put back.
@@ -98,6 +109,7 @@ class Slave:
                 )
             except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when the library does not load
                 shutil.rmtree(self._unzip_dir, ignore_errors=True)
+                EXTRACTED.discard(str(self._unzip_dir))
                 raise FmuError(self.name, "load", self.time, 4, [f"its binary does not load: {error}"]) from None
             finally:
                 os.chdir(work_dir)
@@ -105,6 +117,7 @@ class Slave:
             self._instantiate(logging_on)
         except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            EXTRACTED.discard(str(self._unzip_dir))
             raise FmuError(self.name, self.CALLS["instantiate"], self.time, 4, [*self.log, str(error)]) from None
 
     #: the names of the FMI functions behind fmpy's methods of the same name in both versions
@@ -286,6 +299,7 @@ class Slave:
                 if any(log is self.log for log in logs):
                     logs[:] = [log for log in logs if log is not self.log]
                 shutil.rmtree(self._unzip_dir, ignore_errors=True)
+                EXTRACTED.discard(str(self._unzip_dir))
 
     def __enter__(self) -> Slave:
         return self

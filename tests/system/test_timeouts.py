@@ -1,0 +1,77 @@
+"""An FMU that hangs in doStep: `run --timeout` ends the process with one line and exit 124, its
+FMUs' extracted copies removed and the earlier results pair untouched; `sweep --timeout` stops the
+run's worker and writes a row with status timeout, the other runs go on."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from wip_fmu.build import finish_fmu
+from wip_fmu.native import compile_runtime
+
+HERE = Path(__file__).parent
+
+
+@pytest.fixture(scope="module")
+def hang(tmp_path_factory) -> Path:
+    from pythonfmu.builder import FmuBuilder
+
+    dest = tmp_path_factory.mktemp("hang")
+    draft = dest / "Hang.draft.fmu"
+    FmuBuilder.build_FMU(HERE / "hang.py", dest=draft)
+    finish_fmu(draft, dest / "Hang.fmu", "Hang", compile_runtime())
+    return dest / "Hang.fmu"
+
+
+def _scenario(folder: Path, hang: Path, stop: float = 0.05) -> Path:
+    scenario = folder / "hangs.toml"
+    scenario.write_text(f'[simulation]\nstop = {stop}\nstep = 1e-3\n[system.fmus]\nhang = "{hang}"\n')
+    return scenario
+
+
+def test_run_timeout_ends_a_hung_run(fmus, hang, tmp_path):
+    out, temporary = tmp_path / "out", tmp_path / "tmp"
+    temporary.mkdir()
+    out.mkdir()
+    (out / "results.csv").write_text("earlier\n")
+    (out / "summary.json").write_text("{}\n")
+    command = [sys.executable, "-m", "wip_fmu.cli", "run", str(_scenario(tmp_path, hang)), "-o", str(out), "-q"]
+    command += ["--fmus", str(fmus["WipPlant"].parent), "--timeout", "4"]
+    started = time.monotonic()
+    done = subprocess.run(
+        command, capture_output=True, text=True, timeout=120, env={**os.environ, "TMPDIR": str(temporary)}
+    )
+    assert done.returncode == 124, done.stderr
+    assert time.monotonic() - started < 60
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "timed out after 4 s" in lines[0], done.stderr
+    assert (out / "results.csv").read_text() == "earlier\n"
+    assert list(temporary.iterdir()) == []
+
+
+def test_a_bad_timeout_is_one_line(tmp_path):
+    done = subprocess.run(
+        [sys.executable, "-m", "wip_fmu.cli", "run", "paper", "--timeout", "-1"], capture_output=True, text=True
+    )
+    assert done.returncode == 2 and "--timeout -1: must be a number of seconds > 0" in done.stderr
+
+
+def test_sweep_timeout_makes_a_row_of_a_hung_run(fmus, hang, tmp_path):
+    """Every run hangs at t = 0.01 s: each is a timeout row, and the sweep ends."""
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(
+        f'scenario = "{_scenario(tmp_path, hang)}"\nmode = "grid"\n'
+        '[[parameter]]\nkey = "simulation.stop"\nvalues = [0.05, 0.06]\n'
+    )
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "wip_fmu.cli", "sweep", str(sweep), "-o", str(out), "-q", "--workers", "2"]
+    command += ["--fmus", str(fmus["WipPlant"].parent), "--timeout", "5"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    rows = (out / "runs.csv").read_text().splitlines()[1:]
+    assert len(rows) == 2 and all(",timeout," in row for row in rows), (rows, done.stderr[-2000:])
