@@ -86,6 +86,18 @@ def test_list_skips_what_is_no_file(tmp_path, kind):
     assert "a good one" in done.stdout
 
 
+def run_with_controller(fmus, tmp_path: Path) -> tuple[subprocess.CompletedProcess, Path]:  # noqa: ANN001
+    """`wip-fmu run` of a scenario whose controller is tmp_path/My.fmu, in a TMPDIR of its own."""
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[system.fmus]\ncontroller = "My.fmu"\n')
+    temporary = tmp_path / "tmp"
+    temporary.mkdir()
+    command = [sys.executable, "-m", "wip_fmu.cli", "run", str(scenario), "-o", str(tmp_path / "out")]
+    command += ["--fmus", str(fmus["WipPlant"].parent)]
+    env = {**os.environ, "TMPDIR": str(temporary)}
+    return subprocess.run(command, capture_output=True, text=True, timeout=60, cwd=tmp_path, env=env), temporary
+
+
 def _broken_fmu(source: Path, target: Path, how: str) -> None:
     """``source`` with its binary garbage, for another platform only, or with another GUID."""
     import re
@@ -106,15 +118,7 @@ def _broken_fmu(source: Path, target: Path, how: str) -> None:
 @pytest.mark.parametrize("how", ["garbage binary", "another platform", "another GUID"])
 def test_an_fmu_that_cannot_run_here_is_one_line_and_leaves_nothing(fmus, tmp_path, how):
     _broken_fmu(fmus["WipController"], tmp_path / "My.fmu", how)
-    scenario = tmp_path / "s.toml"
-    scenario.write_text('[system.fmus]\ncontroller = "My.fmu"\n')
-    temporary = tmp_path / "tmp"
-    temporary.mkdir()
-    command = [sys.executable, "-m", "wip_fmu.cli", "run", str(scenario), "-o", str(tmp_path / "out")]
-    command += ["--fmus", str(fmus["WipPlant"].parent)]
-    done = subprocess.run(
-        command, capture_output=True, text=True, timeout=60, cwd=tmp_path, env={**os.environ, "TMPDIR": str(temporary)}
-    )
+    done, temporary = run_with_controller(fmus, tmp_path)
     one_line(done, "controller")
     assert list(temporary.iterdir()) == []  # no extracted copy left behind
     assert not (tmp_path / "out").exists()
@@ -180,3 +184,39 @@ def test_a_scenario_whose_name_leads_out_of_results_is_refused(tmp_path, stem):
     scenario.write_text('description = "an odd name"\n')
     one_line(wip_fmu("run", str(scenario), cwd=tmp_path), "cannot name a folder under results/")
     assert list(tmp_path.iterdir()) == [scenario]
+
+
+@pytest.mark.parametrize("entry", ["/tmp/planted.txt", "../planted.txt", "resources/../../planted.txt"])
+def test_an_fmu_with_an_entry_outside_it_is_refused_before_anything_is_written(fmus, tmp_path, entry):
+    import zipfile
+
+    fmu = tmp_path / "My.fmu"
+    with zipfile.ZipFile(fmus["WipController"]) as original, zipfile.ZipFile(fmu, "w") as copy:
+        for item in original.infolist():
+            copy.writestr(item, original.read(item))
+        copy.writestr(zipfile.ZipInfo(entry), b"planted")
+    done, temporary = run_with_controller(fmus, tmp_path)
+    one_line(done, "lies outside the FMU")
+    assert list(temporary.iterdir()) == [] and not Path("/tmp/planted.txt").exists()
+
+
+def test_an_fmu_that_would_unpack_to_too_much_is_refused(fmus, tmp_path, monkeypatch):
+    """The bound is MAX_UNPACKED (1 GiB); here lowered to 8 MiB, with 16 MiB of zeros in the FMU."""
+    import tempfile
+    import zipfile
+
+    from wip_fmu.cosim import slave
+    from wip_fmu.cosim.slave import FmuError, open_slave
+
+    fmu = tmp_path / "Bomb.fmu"
+    with zipfile.ZipFile(fmus["WipController"]) as original, zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as copy:
+        for item in original.infolist():
+            copy.writestr(item, original.read(item))
+        copy.writestr("resources/zeros.bin", bytes(16 << 20))
+    monkeypatch.setattr(slave, "MAX_UNPACKED", 8 << 20)
+    temporary = tmp_path / "tmp"
+    temporary.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temporary))
+    with pytest.raises(FmuError, match="unpacks to 1[67] MiB, more than 8 MiB"):
+        open_slave(fmu, "bomb")
+    assert list(temporary.iterdir()) == []

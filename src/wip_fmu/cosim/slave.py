@@ -50,6 +50,34 @@ _LOADING = threading.Lock()
 EXTRACTED: set[str] = set()
 
 
+#: the most an FMU may unpack to [bytes]: more is a zip bomb, not a model
+MAX_UNPACKED = 1 << 30
+
+
+def _unpack(path: Path, instance: str) -> str:
+    """``path`` unpacked into a new temporary folder, but for the interpreter it carries (this
+    process has a Python); an archive with an entry outside the FMU's folder, or that would unpack
+    to more than ``MAX_UNPACKED``, is refused before anything is written."""
+    import zipfile
+
+    def refused(reason: str) -> FmuError:
+        return FmuError(instance, "unpack", 0.0, 4, [f"{path}: {reason}"])
+
+    try:
+        with zipfile.ZipFile(path) as archive:
+            entries = [info for info in archive.infolist() if not is_carried(info.filename)]
+    except (OSError, zipfile.BadZipFile) as error:
+        raise refused(f"not an FMU archive: {error}") from None
+    for info in entries:
+        parts = info.filename.split("/")
+        if info.filename.startswith("/") or "\\" in info.filename or ".." in parts or ":" in parts[0]:
+            raise refused(f"the entry '{info.filename}' lies outside the FMU")
+    total = sum(info.file_size for info in entries)
+    if total > MAX_UNPACKED:
+        raise refused(f"it unpacks to {total / 2**20:.0f} MiB, more than {MAX_UNPACKED >> 20} MiB")
+    return extract(str(path), include=lambda name: not is_carried(name))
+
+
 def remove_extracted() -> None:
     """Remove the extracted folders of every open slave (their instances are left as they are)."""
     for folder in list(EXTRACTED):
@@ -92,8 +120,7 @@ class Slave:
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log: list[str] = []
         self.time = 0.0
-        # this process has a Python: the interpreter the FMU carries for hosts without one is not unpacked
-        self._unzip_dir = extract(str(self.path), include=lambda name: not is_carried(name))
+        self._unzip_dir = _unpack(self.path, name)
         EXTRACTED.add(str(self._unzip_dir))
         # fmpy changes the process's working directory while it loads the library, and leaves it
         # there if the load fails: FMUs loaded from two threads at once (a sweep on threads) could
