@@ -107,24 +107,40 @@ class Fmpy(Importer):
         return None
 
 
-class FmuCheck(Importer):
+class NativeImporter(Importer):
+    """An importer that is a program: found at ``$<variable>``, else at ``default``; it is asked
+    for its version with ``version_option`` and runs with nothing but PATH in its environment."""
+
+    variable = ""
+    default = Path()
+    version_option = "--version"
+
+    def _binary(self) -> Path | None:
+        found = Path(os.environ.get(self.variable) or self.default)
+        return found if found.is_file() else None
+
+    def _version_text(self) -> str | None:
+        binary = self._binary()
+        if binary is None:
+            return None
+        done = subprocess.run([str(binary), self.version_option], capture_output=True, text=True, timeout=60)
+        return done.stdout + done.stderr if done.returncode == 0 else ""
+
+
+class FmuCheck(NativeImporter):
     """The FMI Compliance Checker (FMI 1.0 and 2.0), from ../shared/tools/build-fmucheck.sh, or
     $WIP_FMU_FMUCHECK; with its input file option."""
 
     name = "FMUChecker"
-
-    def _binary(self) -> Path | None:
-        found = Path(os.environ.get("WIP_FMU_FMUCHECK") or FMUCHECK)
-        return found if found.is_file() else None
+    variable, default, version_option = "WIP_FMU_FMUCHECK", FMUCHECK, "-v"
 
     def version(self) -> str | None:
-        binary = self._binary()
-        if binary is None:
+        text = self._version_text()
+        if text is None:
             return None
-        done = subprocess.run([str(binary), "-v"], capture_output=True, text=True, timeout=60)
         # it names no release: "FMI compliance checker Test [FMILibrary: Test] build date: Dec 18 2026"
-        text = (done.stdout + done.stderr).strip().splitlines()
-        built = text[0].split("build date:")[-1].split() if text and "build date:" in text[0] else []
+        lines = text.strip().splitlines()
+        built = lines[0].split("build date:")[-1].split() if lines and "build date:" in lines[0] else []
         return "built-" + "-".join(built) if built else "unknown"
 
     def takes(self, case: Case) -> bool:
@@ -145,23 +161,19 @@ class FmuCheck(Importer):
         return None
 
 
-class Fmusim(Importer):
+class Fmusim(NativeImporter):
     """fmusim, the Reference-FMUs' importer (FMI 2.0 and 3.0, CS and ME), from
     ../shared/tools/build-fmusim.sh, or $WIP_FMU_FMUSIM; its input file option."""
 
     name = "fmusim"
-
-    def _binary(self) -> Path | None:
-        found = Path(os.environ.get("WIP_FMU_FMUSIM") or FMUSIM)
-        return found if found.is_file() else None
+    variable, default = "WIP_FMU_FMUSIM", FMUSIM
 
     def version(self) -> str | None:
-        binary = self._binary()
-        if binary is None:
+        text = self._version_text()
+        if text is None:
             return None
-        done = subprocess.run([str(binary), "--version"], capture_output=True, text=True, timeout=60)
-        words = (done.stdout + done.stderr).split()  # "fmusim v0.0.39 (x86_64-linux)"
-        return words[1].lstrip("v") if done.returncode == 0 and len(words) > 1 else "unknown"
+        words = text.split()  # "fmusim v0.0.39 (x86_64-linux)"
+        return words[1].lstrip("v") if len(words) > 1 else "unknown"
 
     def run(self, case: Case, out: Path) -> str | None:
         options = case.options()
