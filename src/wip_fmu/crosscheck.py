@@ -76,8 +76,8 @@ def model_folder(root: Path, fmi: int, kind: str, name: str) -> Path:
     return root / "fmus" / f"{fmi}.0" / kind / PLATFORMS[fmi] / "wip-fmu" / __version__ / name
 
 
-def loop_inputs(setup: Setup, component: str) -> dict[str, np.ndarray]:
-    """The time and the inputs of ``component`` at every communication point of a run of ``setup``,
+def loop_inputs(setup: Setup) -> dict[str, dict[str, np.ndarray]]:
+    """Component -> the time and its inputs at every communication point of one run of ``setup``,
     as the loop set them (each connection's source output; a source's value at the point)."""
     from .cosim.master import simulate
 
@@ -85,14 +85,12 @@ def loop_inputs(setup: Setup, component: str) -> dict[str, np.ndarray]:
     if not result.complete:
         raise RuntimeError(f"the closed loop for the cross-check did not complete: {result.message}")
     time = np.asarray(result["time"])
-    inputs = {"time": time}
+    inputs: dict[str, dict[str, np.ndarray]] = {c.name: {"time": time} for c in setup.system.components}
     for connection in setup.system.connections:
-        if connection.target.component == component:
-            inputs[connection.target.variable] = np.asarray(result[str(connection.source)])
+        inputs[connection.target.component][connection.target.variable] = np.asarray(result[str(connection.source)])
     for port, source in setup.sources.items():
         name, variable = port.split(".", 1)
-        if name == component:
-            inputs[variable] = np.array([source(t) for t in time])
+        inputs[name][variable] = np.array([source(t) for t in time])
     return inputs
 
 
@@ -130,12 +128,14 @@ def write_tree(root: Path, fmus: dict[str, Path], fmi: int) -> list[Path]:
     """The cross-check tree of the FMUs ``fmus`` (model name -> file) of FMI version ``fmi`` under
     ``root``; the folders written."""
     written = []
+    loops: dict[str, dict[str, dict[str, np.ndarray]]] = {}  # one run per controller kind
     for model in MODELS:
-        # the paper's case on Table 2's defaults: the FMU alone, on its defaults, is the FMU of the loop
-        scenario = load(shipped("sweeps") / "comparison_base.toml").with_settings(STEP, STOP, STEP)
-        scenario = replace(scenario, controller=model.controller, fmi=fmi)
-        setup = bind(scenario, fmus[model.name].parent)
-        inputs = loop_inputs(setup, model.component)
+        if model.controller not in loops:
+            # the paper's case on Table 2's defaults: the FMU alone, on its defaults, is the FMU of the loop
+            scenario = load(shipped("sweeps") / "comparison_base.toml").with_settings(STEP, STOP, STEP)
+            scenario = replace(scenario, controller=model.controller, fmi=fmi)
+            loops[model.controller] = loop_inputs(bind(scenario, fmus[model.name].parent))
+        inputs = loops[model.controller][model.component]
         kinds = ["cs", "me"] if fmi == 3 and model.name == "WipPlant" else ["cs"]
         for kind in kinds:
             folder = model_folder(root, fmi, kind, model.name)

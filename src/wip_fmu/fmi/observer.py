@@ -137,14 +137,14 @@ class ObserverModel(WipModel):
         )
 
     def _advance(self, t: float, h: float) -> str | None:
-        if self._restarts():  # start again from the sample present now, from z_0
-            self.h_from = 0.0
-            self.z1_from, self.z2_from = self.z1_0, self.z2_0
-        elif self.h_from > 0.0 and self._span() > 0.0:
-            self.measuring = True
-        # h_before: the plant's time over the step that ends now, which the slope of the estimate
-        # is taken over when it is extrapolated (0: the same plant sample, or none: held)
+        # span: the plant's time over the step that ends now, which the slope of the estimate is
+        # taken over when it is extrapolated (0: the same plant sample, or none: held)
         span = self._span() if self.h_from > 0.0 else 0.0
+        if self._restarts():  # start again from the sample present now, from z_0
+            self.h_from = span = 0.0
+            self.z1_from, self.z2_from = self.z1_0, self.z2_0
+        elif span > 0.0:
+            self.measuring = True
         self.tau_d1_before, self.tau_d2_before, self.h_before = self.tau_d1_from, self.tau_d2_from, span
         if self.h_from > 0.0 and self.end_set and self._z_fresh:
             # the outputs were just evaluated on the samples present now: z and the estimate at t
