@@ -36,7 +36,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 import floor  # noqa: E402
 
 from wip_fmu.cosim import exchange  # noqa: E402
-from wip_fmu.cosim.master import Settings, simulate  # noqa: E402
+from wip_fmu.cosim.master import simulate  # noqa: E402
+from wip_fmu.cosim.settings import Settings  # noqa: E402
 from wip_fmu.cosim.slave import open_slave  # noqa: E402
 from wip_fmu.cosim.system import Component, Connection, System  # noqa: E402
 from wip_fmu.scenario import bind, load  # noqa: E402

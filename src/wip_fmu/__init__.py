@@ -26,9 +26,9 @@ _PUBLIC = {
     "ScenarioError": "scenario",
     "InputError": "errors",
     "simulate": "cosim.master",
-    "Settings": "cosim.master",
-    "Result": "cosim.master",
-    "Event": "cosim.master",
+    "Settings": "cosim.settings",
+    "Result": "cosim.result",
+    "Event": "cosim.events",
     "System": "cosim.system",
     "build_fmus": "build",
 }

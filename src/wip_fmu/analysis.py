@@ -1,6 +1,6 @@
 """What a run shows: the true equivalent disturbance, the metrics and the expectations' verdicts.
 
-Pure functions of a :class:`~wip_fmu.cosim.master.Result` and the :class:`~wip_fmu.scenario.Setup`
+Pure functions of a :class:`~wip_fmu.cosim.result.Result` and the :class:`~wip_fmu.scenario.Setup`
 that produced it; no I/O. A metric whose columns the system does not have (a swapped FMU) is None.
 """
 
@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cosim.master import Result
 from .cosim.recording import Rows, Table
+from .cosim.result import Result
 from .cosim.system import Port
 from .model import observer, plant
 from .model.parameters import (

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cosim.master import communication_steps
+from .cosim.settings import communication_steps
 from .cosim.system import Port
 from .cosim.values import joinable
 from .scenario import Setup

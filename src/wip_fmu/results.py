@@ -22,8 +22,8 @@ import numpy as np
 
 from . import __version__
 from .analysis import Verdict
-from .cosim.master import Result
 from .cosim.recording import Rows, Table
+from .cosim.result import Result
 from .errors import InputError
 from .locations import folder_problem
 from .scenario import Setup

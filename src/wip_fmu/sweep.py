@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from .analysis import METRICS, SWEEP_METRICS
-from .cosim.master import Settings
+from .cosim.settings import Settings
 from .cosim.values import numeric
 from .errors import InputError
 from .locations import folder_problem

@@ -13,8 +13,8 @@ import pytest
 
 from wip_fmu.analysis import verdicts
 from wip_fmu.cli import main
-from wip_fmu.cosim.master import Result
 from wip_fmu.cosim.recording import Table
+from wip_fmu.cosim.result import Result
 from wip_fmu.scenario import Expectation
 
 #: (table, key, values the FMU must refuse): from the audit (m_b = -78.2, l <= 0, ...)

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from wip_fmu.cosim.master import Settings, simulate
+from wip_fmu.cosim.master import simulate
+from wip_fmu.cosim.settings import Settings
 from wip_fmu.model import observer, plant
 from wip_fmu.model.parameters import NOMINAL_BODY, TRUE_BODY, TRUE_FRICTION
 from wip_fmu.reference import ClosedLoop, paper_disturbance, simulate_reference

@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from wip_fmu.cosim.master import Event, Settings, simulate
+from wip_fmu.cosim.events import Event
+from wip_fmu.cosim.master import simulate
+from wip_fmu.cosim.settings import Settings
 from wip_fmu.cosim.system import Component, Connection, Port, System, SystemConfigError
 from wip_fmu.wip_system import CONNECTIONS, paper_loop
 

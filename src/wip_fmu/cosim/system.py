@@ -6,7 +6,7 @@ declared output dependencies (``ModelStructure/Outputs``), never from a hand-wri
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
 from graphlib import CycleError, TopologicalSorter
 from pathlib import Path
 
@@ -148,19 +148,26 @@ class Interface:
 
 @dataclass
 class System:
+    """Components and connections, checked against the components' interfaces: each read from
+    its FMU's model description, unless ``known`` holds it already (by component name)."""
+
     components: list[Component]
     connections: list[Connection]
+    known: InitVar[dict[str, Interface] | None] = None
     interfaces: dict[str, Interface] = field(init=False)
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, known: dict[str, Interface] | None) -> None:
         names = [c.name for c in self.components]
         if len(set(names)) != len(names):
             raise SystemConfigError(f"component names must be unique: {names}")
         self.interfaces = {}
         for component in self.components:
-            if not component.fmu.is_file():
+            if known and component.name in known:
+                self.interfaces[component.name] = known[component.name]
+            elif not component.fmu.is_file():
                 raise SystemConfigError(f"component '{component.name}': FMU file {component.fmu} not found")
-            self.interfaces[component.name] = Interface.read(component.fmu)
+            else:
+                self.interfaces[component.name] = Interface.read(component.fmu)
             for name, value in component.start_values.items():
                 self.check_variable(Port(component.name, name))
                 try:

@@ -8,7 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cosim.master import Event, Result, Settings, simulate
+from ..cosim.events import Event
+from ..cosim.master import simulate
+from ..cosim.result import Result
+from ..cosim.settings import Settings
 from ..cosim.system import Component, Connection, Interface, Port, System, SystemConfigError
 from ..cosim.values import Value
 from ..model import disturbances as dist

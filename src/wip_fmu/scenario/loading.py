@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ..cosim.master import ALGORITHMS, Settings
+from ..cosim.settings import ALGORITHMS, Settings
 from ..cosim.system import Connection, Port, SystemConfigError
 from ..cosim.values import numeric
 from ..files import file_problem, read_bounded

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ..cosim.master import Settings
+from ..cosim.settings import Settings
 from ..cosim.system import Port
 from ..cosim.values import Value
 from ..model import disturbances as dist

@@ -1,0 +1,82 @@
+"""Events: a value set at a time, before the step that starts there."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
+
+from .system import Port, System, SystemConfigError
+from .values import Value
+
+if TYPE_CHECKING:
+    from .wiring import Wiring
+
+
+#: no component re-routed
+NONE: frozenset[str] = frozenset()
+
+
+@dataclass(frozen=True)
+class Event:
+    """At ``time`` [s], before the step that starts there, set ``port`` to ``value``.
+
+    An input that a connection or a source drives is overridden: it keeps ``value`` until an
+    event with ``value`` None releases it. A parameter, or an input nothing drives, is set
+    (``value`` None sets such an input back to its start value).
+    """
+
+    time: float
+    port: Port
+    value: Value | None
+
+
+class EventSchedule:
+    """A run's events, checked against the system and in time order, applied as the run reaches them."""
+
+    def __init__(self, system: System, events: list[Event], step: float) -> None:
+        self.system = system
+        self.events = sorted((checked(system, event) for event in events), key=lambda e: e.time)
+        self.half = 0.5 * step  # an event is due at the point within half a step [s] of its time
+        self.next = 0  # the first event not yet applied
+        self.next_time = self.events[0].time if self.events else math.inf
+
+    def apply(self, wiring: Wiring, t: float) -> frozenset[str] | set[str]:
+        """Apply the events due at communication point ``t`` [s]; the components whose driven
+        inputs they re-routed."""
+        if self.next_time > t + self.half:
+            return NONE
+        replanned: set[str] = set()
+        events = self.events
+        while self.next < len(events) and events[self.next].time <= t + self.half:
+            event = events[self.next]
+            self.next += 1
+            self.next_time = events[self.next].time if self.next < len(events) else math.inf
+            if wiring.drives(event.port):
+                wiring.override(event.port, event.value)
+                replanned.add(event.port.component)
+                continue
+            value = event.value
+            if value is None:  # an input nothing drives, released: back to its start value
+                value = self.start_value(event.port)
+            slave = wiring.bound[event.port.component].slave
+            slave.time = t
+            slave.set({event.port.variable: value})
+        return replanned
+
+    def start_value(self, port: Port) -> Value | None:
+        """The value ``port`` starts a run with: the system's start value, else the FMU's."""
+        component = next(c for c in self.system.components if c.name == port.component)
+        value = component.start_values.get(port.variable)
+        return value if value is not None else self.system.info(port).start_value()
+
+
+def checked(system: System, event: Event) -> Event:
+    """``event`` with its value converted for its variable's type (SystemConfigError if it cannot be)."""
+    system.check_variable(event.port)
+    if event.value is None:
+        return event
+    try:
+        return replace(event, value=system.info(event.port).convert(event.value))
+    except ValueError as error:
+        raise SystemConfigError(f"event at t = {event.time:g} s: {event.port} {error}") from None

@@ -1,0 +1,40 @@
+"""What a run gives back: the recorded columns and how it ended."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .recording import Table
+
+
+@dataclass
+class Result:
+    """Recorded columns (``time`` and ``component.variable``) and how the run ended."""
+
+    columns: list[str]
+    data: np.ndarray
+    status: str  # "completed", "discarded" (a clean stop, e.g. the body on the ground), "error"
+    message: str = ""
+    stop_time: float = 0.0
+    guids: dict[str, str] = field(default_factory=dict)
+    #: the component whose step was discarded, and its outputs read after the discard
+    stopped_by: str | None = None
+    final: dict[str, float | int | str] = field(default_factory=dict)
+    #: each String output's value at the first recorded point and at each recorded point it changed:
+    #: ``component.variable`` -> [(time [s], value), ...] (a String is not a results.csv column)
+    strings: dict[str, list[tuple[float, str]]] = field(default_factory=dict)
+
+    @property
+    def complete(self) -> bool:
+        return self.status == "completed"
+
+    @property
+    def table(self) -> Table:
+        """The recorded rows as a :class:`~wip_fmu.cosim.recording.Table` (read a chunk at a time)."""
+        return Table(self.columns, [self.data])
+
+    def __getitem__(self, column: str) -> np.ndarray:
+        """One column; from a long run's file-mapped rows, a copy (and the map's pages given back)."""
+        return self.table[column]

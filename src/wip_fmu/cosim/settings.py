@@ -1,0 +1,89 @@
+"""When and how a run steps: the settings of the execution and the integer time base they give."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+
+from .algorithms import ALGORITHMS as ALGORITHM_CLASSES
+
+#: the names of the master's algorithms (:mod:`.algorithms`)
+ALGORITHMS = tuple(ALGORITHM_CLASSES)
+#: the most communication steps a run may take (about an hour at 35 us per step)
+MAX_STEPS = 10**8
+
+
+@dataclass(frozen=True)
+class Settings:
+    """When and how a run steps: times in s. :meth:`problem` holds every rule they must meet."""
+
+    start: float = 0.0
+    stop: float = 10.0
+    step: float = 1e-4
+    output_interval: float | None = None  # None: every step
+    algorithm: str = "gauss-seidel"  # or "jacobi"
+
+    def problem(self) -> tuple[str, str] | None:
+        """The first rule these settings break, as (field, reason), or None."""
+        if self.algorithm not in ALGORITHMS:
+            return "algorithm", f"must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}"
+        for name in ("start", "stop", "step"):
+            if not math.isfinite(getattr(self, name)):
+                return name, f"must be finite, got {getattr(self, name)}"
+        if self.stop <= self.start:
+            return "stop", f"must be after the start ({self.start:g} s), got {self.stop:g}"
+        if not self.step > 0:
+            return "step", f"must be > 0, got {self.step:g}"
+        if self.step > self.stop - self.start:
+            return "step", f"is longer than the run ({self.stop - self.start:g} s), got {self.step:g}"
+        steps = (self.stop - self.start) / self.step
+        if not steps <= MAX_STEPS:
+            return "step", f"{self.step:g} s makes {steps:.3g} steps from start to stop; the limit is {MAX_STEPS:.0e}"
+        interval = self.output_interval
+        if interval is not None and not (math.isfinite(interval) and interval >= self.step):
+            return "output_interval", f"must be >= step ({self.step:g} s), got {self.output_interval:g}"
+        return None
+
+    def with_step(self, step: float) -> Settings:
+        """These settings with another step; an output interval finer than it is dropped (every step)."""
+        interval = self.output_interval if self.output_interval is None or self.output_interval >= step else None
+        return replace(self, step=step, output_interval=interval)
+
+    @property
+    def every(self) -> int:
+        """Steps between recorded points."""
+        return 1 if self.output_interval is None else max(1, round(self.output_interval / self.step))
+
+
+def communication_steps(settings: Settings) -> tuple[int, float]:
+    """How many whole steps fit from start to stop, and the length of a last, shorter step that
+    reaches stop exactly (0 when the span is a whole number of steps, to 1e-9 relative)."""
+    span = settings.stop - settings.start
+    whole = round(span / settings.step)
+    if abs(whole * settings.step - span) <= 1e-9 * span:
+        return whole, 0.0
+    whole = math.floor(span / settings.step)
+    return whole, span - whole * settings.step
+
+
+class TimeBase:
+    """The communication points of a run on an integer base: point k is ``start + k * step``
+    (never a sum of steps, which would drift), the last one exactly ``stop``."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        self.whole, self.last = communication_steps(settings)
+
+    @property
+    def steps(self) -> int:
+        return self.whole + (self.last > 0.0)
+
+    def points(self) -> Iterator[tuple[int, float, float, float, bool]]:
+        """Each step k as (k, its start t [s], its length h [s], its end t_next [s], whether
+        t_next is a recorded point)."""
+        start, step, whole, n = self.settings.start, self.settings.step, self.whole, self.steps
+        every = self.settings.every
+        for k in range(n):
+            t_next = start + (k + 1) * step if k < whole else self.settings.stop
+            yield k, start + k * step, step if k < whole else self.last, t_next, (k + 1) % every == 0 or k + 1 == n
