@@ -15,6 +15,7 @@ from fmpy import read_model_description
 from wip_fmu.build import build_disturbance_fmu, build_fmus
 from wip_fmu.cosim.slave import open_slave
 from wip_fmu.model import disturbances
+from wip_fmu.native import SOURCES as RUNTIME_SOURCES
 
 from .helpers import compile_c_host, run, without_carried
 from .misuse_host import CASES, in_fresh_process
@@ -163,9 +164,10 @@ def test_the_guid_changes_exactly_when_the_fmu_does(tmp_path):
     assert guid["a"] == guid["b"] != guid["c"]
 
 
-@pytest.mark.parametrize("which", [0, 1, 2, 3])
+@pytest.mark.parametrize("which", range(len(RUNTIME_SOURCES)), ids=[p.name for p in RUNTIME_SOURCES])
 def test_a_change_of_the_runtime_makes_the_built_fmus_stale(tmp_path, monkeypatch, which):
-    """A change of either runtime or of a header they include."""
+    """A change of either runtime, of a unit they share, of a header they include, or of the
+    standard's headers."""
     from wip_fmu import build
 
     before = build.bundle_name()

@@ -1,7 +1,8 @@
 """The FMUs' binary: wip-fmu's FMI runtimes for pythonfmu slaves (``fmi2_runtime.c``) and
-pythonfmu3 slaves (``fmi3_runtime.c``), which share the Python loader (``python_loader.h``), the
-calls into the slave (``python_slave.h``) and the start of the interpreter an FMU carries
-(``carried_python.c``, see ``carried.py``).
+pythonfmu3 slaves (``fmi3_runtime.c``), each compiled against the FMI standard's own headers
+(those fmpy ships in its ``c-code`` folder) and linked with the translation units both share:
+the Python loader (``python_loader.c``), the calls into the slave (``python_slave.c``) and the
+start of the interpreter an FMU carries (``carried_python.c``, see ``carried.py``).
 
 A runtime is compiled when the FMUs are built, once per build, with the C compiler of ``$CC``
 (else ``cc``) and the building Python's headers, and it finds its Python at run time (see the
@@ -10,6 +11,7 @@ header of ``fmi2_runtime.c``).
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shlex
 import shutil
@@ -20,19 +22,38 @@ import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).parent
-#: each FMI version's runtime
-RUNTIMES = {2: HERE / "fmi2_runtime.c", 3: HERE / "fmi3_runtime.c"}
-#: the headers both include
-HEADERS = (HERE / "python_loader.h", HERE / "python_slave.h", HERE / "carried_python.h")
-#: the translation unit both link: the carried interpreter's start, on the building Python's headers
-CARRIED = HERE / "carried_python.c"
-#: every source of the runtimes (a change of any makes the built FMUs stale)
-SOURCES = (*RUNTIMES.values(), *HEADERS, CARRIED)
-FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-std=c11", "-Wall", "-Wno-format-truncation")
 
 
 class NativeBuildError(RuntimeError):
     """The runtime could not be compiled: no C compiler, or it failed."""
+
+
+#: each FMI version's runtime
+RUNTIMES = {2: HERE / "fmi2_runtime.c", 3: HERE / "fmi3_runtime.c"}
+#: the translation units both link (carried_python.c on the building Python's headers)
+SHARED = (HERE / "python_loader.c", HERE / "python_slave.c", HERE / "carried_python.c")
+#: the headers of our own that they include
+HEADERS = (HERE / "python_loader.h", HERE / "python_slave.h", HERE / "carried_python.h")
+#: the FMI standard's headers each version's runtime is compiled against (fmpy's copies)
+STANDARD = {
+    2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
+}
+
+
+def standard_headers() -> Path:
+    """The folder of the FMI standard's C headers (FMI 1.0, 2.0 and 3.0) that fmpy ships."""
+    spec = importlib.util.find_spec("fmpy")  # found, not imported
+    if spec is None or spec.origin is None:
+        raise NativeBuildError("building the FMUs needs fmpy, whose c-code folder holds the FMI standard's headers")
+    return Path(spec.origin).parent / "c-code"
+
+
+#: every source of the runtimes (a change of any makes the built FMUs stale)
+SOURCES = (*RUNTIMES.values(), *SHARED, *HEADERS, *(standard_headers() / n for v in (2, 3) for n in STANDARD[v]))
+FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-std=c11", "-Wall")
+#: what a test compiles the runtimes with: every warning of these an error
+STRICT_FLAGS = ("-Wall", "-Wextra", "-Werror", "-pedantic", "-Wmissing-prototypes", "-O2")
 
 
 def compiler() -> list[str]:
@@ -45,15 +66,16 @@ def compiler() -> list[str]:
     return command
 
 
-def compile_runtime(fmi: int = 2) -> bytes:
+def compile_runtime(fmi: int = 2, flags: tuple[str, ...] = FLAGS) -> bytes:
     """The shared library of FMI version ``fmi``'s runtime for this platform (x86_64 Linux)."""
     source = RUNTIMES[fmi]
     with tempfile.TemporaryDirectory(prefix="wipfmu_runtime_") as tmp:
         target = Path(tmp) / "runtime.so"
         # the sources are compiled from fixed relative names, so that the binary does not depend on paths
-        for path in (source, *HEADERS, CARRIED):
+        for path in (source, *SHARED, *HEADERS, *(standard_headers() / name for name in STANDARD[fmi])):
             shutil.copyfile(path, Path(tmp) / path.name)
-        command = [*compiler(), *FLAGS, f"-I{python_headers()}", "-o", str(target.name), source.name, CARRIED.name]
+        units = [source.name, *(path.name for path in SHARED)]
+        command = [*compiler(), *FLAGS, *flags, "-I.", f"-I{python_headers()}", "-o", target.name, *units]
         command += ["-ldl", "-lpthread"]
         done = subprocess.run(command, cwd=tmp, capture_output=True, text=True)
         if done.returncode != 0:

@@ -28,53 +28,13 @@
  * fmuGUID), `module` (the slave script) and `class` (the slave class), and the `libpython` lines.
  * (Not the model description: hosts need not extract it.)
  */
-#define _GNU_SOURCE
-#include <dlfcn.h>
 #include <math.h>
-#include <pthread.h>
-#include <stdarg.h>
-#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <wchar.h>
-#include <sys/types.h>
 
-#define EXPORT __attribute__((visibility("default")))
-
-/* --- FMI 2.0 types (fmi2TypesPlatform.h, fmi2FunctionTypes.h) ---------------------------------- */
-
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef void *fmi2FMUstate;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef char fmi2Char;
-typedef const fmi2Char *fmi2String;
-typedef char fmi2Byte;
-
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
-
-typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
-typedef void (*fmi2CallbackFreeMemory)(void *);
-typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
-
-typedef struct {
-    const fmi2CallbackLogger logger;
-    const fmi2CallbackAllocateMemory allocateMemory;
-    const fmi2CallbackFreeMemory freeMemory;
-    const fmi2StepFinished stepFinished;
-    const fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
-
-#include "python_loader.h"
-
-#include "python_loader.h"
+#include "fmi2Functions.h" /* the standard's own: every definition below is checked against it */
+#include "python_slave.h"
 
 /* --- the instance ------------------------------------------------------------------------------ */
 
@@ -92,9 +52,51 @@ enum {
 #define S_SETTABLE (S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE)
 #define S_STATE_SAVE (S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
 
-#define FMI "fmi2"
-#define INSTANCE_FIELDS fmi2CallbackFunctions callbacks;
-#include "python_slave.h"
+#define S_STATUS (S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
+
+/* The states each function with an instance is allowed in (FMI 2.0, section 4.2.4): the one
+ * table of the state machine. */
+#define FMI2_CALLS(X)                                                                             \
+    X(fmi2SetDebugLogging, S_ANY_BUT_FATAL)                                                       \
+    X(fmi2SetupExperiment, S_INSTANTIATED)                                                        \
+    X(fmi2EnterInitializationMode, S_INSTANTIATED)                                                \
+    X(fmi2ExitInitializationMode, S_INITIALIZATION)                                               \
+    X(fmi2Terminate, S_STEP_COMPLETE | S_STEP_FAILED)                                             \
+    X(fmi2Reset, S_ANY_BUT_FATAL)                                                                 \
+    X(fmi2SetReal, S_SETTABLE)                                                                    \
+    X(fmi2SetInteger, S_SETTABLE)                                                                 \
+    X(fmi2SetBoolean, S_SETTABLE)                                                                 \
+    X(fmi2SetString, S_SETTABLE)                                                                  \
+    X(fmi2GetReal, S_GETTABLE)                                                                    \
+    X(fmi2GetInteger, S_GETTABLE)                                                                 \
+    X(fmi2GetBoolean, S_GETTABLE)                                                                 \
+    X(fmi2GetString, S_GETTABLE)                                                                  \
+    X(fmi2DoStep, S_STEP_COMPLETE)                                                                \
+    X(fmi2CancelStep, 0) /* fmi2DoStep never returns fmi2Pending: there is no step to cancel */   \
+    X(fmi2SetRealInputDerivatives, S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE)           \
+    X(fmi2GetRealOutputDerivatives, S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED | S_ERROR)     \
+    X(fmi2GetDirectionalDerivative, S_GETTABLE)                                                   \
+    X(fmi2GetStatus, S_STATUS)                                                                    \
+    X(fmi2GetRealStatus, S_STATUS)                                                                \
+    X(fmi2GetIntegerStatus, S_STATUS)                                                             \
+    X(fmi2GetBooleanStatus, S_STATUS)                                                             \
+    X(fmi2GetStringStatus, S_STATUS)                                                              \
+    X(fmi2GetFMUstate, S_STATE_SAVE)                                                              \
+    X(fmi2SetFMUstate, S_STATE_SAVE | S_ERROR)                                                    \
+    X(fmi2FreeFMUstate, S_STATE_SAVE | S_ERROR)                                                   \
+    X(fmi2SerializedFMUstateSize, S_STATE_SAVE | S_ERROR)                                         \
+    X(fmi2SerializeFMUstate, S_STATE_SAVE | S_ERROR)                                              \
+    X(fmi2DeSerializeFMUstate, S_STATE_SAVE | S_ERROR)
+#define AS_INDEX(name, modes) CALL_##name,
+enum { FMI2_CALLS(AS_INDEX) N_CALLS };
+#define AS_MODES(name, modes) modes,
+static const int ALLOWED[N_CALLS] = {FMI2_CALLS(AS_MODES)};
+
+/* An FMI 2.0 instance: the shared part first, then the host's callbacks. */
+typedef struct {
+    Instance base;
+    fmi2CallbackFunctions callbacks;
+} Instance2;
 
 static const char *mode_name(int mode) {
     switch (mode) {
@@ -110,14 +112,18 @@ static const char *mode_name(int mode) {
 }
 
 static void emit(Instance *c, int status, const char *category, const char *message) {
-    if (c->callbacks.logger)
-        c->callbacks.logger(c->callbacks.componentEnvironment, c->name, (fmi2Status)status, category, "%s", message);
+    const fmi2CallbackFunctions *callbacks = &((Instance2 *)c)->callbacks;
+    if (callbacks->logger)
+        callbacks->logger(callbacks->componentEnvironment, c->name, (fmi2Status)status, category, "%s", message);
 }
 
-#define BEGIN(call, modes)                                                                        \
+static const Runtime FMI2 = {"fmi2", S_ERROR, S_FATAL, emit, mode_name};
+
+/* The guard of every function with an instance: its row of FMI2_CALLS. */
+#define BEGIN(name)                                                                               \
     Instance *c = (Instance *)component;                                                          \
     if (!c) return fmi2Error;                                                                     \
-    if (!allowed(c, modes, call)) return c->mode == S_FATAL ? fmi2Error : settle(c, fmi2Error);
+    if (!allowed(c, ALLOWED[CALL_##name], __func__)) return c->mode == S_FATAL ? fmi2Error : settle(c, fmi2Error);
 
 /* --- resources --------------------------------------------------------------------------------- */
 
@@ -148,16 +154,16 @@ static int uri_to_path(const char *uri, char *out, size_t size) {
 
 /* --- FMI functions: common ------------------------------------------------------------------------ */
 
-EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
-EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+const char *fmi2GetTypesPlatform(void) { return "default"; }
+const char *fmi2GetVersion(void) { return "2.0"; }
 
-EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean loggingOn, size_t nCategories,
+fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean loggingOn, size_t nCategories,
                                       const fmi2String categories[]) {
-    BEGIN("fmi2SetDebugLogging", S_ANY_BUT_FATAL)
-    return set_logging(c, "fmi2SetDebugLogging", loggingOn, nCategories, categories);
+    BEGIN(fmi2SetDebugLogging)
+    return set_logging(c, __func__, loggingOn, nCategories, categories);
 }
 
-EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                                      fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                                      fmi2Boolean visible, fmi2Boolean loggingOn) {
     if (!functions || !functions->logger) return NULL; /* nobody to tell */
@@ -166,239 +172,240 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     const char *name = instanceName ? instanceName : "";
 #define REFUSE(...)                                                                               \
     do {                                                                                          \
-        char text_[4096];                                                                         \
+        char text_[4800];                                                                         \
         snprintf(text_, sizeof text_, __VA_ARGS__);                                               \
         logger(env, name, fmi2Error, "logStatusError", "%s", text_);                              \
         return NULL;                                                                              \
     } while (0)
-    if (!instanceName || !*instanceName) REFUSE("fmi2Instantiate: instanceName must be a non-empty string");
+    if (!instanceName || !*instanceName) REFUSE("%s: instanceName must be a non-empty string", __func__);
     if (fmuType != fmi2CoSimulation)
-        REFUSE("fmi2Instantiate: fmuType %d refused: this FMU is for co-simulation only (fmi2CoSimulation = 1)",
+        REFUSE("%s: fmuType %d refused: this FMU is for co-simulation only (fmi2CoSimulation = 1)", __func__,
                (int)fmuType);
-    if (!fmuResourceLocation) REFUSE("fmi2Instantiate: fmuResourceLocation is NULL");
+    if (!fmuResourceLocation) REFUSE("%s: fmuResourceLocation is NULL", __func__);
     char resources[4096];
     if (!uri_to_path(fmuResourceLocation, resources, sizeof resources))
-        REFUSE("fmi2Instantiate: fmuResourceLocation '%s' is not a file URI of a local folder", fmuResourceLocation);
+        REFUSE("%s: fmuResourceLocation '%s' is not a file URI of a local folder", __func__, fmuResourceLocation);
     Config config;
     char model[256], module[512], problem[4600];
-    if (!load_config("fmi2Instantiate", resources, "fmuGUID", fmuGUID, &config, module, sizeof module, model,
+    if (!load_config(__func__, resources, "fmuGUID", fmuGUID, &config, module, sizeof module, model,
                      sizeof model, problem, sizeof problem))
         REFUSE("%s", problem);
-    Instance *c = new_instance(name, resources, module, model, visible, loggingOn, S_INSTANTIATED, "set_real", "get_real");
-    if (!c) REFUSE("fmi2Instantiate: out of memory");
-    memcpy((void *)&c->callbacks, functions, sizeof *functions);
-    return start_slave(c, "fmi2Instantiate") ? c : NULL;
+    Instance *c = new_instance(sizeof(Instance2), &FMI2, name, resources, module, model, visible, loggingOn,
+                               S_INSTANTIATED, "set_real", "get_real");
+    if (!c) REFUSE("%s: out of memory", __func__);
+    memcpy((void *)&((Instance2 *)c)->callbacks, functions, sizeof *functions);
+    return start_slave(c, __func__) ? c : NULL;
 #undef REFUSE
 }
 
-EXPORT void fmi2FreeInstance(fmi2Component component) {
+void fmi2FreeInstance(fmi2Component component) {
     if (component) free_instance((Instance *)component);
 }
 
-EXPORT fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                       fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
-    BEGIN("fmi2SetupExperiment", S_INSTANTIATED)
-    if (experiment_refused(c, "fmi2SetupExperiment", toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
+    BEGIN(fmi2SetupExperiment)
+    if (experiment_refused(c, __func__, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
         return settle(c, fmi2Error);
     int gil = py.PyGILState_Ensure();
     PyObject *stop = stopTimeDefined ? py.PyFloat_FromDouble(stopTime) : (py.Py_IncRef(py.none), py.none);
     PyObject *tol = toleranceDefined ? py.PyFloat_FromDouble(tolerance) : (py.Py_IncRef(py.none), py.none);
     fmi2Status status =
-        call_void(c, "fmi2SetupExperiment", call(c->slave, "setup_experiment", 3, py.PyFloat_FromDouble(startTime), stop, tol));
+        call_void(c, __func__, call(c->slave, "setup_experiment", 3, py.PyFloat_FromDouble(startTime), stop, tol));
     py.PyGILState_Release(gil);
     if (status == fmi2OK) c->time = startTime;
     return settle(c, status);
 }
 
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component component) {
-    BEGIN("fmi2EnterInitializationMode", S_INSTANTIATED)
-    return simple_call(c, "fmi2EnterInitializationMode", "enter_initialization_mode", S_INITIALIZATION);
+fmi2Status fmi2EnterInitializationMode(fmi2Component component) {
+    BEGIN(fmi2EnterInitializationMode)
+    return simple_call(c, __func__, "enter_initialization_mode", S_INITIALIZATION);
 }
 
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component component) {
-    BEGIN("fmi2ExitInitializationMode", S_INITIALIZATION)
-    return simple_call(c, "fmi2ExitInitializationMode", "exit_initialization_mode", S_STEP_COMPLETE);
+fmi2Status fmi2ExitInitializationMode(fmi2Component component) {
+    BEGIN(fmi2ExitInitializationMode)
+    return simple_call(c, __func__, "exit_initialization_mode", S_STEP_COMPLETE);
 }
 
-EXPORT fmi2Status fmi2Terminate(fmi2Component component) {
-    BEGIN("fmi2Terminate", S_STEP_COMPLETE | S_STEP_FAILED)
-    return simple_call(c, "fmi2Terminate", "terminate", S_TERMINATED);
+fmi2Status fmi2Terminate(fmi2Component component) {
+    BEGIN(fmi2Terminate)
+    return simple_call(c, __func__, "terminate", S_TERMINATED);
 }
 
-EXPORT fmi2Status fmi2Reset(fmi2Component component) {
-    BEGIN("fmi2Reset", S_ANY_BUT_FATAL)
-    return reset_slave(c, "fmi2Reset", S_INSTANTIATED);
+fmi2Status fmi2Reset(fmi2Component component) {
+    BEGIN(fmi2Reset)
+    return reset_slave(c, __func__, S_INSTANTIATED);
 }
 
 /* --- values ------------------------------------------------------------------------------------- */
 
-#define CHECK_ARRAYS(call)                                                                        \
+#define CHECK_ARRAYS                                                                        \
     if (nvr == 0) return fmi2OK;                                                                  \
     if (!vr || !value) {                                                                          \
-        logf_(c, fmi2Error, "%s: vr or value is NULL with nvr = %zu", call, nvr);                 \
+        logf_(c, fmi2Error, "%s: vr or value is NULL with nvr = %zu", __func__, nvr);             \
         return settle(c, fmi2Error);                                                              \
     }
 
 /* fmi2SetReal, fmi2SetInteger, fmi2SetBoolean: the guard, then the slave's set_<kind>. */
 #define SETTER(Kind, type, method, bound, make)                                                   \
-    EXPORT fmi2Status fmi2Set##Kind(fmi2Component component, const fmi2ValueReference vr[], size_t nvr, \
+    fmi2Status fmi2Set##Kind(fmi2Component component, const fmi2ValueReference vr[], size_t nvr, \
                                     const type value[]) {                                         \
-        BEGIN("fmi2Set" #Kind, S_SETTABLE)                                                        \
-        CHECK_ARRAYS("fmi2Set" #Kind)                                                             \
-        return set_values(c, "fmi2Set" #Kind, method, bound, vr, nvr, make, value, nvr);          \
+        BEGIN(fmi2Set##Kind)                                                        \
+        CHECK_ARRAYS                                                             \
+        return set_values(c, __func__, method, bound, vr, nvr, make, value, nvr);          \
     }
 SETTER(Real, fmi2Real, "set_real", c->set_float, make_double)
 SETTER(Integer, fmi2Integer, "set_integer", NULL, make_int32)
 SETTER(Boolean, fmi2Boolean, "set_boolean", NULL, make_int_boolean)
 
-EXPORT fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                                 const fmi2String value[]) {
-    BEGIN("fmi2SetString", S_SETTABLE)
-    CHECK_ARRAYS("fmi2SetString")
+    BEGIN(fmi2SetString)
+    CHECK_ARRAYS
     for (size_t i = 0; i < nvr; i++)
         if (!value[i]) {
-            logf_(c, fmi2Error, "fmi2SetString: value[%zu] is NULL", i);
+            logf_(c, fmi2Error, "%s: value[%zu] is NULL", __func__, i);
             return settle(c, fmi2Error);
         }
-    return set_values(c, "fmi2SetString", "set_string", NULL, vr, nvr, make_string, value, nvr);
+    return set_values(c, __func__, "set_string", NULL, vr, nvr, make_string, value, nvr);
 }
 
 /* fmi2GetReal, fmi2GetInteger, fmi2GetBoolean: the guard, then the slave's get_<kind>. */
 #define GETTER(Kind, type, method, bound, store)                                                  \
-    EXPORT fmi2Status fmi2Get##Kind(fmi2Component component, const fmi2ValueReference vr[], size_t nvr, \
+    fmi2Status fmi2Get##Kind(fmi2Component component, const fmi2ValueReference vr[], size_t nvr, \
                                     type value[]) {                                               \
-        BEGIN("fmi2Get" #Kind, S_GETTABLE)                                                        \
-        CHECK_ARRAYS("fmi2Get" #Kind)                                                             \
-        return get_values(c, "fmi2Get" #Kind, method, bound, vr, nvr, store, value, nvr);         \
+        BEGIN(fmi2Get##Kind)                                                        \
+        CHECK_ARRAYS                                                             \
+        return get_values(c, __func__, method, bound, vr, nvr, store, value, nvr);         \
     }
 GETTER(Real, fmi2Real, "get_real", c->get_float, store_double)
 GETTER(Integer, fmi2Integer, "get_integer", NULL, store_int32)
 GETTER(Boolean, fmi2Boolean, "get_boolean", NULL, store_int_boolean)
 
-EXPORT fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                                 fmi2String value[]) {
-    BEGIN("fmi2GetString", S_GETTABLE)
-    CHECK_ARRAYS("fmi2GetString")
+    BEGIN(fmi2GetString)
+    CHECK_ARRAYS
     if (!renew_strings(c)) {
-        logf_(c, fmi2Error, "fmi2GetString: out of memory");
+        logf_(c, fmi2Error, "%s: out of memory", __func__);
         return settle(c, fmi2Error);
     }
-    return get_values(c, "fmi2GetString", "get_string", NULL, vr, nvr, store_string, value, nvr);
+    return get_values(c, __func__, "get_string", NULL, vr, nvr, store_string, value, nvr);
 }
 
 /* --- co-simulation ------------------------------------------------------------------------------ */
 
-EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoint,
+fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoint,
                              fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
-    BEGIN("fmi2DoStep", S_STEP_COMPLETE)
-    int status = step_slave(c, "fmi2DoStep", currentCommunicationPoint, communicationStepSize);
+    BEGIN(fmi2DoStep)
+    int status = step_slave(c, __func__, currentCommunicationPoint, communicationStepSize);
     if (status == fmi2Discard) c->mode = S_STEP_FAILED;
     return status;
 }
 
-EXPORT fmi2Status fmi2CancelStep(fmi2Component component) {
-    BEGIN("fmi2CancelStep", 0) /* fmi2DoStep never returns fmi2Pending: there is no step to cancel */
+fmi2Status fmi2CancelStep(fmi2Component component) {
+    BEGIN(fmi2CancelStep)
     return fmi2Error;
 }
 
-EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                                               const fmi2Integer order[], const fmi2Real value[]) {
     (void)vr, (void)nvr, (void)order, (void)value;
-    BEGIN("fmi2SetRealInputDerivatives", S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE)
-    logf_(c, fmi2Error, "fmi2SetRealInputDerivatives: not supported (canInterpolateInputs is false)");
+    BEGIN(fmi2SetRealInputDerivatives)
+    logf_(c, fmi2Error, "%s: not supported (canInterpolateInputs is false)", __func__);
     return settle(c, fmi2Error);
 }
 
-EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                                                const fmi2Integer order[], fmi2Real value[]) {
     (void)vr, (void)nvr, (void)order, (void)value;
-    BEGIN("fmi2GetRealOutputDerivatives", S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED | S_ERROR)
-    logf_(c, fmi2Error, "fmi2GetRealOutputDerivatives: not supported (maxOutputDerivativeOrder is 0)");
+    BEGIN(fmi2GetRealOutputDerivatives)
+    logf_(c, fmi2Error, "%s: not supported (maxOutputDerivativeOrder is 0)", __func__);
     return settle(c, fmi2Error);
 }
 
-EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component component, const fmi2ValueReference vUnknown_ref[],
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component component, const fmi2ValueReference vUnknown_ref[],
                                                size_t nUnknown, const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                                const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
     (void)vUnknown_ref, (void)nUnknown, (void)vKnown_ref, (void)nKnown, (void)dvKnown, (void)dvUnknown;
-    BEGIN("fmi2GetDirectionalDerivative", S_GETTABLE)
-    logf_(c, fmi2Error, "fmi2GetDirectionalDerivative: not supported (providesDirectionalDerivative is false)");
+    BEGIN(fmi2GetDirectionalDerivative)
+    logf_(c, fmi2Error, "%s: not supported (providesDirectionalDerivative is false)", __func__);
     return settle(c, fmi2Error);
 }
 
 /* The guard of the fmi2Get*Status functions: the state, the pointer, and the one status kind
  * each defines (fmi2GetIntegerStatus defines none). */
-#define BEGIN_STATUS(call, expected)                                                              \
-    BEGIN(call, S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)                                   \
+#define BEGIN_STATUS(name, expected)                                                              \
+    BEGIN(name)                                                                                   \
     if (!value) {                                                                                 \
-        logf_(c, fmi2Error, "%s: value is NULL", call);                                           \
+        logf_(c, fmi2Error, "%s: value is NULL", __func__);                                       \
         return settle(c, fmi2Error);                                                              \
     }                                                                                             \
     if ((int)s != (expected)) {                                                                   \
-        logf_(c, fmi2Discard, "%s: status kind %d is not defined for it", call, (int)s);          \
+        logf_(c, fmi2Discard, "%s: status kind %d is not defined for it", __func__, (int)s);      \
         return fmi2Discard;                                                                       \
     }
 
-EXPORT fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind s, fmi2Status *value) {
-    BEGIN_STATUS("fmi2GetStatus", fmi2DoStepStatus)
+fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind s, fmi2Status *value) {
+    BEGIN_STATUS(fmi2GetStatus, fmi2DoStepStatus)
     *value = c->mode == S_STEP_FAILED ? fmi2Discard : fmi2OK;
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2StatusKind s, fmi2Real *value) {
-    BEGIN_STATUS("fmi2GetRealStatus", fmi2LastSuccessfulTime)
+fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2StatusKind s, fmi2Real *value) {
+    BEGIN_STATUS(fmi2GetRealStatus, fmi2LastSuccessfulTime)
     *value = c->time;
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2StatusKind s, fmi2Integer *value) {
-    BEGIN_STATUS("fmi2GetIntegerStatus", -1)
+fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2StatusKind s, fmi2Integer *value) {
+    BEGIN_STATUS(fmi2GetIntegerStatus, -1)
     return fmi2Discard;
 }
 
-EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s, fmi2Boolean *value) {
-    BEGIN_STATUS("fmi2GetBooleanStatus", fmi2Terminated)
+fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s, fmi2Boolean *value) {
+    BEGIN_STATUS(fmi2GetBooleanStatus, fmi2Terminated)
     *value = c->mode == S_STEP_FAILED; /* a discarded step: the slave cannot go on */
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s, fmi2String *value) {
-    BEGIN_STATUS("fmi2GetStringStatus", fmi2PendingStatus)
+fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s, fmi2String *value) {
+    BEGIN_STATUS(fmi2GetStringStatus, fmi2PendingStatus)
     *value = "";
     return fmi2OK;
 }
 
 /* --- FMU state ------------------------------------------------------------------------------------ */
 
-EXPORT fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *FMUstate) {
-    BEGIN("fmi2GetFMUstate", S_STATE_SAVE)
-    return state_get(c, "fmi2GetFMUstate", FMUstate);
+fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *FMUstate) {
+    BEGIN(fmi2GetFMUstate)
+    return state_get(c, __func__, FMUstate);
 }
 
-EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FMUstate) {
-    BEGIN("fmi2SetFMUstate", S_STATE_SAVE | S_ERROR)
-    return state_set(c, "fmi2SetFMUstate", FMUstate, S_INSTANTIATED, S_STEP_COMPLETE);
+fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FMUstate) {
+    BEGIN(fmi2SetFMUstate)
+    return state_set(c, __func__, FMUstate, S_INSTANTIATED, S_STEP_COMPLETE);
 }
 
-EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *FMUstate) {
-    BEGIN("fmi2FreeFMUstate", S_STATE_SAVE | S_ERROR)
-    return state_free(c, "fmi2FreeFMUstate", FMUstate);
+fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *FMUstate) {
+    BEGIN(fmi2FreeFMUstate)
+    return state_free(c, __func__, FMUstate);
 }
 
-EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate FMUstate, size_t *size) {
-    BEGIN("fmi2SerializedFMUstateSize", S_STATE_SAVE | S_ERROR)
-    return state_size(c, "fmi2SerializedFMUstateSize", FMUstate, size);
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate FMUstate, size_t *size) {
+    BEGIN(fmi2SerializedFMUstateSize)
+    return state_size(c, __func__, FMUstate, size);
 }
 
-EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
+fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
                                         size_t size) {
-    BEGIN("fmi2SerializeFMUstate", S_STATE_SAVE | S_ERROR)
-    return state_serialize(c, "fmi2SerializeFMUstate", FMUstate, serializedState, size);
+    BEGIN(fmi2SerializeFMUstate)
+    return state_serialize(c, __func__, FMUstate, serializedState, size);
 }
 
-EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte serializedState[], size_t size,
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte serializedState[], size_t size,
                                           fmi2FMUstate *FMUstate) {
-    BEGIN("fmi2DeSerializeFMUstate", S_STATE_SAVE | S_ERROR)
-    return state_deserialize(c, "fmi2DeSerializeFMUstate", serializedState, size, FMUstate);
+    BEGIN(fmi2DeSerializeFMUstate)
+    return state_deserialize(c, __func__, serializedState, size, FMUstate);
 }

@@ -31,64 +31,15 @@
  * resources/runtime.txt: as for FMI 2.0 (its `guid` line is the instantiationToken), and one
  * `interface=` line for each interface the model description declares (CoSimulation, ModelExchange).
  */
-#define _GNU_SOURCE
-#include <dlfcn.h>
 #include <math.h>
-#include <pthread.h>
-#include <stdarg.h>
 #include <stdbool.h>
-#include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <wchar.h>
-#include <sys/types.h>
 
-#define EXPORT __attribute__((visibility("default")))
-
-/* --- FMI 3.0 types (fmi3PlatformTypes.h, fmi3FunctionTypes.h) ---------------------------------- */
-
-/* Built with -DWIP_FMU_STANDARD_HEADERS and the standard's include folder on the path, the
- * definitions below are checked against the standard's own prototypes (the build does not need it). */
-#ifdef WIP_FMU_STANDARD_HEADERS
-#include "fmi3Functions.h"
-#else
-
-typedef void *fmi3Instance;
-typedef void *fmi3InstanceEnvironment;
-typedef void *fmi3FMUState;
-typedef uint32_t fmi3ValueReference;
-typedef float fmi3Float32;
-typedef double fmi3Float64;
-typedef int8_t fmi3Int8;
-typedef uint8_t fmi3UInt8;
-typedef int16_t fmi3Int16;
-typedef uint16_t fmi3UInt16;
-typedef int32_t fmi3Int32;
-typedef uint32_t fmi3UInt32;
-typedef int64_t fmi3Int64;
-typedef uint64_t fmi3UInt64;
-typedef bool fmi3Boolean;
-typedef char fmi3Char;
-typedef const fmi3Char *fmi3String;
-typedef uint8_t fmi3Byte;
-typedef const fmi3Byte *fmi3Binary;
-typedef bool fmi3Clock;
-
-typedef enum { fmi3OK, fmi3Warning, fmi3Discard, fmi3Error, fmi3Fatal } fmi3Status;
-typedef enum { fmi3Independent, fmi3Constant, fmi3Fixed, fmi3Tunable, fmi3Discrete, fmi3Dependent } fmi3DependencyKind;
-typedef enum { fmi3IntervalNotYetKnown, fmi3IntervalUnchanged, fmi3IntervalChanged } fmi3IntervalQualifier;
-
-typedef void (*fmi3LogMessageCallback)(fmi3InstanceEnvironment, fmi3Status, fmi3String, fmi3String);
-typedef void (*fmi3ClockUpdateCallback)(fmi3InstanceEnvironment);
-typedef void (*fmi3IntermediateUpdateCallback)(fmi3InstanceEnvironment, fmi3Float64, fmi3Boolean, fmi3Boolean,
-                                               fmi3Boolean, fmi3Boolean, fmi3Boolean *, fmi3Float64 *);
-typedef void (*fmi3LockPreemptionCallback)(void);
-typedef void (*fmi3UnlockPreemptionCallback)(void);
-#endif
-
-#include "python_loader.h"
+#include "fmi3Functions.h" /* the standard's own: every definition below is checked against it */
+#include "python_slave.h"
 
 /* --- the instance ------------------------------------------------------------------------------ */
 
@@ -119,14 +70,96 @@ enum { VALUE_TYPES(TYPE_BIT) N_TYPES };
 #define TYPE_METHODS(Type, name) {"set_" #name, "get_" #name},
 static const char *const METHODS[N_TYPES][2] = {VALUE_TYPES(TYPE_METHODS)};
 
-#define FMI "fmi3"
-#define INSTANCE_FIELDS                                                                           \
-    fmi3InstanceEnvironment environment;                                                          \
-    fmi3LogMessageCallback log_message;                                                           \
-    int model_exchange;                                                                           \
-    unsigned setters, getters;     /* bit TYPE_X: the slave has set_x / get_x */                  \
+/* The states each function with an instance is allowed in (FMI 3.0, sections 3.2 and 4.2, for an
+ * FMU without event mode in Co-Simulation, clocks or configuration mode): the one table of the
+ * state machines. */
+#define FMI3_CALLS(X)                                                     \
+    X(fmi3SetDebugLogging, S_ANY_BUT_FATAL)                               \
+    X(fmi3EnterInitializationMode, S_INSTANTIATED)                        \
+    X(fmi3ExitInitializationMode, S_INITIALIZATION)                       \
+    X(fmi3EnterEventMode, S_CONTINUOUS | S_STEP)                          \
+    X(fmi3Terminate, S_EVENT | S_CONTINUOUS | S_STEP | S_STEP_DISCARDED)  \
+    X(fmi3Reset, S_ANY_BUT_FATAL)                                         \
+    X(fmi3GetFloat32, S_GETTABLE)                                         \
+    X(fmi3GetFloat64, S_GETTABLE)                                         \
+    X(fmi3GetInt8, S_GETTABLE)                                            \
+    X(fmi3GetUInt8, S_GETTABLE)                                           \
+    X(fmi3GetInt16, S_GETTABLE)                                           \
+    X(fmi3GetUInt16, S_GETTABLE)                                          \
+    X(fmi3GetInt32, S_GETTABLE)                                           \
+    X(fmi3GetUInt32, S_GETTABLE)                                          \
+    X(fmi3GetInt64, S_GETTABLE)                                           \
+    X(fmi3GetUInt64, S_GETTABLE)                                          \
+    X(fmi3GetBoolean, S_GETTABLE)                                         \
+    X(fmi3GetString, S_GETTABLE)                                          \
+    X(fmi3GetBinary, S_GETTABLE)                                          \
+    X(fmi3GetClock, S_RUNNING)                                            \
+    X(fmi3SetFloat32, S_SETTABLE)                                         \
+    X(fmi3SetFloat64, S_SETTABLE)                                         \
+    X(fmi3SetInt8, S_SETTABLE)                                            \
+    X(fmi3SetUInt8, S_SETTABLE)                                           \
+    X(fmi3SetInt16, S_SETTABLE)                                           \
+    X(fmi3SetUInt16, S_SETTABLE)                                          \
+    X(fmi3SetInt32, S_SETTABLE)                                           \
+    X(fmi3SetUInt32, S_SETTABLE)                                          \
+    X(fmi3SetInt64, S_SETTABLE)                                           \
+    X(fmi3SetUInt64, S_SETTABLE)                                          \
+    X(fmi3SetBoolean, S_SETTABLE)                                         \
+    X(fmi3SetString, S_SETTABLE)                                          \
+    X(fmi3SetBinary, S_SETTABLE)                                          \
+    X(fmi3SetClock, S_RUNNING)                                            \
+    X(fmi3GetNumberOfVariableDependencies, S_RUNNING)                     \
+    X(fmi3GetVariableDependencies, S_RUNNING)                             \
+    X(fmi3GetFMUState, S_RUNNING)                                         \
+    X(fmi3SetFMUState, S_RUNNING | S_ERROR)                               \
+    X(fmi3FreeFMUState, S_RUNNING | S_ERROR)                              \
+    X(fmi3SerializedFMUStateSize, S_RUNNING)                              \
+    X(fmi3SerializeFMUState, S_RUNNING)                                   \
+    X(fmi3DeserializeFMUState, S_RUNNING)                                 \
+    X(fmi3GetDirectionalDerivative, S_MODEL_VALUES | S_STEP)              \
+    X(fmi3GetAdjointDerivative, S_MODEL_VALUES | S_STEP)                  \
+    X(fmi3EnterConfigurationMode, S_INSTANTIATED | S_STEP | S_EVENT)      \
+    X(fmi3ExitConfigurationMode, 0)                                       \
+    X(fmi3GetIntervalDecimal, S_RUNNING)                                  \
+    X(fmi3GetIntervalFraction, S_RUNNING)                                 \
+    X(fmi3GetShiftDecimal, S_RUNNING)                                     \
+    X(fmi3GetShiftFraction, S_RUNNING)                                    \
+    X(fmi3SetIntervalDecimal, S_RUNNING)                                  \
+    X(fmi3SetIntervalFraction, S_RUNNING)                                 \
+    X(fmi3SetShiftDecimal, S_RUNNING)                                     \
+    X(fmi3SetShiftFraction, S_RUNNING)                                    \
+    X(fmi3EvaluateDiscreteStates, S_INITIALIZATION | S_EVENT | S_STEP)    \
+    X(fmi3UpdateDiscreteStates, S_EVENT)                                  \
+    X(fmi3EnterContinuousTimeMode, S_EVENT)                               \
+    X(fmi3CompletedIntegratorStep, S_CONTINUOUS)                          \
+    X(fmi3SetTime, S_EVENT | S_CONTINUOUS)                                \
+    X(fmi3SetContinuousStates, S_CONTINUOUS)                              \
+    X(fmi3GetContinuousStateDerivatives, S_MODEL_VALUES)                  \
+    X(fmi3GetEventIndicators, S_MODEL_VALUES)                             \
+    X(fmi3GetContinuousStates, S_MODEL_VALUES)                            \
+    X(fmi3GetNominalsOfContinuousStates, S_MODEL_VALUES)                  \
+    X(fmi3GetNumberOfEventIndicators, S_RUNNING)                          \
+    X(fmi3GetNumberOfContinuousStates, S_RUNNING)                         \
+    X(fmi3EnterStepMode, S_EVENT)                                         \
+    X(fmi3GetOutputDerivatives, S_STEP | S_STEP_DISCARDED | S_TERMINATED) \
+    X(fmi3DoStep, S_STEP)                                                 \
+    X(fmi3ActivateModelPartition, 0)
+#define AS_INDEX(name, modes) CALL_##name,
+enum { FMI3_CALLS(AS_INDEX) N_CALLS };
+#define AS_MODES(name, modes) modes,
+static const int ALLOWED[N_CALLS] = {FMI3_CALLS(AS_MODES)};
+
+/* An FMI 3.0 instance: the shared part first, then what is FMI 3.0's own. */
+typedef struct {
+    Instance base;
+    fmi3InstanceEnvironment environment;
+    fmi3LogMessageCallback log_message;
+    int model_exchange;
+    unsigned setters, getters;     /* bit TYPE_X: the slave has set_x / get_x */
     size_t n_states, n_indicators; /* Model Exchange */
-#include "python_slave.h"
+} Instance3;
+
+static Instance3 *own(Instance *c) { return (Instance3 *)c; }
 
 static const char *mode_name(int mode) {
     switch (mode) {
@@ -144,36 +177,39 @@ static const char *mode_name(int mode) {
 }
 
 static void emit(Instance *c, int status, const char *category, const char *message) {
-    if (c->log_message) c->log_message(c->environment, (fmi3Status)status, category, message);
+    if (own(c)->log_message) own(c)->log_message(own(c)->environment, (fmi3Status)status, category, message);
 }
 
-#define BEGIN(call, modes)                                                                        \
+static const Runtime FMI3 = {"fmi3", S_ERROR, S_FATAL, emit, mode_name};
+
+/* The guard of every function with an instance: its row of FMI3_CALLS. */
+#define BEGIN(name)                                                                               \
     Instance *c = (Instance *)instance;                                                           \
     if (!c) return fmi3Error;                                                                     \
-    if (!allowed(c, modes, call)) return c->mode == S_FATAL ? fmi3Error : settle(c, fmi3Error);
+    if (!allowed(c, ALLOWED[CALL_##name], __func__)) return c->mode == S_FATAL ? fmi3Error : settle(c, fmi3Error);
 
 /* The guard of the calls of one interface: `model_exchange` 1 for Model Exchange's, 0 for Co-Simulation's. */
-#define ONLY(call, exchange)                                                                      \
-    if (c->model_exchange != (exchange)) {                                                        \
-        logf_(c, fmi3Error, "%s: not a function of %s, which this instance is for", call,         \
-              c->model_exchange ? "Model Exchange" : "Co-Simulation");                            \
+#define ONLY(exchange)                                                                            \
+    if (own(c)->model_exchange != (exchange)) {                                                   \
+        logf_(c, fmi3Error, "%s: not a function of %s, which this instance is for", __func__,     \
+              own(c)->model_exchange ? "Model Exchange" : "Co-Simulation");                            \
         return settle(c, fmi3Error);                                                              \
     }
 
 /* A call this FMU never supports: the capability or element of the model description that says so. */
-#define UNSUPPORTED(call, modes, why)                                                             \
-    BEGIN(call, modes)                                                                            \
-    logf_(c, fmi3Error, "%s: not supported (%s)", call, why);                                     \
+#define UNSUPPORTED(name, why)                                                                    \
+    BEGIN(name)                                                                                   \
+    logf_(c, fmi3Error, "%s: not supported (%s)", __func__, why);                                 \
     return settle(c, fmi3Error);
 
 /* --- instances ------------------------------------------------------------------------------------ */
 
-EXPORT const char *fmi3GetVersion(void) { return "3.0"; }
+const char *fmi3GetVersion(void) { return "3.0"; }
 
-EXPORT fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
                                       const fmi3String categories[]) {
-    BEGIN("fmi3SetDebugLogging", S_ANY_BUT_FATAL)
-    return set_logging(c, "fmi3SetDebugLogging", loggingOn, nCategories, categories);
+    BEGIN(fmi3SetDebugLogging)
+    return set_logging(c, __func__, loggingOn, nCategories, categories);
 }
 
 /* With the GIL: slave.<method>() as a count; 0 with the exception logged when it is none. */
@@ -225,20 +261,20 @@ static fmi3Instance instantiate(const char *fmi_call, fmi3String instanceName, f
         REFUSE("%s", problem);
     if (!offers(&config, interface))
         REFUSE("%s: this FMU offers no %s (see its model description)", fmi_call, interface);
-    Instance *c = new_instance(instanceName, resources, module, model, visible, loggingOn, S_INSTANTIATED,
-                               "set_float64", "get_float64");
+    Instance *c = new_instance(sizeof(Instance3), &FMI3, instanceName, resources, module, model, visible, loggingOn,
+                               S_INSTANTIATED, "set_float64", "get_float64");
     if (!c) REFUSE("%s: out of memory", fmi_call);
-    c->environment = environment;
-    c->log_message = logMessage;
-    c->model_exchange = model_exchange;
+    own(c)->environment = environment;
+    own(c)->log_message = logMessage;
+    own(c)->model_exchange = model_exchange;
     if (!start_slave(c, fmi_call)) return NULL;
     int gil = py.PyGILState_Ensure();
     for (int type = 0; type < N_TYPES; type++) { /* fmi3Reset makes a slave of the same class */
-        if (py.PyObject_HasAttrString(c->slave, METHODS[type][0])) c->setters |= 1u << type;
-        if (py.PyObject_HasAttrString(c->slave, METHODS[type][1])) c->getters |= 1u << type;
+        if (py.PyObject_HasAttrString(c->slave, METHODS[type][0])) own(c)->setters |= 1u << type;
+        if (py.PyObject_HasAttrString(c->slave, METHODS[type][1])) own(c)->getters |= 1u << type;
     }
-    int ok = !model_exchange || (count(c, fmi_call, "get_number_of_continuous_states", &c->n_states) &&
-                                 count(c, fmi_call, "get_number_of_event_indicators", &c->n_indicators));
+    int ok = !model_exchange || (count(c, fmi_call, "get_number_of_continuous_states", &own(c)->n_states) &&
+                                 count(c, fmi_call, "get_number_of_event_indicators", &own(c)->n_indicators));
     py.PyGILState_Release(gil);
     if (!ok) {
         free_instance(c);
@@ -248,7 +284,7 @@ static fmi3Instance instantiate(const char *fmi_call, fmi3String instanceName, f
 #undef REFUSE
 }
 
-EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
                                                 fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
                                                 fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
                                                 const fmi3ValueReference requiredIntermediateVariables[],
@@ -264,24 +300,24 @@ EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3Str
     if (refusal) {
         if (logMessage) {
             char text[512];
-            snprintf(text, sizeof text, "fmi3InstantiateCoSimulation: %s", refusal);
+            snprintf(text, sizeof text, "%s: %s", __func__, refusal);
             logMessage(instanceEnvironment, fmi3Error, "logStatusError", text);
         }
         return NULL;
     }
-    return instantiate("fmi3InstantiateCoSimulation", instanceName, instantiationToken, resourcePath, visible,
+    return instantiate(__func__, instanceName, instantiationToken, resourcePath, visible,
                        loggingOn, instanceEnvironment, logMessage, 0);
 }
 
-EXPORT fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
                                                  fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
                                                  fmi3InstanceEnvironment instanceEnvironment,
                                                  fmi3LogMessageCallback logMessage) {
-    return instantiate("fmi3InstantiateModelExchange", instanceName, instantiationToken, resourcePath, visible,
+    return instantiate(__func__, instanceName, instantiationToken, resourcePath, visible,
                        loggingOn, instanceEnvironment, logMessage, 1);
 }
 
-EXPORT fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
                                                       fmi3String resourcePath, fmi3Boolean visible,
                                                       fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
                                                       fmi3LogMessageCallback logMessage,
@@ -290,55 +326,57 @@ EXPORT fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, f
                                                       fmi3UnlockPreemptionCallback unlockPreemption) {
     (void)instanceName, (void)instantiationToken, (void)resourcePath, (void)visible, (void)loggingOn;
     (void)clockUpdate, (void)lockPreemption, (void)unlockPreemption;
-    if (logMessage)
-        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                   "fmi3InstantiateScheduledExecution: this FMU offers no ScheduledExecution");
+    if (logMessage) {
+        char text[128];
+        snprintf(text, sizeof text, "%s: this FMU offers no ScheduledExecution", __func__);
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError", text);
+    }
     return NULL;
 }
 
-EXPORT void fmi3FreeInstance(fmi3Instance instance) {
+void fmi3FreeInstance(fmi3Instance instance) {
     if (instance) free_instance((Instance *)instance);
 }
 
 /* --- initialization and the end -------------------------------------------------------------- */
 
-EXPORT fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
+fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
                                               fmi3Float64 tolerance, fmi3Float64 startTime,
                                               fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
-    BEGIN("fmi3EnterInitializationMode", S_INSTANTIATED)
-    if (experiment_refused(c, "fmi3EnterInitializationMode", toleranceDefined, tolerance, startTime, stopTimeDefined,
+    BEGIN(fmi3EnterInitializationMode)
+    if (experiment_refused(c, __func__, toleranceDefined, tolerance, startTime, stopTimeDefined,
                            stopTime))
         return settle(c, fmi3Error);
     int gil = py.PyGILState_Ensure();
-    int status = call_void(c, "fmi3EnterInitializationMode",
+    int status = call_void(c, __func__,
                            call(c->slave, "setup_experiment", 1, py.PyFloat_FromDouble(startTime)));
     py.PyGILState_Release(gil);
     if (status > fmi3Warning) return settle(c, status);
     c->time = startTime;
-    return simple_call(c, "fmi3EnterInitializationMode", "enter_initialization_mode", S_INITIALIZATION);
+    return simple_call(c, __func__, "enter_initialization_mode", S_INITIALIZATION);
 }
 
-EXPORT fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
-    BEGIN("fmi3ExitInitializationMode", S_INITIALIZATION)
-    return simple_call(c, "fmi3ExitInitializationMode", "exit_initialization_mode",
-                       c->model_exchange ? S_EVENT : S_STEP);
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+    BEGIN(fmi3ExitInitializationMode)
+    return simple_call(c, __func__, "exit_initialization_mode",
+                       own(c)->model_exchange ? S_EVENT : S_STEP);
 }
 
-EXPORT fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
-    BEGIN("fmi3EnterEventMode", S_CONTINUOUS | S_STEP)
-    ONLY("fmi3EnterEventMode", 1) /* in Co-Simulation only with event mode, which this FMU has not */
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    BEGIN(fmi3EnterEventMode)
+    ONLY(1) /* in Co-Simulation only with event mode, which this FMU has not */
     c->mode = S_EVENT;
     return fmi3OK;
 }
 
-EXPORT fmi3Status fmi3Terminate(fmi3Instance instance) {
-    BEGIN("fmi3Terminate", S_EVENT | S_CONTINUOUS | S_STEP | S_STEP_DISCARDED)
-    return simple_call(c, "fmi3Terminate", "terminate", S_TERMINATED);
+fmi3Status fmi3Terminate(fmi3Instance instance) {
+    BEGIN(fmi3Terminate)
+    return simple_call(c, __func__, "terminate", S_TERMINATED);
 }
 
-EXPORT fmi3Status fmi3Reset(fmi3Instance instance) {
-    BEGIN("fmi3Reset", S_ANY_BUT_FATAL)
-    return reset_slave(c, "fmi3Reset", S_INSTANTIATED);
+fmi3Status fmi3Reset(fmi3Instance instance) {
+    BEGIN(fmi3Reset)
+    return reset_slave(c, __func__, S_INSTANTIATED);
 }
 
 /* --- values --------------------------------------------------------------------------------------- */
@@ -370,10 +408,10 @@ static int store_float32(Instance *c, PyObject *item, void *v, size_t i) {
 }
 
 /* The guard of the value functions: nothing asked is OK; NULL arrays are refused. */
-#define CHECK_ARRAYS(call)                                                                        \
+#define CHECK_ARRAYS                                                                        \
     if (nValueReferences == 0) return fmi3OK;                                                     \
     if (!valueReferences || (nValues > 0 && !values)) {                                           \
-        logf_(c, fmi3Error, "%s: valueReferences or values is NULL with nValueReferences = %zu", call, \
+        logf_(c, fmi3Error, "%s: valueReferences or values is NULL with nValueReferences = %zu", __func__, \
               nValueReferences);                                                                  \
         return settle(c, fmi3Error);                                                              \
     }
@@ -386,21 +424,21 @@ static int offered(Instance *c, const char *fmi_call, unsigned methods, int type
 }
 
 #define SETTER(Type, ctype, bound, make)                                                          \
-    EXPORT fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
+    fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
                                     size_t nValueReferences, const ctype values[], size_t nValues) { \
-        BEGIN("fmi3Set" #Type, S_SETTABLE)                                                        \
-        CHECK_ARRAYS("fmi3Set" #Type)                                                             \
-        if (!(bound) && !offered(c, "fmi3Set" #Type, c->setters, TYPE_##Type, #Type)) return settle(c, fmi3Error); \
-        return set_values(c, "fmi3Set" #Type, METHODS[TYPE_##Type][0], bound, valueReferences, nValueReferences, \
+        BEGIN(fmi3Set##Type)                                                        \
+        CHECK_ARRAYS                                                             \
+        if (!(bound) && !offered(c, __func__, own(c)->setters, TYPE_##Type, #Type)) return settle(c, fmi3Error); \
+        return set_values(c, __func__, METHODS[TYPE_##Type][0], bound, valueReferences, nValueReferences, \
                           make, values, nValues);                                                 \
     }
 #define GETTER(Type, ctype, bound, store)                                                         \
-    EXPORT fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
+    fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
                                     size_t nValueReferences, ctype values[], size_t nValues) {    \
-        BEGIN("fmi3Get" #Type, S_GETTABLE)                                                        \
-        CHECK_ARRAYS("fmi3Get" #Type)                                                             \
-        if (!(bound) && !offered(c, "fmi3Get" #Type, c->getters, TYPE_##Type, #Type)) return settle(c, fmi3Error); \
-        return get_values(c, "fmi3Get" #Type, METHODS[TYPE_##Type][1], bound, valueReferences, nValueReferences, \
+        BEGIN(fmi3Get##Type)                                                        \
+        CHECK_ARRAYS                                                             \
+        if (!(bound) && !offered(c, __func__, own(c)->getters, TYPE_##Type, #Type)) return settle(c, fmi3Error); \
+        return get_values(c, __func__, METHODS[TYPE_##Type][1], bound, valueReferences, nValueReferences, \
                           store, values, nValues);                                                \
     }
 SETTER(Float64, fmi3Float64, c->set_float, make_double)
@@ -426,195 +464,193 @@ GETTER(Int64, fmi3Int64, NULL, store_int64)
 GETTER(UInt64, fmi3UInt64, NULL, store_uint64)
 GETTER(Boolean, fmi3Boolean, NULL, store_c_bool)
 
-EXPORT fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                 size_t nValueReferences, const fmi3String values[], size_t nValues) {
-    BEGIN("fmi3SetString", S_SETTABLE)
-    CHECK_ARRAYS("fmi3SetString")
+    BEGIN(fmi3SetString)
+    CHECK_ARRAYS
     for (size_t i = 0; i < nValues; i++)
         if (!values[i]) {
-            logf_(c, fmi3Error, "fmi3SetString: values[%zu] is NULL", i);
+            logf_(c, fmi3Error, "%s: values[%zu] is NULL", __func__, i);
             return settle(c, fmi3Error);
         }
-    if (!offered(c, "fmi3SetString", c->setters, TYPE_String, "String")) return settle(c, fmi3Error);
-    return set_values(c, "fmi3SetString", "set_string", NULL, valueReferences, nValueReferences, make_string, values,
+    if (!offered(c, __func__, own(c)->setters, TYPE_String, "String")) return settle(c, fmi3Error);
+    return set_values(c, __func__, "set_string", NULL, valueReferences, nValueReferences, make_string, values,
                       nValues);
 }
 
-EXPORT fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                 size_t nValueReferences, fmi3String values[], size_t nValues) {
-    BEGIN("fmi3GetString", S_GETTABLE)
-    CHECK_ARRAYS("fmi3GetString")
-    if (!offered(c, "fmi3GetString", c->getters, TYPE_String, "String")) return settle(c, fmi3Error);
+    BEGIN(fmi3GetString)
+    CHECK_ARRAYS
+    if (!offered(c, __func__, own(c)->getters, TYPE_String, "String")) return settle(c, fmi3Error);
     if (!renew_strings(c)) {
-        logf_(c, fmi3Error, "fmi3GetString: out of memory");
+        logf_(c, fmi3Error, "%s: out of memory", __func__);
         return settle(c, fmi3Error);
     }
-    return get_values(c, "fmi3GetString", "get_string", NULL, valueReferences, nValueReferences, store_string, values,
+    return get_values(c, __func__, "get_string", NULL, valueReferences, nValueReferences, store_string, values,
                       nValues);
 }
 
-EXPORT fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                 size_t nValueReferences, const size_t valueSizes[], const fmi3Binary values[],
                                 size_t nValues) {
     (void)valueReferences, (void)nValueReferences, (void)valueSizes, (void)values, (void)nValues;
-    UNSUPPORTED("fmi3SetBinary", S_SETTABLE, "this FMU has no Binary variables")
+    UNSUPPORTED(fmi3SetBinary, "this FMU has no Binary variables")
 }
 
-EXPORT fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                 size_t nValueReferences, size_t valueSizes[], fmi3Binary values[], size_t nValues) {
     (void)valueReferences, (void)nValueReferences, (void)valueSizes, (void)values, (void)nValues;
-    UNSUPPORTED("fmi3GetBinary", S_GETTABLE, "this FMU has no Binary variables")
+    UNSUPPORTED(fmi3GetBinary, "this FMU has no Binary variables")
 }
 
-EXPORT fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                size_t nValueReferences, const fmi3Clock values[]) {
     (void)valueReferences, (void)nValueReferences, (void)values;
-    UNSUPPORTED("fmi3SetClock", S_RUNNING, "this FMU has no clocks")
+    UNSUPPORTED(fmi3SetClock, "this FMU has no clocks")
 }
 
-EXPORT fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                size_t nValueReferences, fmi3Clock values[]) {
     (void)valueReferences, (void)nValueReferences, (void)values;
-    UNSUPPORTED("fmi3GetClock", S_RUNNING, "this FMU has no clocks")
+    UNSUPPORTED(fmi3GetClock, "this FMU has no clocks")
 }
 
 /* --- what this FMU does not offer --------------------------------------------------------------- */
 
-EXPORT fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
+fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
                                                       size_t *nDependencies) {
     (void)valueReference, (void)nDependencies;
-    UNSUPPORTED("fmi3GetNumberOfVariableDependencies", S_RUNNING,
+    UNSUPPORTED(fmi3GetNumberOfVariableDependencies,
                 "the dependencies are those of the model description's ModelStructure")
 }
 
-EXPORT fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
+fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
                                               size_t elementIndicesOfDependent[], fmi3ValueReference independents[],
                                               size_t elementIndicesOfIndependents[],
                                               fmi3DependencyKind dependencyKinds[], size_t nDependencies) {
     (void)dependent, (void)elementIndicesOfDependent, (void)independents, (void)elementIndicesOfIndependents;
     (void)dependencyKinds, (void)nDependencies;
-    UNSUPPORTED("fmi3GetVariableDependencies", S_RUNNING,
-                "the dependencies are those of the model description's ModelStructure")
+    UNSUPPORTED(fmi3GetVariableDependencies, "the dependencies are those of the model description's ModelStructure")
 }
 
-EXPORT fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
+fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
                                                size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns,
                                                const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
                                                size_t nSensitivity) {
     (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity;
     (void)nSensitivity;
-    UNSUPPORTED("fmi3GetDirectionalDerivative", S_MODEL_VALUES | S_STEP, "providesDirectionalDerivatives is false")
+    UNSUPPORTED(fmi3GetDirectionalDerivative, "providesDirectionalDerivatives is false")
 }
 
-EXPORT fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
+fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
                                            size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns,
                                            const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
                                            size_t nSensitivity) {
     (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity;
     (void)nSensitivity;
-    UNSUPPORTED("fmi3GetAdjointDerivative", S_MODEL_VALUES | S_STEP, "providesAdjointDerivatives is false")
+    UNSUPPORTED(fmi3GetAdjointDerivative, "providesAdjointDerivatives is false")
 }
 
-EXPORT fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
-    UNSUPPORTED("fmi3EnterConfigurationMode", S_INSTANTIATED | S_STEP | S_EVENT, "this FMU has no structural parameters")
+fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
+    UNSUPPORTED(fmi3EnterConfigurationMode, "this FMU has no structural parameters")
 }
 
-EXPORT fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
-    UNSUPPORTED("fmi3ExitConfigurationMode", 0, "this FMU has no configuration mode")
+fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
+    UNSUPPORTED(fmi3ExitConfigurationMode, "this FMU has no configuration mode")
 }
 
-#define NO_CLOCKS(call) UNSUPPORTED(call, S_RUNNING, "this FMU has no clocks")
+#define NO_CLOCKS(name) UNSUPPORTED(name, "this FMU has no clocks")
 
-EXPORT fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                          size_t nValueReferences, fmi3Float64 intervals[],
                                          fmi3IntervalQualifier qualifiers[]) {
     (void)valueReferences, (void)nValueReferences, (void)intervals, (void)qualifiers;
-    NO_CLOCKS("fmi3GetIntervalDecimal")
+    NO_CLOCKS(fmi3GetIntervalDecimal)
 }
 
-EXPORT fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                           size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
                                           fmi3IntervalQualifier qualifiers[]) {
     (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions, (void)qualifiers;
-    NO_CLOCKS("fmi3GetIntervalFraction")
+    NO_CLOCKS(fmi3GetIntervalFraction)
 }
 
-EXPORT fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                       size_t nValueReferences, fmi3Float64 shifts[]) {
     (void)valueReferences, (void)nValueReferences, (void)shifts;
-    NO_CLOCKS("fmi3GetShiftDecimal")
+    NO_CLOCKS(fmi3GetShiftDecimal)
 }
 
-EXPORT fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                        size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
     (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    NO_CLOCKS("fmi3GetShiftFraction")
+    NO_CLOCKS(fmi3GetShiftFraction)
 }
 
-EXPORT fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                          size_t nValueReferences, const fmi3Float64 intervals[]) {
     (void)valueReferences, (void)nValueReferences, (void)intervals;
-    NO_CLOCKS("fmi3SetIntervalDecimal")
+    NO_CLOCKS(fmi3SetIntervalDecimal)
 }
 
-EXPORT fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                           size_t nValueReferences, const fmi3UInt64 counters[],
                                           const fmi3UInt64 resolutions[]) {
     (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    NO_CLOCKS("fmi3SetIntervalFraction")
+    NO_CLOCKS(fmi3SetIntervalFraction)
 }
 
-EXPORT fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                       size_t nValueReferences, const fmi3Float64 shifts[]) {
     (void)valueReferences, (void)nValueReferences, (void)shifts;
-    NO_CLOCKS("fmi3SetShiftDecimal")
+    NO_CLOCKS(fmi3SetShiftDecimal)
 }
 
-EXPORT fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                        size_t nValueReferences, const fmi3UInt64 counters[],
                                        const fmi3UInt64 resolutions[]) {
     (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    NO_CLOCKS("fmi3SetShiftFraction")
+    NO_CLOCKS(fmi3SetShiftFraction)
 }
 
-EXPORT fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
+fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
                                              fmi3Float64 activationTime) {
     (void)clockReference, (void)activationTime;
-    UNSUPPORTED("fmi3ActivateModelPartition", 0, "this FMU offers no ScheduledExecution")
+    UNSUPPORTED(fmi3ActivateModelPartition, "this FMU offers no ScheduledExecution")
 }
 
-EXPORT fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
-    UNSUPPORTED("fmi3EvaluateDiscreteStates", S_INITIALIZATION | S_EVENT | S_STEP,
-                "providesEvaluateDiscreteStates is false")
+fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
+    UNSUPPORTED(fmi3EvaluateDiscreteStates, "providesEvaluateDiscreteStates is false")
 }
 
-EXPORT fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                            size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],
                                            size_t nValues) {
     (void)valueReferences, (void)nValueReferences, (void)orders, (void)values, (void)nValues;
-    UNSUPPORTED("fmi3GetOutputDerivatives", S_STEP | S_STEP_DISCARDED | S_TERMINATED, "maxOutputDerivativeOrder is 0")
+    UNSUPPORTED(fmi3GetOutputDerivatives, "maxOutputDerivativeOrder is 0")
 }
 
 /* --- Co-Simulation ------------------------------------------------------------------------------ */
 
-EXPORT fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
-    BEGIN("fmi3EnterStepMode", S_EVENT) /* an instance without event mode is in step mode from initialization */
-    ONLY("fmi3EnterStepMode", 0)
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+    BEGIN(fmi3EnterStepMode) /* an instance without event mode is in step mode from initialization */
+    ONLY(0)
     return fmi3OK;
 }
 
-EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
                              fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
                              fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
                              fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
     (void)noSetFMUStatePriorToCurrentPoint;
-    BEGIN("fmi3DoStep", S_STEP)
-    ONLY("fmi3DoStep", 0)
+    BEGIN(fmi3DoStep)
+    ONLY(0)
     if (!eventHandlingNeeded || !terminateSimulation || !earlyReturn || !lastSuccessfulTime) {
-        logf_(c, fmi3Error, "fmi3DoStep: eventHandlingNeeded, terminateSimulation, earlyReturn or lastSuccessfulTime is NULL");
+        logf_(c, fmi3Error, "%s: eventHandlingNeeded, terminateSimulation, earlyReturn or lastSuccessfulTime is NULL", __func__);
         return settle(c, fmi3Error);
     }
-    int status = step_slave(c, "fmi3DoStep", currentCommunicationPoint, communicationStepSize);
+    int status = step_slave(c, __func__, currentCommunicationPoint, communicationStepSize);
     *eventHandlingNeeded = false;
     *terminateSimulation = false;
     *earlyReturn = false;
@@ -625,20 +661,20 @@ EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunica
 
 /* --- Model Exchange ------------------------------------------------------------------------------ */
 
-EXPORT fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
-    BEGIN("fmi3EnterContinuousTimeMode", S_EVENT)
-    ONLY("fmi3EnterContinuousTimeMode", 1)
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
+    BEGIN(fmi3EnterContinuousTimeMode)
+    ONLY(1)
     c->mode = S_CONTINUOUS;
     return fmi3OK;
 }
 
-EXPORT fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
                                               fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
     (void)noSetFMUStatePriorToCurrentPoint;
-    BEGIN("fmi3CompletedIntegratorStep", S_CONTINUOUS)
-    ONLY("fmi3CompletedIntegratorStep", 1)
+    BEGIN(fmi3CompletedIntegratorStep)
+    ONLY(1)
     if (!enterEventMode || !terminateSimulation) {
-        logf_(c, fmi3Error, "fmi3CompletedIntegratorStep: enterEventMode or terminateSimulation is NULL");
+        logf_(c, fmi3Error, "%s: enterEventMode or terminateSimulation is NULL", __func__);
         return settle(c, fmi3Error);
     }
     *enterEventMode = false; /* the model has no step events: its events are the event indicators' */
@@ -646,39 +682,39 @@ EXPORT fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean
     return fmi3OK;
 }
 
-EXPORT fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
-    BEGIN("fmi3SetTime", S_EVENT | S_CONTINUOUS)
-    ONLY("fmi3SetTime", 1)
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
+    BEGIN(fmi3SetTime)
+    ONLY(1)
     if (!isfinite(time)) {
-        logf_(c, fmi3Error, "fmi3SetTime: time = %.17g refused: not a finite number", time);
+        logf_(c, fmi3Error, "%s: time = %.17g refused: not a finite number", __func__, time);
         return settle(c, fmi3Error);
     }
     int gil = py.PyGILState_Ensure();
-    int status = call_void(c, "fmi3SetTime", call(c->slave, "set_time", 1, py.PyFloat_FromDouble(time)));
+    int status = call_void(c, __func__, call(c->slave, "set_time", 1, py.PyFloat_FromDouble(time)));
     py.PyGILState_Release(gil);
     if (status <= fmi3Warning) c->time = time;
     return settle(c, status);
 }
 
 /* The guard of the arrays of Model Exchange: `n` must be the model's count `expected`. */
-#define CHECK_COUNT(call, array, n, expected, what)                                               \
+#define CHECK_COUNT(array, n, expected, what)                                               \
     if ((n) != (expected)) {                                                                      \
-        logf_(c, fmi3Error, "%s: %s = %zu refused: this FMU has %zu", call, #n, (size_t)(n), (size_t)(expected)); \
+        logf_(c, fmi3Error, "%s: %s = %zu refused: this FMU has %zu", __func__, #n, (size_t)(n), (size_t)(expected)); \
         return settle(c, fmi3Error);                                                              \
     }                                                                                             \
     if ((n) > 0 && !(array)) {                                                                    \
-        logf_(c, fmi3Error, "%s: %s is NULL", call, what);                                        \
+        logf_(c, fmi3Error, "%s: %s is NULL", __func__, what);                                        \
         return settle(c, fmi3Error);                                                              \
     }
 
-EXPORT fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                           size_t nContinuousStates) {
-    BEGIN("fmi3SetContinuousStates", S_CONTINUOUS)
-    ONLY("fmi3SetContinuousStates", 1)
-    CHECK_COUNT("fmi3SetContinuousStates", continuousStates, nContinuousStates, c->n_states, "continuousStates")
+    BEGIN(fmi3SetContinuousStates)
+    ONLY(1)
+    CHECK_COUNT(continuousStates, nContinuousStates, own(c)->n_states, "continuousStates")
     for (size_t i = 0; i < nContinuousStates; i++)
         if (!isfinite(continuousStates[i])) {
-            logf_(c, fmi3Error, "fmi3SetContinuousStates: continuousStates[%zu] = %.17g refused: not a finite number",
+            logf_(c, fmi3Error, "%s: continuousStates[%zu] = %.17g refused: not a finite number", __func__,
                   i, continuousStates[i]);
             return settle(c, fmi3Error);
         }
@@ -686,7 +722,7 @@ EXPORT fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float
     PyObject *values = py.PyList_New((Py_ssize_t)nContinuousStates);
     for (size_t i = 0; values && i < nContinuousStates; i++)
         py.PyList_SetItem(values, (Py_ssize_t)i, py.PyFloat_FromDouble(continuousStates[i]));
-    int status = call_void(c, "fmi3SetContinuousStates", call(c->slave, "set_continuous_states", 1, values));
+    int status = call_void(c, __func__, call(c->slave, "set_continuous_states", 1, values));
     py.PyGILState_Release(gil);
     return settle(c, status);
 }
@@ -702,50 +738,50 @@ static int get_model_values(Instance *c, const char *fmi_call, const char *metho
 }
 
 #define MODEL_VALUES(Name, array, count_name, count, method, argument)                            \
-    EXPORT fmi3Status fmi3Get##Name(fmi3Instance instance, fmi3Float64 array[], size_t count_name) { \
-        BEGIN("fmi3Get" #Name, S_MODEL_VALUES)                                                    \
-        ONLY("fmi3Get" #Name, 1)                                                                  \
-        CHECK_COUNT("fmi3Get" #Name, array, count_name, count, #array)                            \
+    fmi3Status fmi3Get##Name(fmi3Instance instance, fmi3Float64 array[], size_t count_name) { \
+        BEGIN(fmi3Get##Name)                                                    \
+        ONLY(1)                                                                  \
+        CHECK_COUNT(array, count_name, count, #array)                            \
         if (count_name == 0) return fmi3OK;                                                       \
-        return get_model_values(c, "fmi3Get" #Name, method, argument, array, count_name);         \
+        return get_model_values(c, __func__, method, argument, array, count_name);         \
     }
-MODEL_VALUES(ContinuousStateDerivatives, derivatives, nContinuousStates, c->n_states,
+MODEL_VALUES(ContinuousStateDerivatives, derivatives, nContinuousStates, own(c)->n_states,
              "get_continuous_state_derivatives", NULL)
-MODEL_VALUES(EventIndicators, eventIndicators, nEventIndicators, c->n_indicators, "get_event_indicators", NULL)
-MODEL_VALUES(ContinuousStates, continuousStates, nContinuousStates, c->n_states, "get_continuous_states", NULL)
+MODEL_VALUES(EventIndicators, eventIndicators, nEventIndicators, own(c)->n_indicators, "get_event_indicators", NULL)
+MODEL_VALUES(ContinuousStates, continuousStates, nContinuousStates, own(c)->n_states, "get_continuous_states", NULL)
 
-EXPORT fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
                                                     size_t nContinuousStates) {
-    BEGIN("fmi3GetNominalsOfContinuousStates", S_MODEL_VALUES)
-    ONLY("fmi3GetNominalsOfContinuousStates", 1)
-    CHECK_COUNT("fmi3GetNominalsOfContinuousStates", nominals, nContinuousStates, c->n_states, "nominals")
+    BEGIN(fmi3GetNominalsOfContinuousStates)
+    ONLY(1)
+    CHECK_COUNT(nominals, nContinuousStates, own(c)->n_states, "nominals")
     if (nContinuousStates == 0) return fmi3OK;
     int gil = py.PyGILState_Ensure();
     PyObject *size = py.PyLong_FromUnsignedLong(nContinuousStates);
     py.PyGILState_Release(gil);
-    return get_model_values(c, "fmi3GetNominalsOfContinuousStates", "get_nominals_of_continuous_states", size,
+    return get_model_values(c, __func__, "get_nominals_of_continuous_states", size,
                             nominals, nContinuousStates);
 }
 
-EXPORT fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
-    BEGIN("fmi3GetNumberOfEventIndicators", S_RUNNING)
-    ONLY("fmi3GetNumberOfEventIndicators", 1)
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
+    BEGIN(fmi3GetNumberOfEventIndicators)
+    ONLY(1)
     if (!nEventIndicators) {
-        logf_(c, fmi3Error, "fmi3GetNumberOfEventIndicators: nEventIndicators is NULL");
+        logf_(c, fmi3Error, "%s: nEventIndicators is NULL", __func__);
         return settle(c, fmi3Error);
     }
-    *nEventIndicators = c->n_indicators;
+    *nEventIndicators = own(c)->n_indicators;
     return fmi3OK;
 }
 
-EXPORT fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
-    BEGIN("fmi3GetNumberOfContinuousStates", S_RUNNING)
-    ONLY("fmi3GetNumberOfContinuousStates", 1)
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
+    BEGIN(fmi3GetNumberOfContinuousStates)
+    ONLY(1)
     if (!nContinuousStates) {
-        logf_(c, fmi3Error, "fmi3GetNumberOfContinuousStates: nContinuousStates is NULL");
+        logf_(c, fmi3Error, "%s: nContinuousStates is NULL", __func__);
         return settle(c, fmi3Error);
     }
-    *nContinuousStates = c->n_states;
+    *nContinuousStates = own(c)->n_states;
     return fmi3OK;
 }
 
@@ -758,20 +794,20 @@ static int flag_of(PyObject *result, const char *name) {
     return set;
 }
 
-EXPORT fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
                                            fmi3Boolean *terminateSimulation,
                                            fmi3Boolean *nominalsOfContinuousStatesChanged,
                                            fmi3Boolean *valuesOfContinuousStatesChanged,
                                            fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime) {
-    BEGIN("fmi3UpdateDiscreteStates", S_EVENT)
-    ONLY("fmi3UpdateDiscreteStates", 1)
+    BEGIN(fmi3UpdateDiscreteStates)
+    ONLY(1)
     int gil = py.PyGILState_Ensure();
     PyObject *result = call(c->slave, "update_discrete_states", 0);
     int status = ST_OK;
     int flags[6] = {0};
     double next = 0.0;
     if (!result) {
-        status = failed(c, "fmi3UpdateDiscreteStates");
+        status = failed(c, __func__);
     } else {
         /* pythonfmu3 0.3.4's result class spells the first "discreteStateNeedsUpdate" */
         int need = flag_of(result, "discreteStatesNeedUpdate");
@@ -790,7 +826,7 @@ EXPORT fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *d
         py.Py_DecRef(result);
         int broken = 0;
         for (int i = 0; i < 5; i++) broken |= flags[i] < 0;
-        if (broken) status = failed(c, "fmi3UpdateDiscreteStates");
+        if (broken) status = failed(c, __func__);
         else drain_log(c);
     }
     py.PyGILState_Release(gil);
@@ -806,34 +842,34 @@ EXPORT fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *d
 
 /* --- FMU states ---------------------------------------------------------------------------------- */
 
-EXPORT fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    BEGIN("fmi3GetFMUState", S_RUNNING)
-    return state_get(c, "fmi3GetFMUState", FMUState);
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    BEGIN(fmi3GetFMUState)
+    return state_get(c, __func__, FMUState);
 }
 
-EXPORT fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    BEGIN("fmi3SetFMUState", S_RUNNING | S_ERROR)
-    return state_set(c, "fmi3SetFMUState", FMUState, S_INSTANTIATED, c->model_exchange ? S_EVENT : S_STEP);
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
+    BEGIN(fmi3SetFMUState)
+    return state_set(c, __func__, FMUState, S_INSTANTIATED, own(c)->model_exchange ? S_EVENT : S_STEP);
 }
 
-EXPORT fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    BEGIN("fmi3FreeFMUState", S_RUNNING | S_ERROR)
-    return state_free(c, "fmi3FreeFMUState", FMUState);
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    BEGIN(fmi3FreeFMUState)
+    return state_free(c, __func__, FMUState);
 }
 
-EXPORT fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
-    BEGIN("fmi3SerializedFMUStateSize", S_RUNNING)
-    return state_size(c, "fmi3SerializedFMUStateSize", FMUState, size);
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
+    BEGIN(fmi3SerializedFMUStateSize)
+    return state_size(c, __func__, FMUState, size);
 }
 
-EXPORT fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                         size_t size) {
-    BEGIN("fmi3SerializeFMUState", S_RUNNING)
-    return state_serialize(c, "fmi3SerializeFMUState", FMUState, serializedState, size);
+    BEGIN(fmi3SerializeFMUState)
+    return state_serialize(c, __func__, FMUState, serializedState, size);
 }
 
-EXPORT fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                           fmi3FMUState *FMUState) {
-    BEGIN("fmi3DeserializeFMUState", S_RUNNING)
-    return state_deserialize(c, "fmi3DeserializeFMUState", serializedState, size, FMUState);
+    BEGIN(fmi3DeserializeFMUState)
+    return state_deserialize(c, __func__, serializedState, size, FMUState);
 }
