@@ -35,7 +35,9 @@ from .native import compile_runtime
 from .native.carried import Carried, carry
 
 PACKAGE_DIR = Path(__file__).parent
+#: the packages and the modules bundled into the FMUs
 BUNDLED = ("model", "fmi")
+BUNDLED_MODULES = ("errors.py",)
 
 
 @dataclass(frozen=True)
@@ -132,7 +134,7 @@ def bundle_sources(fmi: int = 2) -> dict[str, bytes]:
     """Relative path -> content of every file bundled into the FMUs of FMI version ``fmi`` (the
     models, and the wrapper of that version only: the other's imports a package not bundled)."""
     others = {wrapper.module for version, wrapper in WRAPPERS.items() if version != fmi}
-    files = {}
+    files = {name: (PACKAGE_DIR / name).read_bytes() for name in BUNDLED_MODULES}
     for sub in BUNDLED:
         for path in sorted((PACKAGE_DIR / sub).glob("*.py")):
             if f"{sub}/{path.name}" not in others:

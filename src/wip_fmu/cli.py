@@ -1,8 +1,11 @@
 """The ``wip-fmu`` command line: build the FMUs; run, list and plot scenarios; sweep them; export
 them for other tools (SSP, container FMU).
 
-Exit codes: 0 done (and every expectation met), 1 the run did not complete or an expectation
-failed (results are written and say why), 2 a mistake in the input (one line, nothing written).
+Exit statuses (:class:`Exit`; :data:`ENDINGS` maps each kind of error to one): 0 done (and every
+expectation met), 1 the run did not complete or an expectation failed (results are written and say
+why) or another tool's run failed, 2 a mistake in the input (one line, nothing written), 3 the
+machine lacks what the command needs (a C compiler, a package: one line), 124 ``--timeout`` ran
+out, 130 and 143 ended by SIGINT and SIGTERM.
 """
 
 from __future__ import annotations
@@ -13,10 +16,38 @@ import signal
 import sys
 import time
 from collections.abc import Iterator
+from enum import IntEnum
 from pathlib import Path
 
-from .errors import InputError
+from .errors import InputError, SetupError, WipFmuError
 from .locations import find, results_folder, shipped
+
+
+class Exit(IntEnum):
+    """How the command line ends."""
+
+    DONE = 0
+    FAILED = 1  # a run that did not complete or missed an expectation; another tool's run failed
+    INPUT = 2  # a mistake in the input
+    SETUP = 3  # the machine lacks what the command needs
+    TIMED_OUT = 124  # as timeout(1)'s
+    INTERRUPTED = 128 + signal.SIGINT  # as a shell reports a process a signal ended
+    TERMINATED = 128 + signal.SIGTERM
+
+
+#: each kind of error and how the command ends on it, with one line: the first row that matches
+ENDINGS: tuple[tuple[type[BaseException], Exit], ...] = (
+    (BrokenPipeError, Exit.DONE),  # the reader of our output went away (`| head`): nothing to report
+    (InputError, Exit.INPUT),
+    (OSError, Exit.INPUT),  # a file named on the command line that cannot be read or written
+    (SetupError, Exit.SETUP),
+    (WipFmuError, Exit.FAILED),
+)
+
+
+def ending(error: BaseException) -> Exit:
+    """The exit status for ``error`` (:data:`ENDINGS`)."""
+    return next(status for kind, status in ENDINGS if isinstance(error, kind))
 
 
 class UsageError(InputError):
@@ -33,7 +64,7 @@ def cmd_build(args: argparse.Namespace) -> int:
 
     for path in build_fmus(Path(args.output) if args.output else fmu_folder(args.fmi), fmi=args.fmi):
         print(path)
-    return 0
+    return Exit.DONE
 
 
 def _fmu_dir(given: str | None, fmi: int = 2) -> Path:
@@ -111,7 +142,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         frames = sample(everything, str(table), fell=analysis.fell(result))
         drawn = write(frames, out / ANIMATION, *geometry(plant), loaded.name)
         print(f"  animation {drawn}")
-    return 0 if all(v.passed for v in verdicts) and result.status != "error" else 1
+    return Exit.DONE if all(v.passed for v in verdicts) and result.status != "error" else Exit.FAILED
 
 
 def _show(figure: Path) -> None:
@@ -147,8 +178,6 @@ def signals_noted() -> Iterator[list[int]]:
 
 #: the signals that end a run cleanly
 STOPPING = (signal.SIGINT, signal.SIGTERM)
-#: the exit status of a run that ran out of time (as timeout(1)'s)
-TIMED_OUT = 124
 
 
 @contextlib.contextmanager
@@ -170,7 +199,7 @@ def deadline(seconds: float | None) -> Iterator[None]:
         print(f"wip-fmu run: timed out after {seconds:g} s (an FMU call may hang); nothing written", file=sys.stderr)
         remove_extracted()
         sys.stderr.flush()
-        os._exit(TIMED_OUT)
+        os._exit(Exit.TIMED_OUT)
 
     timer = threading.Timer(seconds, expire)
     timer.daemon = True
@@ -224,14 +253,14 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
     from .export import export_ssp
 
     print(export_ssp(_bound(args), Path(args.output)))
-    return 0
+    return Exit.DONE
 
 
 def cmd_export_container(args: argparse.Namespace) -> int:
     from .export import export_container
 
     print(export_container(_bound(args), Path(args.output)))
-    return 0
+    return Exit.DONE
 
 
 def cmd_crosscheck(args: argparse.Namespace) -> int:
@@ -242,7 +271,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     fmus = {spec.name: folder / f"{spec.name}.fmu" for spec in FMUS}
     for written in write_tree(Path(args.output), fmus, args.fmi):
         print(written)
-    return 0
+    return Exit.DONE
 
 
 def cmd_matrix(args: argparse.Namespace) -> int:
@@ -258,7 +287,7 @@ def cmd_matrix(args: argparse.Namespace) -> int:
     print(target)
     for cell in failed:
         print(f"wip-fmu matrix: passed in {args.compare}, failed now: {cell}", file=sys.stderr)
-    return 1 if failed else 0
+    return Exit.FAILED if failed else Exit.DONE
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -296,7 +325,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     varied = [p.key for p in loaded.parameters if len({r[p.key] for r in rows}) > 1] or [loaded.parameters[0].key]
     for path in sweep_figures(rows, varied, out, loaded.path.stem):
         print(f"  figure {path}")
-    return 0
+    return Exit.DONE
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -311,7 +340,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     width = max(len(f.stem) for f in files)
     for file in files:
         print(f"{file.stem:<{width}}  {read_description(file) or '(no description)'}")
-    return 0
+    return Exit.DONE
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
@@ -324,7 +353,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     title = summary.get("scenario", {}).get("name", table.parent.name)
     for path in plot(columns, Path(args.output) if args.output else table.parent, title):
         print(path)
-    return 0
+    return Exit.DONE
 
 
 def cmd_animate(args: argparse.Namespace) -> int:
@@ -339,7 +368,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
     plant = ((summary or {}).get("fmus") or {}).get("plant", {}).get("parameters")
     output = Path(args.output) if args.output else table.parent / ANIMATION
     print(write(frames, output, *geometry(plant), title))
-    return 0
+    return Exit.DONE
 
 
 def version_text() -> str:
@@ -476,23 +505,21 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.func(args)
-    except InputError as error:
-        print(f"wip-fmu {args.command}: {error}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:  # the reader of our output went away (`| head`): nothing to report
-        return 0
-    except OSError as error:
-        print(f"wip-fmu {args.command}: {error.filename or ''}: {error.strerror or error}", file=sys.stderr)
-        return 2
-    except Interrupted as interrupt:  # 128 + the signal's number, as a shell reports it
+    except (WipFmuError, OSError) as error:
+        status = ending(error)
+        if status != Exit.DONE:
+            text = f"{error.filename or ''}: {error.strerror or error}" if isinstance(error, OSError) else error
+            print(f"wip-fmu {args.command}: {text}", file=sys.stderr)
+        return status
+    except Interrupted as interrupt:
         when = "before the run began" if interrupt.time is None else f"at t = {interrupt.time:g} s"
         name = signal.Signals(interrupt.signum).name
         print(f"wip-fmu {args.command}: interrupted {when} ({name}); nothing written", file=sys.stderr)
-        return 128 + interrupt.signum
+        return Exit.TERMINATED if interrupt.signum == signal.SIGTERM else Exit.INTERRUPTED
     except KeyboardInterrupt as interrupt:
         terminated = isinstance(interrupt, Terminated)
         print(f"wip-fmu {args.command}: {'terminated (SIGTERM)' if terminated else 'interrupted'}", file=sys.stderr)
-        return 143 if terminated else 130
+        return Exit.TERMINATED if terminated else Exit.INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -21,12 +21,13 @@ import numpy as np
 from .cosim.settings import communication_steps
 from .cosim.system import Port
 from .cosim.values import joinable
+from .errors import RunError
 from .scenario import Setup
 
 ENGINES = ("libcosim", "ecos")
 
 
-class EngineError(RuntimeError):
+class EngineError(RunError):
     """An engine that is not installed, refuses the system, or fails while running it."""
 
 

@@ -21,6 +21,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.model_description import ModelDescription
 
+from ..errors import InputError, RunError
 from ..native.carried import is_carried
 from .system import VariableInfo
 from .values import Kind, Value, c_value, from_c
@@ -85,7 +86,7 @@ def remove_extracted() -> None:
         EXTRACTED.discard(folder)
 
 
-class FmuError(Exception):
+class FmuError(RunError):
     """An FMI call that failed: which instance, which call, when, the status and the FMU's log."""
 
     def __init__(self, instance: str, call: str, time: float, status: int, log: Sequence[str]) -> None:
@@ -95,7 +96,7 @@ class FmuError(Exception):
         super().__init__(f"{instance}: {call} returned {label} at t = {time:.9g} s{detail}")
 
 
-class UnknownVariableError(KeyError):
+class UnknownVariableError(InputError, KeyError):
     """A variable name that the FMU does not have."""
 
     def __init__(self, instance: str, name: str) -> None:

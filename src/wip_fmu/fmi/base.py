@@ -24,12 +24,13 @@ from dataclasses import dataclass
 from operator import attrgetter
 from typing import Any
 
+from ..errors import WipFmuError
 from ..model.integrator import MAX_SUBSTEPS
 
 Check = Callable[[float], "str | None"]
 
 
-class RefusedCallError(ValueError):
+class RefusedCallError(WipFmuError, ValueError):
     """A call the slave does not carry out; the runtime answers it with the status ``fmi_status``:
     3, fmi2Error and fmi3Error."""
 

@@ -21,10 +21,12 @@ import sysconfig
 import tempfile
 from pathlib import Path
 
+from ..errors import SetupError
+
 HERE = Path(__file__).parent
 
 
-class NativeBuildError(RuntimeError):
+class NativeBuildError(SetupError):
     """The runtime could not be compiled: no C compiler, or it failed."""
 
 
