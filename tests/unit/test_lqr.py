@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
+from scipy.linalg import solve_continuous_lyapunov
 
 from wip_fmu.fmi.lqr import DEFAULT_GAINS
 from wip_fmu.lqr_design import Q_DEFAULT, R_DEFAULT, gains, linearized
@@ -25,25 +25,30 @@ def test_linearization_is_the_jacobian_of_the_nonlinear_model():
     np.testing.assert_allclose(b[:, 0], (f(np.zeros(4), eps) - f(np.zeros(4), -eps)) / (2 * eps), rtol=1e-6)
 
 
+def closed_loop_cost(a, b, q, r, gain) -> np.ndarray:
+    """P with x0' P x0 = the integral of x'Qx + u'Ru from x0 under u = -Kx: one Lyapunov equation,
+    (A - BK)' P + P (A - BK) + Q + K'RK = 0."""
+    closed = a - b @ gain
+    return solve_continuous_lyapunov(closed.T, -(q + r * gain.T @ gain))
+
+
 def test_gains_solve_the_riccati_equation_and_stabilize():
     a, b = linearized(NOMINAL_BODY)
     k = np.array(gains(NOMINAL_BODY)).reshape(1, 4)
     assert np.all(np.linalg.eigvals(a - b @ k).real < 0)
-    # K is optimal: from x(0), the cost integral of x'Qx + u'Ru is larger for any nearby gain
     q, r = np.diag(Q_DEFAULT), R_DEFAULT
+    p = closed_loop_cost(a, b, q, r, k)
+    # the cost matrix of K solves the algebraic Riccati equation, and K = R^-1 B'P
+    residual = a.T @ p + p @ a - p @ b @ b.T @ p / r + q
+    assert np.max(np.abs(residual)) < 1e-8 * np.max(np.abs(p))
+    np.testing.assert_allclose(k, b.T @ p / r, rtol=1e-8)
+    # K is optimal: from any x(0), any nearby gain costs more
     x0 = np.array([0.0, 0.1, 0.0, 0.0])
-    times = np.linspace(0.0, 30.0, 3001)
-
-    def cost(gain):
-        xs = [expm((a - b @ gain) * t) @ x0 for t in times]
-        return np.trapezoid([x @ q @ x + r * (gain @ x)[0] ** 2 for x in xs], times)
-
-    best = cost(k)
     for factor in (0.9, 1.1):
         for i in range(4):
             other = k.copy()
             other[0, i] *= factor
-            assert cost(other) > best
+            assert x0 @ closed_loop_cost(a, b, q, r, other) @ x0 > x0 @ p @ x0
 
 
 def test_the_fmu_defaults_are_the_gains_of_table_2():

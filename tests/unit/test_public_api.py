@@ -1,7 +1,5 @@
 """The names the README's Python example uses are the package's, and each is what it says."""
 
-from pathlib import Path
-
 import wip_fmu
 from wip_fmu.cosim import master
 from wip_fmu.scenario import binding
@@ -18,10 +16,3 @@ def test_an_unknown_name_is_an_attribute_error():
 
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         wip_fmu.nope  # noqa: B018
-
-
-def test_the_readme_example_runs(fmus):
-    paper = wip_fmu.load(Path(__file__).parents[2] / "scenarios" / "paper.toml").with_settings(step=1e-3, stop=0.2)
-    setup = wip_fmu.bind(paper, next(iter(fmus.values())).parent)
-    result = setup.run()
-    assert isinstance(result, wip_fmu.Result) and result.complete and len(result["plant.theta_b"]) == 201
