@@ -236,7 +236,7 @@ def reference_wall(stop: float) -> float:
 
 
 def engine_step(fmu_dir: Path, engine: str, step: float, stop: float) -> float | str:
-    from wip_fmu import engines
+    from wip_fmu.interop import engines
 
     setup = bind(load(PAPER).with_settings(step=step, stop=stop), fmu_dir)
     setup.settings = replace(setup.settings, algorithm="jacobi")

@@ -5,7 +5,7 @@ LocalCluster with as many single-threaded worker processes.
 
 The sweep is scenarios/paper.toml (0.1 ms) cut at --stop seconds, over --runs initial tilts, each
 run about a second of work on this machine at the default stop. Each configuration goes through
-wip_fmu.sweep.execute as `wip-fmu sweep` does (rows written as runs finish), timed from before the
+wip_fmu.study.sweep.execute as `wip-fmu sweep` does (rows written as runs finish), timed from before the
 workers start to after they are gone; the configurations take turns, --repeat times, and each
 keeps its fastest sweep (a shared machine's speed drifts from one minute to the next). Printed for
 each: wall time, runs per minute, parallel efficiency (time on one worker / (cores x time on
@@ -32,8 +32,9 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from wip_fmu import sweep as sweeps
-from wip_fmu import workers
+from wip_fmu.study import sweep as sweeps
+from wip_fmu.study import sweep_file as sweep_files
+from wip_fmu.study import workers
 
 ROOT = Path(__file__).parents[1]
 PAPER = ROOT / "scenarios" / "paper.toml"
@@ -78,7 +79,9 @@ def sweep_file(folder: Path, runs: int, stop: float) -> Path:
     return path
 
 
-def measure(name: str, cores: int, pool: Callable, share: bool, sweep: sweeps.Sweep, fmu_dir: Path, out: Path) -> dict:
+def measure(
+    name: str, cores: int, pool: Callable, share: bool, sweep: sweep_files.Sweep, fmu_dir: Path, out: Path
+) -> dict:
     """One sweep into ``out``: ``pool()`` is a context manager giving Workers."""
     log = out.with_suffix(".log")
     started = time.time()
@@ -113,7 +116,7 @@ def dask_cluster(cores: int) -> Iterator[workers.Workers]:
     """A LocalCluster of ``cores`` single-threaded worker processes, through the parcel as on a real cluster."""
     from dask.distributed import Client, LocalCluster
 
-    from wip_fmu import parcel_plugin
+    from wip_fmu.study import parcel_plugin
 
     options = dict(n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=":0")
     with LocalCluster(**options) as cluster, Client(cluster) as client:
@@ -145,7 +148,7 @@ def main() -> int:
     best: dict[str, dict] = {}
     with tempfile.TemporaryDirectory() as temporary:
         folder = Path(temporary)
-        sweep = sweeps.load(sweep_file(folder, args.runs, args.stop))
+        sweep = sweep_files.load(sweep_file(folder, args.runs, args.stop))
         for repeat in range(args.repeat):
             for n, (name, cores, pool, share) in enumerate(configurations):
                 result = measure(name, cores, pool, share, sweep, Path(args.fmus), folder / f"{n}-{repeat}")

@@ -1,4 +1,5 @@
-"""Shared fixtures: the FMUs of each FMI version, built once per test session from the working tree."""
+"""Shared fixtures: the FMUs of each FMI version, built once per test session from the working tree;
+and each test's layer as a marker, from its folder (unit, fmu, system; see pyproject.toml)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,22 @@ from pathlib import Path
 import pytest
 
 from wip_fmu.build import build_fmus
+
+TESTS = Path(__file__).parent
+#: the layers, by folder: what a test of each may use
+LAYERS = ("unit", "fmu", "system")
+#: the fixtures that build FMUs, which unit tests do without
+FMU_FIXTURES = {"fmus", "fmus3"}
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        layer = Path(item.path).relative_to(TESTS).parts[0]
+        if layer not in LAYERS:
+            raise pytest.UsageError(f"{item.nodeid}: a test lives in one of tests/{', tests/'.join(LAYERS)}")
+        if layer == "unit" and FMU_FIXTURES & set(getattr(item, "fixturenames", ())):
+            raise pytest.UsageError(f"{item.nodeid}: a unit test builds no FMU: move it to tests/fmu or tests/system")
+        item.add_marker(layer)
 
 
 @pytest.fixture(scope="session")

@@ -24,6 +24,8 @@ from .helpers import compile_c_host, rewritten
 from .test_fmi3_runtime import in_c_host3
 from .test_hosts import OUTPUTS, in_c_host, reference_value
 
+pytestmark = pytest.mark.interop
+
 ROOT = Path(__file__).parents[2]
 LIMIT = 10 * 2**20  # the FMI cross-check's limit of an FMU's size
 
@@ -138,7 +140,7 @@ def test_the_container_of_the_paper_loop_runs_where_no_python_is(hidden, c_host,
     from fmpy import read_model_description
 
     from wip_fmu.cosim.master import simulate
-    from wip_fmu.export import export_container
+    from wip_fmu.interop.export import export_container
     from wip_fmu.scenario import bind, load
 
     setup = bind(load(ROOT / "scenarios" / "paper.toml").with_settings(step=1e-3, stop=2.0), fmus["WipPlant"].parent)

@@ -22,6 +22,8 @@ from .helpers import compile_c_host, run, without_carried
 from .misuse_host import CASES, CASES3, EXCHANGE, in_fresh_process
 from .test_hosts import OUTPUTS
 
+pytestmark = pytest.mark.interop
+
 HERE = Path(__file__).parent
 STEPS, H = 20, 1e-3
 

@@ -20,6 +20,8 @@ from wip_fmu.native import SOURCES as RUNTIME_SOURCES
 from .helpers import compile_c_host, run, without_carried
 from .misuse_host import CASES, in_fresh_process
 
+pytestmark = pytest.mark.interop
+
 HERE = Path(__file__).parent
 OUTPUTS = {"WipPlant": "theta_b", "WipObserver": "tau_d2_hat", "WipController": "u", "WipLqr": "u"}
 STEPS, H = 20, 1e-3

@@ -11,10 +11,10 @@ import itertools
 
 import pytest
 
-from wip_fmu.analysis import verdicts
 from wip_fmu.cli import main
 from wip_fmu.cosim.recording import Table
 from wip_fmu.cosim.result import Result
+from wip_fmu.results.analysis import verdicts
 from wip_fmu.scenario import Expectation
 
 #: (table, key, values the FMU must refuse): from the audit (m_b = -78.2, l <= 0, ...)
@@ -122,7 +122,7 @@ def test_the_cases_cover_every_place():
 def test_a_fall_is_the_plants_state_not_its_words(message, contact, expected):
     import numpy as np
 
-    from wip_fmu.analysis import fell
+    from wip_fmu.results.analysis import fell
 
     result = Result(
         ["time"], np.zeros((1, 1)), "discarded", message, 0.5, {}, "plant", {"plant.ground_contact": contact}

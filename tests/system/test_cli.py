@@ -11,7 +11,7 @@ import pytest
 from fmpy import read_model_description
 
 from wip_fmu.cli import main
-from wip_fmu.results import read
+from wip_fmu.results.store import read
 
 SCENARIO_DIR = Path(__file__).parents[2] / "scenarios"
 FIGURES = ("overview", "figure4_control", "figure5_angles", "figure6_rates", "figure7_disturbance", "figure8_sliding")
@@ -44,6 +44,7 @@ def paper_run(fmu_dir, tmp_path_factory):
     return code, out
 
 
+@pytest.mark.slow
 def test_run_writes_the_table_the_summary_and_the_figures(paper_run, fmu_dir):
     code, out = paper_run
     assert code == 0
@@ -196,7 +197,7 @@ def test_run_animate_draws_the_run_to_its_fall(fmu_dir, tmp_path):
     and the last frame (the body on the ground, in red) is not the one before it."""
     from PIL import Image
 
-    from wip_fmu.animation import frame_times
+    from wip_fmu.results.animation import frame_times
 
     code = main(
         ["run", str(SCENARIO_DIR / "cannot_hold.toml"), "-o", str(tmp_path), "--animate", "--fmus", fmu_dir, "-q"]

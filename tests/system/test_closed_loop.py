@@ -42,6 +42,7 @@ def test_gauss_seidel_order_follows_the_dependencies(system):
     assert system.step_order() == ["plant", "observer", "controller"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("h, bound", [(1e-3, 2e-3), (1e-4, 1e-4)])
 def test_theta_b_matches_the_reference(runs, h, bound):
     assert np.max(np.abs(runs[h]["plant.theta_b"] - runs["reference"]["theta_b"])) < bound
@@ -68,6 +69,7 @@ def test_behaviour_listed_in_model_md(runs):
     assert abs(r["plant.theta_w"][-1]) > 0.1
 
 
+@pytest.mark.slow
 def test_an_observer_that_holds_its_inputs_misses_the_target(fmus, runs):
     """The issue's warning, measured: a zero-order hold of the measured inputs loses the rates between
     samples in X q' and ends near 1e-3 rad at 0.1 ms, ten times the interpolating observer's bound."""

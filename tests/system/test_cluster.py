@@ -10,9 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from wip_fmu import parcel as parcels
-from wip_fmu import parcel_plugin, workers
-from wip_fmu import sweep as sweeps
+from wip_fmu.study import parcel as parcels
+from wip_fmu.study import parcel_plugin, sweep_file, workers
+from wip_fmu.study import sweep as sweeps
+
+pytestmark = pytest.mark.interop
 
 ROOT = Path(__file__).parents[2]
 SWEEP = """
@@ -63,7 +65,7 @@ def cluster():
 
 def test_workers_that_see_none_of_the_files_give_the_local_rows(tmp_path, fmu_dir, cluster):
     client = client_files(tmp_path, fmu_dir)
-    sweep = sweeps.load(tmp_path / "sweep.toml")
+    sweep = sweep_file.load(tmp_path / "sweep.toml")
     with ThreadPoolExecutor(2) as pool:
         sweeps.execute(sweep, tmp_path / "local", client / "fmus", pool.submit)
     shared = []
@@ -113,7 +115,7 @@ def run_or_die(document, *args):
 
 def test_a_worker_that_dies_costs_only_its_run(tmp_path, fmu_dir):
     client = client_files(tmp_path, fmu_dir)
-    sweep = sweeps.load(tmp_path / "sweep.toml")
+    sweep = sweep_file.load(tmp_path / "sweep.toml")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as c:
         with distributed.Client(c) as cluster:
 
@@ -145,7 +147,7 @@ def test_a_local_worker_that_dies_costs_only_its_run(tmp_path, fmu_dir, monkeypa
     local workers give a dead worker's run one more try on a fresh process, then a lost row."""
     client = client_files(tmp_path, fmu_dir)
     monkeypatch.setenv("WIP_TEST_MARKS", str(tmp_path))
-    sweep = sweeps.load(tmp_path / "sweep.toml")
+    sweep = sweep_file.load(tmp_path / "sweep.toml")
     with workers.local(2) as pool:
         submit = lambda fn, *args: pool.submit(run_or_die_local, *args)  # noqa: E731
         sweeps.execute(sweep, tmp_path / "out", client / "fmus", submit)

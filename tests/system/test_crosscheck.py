@@ -14,7 +14,7 @@ from fmpy.cross_check import validate_result
 from fmpy.cross_check.validate_vendor_repo import read_csv
 
 from wip_fmu.cli import main
-from wip_fmu.crosscheck import MODELS, STEP, STOP, model_folder
+from wip_fmu.interop.crosscheck import MODELS, STEP, STOP, model_folder
 
 
 @pytest.fixture(scope="module", params=[2, 3])

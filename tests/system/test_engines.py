@@ -19,10 +19,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wip_fmu import engines
 from wip_fmu.cosim.master import simulate
+from wip_fmu.interop import engines
 from wip_fmu.reference import ClosedLoop, paper_disturbance, simulate_reference
 from wip_fmu.scenario import bind, load
+
+pytestmark = pytest.mark.interop
 
 PAPER = Path(__file__).parents[2] / "scenarios" / "paper.toml"
 

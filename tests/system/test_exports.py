@@ -13,13 +13,15 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.ssp.ssd import read_ssd
 
-from wip_fmu import engines, hosts
 from wip_fmu.build import build_disturbance_fmu, vendored_name
 from wip_fmu.cli import main
 from wip_fmu.cosim.master import simulate
-from wip_fmu.export import SSD, SSV, export_container, export_ssp
+from wip_fmu.interop import engines, hosts
+from wip_fmu.interop.export import SSD, SSV, export_container, export_ssp
 from wip_fmu.model import disturbances as dist
 from wip_fmu.scenario import bind, load
+
+pytestmark = pytest.mark.interop
 
 SCENARIOS = Path(__file__).parents[2] / "scenarios"
 STATES = ["plant.theta_w", "plant.theta_b", "plant.omega_w", "plant.omega_b"]

@@ -13,14 +13,14 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from wip_fmu import sweep as sweeps
 from wip_fmu.build import FMUS, is_current
 from wip_fmu.cli import main
 from wip_fmu.cosim.master import simulate
 from wip_fmu.cosim.slave import Slave3, open_slave
 from wip_fmu.locations import fmu_folder
-from wip_fmu.results import read
+from wip_fmu.results.store import read
 from wip_fmu.scenario import bind, load
+from wip_fmu.study import sweep_file
 
 PAPER = Path(__file__).parents[2] / "scenarios" / "paper.toml"
 SWEEPS = Path(__file__).parents[2] / "sweeps"
@@ -43,6 +43,7 @@ def run(folder, algorithm="gauss-seidel", fmi=2, fmus=None, **settings):
     return simulate(setup.system, replace(setup.settings, algorithm=algorithm), setup.sources, setup.events)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("step", "stop"), [(1e-3, 2.0), (1e-4, 10.0)])
 def test_the_fmi3_loop_gives_the_fmi2_loops_theta_b(fmi3, fmu_dir, step, stop):
     three, two = run(fmi3, fmi=3, step=step, stop=stop), run(fmu_dir, step=step, stop=stop)
@@ -77,6 +78,7 @@ def test_an_fmi3_slave_sets_and_gets_by_name_through_fmi3_calls(fmi3):
 # --- on the command line ------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_build_fmi3_writes_the_four_fmi3_fmus(tmp_path, capsys):
     assert main(["build", "--fmi", "3", "-o", str(tmp_path)]) == 0
     written = [Path(line) for line in capsys.readouterr().out.split()]
@@ -146,7 +148,7 @@ def test_a_wrong_version_option_is_refused(capsys):
 
 @pytest.mark.parametrize("command", ["export-ssp", "export-container"])
 def test_the_exports_refuse_fmi3_before_building_anything(command, tmp_path, capsys, monkeypatch):
-    from wip_fmu import cli
+    from wip_fmu.cli import commands as cli
 
     monkeypatch.setattr(cli, "_fmu_dir", lambda *_: pytest.fail("no FMUs are built or read for a refused export"))
     target = tmp_path / ("paper.ssp" if command == "export-ssp" else "paper.fmu")
@@ -156,6 +158,7 @@ def test_the_exports_refuse_fmi3_before_building_anything(command, tmp_path, cap
     assert not target.exists()
 
 
+@pytest.mark.slow
 def test_a_sweep_runs_on_the_version_of_its_base_scenario(fmi3, fmu_dir, tmp_path):
     """Its rows are the FMI 3.0 loop's: the same as the FMI 2.0 sweep's, run for run."""
     base = tmp_path / "base.toml"
@@ -165,7 +168,7 @@ def test_a_sweep_runs_on_the_version_of_its_base_scenario(fmi3, fmu_dir, tmp_pat
         'scenario = "base.toml"\n\n[[parameter]]\nkey = "simulation.step"\nvalues = [1e-3, 2e-3]\n'
         '[[parameter]]\nkey = "simulation.stop"\nvalues = [0.5]\n'
     )
-    assert sweeps.load(file).fmi == 3 and sweeps.load(SWEEPS / "sampling_rate.toml").fmi == 2
+    assert sweep_file.load(file).fmi == 3 and sweep_file.load(SWEEPS / "sampling_rate.toml").fmi == 2
     assert main(["sweep", str(file), "-o", str(tmp_path / "three"), "--fmus", str(fmi3), "--workers", "1", "-q"]) == 0
     base.write_text(PAPER.read_text())
     assert main(["sweep", str(file), "-o", str(tmp_path / "two"), "--fmus", str(fmu_dir), "--workers", "1", "-q"]) == 0

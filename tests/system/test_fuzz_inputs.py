@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from wip_fmu import sweep as sweeps
 from wip_fmu.errors import InputError
 from wip_fmu.scenario import bind, load
+from wip_fmu.study import sweep_file
 
 ROOT = Path(__file__).parents[2]
 NUMBER = re.compile(r"(?<![\w.\"'])-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?(?![\w.])")
@@ -67,11 +67,11 @@ def test_a_sweep_with_an_extreme_number_loads_or_is_one_line(copies, name, which
     path = copies / "sweeps" / f"mutant_{which}_{name}"
     path.write_text(replaced((copies / "sweeps" / name).read_text(), which, value))
     try:
-        sweep = sweeps.load(path)
+        sweep = sweep_file.load(path)
     except InputError as error:
         refused_in_one_line(error, path)
         return
-    assert 1 <= len(sweep.runs()) <= sweeps.MAX_RUNS
+    assert 1 <= len(sweep.runs()) <= sweep_file.MAX_RUNS
 
 
 def damaged(data: bytes, rng: random.Random) -> bytes:

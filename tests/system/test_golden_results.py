@@ -7,6 +7,8 @@ import pytest
 
 from .golden import RECORD, SCENARIOS, results_sha256
 
+pytestmark = pytest.mark.slow
+
 RECORDED = json.loads(RECORD.read_text())
 
 

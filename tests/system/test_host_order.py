@@ -14,14 +14,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wip_fmu import hosts
 from wip_fmu.cosim.master import simulate
-from wip_fmu.engines import EngineError
-from wip_fmu.export import export_ssp
+from wip_fmu.interop import hosts
+from wip_fmu.interop.engines import EngineError
+from wip_fmu.interop.export import export_ssp
 from wip_fmu.reference import ClosedLoop, paper_disturbance, simulate_reference
 from wip_fmu.scenario import bind, load
 
 from . import order_host
+
+pytestmark = pytest.mark.interop
 
 ROOT = Path(__file__).parents[2]
 PAPER = ROOT / "scenarios" / "paper.toml"

@@ -140,6 +140,7 @@ def test_an_export_onto_what_is_no_file_is_refused_and_leaves_it(fmus, tmp_path,
     assert [p.name for p in target.parent.iterdir() if p.name.startswith(f".{target.name}.")] == []
 
 
+@pytest.mark.slow
 def test_an_export_through_a_planted_link_writes_only_its_target(fmus, tmp_path):
     """A symbolic link planted where the old temporary name was (.paper.ssp.tmp) is not followed:
     the file it points to stays as it was, and the package is written whole."""

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wip_fmu import analysis, results
 from wip_fmu.cosim import recording
 from wip_fmu.cosim.master import simulate
+from wip_fmu.results import analysis, store
 from wip_fmu.scenario import bind, load
 
 PAPER = Path(__file__).parents[2] / "scenarios" / "paper.toml"
@@ -73,14 +73,14 @@ def test_chunked_analysis_is_the_analysis_of_the_whole_columns(fmu_dir, tmp_path
 
     # and the table written from the mapped rows is the one written from rows in memory
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(results, "CHUNK_ROWS", 333)
-        chunked_csv, _ = results.write(tmp_path / "chunked", result.table.joined(truth), {})
-    whole_csv, _ = results.write(tmp_path / "whole", whole.table.joined(whole_truth), {})
+        patch.setattr(store, "CHUNK_ROWS", 333)
+        chunked_csv, _ = store.write(tmp_path / "chunked", result.table.joined(truth), {})
+    whole_csv, _ = store.write(tmp_path / "whole", whole.table.joined(whole_truth), {})
     assert chunked_csv.read_bytes() == whole_csv.read_bytes()
     with pytest.MonkeyPatch.context() as patch:  # and read back a chunk at a time, into a file
-        patch.setattr(results, "CHUNK_ROWS", 333)
+        patch.setattr(store, "CHUNK_ROWS", 333)
         patch.setattr(recording, "MEMORY_ROWS", 400)
-        read = results.read_table(chunked_csv)
+        read = store.read_table(chunked_csv)
     assert recording.mapped(read.blocks[0]) is not None and read.rows == len(t)
     np.testing.assert_allclose(read["plant.theta_b"], theta_b, rtol=1e-11, atol=1e-15)
     assert read.columns == result.columns + truth.columns
@@ -98,9 +98,9 @@ def test_chunked_analysis_is_the_analysis_of_the_whole_columns(fmu_dir, tmp_path
     ],
 )
 def test_a_table_that_is_not_a_results_table_is_one_clear_error(tmp_path, monkeypatch, text, reason):
-    monkeypatch.setattr(results, "CHUNK_ROWS", 16)  # the bad row is in a later chunk
+    monkeypatch.setattr(store, "CHUNK_ROWS", 16)  # the bad row is in a later chunk
     path = tmp_path / "results.csv"
     path.write_text(text)
-    with pytest.raises(results.ResultsError, match=reason) as error:
-        results.read_table(path)
+    with pytest.raises(store.ResultsError, match=reason) as error:
+        store.read_table(path)
     assert str(error.value).startswith(f"{path}: not a results table: ")

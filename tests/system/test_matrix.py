@@ -9,7 +9,10 @@ from pathlib import Path
 import pytest
 
 from wip_fmu.cli import main
-from wip_fmu.matrix import Fmpy, Outcome, cases, judge, markdown, regressions
+from wip_fmu.interop.importers import Fmpy, Outcome
+from wip_fmu.interop.matrix import cases, judge, markdown, regressions
+
+pytestmark = pytest.mark.interop
 
 COMMITTED = Path(__file__).parents[2] / "docs" / "compatibility.md"
 

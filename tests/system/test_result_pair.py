@@ -10,58 +10,58 @@ import os
 import numpy as np
 import pytest
 
-from wip_fmu import results
 from wip_fmu.cli import main
 from wip_fmu.cosim.recording import Table
+from wip_fmu.results import store
 
 COLUMNS = ["time", "x"]
 
 
 def write(folder, value: float):  # noqa: ANN001, ANN201
     table = Table(COLUMNS, [np.array([[0.0, value]])])
-    return results.write(folder, table, {"status": "completed", "value": value})
+    return store.write(folder, table, {"status": "completed", "value": value})
 
 
 def pair_is_consistent(folder) -> bool:  # noqa: ANN001
-    summary = json.loads((folder / results.SUMMARY).read_text())
-    return summary["results"]["sha256"] == hashlib.sha256((folder / results.RESULTS).read_bytes()).hexdigest()
+    summary = json.loads((folder / store.SUMMARY).read_text())
+    return summary["results"]["sha256"] == hashlib.sha256((folder / store.RESULTS).read_bytes()).hexdigest()
 
 
 def test_a_failed_second_move_puts_the_first_back(tmp_path, monkeypatch):
     write(tmp_path, 1.0)
-    before = {name: (tmp_path / name).read_bytes() for name in (results.RESULTS, results.SUMMARY)}
+    before = {name: (tmp_path / name).read_bytes() for name in (store.RESULTS, store.SUMMARY)}
     real, calls = os.replace, []
 
     def failing(source, target):  # noqa: ANN001, ANN202
         calls.append(target)
-        if str(target).endswith(results.SUMMARY):
+        if str(target).endswith(store.SUMMARY):
             raise PermissionError(13, "Permission denied", str(target))
         return real(source, target)
 
-    monkeypatch.setattr(results.os, "replace", failing)
+    monkeypatch.setattr(store.os, "replace", failing)
     with pytest.raises(PermissionError):
         write(tmp_path, 2.0)
-    monkeypatch.setattr(results.os, "replace", real)
+    monkeypatch.setattr(store.os, "replace", real)
     assert {name: (tmp_path / name).read_bytes() for name in before} == before and pair_is_consistent(tmp_path)
-    left = sorted(p.name for p in tmp_path.iterdir() if p.name != results.LOCK)
+    left = sorted(p.name for p in tmp_path.iterdir() if p.name != store.LOCK)
     assert left == sorted(before)  # no temporary file left
 
 
 def test_without_an_earlier_pair_a_failed_move_leaves_nothing(tmp_path, monkeypatch):
     real = os.replace
     monkeypatch.setattr(
-        results.os,
+        store.os,
         "replace",
         lambda s, t: (
-            (_ for _ in ()).throw(OSError(28, "No space left")) if str(t).endswith(results.SUMMARY) else real(s, t)
+            (_ for _ in ()).throw(OSError(28, "No space left")) if str(t).endswith(store.SUMMARY) else real(s, t)
         ),
     )
     with pytest.raises(OSError):
         write(tmp_path, 2.0)
-    assert [p.name for p in tmp_path.iterdir()] == [results.LOCK]
+    assert [p.name for p in tmp_path.iterdir()] == [store.LOCK]
 
 
-@pytest.mark.parametrize("obstacle", [results.SUMMARY, results.RESULTS])
+@pytest.mark.parametrize("obstacle", [store.SUMMARY, store.RESULTS])
 def test_a_folder_in_the_way_is_found_before_the_run(tmp_path, fmus, capsys, obstacle):
     out = tmp_path / "out"
     (out / obstacle).mkdir(parents=True)
@@ -87,7 +87,7 @@ def test_an_output_folder_under_a_file_is_found_before_the_run(tmp_path, fmus, c
 def test_a_new_pair_replaces_the_old_one_whole(tmp_path):
     write(tmp_path, 1.0)
     write(tmp_path, 2.0)
-    assert pair_is_consistent(tmp_path) and json.loads((tmp_path / results.SUMMARY).read_text())["value"] == 2.0
+    assert pair_is_consistent(tmp_path) and json.loads((tmp_path / store.SUMMARY).read_text())["value"] == 2.0
 
 
 def test_runs_writing_into_one_folder_at_once_leave_one_whole_pair(tmp_path):

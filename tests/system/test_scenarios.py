@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wip_fmu import analysis
 from wip_fmu.cosim.master import simulate
 from wip_fmu.cosim.system import Port
 from wip_fmu.reference import ClosedLoop, paper_disturbance, simulate_reference
+from wip_fmu.results import analysis
 from wip_fmu.scenario import ScenarioError, bind, load
 
 SCENARIO_DIR = Path(__file__).parents[2] / "scenarios"
@@ -175,6 +175,7 @@ def test_an_input_override_drives_the_plant_for_its_duration(tmp_path, fmu_dir):
     assert result["plant.omega_b"][np.searchsorted(t, 0.15)] < plain["plant.omega_b"][np.searchsorted(t, 0.15)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", sorted(SCENARIO_DIR.glob("*.toml")), ids=lambda p: p.stem)
 def test_each_shipped_scenario_meets_its_expectations(path, fmu_dir):
     setup, result = run(path, fmu_dir)

@@ -17,6 +17,7 @@ import pytest
 LONG = "[simulation]\nstop = 60.0\nstep = 1e-4\n"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_ends_the_run_cleanly(fmus, tmp_path, signum):
     scenario = tmp_path / "long.toml"
@@ -41,6 +42,7 @@ def test_a_signal_ends_the_run_cleanly(fmus, tmp_path, signum):
     assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == sorted(pair)
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_a_sweep_stops_it_with_only_whole_rows(fmus, tmp_path):
     """Ctrl-C reaches the sweep's whole process group: the workers ignore it, the sweep's process
     stops them; exit 130, one line, every row written is a completed run (none an FMU error from a

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from wip_fmu import sweep as sweeps
+from wip_fmu.study import sweep as sweeps
+from wip_fmu.study import sweep_file as sweep_files
 
 SCENARIO = Path(__file__).parents[2] / "scenarios" / "paper.toml"
 
@@ -41,8 +42,8 @@ def test_a_second_sweep_into_a_busy_folder_is_refused(tmp_path, fmu_dir):
         fcntl.flock(held, fcntl.LOCK_EX)
         held.write("pid 12345\n")
         held.flush()
-        with pytest.raises(sweeps.SweepError, match=r"a sweep is running into this folder \(pid 12345\)"):
-            sweeps.execute(sweeps.load(sweep_file(tmp_path, [0.01])), out, fmu_dir, lambda *a: None)
+        with pytest.raises(sweep_files.SweepError, match=r"a sweep is running into this folder \(pid 12345\)"):
+            sweeps.execute(sweep_files.load(sweep_file(tmp_path, [0.01])), out, fmu_dir, lambda *a: None)
     assert not (out / sweeps.RUNS).exists()
 
 
@@ -50,18 +51,18 @@ def test_an_empty_record_is_one_line(tmp_path, fmu_dir):
     out = tmp_path / "out"
     out.mkdir()
     (out / sweeps.DEFINITION).write_text("")  # a kill while it was written
-    with pytest.raises(sweeps.SweepError, match="not a sweep record"):
-        sweeps.execute(sweeps.load(sweep_file(tmp_path, [0.01])), out, fmu_dir, lambda *a: None)
+    with pytest.raises(sweep_files.SweepError, match="not a sweep record"):
+        sweeps.execute(sweep_files.load(sweep_file(tmp_path, [0.01])), out, fmu_dir, lambda *a: None)
 
 
 def test_a_torn_last_row_is_run_again_on_resume(tmp_path, fmu_dir):
     path, out = sweep_file(tmp_path, [0.01, 0.02]), tmp_path / "out"
     with ThreadPoolExecutor(1) as pool:
-        sweeps.execute(sweeps.load(path), out, fmu_dir, pool.submit)
+        sweeps.execute(sweep_files.load(path), out, fmu_dir, pool.submit)
     text = (out / sweeps.RUNS).read_text()
     (out / sweeps.RUNS).write_text(text[: text.rindex("\n", 0, -1) + 12])  # the last row cut mid-line
     with ThreadPoolExecutor(1) as pool:
-        sweeps.execute(sweeps.load(path), out, fmu_dir, pool.submit)
+        sweeps.execute(sweep_files.load(path), out, fmu_dir, pool.submit)
     with open(out / sweeps.RUNS, newline="") as file:
         rows = list(csv.DictReader(file))
     assert sorted(int(r["run"]) for r in rows) == [0, 1] and all(r["status"] == "completed" for r in rows)
@@ -72,10 +73,10 @@ def test_a_sweep_killed_before_its_first_row_resumes(tmp_path, fmu_dir):
     writes the header and every row (it read the first row as a header: KeyError 'fell')."""
     path, out = sweep_file(tmp_path, [0.01, 0.02]), tmp_path / "out"
     with ThreadPoolExecutor(1) as pool:
-        sweeps.execute(sweeps.load(path), out, fmu_dir, pool.submit)
+        sweeps.execute(sweep_files.load(path), out, fmu_dir, pool.submit)
     (out / sweeps.RUNS).write_text("")
     with ThreadPoolExecutor(1) as pool:
-        sweeps.execute(sweeps.load(path), out, fmu_dir, pool.submit)
+        sweeps.execute(sweep_files.load(path), out, fmu_dir, pool.submit)
     with open(out / sweeps.RUNS, newline="") as file:
         rows = list(csv.DictReader(file))
     assert sorted(int(r["run"]) for r in rows) == [0, 1] and all(r["fell"] == "False" for r in rows)
@@ -94,6 +95,7 @@ def children(pid: int) -> set[int]:
     return found
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the workers")
 def test_workers_end_with_a_killed_sweep(tmp_path, fmu_dir):
     path = sweep_file(tmp_path, [5.0, 5.1, 5.2, 5.3], step=1e-4)  # long enough to be killed mid-run

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from wip_fmu import sweep as sweeps
 from wip_fmu.cli import main
+from wip_fmu.study import sweep as sweeps
+from wip_fmu.study import sweep_file
 
 SCENARIO = Path(__file__).parents[2] / "scenarios" / "paper.toml"
 SWEEP = f"""
@@ -49,6 +50,7 @@ def rows_of(folder):
         return sorted(csv.DictReader(file), key=lambda r: int(r["run"]))
 
 
+@pytest.mark.slow
 def test_local_workers_give_a_row_per_run_and_falls_are_rows(sweep_path, fmu_dir, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["sweep", str(sweep_path), "-o", str(out), "--fmus", str(fmu_dir), "--workers", "2", "-q"]) == 0
@@ -67,7 +69,7 @@ def test_local_workers_give_a_row_per_run_and_falls_are_rows(sweep_path, fmu_dir
 
 def test_a_stopped_sweep_resumes_without_redoing_finished_runs(sweep_path, fmu_dir, tmp_path):
     out = tmp_path / "out"
-    sweep = sweeps.load(sweep_path)
+    sweep = sweep_file.load(sweep_path)
     with ThreadPoolExecutor(1) as pool:
         sweeps.execute(sweep, out, fmu_dir, pool.submit)
     complete = rows_of(out)
@@ -91,10 +93,10 @@ def test_a_stopped_sweep_resumes_without_redoing_finished_runs(sweep_path, fmu_d
 def test_another_sweep_in_the_same_folder_is_refused(sweep_path, fmu_dir, tmp_path):
     out = tmp_path / "out"
     with ThreadPoolExecutor(1) as pool:
-        sweeps.execute(sweeps.load(sweep_path), out, fmu_dir, pool.submit)
+        sweeps.execute(sweep_file.load(sweep_path), out, fmu_dir, pool.submit)
     sweep_path.write_text(SWEEP.replace("[0.0, 100.0]", "[0.0, 150.0]"))
-    with pytest.raises(sweeps.SweepError, match="holds the runs of another sweep"):
-        sweeps.execute(sweeps.load(sweep_path), out, fmu_dir, lambda *a: None)
+    with pytest.raises(sweep_file.SweepError, match="holds the runs of another sweep"):
+        sweeps.execute(sweep_file.load(sweep_path), out, fmu_dir, lambda *a: None)
 
 
 def test_a_run_that_fails_is_a_row_and_an_unknown_key_is_one_error(fmu_dir, tmp_path, capsys):
@@ -104,7 +106,7 @@ def test_a_run_that_fails_is_a_row_and_an_unknown_key_is_one_error(fmu_dir, tmp_
         '[[parameter]]\nkey = "simulation.stop"\nvalues = [0.05]\n'
     )
     with ThreadPoolExecutor(1) as pool:
-        sweeps.execute(sweeps.load(path), tmp_path / "out", fmu_dir, pool.submit)
+        sweeps.execute(sweep_file.load(path), tmp_path / "out", fmu_dir, pool.submit)
     rows = rows_of(tmp_path / "out")
     assert rows[0]["status"] == "completed"
     # the FMU refuses the value when the run is bound, before it runs
@@ -117,11 +119,12 @@ def test_a_run_that_fails_is_a_row_and_an_unknown_key_is_one_error(fmu_dir, tmp_
     assert not (tmp_path / "out2").exists()
 
 
+@pytest.mark.slow
 def test_a_dask_cluster_runs_the_same_sweep(sweep_path, fmu_dir, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     local = tmp_path / "local"
     with ThreadPoolExecutor(2) as pool:
-        sweeps.execute(sweeps.load(sweep_path), local, fmu_dir, pool.submit)
+        sweeps.execute(sweep_file.load(sweep_path), local, fmu_dir, pool.submit)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         out = tmp_path / "dask"
         code = main(
@@ -145,7 +148,7 @@ def test_a_dask_cluster_runs_the_same_sweep(sweep_path, fmu_dir, tmp_path):
 def test_an_interrupted_sweep_keeps_its_finished_rows(sweep_path, fmu_dir, tmp_path):
     """Ctrl-C while waiting: the rows written so far stay; a rerun does only the rest."""
     out = tmp_path / "out"
-    sweep = sweeps.load(sweep_path)
+    sweep = sweep_file.load(sweep_path)
 
     def interrupted(finished, total):
         if finished == 2:
@@ -171,7 +174,7 @@ def test_the_longest_runs_go_first(tmp_path, fmu_dir):
     order = []
     with ThreadPoolExecutor(1) as pool:
         sweeps.execute(
-            sweeps.load(path), tmp_path / "out", fmu_dir, lambda fn, *a: order.append(a[0]) or pool.submit(fn, *a)
+            sweep_file.load(path), tmp_path / "out", fmu_dir, lambda fn, *a: order.append(a[0]) or pool.submit(fn, *a)
         )
     steps = [document["simulation"]["stop"] / document["simulation"]["step"] for document in order]
     assert steps == sorted(steps, reverse=True) and len(steps) == 6
@@ -189,7 +192,7 @@ def test_a_boolean_parameter_is_swept_by_true_and_false(tmp_path, fmu_dir):
     sent = []
     with ThreadPoolExecutor(1) as pool:
         sweeps.execute(
-            sweeps.load(path), tmp_path / "out", fmu_dir, lambda fn, *a: sent.append(a) or pool.submit(fn, *a)
+            sweep_file.load(path), tmp_path / "out", fmu_dir, lambda fn, *a: sent.append(a) or pool.submit(fn, *a)
         )
     assert sorted(a[0]["controller"]["authors_v"] for a in sent) == [False, True]
     rows = rows_of(tmp_path / "out")

@@ -35,6 +35,7 @@ def _scenario(folder: Path, hang: Path, stop: float = 0.05) -> Path:
     return scenario
 
 
+@pytest.mark.slow
 def test_run_timeout_ends_a_hung_run(fmus, hang, tmp_path):
     out, temporary = tmp_path / "out", tmp_path / "tmp"
     temporary.mkdir()
@@ -62,6 +63,7 @@ def test_a_bad_timeout_is_one_line(tmp_path):
     assert done.returncode == 2 and "--timeout -1: must be a number of seconds > 0" in done.stderr
 
 
+@pytest.mark.slow
 def test_sweep_timeout_makes_a_row_of_a_hung_run(fmus, hang, tmp_path):
     """Every run hangs at t = 0.01 s: each is a timeout row, and the sweep ends."""
     sweep = tmp_path / "s.toml"

@@ -266,7 +266,7 @@ def test_the_ssp_export_types_every_connector_and_parameter(tmp_path, typed, fmu
 
     from fmpy import read_model_description
 
-    from wip_fmu.export import SSC, SSD, SSV
+    from wip_fmu.interop.export import SSC, SSD, SSV
 
     package = tmp_path / "typed.ssp"
     path = scenario(tmp_path, typed, '[stair]\ngain = 2\n\n[sink]\ntext = "start"\n')

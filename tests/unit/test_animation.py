@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from wip_fmu.animation import FPS, Drawing, Frames, frame_times, sample
 from wip_fmu.cli import main
 from wip_fmu.cosim import recording
 from wip_fmu.cosim.recording import Table
+from wip_fmu.results.animation import FPS, Drawing, Frames, frame_times, sample
 
 
 def ride(stop: float = 2.0, step: float = 1e-3) -> Table:
@@ -26,10 +26,10 @@ def ride(stop: float = 2.0, step: float = 1e-3) -> Table:
 
 
 def write_csv(path, table: Table) -> None:
-    from wip_fmu import results
+    from wip_fmu.results import store
 
     with open(path, "wb") as file:
-        results.write_csv(file, table)
+        store.write_csv(file, table)
 
 
 @pytest.mark.parametrize(

@@ -16,7 +16,7 @@ from wip_fmu import errors
 from wip_fmu.cli import ENDINGS, Exit, ending, main
 
 #: modules that need an optional package to import, or run when imported
-OPTIONAL = {"wip_fmu.parcel_plugin", "wip_fmu.cofmupy_runner", "wip_fmu.__main__"}
+OPTIONAL = {"wip_fmu.study.parcel_plugin", "wip_fmu.interop.cofmupy_runner", "wip_fmu.__main__", "wip_fmu.cli.__main__"}
 
 
 def error_classes() -> list[type[BaseException]]:

@@ -5,17 +5,17 @@ import io
 
 import numpy as np
 
-from wip_fmu import results
 from wip_fmu.cosim.recording import Table
-from wip_fmu.plots import envelope
+from wip_fmu.results import store
+from wip_fmu.results.plots import envelope
 
 
 def test_a_table_written_in_chunks_is_the_table_written_at_once(tmp_path):
-    data = np.random.default_rng(1).normal(size=(2 * results.CHUNK_ROWS + 7, 3))
+    data = np.random.default_rng(1).normal(size=(2 * store.CHUNK_ROWS + 7, 3))
     expected = io.StringIO()
     np.savetxt(expected, data, delimiter=",", header="time,a,b", comments="", fmt="%.12g")
     with open(tmp_path / "t.csv", "wb") as file:
-        sha256 = results.write_csv(file, Table(["time", "a", "b"], [data[:, :1], data[:, 1:]]))
+        sha256 = store.write_csv(file, Table(["time", "a", "b"], [data[:, :1], data[:, 1:]]))
     written = (tmp_path / "t.csv").read_bytes()
     assert written == expected.getvalue().encode() and sha256 == hashlib.sha256(written).hexdigest()
 
@@ -58,7 +58,7 @@ def test_a_short_run_keeps_its_rows_in_memory():
 
 
 def test_an_envelope_fed_in_chunks_is_the_envelope_of_the_whole_series():
-    from wip_fmu.plots import Envelope
+    from wip_fmu.results.plots import Envelope
 
     rng = np.random.default_rng(3)
     time = np.arange(1_000_003) * 1e-3

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from wip_fmu.errors import InputError
-from wip_fmu.sweep import load, with_values
+from wip_fmu.study.sweep_file import load, with_values
 
 SCENARIO = Path(__file__).parents[2] / "scenarios" / "paper.toml"
 

@@ -23,7 +23,7 @@ MISSING: Any = object()
 class Files:
     """The files a document names, each as named (resolved from the document's folder) and where
     its content is found on this machine: itself, unless a sweep's worker was given it by content
-    (:mod:`wip_fmu.parcel`)."""
+    (:mod:`wip_fmu.study.parcel`)."""
 
     def __init__(self, located: dict[Path, Path] | None = None) -> None:
         self.located = dict(located or {})

@@ -20,13 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
+from .. import __version__
 from .analysis import Verdict
-from .cosim.recording import Rows, Table
-from .cosim.result import Result
-from .errors import InputError
-from .locations import folder_problem
-from .scenario import Setup
+from ..cosim.recording import Rows, Table
+from ..cosim.result import Result
+from ..errors import InputError
+from ..locations import folder_problem
+from ..scenario import Setup
 
 RESULTS = "results.csv"
 SUMMARY = "summary.json"

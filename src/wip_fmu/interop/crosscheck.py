@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .locations import shipped
-from .scenario import Setup, bind, load
+from .. import __version__
+from ..locations import shipped
+from ..scenario import Setup, bind, load
 
 STOP, STEP = 2.0, 1e-3
 #: Model Exchange: the plant alone, no input, falling from the paper's tilt (-0.38 rad at 0.5 s);
@@ -79,7 +79,7 @@ def model_folder(root: Path, fmi: int, kind: str, name: str) -> Path:
 def loop_inputs(setup: Setup) -> dict[str, dict[str, np.ndarray]]:
     """Component -> the time and its inputs at every communication point of one run of ``setup``,
     as the loop set them (each connection's source output; a source's value at the point)."""
-    from .cosim.master import simulate
+    from ..cosim.master import simulate
 
     result = simulate(setup.system, setup.settings, setup.sources, setup.events)
     if not result.complete:

@@ -12,11 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cosim.recording import Rows, Table
-from .cosim.result import Result
-from .cosim.system import Port
-from .model import observer, plant
-from .model.parameters import (
+from ..cosim.recording import Rows, Table
+from ..cosim.result import Result
+from ..cosim.system import Port
+from ..model import observer, plant
+from ..model.parameters import (
     NOMINAL_SUFFIX,
     STATE_NAMES,
     BodyWheel,
@@ -25,8 +25,8 @@ from .model.parameters import (
     from_parameters,
     initial_state,
 )
-from .scenario import Expectation, Setup
-from .wip_system import GROUND_CONTACT
+from ..scenario import Expectation, Setup
+from ..wip_system import GROUND_CONTACT
 
 #: |theta_b| below this for good counts as settled [rad]
 SETTLED = 1e-3
@@ -267,9 +267,9 @@ def reference_error(result: Result, setup: Setup) -> float | None:
     """max |theta_b - theta_b of the monolithic continuous-time reference| over the run [rad]: what
     sampling costs. None unless the system is the paper's loop of our plant, observer and controller (one nominal
     model, the exact design: no authors' v(t), no input hold, no events, only tau_ex disturbed)."""
-    from .model.controller import TsmcGains
-    from .model.observer import ObserverGains
-    from .reference import ClosedLoop, simulate_reference
+    from ..model.controller import TsmcGains
+    from ..model.observer import ObserverGains
+    from ..reference import ClosedLoop, simulate_reference
 
     models = {name: interface.model_name for name, interface in setup.system.interfaces.items()}
     if models != {"plant": "WipPlant", "observer": "WipObserver", "controller": "WipController"}:

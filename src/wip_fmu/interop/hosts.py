@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..scenario import Setup
 from .engines import EngineError
-from .scenario import Setup
 
 #: the script cofmupy's interpreter runs (it imports cofmupy only)
 COFMUPY_RUNNER = Path(__file__).parent / "cofmupy_runner.py"
@@ -113,7 +113,7 @@ def sofirpy(package: Path, folder: Path, setup: Setup, targets: Sequence[str]) -
 def cofmupy_python(checkout: Path | None = None) -> Path | None:
     """The interpreter of a venv with cofmupy 1.0 (it pins fmpy 0.3.20 and pythonfmu 0.6.3, so it
     cannot share ours): $WIP_FMU_COFMUPY, else the checkout's .venv-cofmupy (.ci/run makes it)."""
-    from .locations import CHECKOUT
+    from ..locations import CHECKOUT
 
     base = checkout or CHECKOUT
     found = os.environ.get("WIP_FMU_COFMUPY") or (str(base / ".venv-cofmupy" / "bin" / "python") if base else "")

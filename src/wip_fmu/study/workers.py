@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import Future
 from typing import Any, NamedTuple
 
-from .errors import InputError
+from ..errors import InputError
 
 
 class WorkersError(InputError):
@@ -64,9 +64,7 @@ def local(workers: int | None = None, runs: int | None = None, timeout: float | 
     pool.join()
 
 
-def _retried(
-    pool: Any, fn: Callable, args: tuple, retries: int = RETRIES, timeout: float | None = None
-) -> Future:
+def _retried(pool: Any, fn: Callable, args: tuple, retries: int = RETRIES, timeout: float | None = None) -> Future:
     """``fn(*args)`` on ``pool``, run again on a fresh process while its process dies, ``retries``
     times at most (not when it ran out of ``timeout``): a future of the last attempt's result."""
     from pebble import ProcessExpired

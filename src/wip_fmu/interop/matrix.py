@@ -13,188 +13,17 @@ export, when installed), with the max |theta_b - continuous reference|.
 from __future__ import annotations
 
 import datetime
-import os
 import shutil
 import subprocess
 import sys
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from .. import __version__
 from .crosscheck import PLATFORMS
-
-#: where ../shared/tools/build-fmucheck.sh installs the FMI Compliance Checker
-FMUCHECK = Path.home() / ".cache" / "fmucheck" / "bin" / "fmuCheck.linux64"
-#: where ../shared/tools/build-fmusim.sh installs fmusim
-FMUSIM = Path.home() / ".cache" / "fmusim" / "bin" / "fmusim"
-
-
-@dataclass(frozen=True)
-class Case:
-    """One FMU of the tree: its model, FMI version, type (cs, me) and folder."""
-
-    model: str
-    fmi: int
-    kind: str
-    folder: Path
-
-    @property
-    def fmu(self) -> Path:
-        return self.folder / f"{self.model}.fmu"
-
-    def file(self, suffix: str) -> Path:
-        return self.folder / f"{self.model}{suffix}"
-
-    def options(self) -> dict[str, float]:
-        from fmpy.util import read_ref_opt_file
-
-        return read_ref_opt_file(str(self.file("_ref.opt")))
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """What an importer did with a case: passed (its result bears the reference out) or not, why."""
-
-    passed: bool
-    reason: str = ""
-
-
-class Importer:
-    """An importing tool: its name and version, the cases it takes, how it runs one into ``out``
-    (a CSV by the cross-check's rules) or says why it did not."""
-
-    name = ""
-
-    def version(self) -> str | None:
-        """Its version, or None when it is not installed here."""
-        raise NotImplementedError
-
-    def takes(self, case: Case) -> bool:
-        return True
-
-    def run(self, case: Case, out: Path) -> str | None:
-        """Run ``case`` writing ``out``; None, or what went wrong."""
-        raise NotImplementedError
-
-
-class Fmpy(Importer):
-    name = "FMPy"
-
-    def version(self) -> str | None:
-        import fmpy
-
-        return fmpy.__version__
-
-    def run(self, case: Case, out: Path) -> str | None:
-        from fmpy import simulate_fmu
-        from fmpy.util import read_csv, write_csv
-
-        options = case.options()
-        given = case.file("_in.csv")
-        result = simulate_fmu(
-            str(case.fmu),
-            start_time=options["StartTime"],
-            stop_time=options["StopTime"],
-            step_size=options["StepSize"],
-            output_interval=options["StepSize"],
-            input=read_csv(str(given)) if given.is_file() else None,
-            fmi_type="ModelExchange" if case.kind == "me" else "CoSimulation",
-        )
-        write_csv(str(out), result)
-        return None
-
-
-class NativeImporter(Importer):
-    """An importer that is a program: found at ``$<variable>``, else at ``default``; it is asked
-    for its version with ``version_option`` and runs with nothing but PATH in its environment."""
-
-    variable = ""
-    default = Path()
-    version_option = "--version"
-
-    def _binary(self) -> Path | None:
-        found = Path(os.environ.get(self.variable) or self.default)
-        return found if found.is_file() else None
-
-    def _version_text(self) -> str | None:
-        binary = self._binary()
-        if binary is None:
-            return None
-        done = subprocess.run([str(binary), self.version_option], capture_output=True, text=True, timeout=60)
-        return done.stdout + done.stderr if done.returncode == 0 else ""
-
-
-class FmuCheck(NativeImporter):
-    """The FMI Compliance Checker (FMI 1.0 and 2.0), from ../shared/tools/build-fmucheck.sh, or
-    $WIP_FMU_FMUCHECK; with its input file option."""
-
-    name = "FMUChecker"
-    variable, default, version_option = "WIP_FMU_FMUCHECK", FMUCHECK, "-v"
-
-    def version(self) -> str | None:
-        text = self._version_text()
-        if text is None:
-            return None
-        # it names no release: "FMI compliance checker Test [FMILibrary: Test] build date: Dec 18 2026"
-        lines = text.strip().splitlines()
-        built = lines[0].split("build date:")[-1].split() if lines and "build date:" in lines[0] else []
-        return "built-" + "-".join(built) if built else "unknown"
-
-    def takes(self, case: Case) -> bool:
-        return case.fmi == 2
-
-    def run(self, case: Case, out: Path) -> str | None:
-        options = case.options()
-        command = [str(self._binary()), "-l", "2", "-n", "0", "-h", repr(options["StepSize"])]
-        command += ["-s", repr(options["StopTime"]), "-o", str(out)]
-        if case.file("_in.csv").is_file():
-            command += ["-i", str(case.file("_in.csv"))]
-        with tempfile.TemporaryDirectory(prefix="wipfmu_fmucheck_") as tmp:
-            done = subprocess.run(
-                [*command, "-t", tmp, str(case.fmu)], capture_output=True, text=True, timeout=600, env=_bare_env()
-            )
-        if done.returncode != 0:
-            return f"exit {done.returncode}: {(done.stderr or done.stdout).strip()[-500:]}"
-        return None
-
-
-class Fmusim(NativeImporter):
-    """fmusim, the Reference-FMUs' importer (FMI 2.0 and 3.0, CS and ME), from
-    ../shared/tools/build-fmusim.sh, or $WIP_FMU_FMUSIM; its input file option."""
-
-    name = "fmusim"
-    variable, default = "WIP_FMU_FMUSIM", FMUSIM
-
-    def version(self) -> str | None:
-        text = self._version_text()
-        if text is None:
-            return None
-        words = text.split()  # "fmusim v0.0.39 (x86_64-linux)"
-        return words[1].lstrip("v") if len(words) > 1 else "unknown"
-
-    def run(self, case: Case, out: Path) -> str | None:
-        options = case.options()
-        command = [str(self._binary()), "--interface-type", case.kind, "--stop-time", repr(options["StopTime"])]
-        command += ["--output-interval", repr(options["StepSize"]), "--output-file", str(out)]
-        if case.kind == "me":  # CVode on the FMU's tolerance (fmusim does not read it from the FMU)
-            command += ["--solver", "cvode", "--tolerance", "1e-8"]
-        if case.file("_in.csv").is_file():
-            command += ["--input-file", str(case.file("_in.csv"))]
-        done = subprocess.run([*command, str(case.fmu)], capture_output=True, text=True, timeout=600, env=_bare_env())
-        if done.returncode != 0:
-            return f"exit {done.returncode}: {(done.stderr or done.stdout).strip()[-500:]}"
-        return None
-
-
-def _bare_env() -> dict[str, str]:
-    """A native importer's environment: PATH only (no Python of ours preloaded or pointed at)."""
-    return {"PATH": "/usr/bin:/bin"}
-
-
-IMPORTERS: tuple[Importer, ...] = (Fmpy(), FmuCheck(), Fmusim())
+from .importers import IMPORTERS, Case, Importer, Outcome
 
 
 def cases(root: Path) -> list[Case]:
@@ -274,11 +103,11 @@ def loop_errors(fmu_dir: Path, fmi: int = 2) -> dict[str, float | str]:
     |theta_b - continuous reference| [rad], or why it could not run."""
     from dataclasses import replace
 
+    from ..cosim.master import simulate
+    from ..locations import shipped
+    from ..reference import ClosedLoop, paper_disturbance, simulate_reference
+    from ..scenario import bind, load
     from . import engines
-    from .cosim.master import simulate
-    from .locations import shipped
-    from .reference import ClosedLoop, paper_disturbance, simulate_reference
-    from .scenario import bind, load
 
     stop, step = 2.0, 1e-3
     setup = bind(replace(load(shipped("scenarios") / "paper.toml").with_settings(step, stop, step), fmi=fmi), fmu_dir)

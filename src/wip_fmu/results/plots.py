@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .cosim.recording import Table
-from .scenario.reader import is_number
+from ..cosim.recording import Table
+from ..scenario.reader import is_number
 
 
 @dataclass(frozen=True)

@@ -18,14 +18,14 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, register_namespace, tostring
 
-from .build import build_disturbance_fmu
-from .cosim.system import Connection, Port, VariableInfo
-from .cosim.values import Value
-from .errors import InputError
-from .files import check_output, writing
-from .model.disturbances import Sum
-from .native import carried
-from .scenario import Scenario, Setup
+from ..build import build_disturbance_fmu
+from ..cosim.system import Connection, Port, VariableInfo
+from ..cosim.values import Value
+from ..errors import InputError
+from ..files import check_output, writing
+from ..model.disturbances import Sum
+from ..native import carried
+from ..scenario import Scenario, Setup
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .cosim.settings import communication_steps
-from .cosim.system import Port
-from .cosim.values import joinable
-from .errors import RunError
-from .scenario import Setup
+from ..cosim.settings import communication_steps
+from ..cosim.system import Port
+from ..cosim.values import joinable
+from ..errors import RunError
+from ..scenario import Setup
 
 ENGINES = ("libcosim", "ecos")
 

@@ -1,4 +1,4 @@
-"""A Dask worker plugin that writes a sweep's :class:`~wip_fmu.parcel.Parcel` on every worker of
+"""A Dask worker plugin that writes a sweep's :class:`~wip_fmu.study.parcel.Parcel` on every worker of
 the cluster, those that join or restart later included (scattered data dies with the workers that
 held it; a registered plugin is run again on each new one). Imported only with dask.distributed."""
 

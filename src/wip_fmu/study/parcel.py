@@ -2,7 +2,7 @@
 
 A :class:`Parcel` holds the FMUs of the client's FMU folder that the runs use and every file the
 runs' scenarios name (their own FMUs, CSV tables), by content: sha256 -> bytes. A Dask client
-registers it as a worker plugin (:mod:`wip_fmu.parcel_plugin`), so each worker, a restarted one
+registers it as a worker plugin (:mod:`wip_fmu.study.parcel_plugin`), so each worker, a restarted one
 too, writes it once into a folder of its own named by the parcel's hash; the runs get only its
 manifest and check every file against the client's sha256 before they read it. A run also
 refuses a worker whose wip-fmu is not the client's version: the runs' rows must not depend on
@@ -19,8 +19,8 @@ import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import __version__
-from .errors import InputError
+from .. import __version__
+from ..errors import InputError
 
 
 class ParcelError(InputError):

@@ -1,247 +1,47 @@
-"""Sweeps: many runs of one base scenario with some of its values changed, in parallel.
+"""Sweeps run: many runs of one base scenario with some of its values changed, in parallel.
 
-A sweep file (TOML, keys in ``sweeps/README.md``) names a base scenario and the values to vary,
-by their scenario keys (``plant.m_b``, ``initial.theta_b``, ``simulation.step``,
-``disturbance[1].gravity_fraction``, ...): a grid (every combination) or a Monte Carlo sample
-(seeded). Each run is a row of ``runs.csv``: its values, its status and its metrics, written as
-it finishes, so that a stopped sweep resumes where it was. Runs go to local worker processes or to
-a Dask cluster through the same ``submit`` path.
+Each run of a sweep (:mod:`.sweep_file`) is a row of ``runs.csv``: its values, its status and its
+metrics, written as it finishes, so that a stopped sweep resumes where it was. Runs go to local
+worker processes or to a Dask cluster through the same ``submit`` path.
 """
 
 from __future__ import annotations
 
 import contextlib
-import copy
 import csv
 import fcntl
-import hashlib
 import itertools
 import json
-import math
 import os
 import queue
-import re
 import signal
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future
-from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from .analysis import METRICS, SWEEP_METRICS
-from .cosim.settings import Settings
-from .cosim.values import numeric
-from .errors import InputError
-from .locations import folder_problem
+from ..cosim.values import numeric
+from ..locations import folder_problem
+from ..results.analysis import METRICS, SWEEP_METRICS
+from ..scenario import ScenarioError, from_document
 from .parcel import Parcel, pack, unpack
-from .scenario import ScenarioError, TomlTable, from_document, read_toml
+from .sweep_file import Sweep, SweepError, with_values
 
 RUNS = "runs.csv"
+
 LOCK = ".lock"
+
 DEFINITION = "sweep.json"
+
 #: the status of a run whose worker was lost (it died each time the run was tried)
 LOST = "lost"
+
 #: the status of a run that took longer than the sweep's --timeout
 TIMEOUT = "timeout"
-_KEY = re.compile(r"^[A-Za-z_]\w*(\[\d+\])?(\.[A-Za-z_]\w*(\[\d+\])?)*$")
 
-
-#: the most runs a sweep may have (grid points or Monte Carlo samples)
-MAX_RUNS = 10**6
 #: the most runs started and not finished: enough for a thousand workers, few scenarios in memory
 IN_FLIGHT = 1024
-
-
-class SweepError(InputError):
-    """A sweep that cannot run as written: one line naming the file, the key and the reason."""
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """One swept scenario key, with its grid values or its Monte Carlo distribution."""
-
-    key: str
-    values: tuple[float | str | bool, ...] = ()
-    uniform: tuple[float, float] | None = None
-    normal: tuple[float, float] | None = None
-    log: bool = False  # a uniform distribution of the logarithm
-
-
-@dataclass(frozen=True)
-class Sweep:
-    path: Path
-    description: str
-    scenario: Path
-    document: dict[str, Any]  # the base scenario's TOML
-    mode: str  # "grid" or "monte-carlo"
-    parameters: tuple[Parameter, ...]
-    samples: int
-    seed: int
-    reference: bool  # compute each run's difference from the monolithic reference
-    fmus: str | None
-    fmi: int = 2  # the FMI version of the built FMUs the runs are on (the base scenario's [system] fmi)
-
-    @property
-    def digest(self) -> str:
-        """What identifies the sweep's runs: the base scenario and the sweep definition."""
-        text = json.dumps(
-            [self.document, self.mode, [p.__dict__ for p in self.parameters], self.samples, self.seed, self.reference],
-            sort_keys=True,
-            default=str,
-        )
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-    def runs(self) -> list[dict[str, float | str]]:
-        """Every run's values, in order: the grid's combinations or the seeded sample."""
-        if self.mode == "grid":
-            keys = [p.key for p in self.parameters]
-            return [dict(zip(keys, combo)) for combo in itertools.product(*(p.values for p in self.parameters))]
-        rng = np.random.default_rng(self.seed)
-        draws = {}
-        for p in self.parameters:
-            if p.normal is not None:
-                draws[p.key] = rng.normal(p.normal[0], p.normal[1], self.samples)
-            elif p.log:
-                draws[p.key] = np.exp(rng.uniform(math.log(p.uniform[0]), math.log(p.uniform[1]), self.samples))
-            else:
-                draws[p.key] = rng.uniform(p.uniform[0], p.uniform[1], self.samples)
-        return [{key: float(values[i]) for key, values in draws.items()} for i in range(self.samples)]
-
-
-def load(path: str | Path) -> Sweep:
-    """Read and check a sweep file and its base scenario (every run's scenario is checked as it is made)."""
-    path = Path(path)
-    top = TomlTable(path, read_toml(path, "sweep"), "")
-    description = top.string("description", "")
-    scenario = (path.parent / top.string("scenario")).resolve()
-    mode = top.string("mode", "grid", ("grid", "monte-carlo"))
-    samples = top.integer("samples", 0, minimum=0, maximum=MAX_RUNS)
-    seed = top.integer("seed", 0, minimum=0)
-    reference = top.boolean("reference", False)
-    fmus = top.string("fmus", None)
-    parameters = tuple(_parameter(t, mode) for t in top.tables("parameter"))
-    top.done()
-    if not parameters:
-        raise SweepError(f"{path}: parameter: give at least one [[parameter]]")
-    keys = [p.key for p in parameters]
-    for n, key in enumerate(keys, start=1):
-        if key in keys[: n - 1]:
-            raise SweepError(f"{path}: parameter[{n}].key: {key} is already swept by parameter[{keys.index(key) + 1}]")
-    if mode == "grid" and math.prod(len(p.values) for p in parameters) > MAX_RUNS:
-        count = math.prod(len(p.values) for p in parameters)
-        raise SweepError(f"{path}: parameter: the grid has {count:.3g} runs; the limit is {MAX_RUNS:.0e}")
-    if mode == "monte-carlo" and samples < 1:
-        raise SweepError(f"{path}: samples: a Monte Carlo sweep needs samples >= 1")
-    try:
-        base = read_toml(scenario)
-    except ScenarioError as error:
-        raise SweepError(f"{path}: scenario: {error}") from None
-    sweep = Sweep(
-        path,
-        description,
-        scenario,
-        base,
-        mode,
-        parameters,
-        samples,
-        seed,
-        reference,
-        None if fmus is None else str((path.parent / fmus).resolve()),
-    )
-    first = sweep.runs()[0]
-    try:
-        made = from_document(with_values(base, first, path), scenario)
-    except (ScenarioError, SweepError) as error:
-        raise SweepError(f"{path}: the first run does not make a valid scenario: {error}") from None
-    return replace(sweep, fmi=made.fmi)
-
-
-def _parameter(table: TomlTable, mode: str) -> Parameter:
-    key = table.string("key")
-    if not _KEY.match(key):
-        raise table.error("key", f"'{key}' is not a scenario key (write table.key or list[n].key)")
-    if mode == "grid":
-        if table.has("values") == table.has("start"):
-            raise table.error(None, "give values = [...] or start, stop and count")
-        if table.has("values"):
-            raw = table.raw("values", None)
-            numbers = isinstance(raw, list) and all(map(numeric, raw))
-            words = isinstance(raw, list) and all(isinstance(v, str) for v in raw)
-            flags = isinstance(raw, list) and all(isinstance(v, bool) for v in raw)  # a Boolean parameter
-            if not raw or not (numbers or words or flags):
-                raise table.error(
-                    "values",
-                    "must be a non-empty list of numbers, of strings (system.controller, a String or an "
-                    "Enumeration by name) or of true/false",
-                )
-            values = tuple(float(v) for v in raw) if numbers else tuple(raw)
-            if numbers and not all(map(math.isfinite, values)):
-                raise table.error("values", f"must be finite numbers, got {list(raw)}")
-        else:
-            start, stop = table.number("start"), table.number("stop")
-            count = table.integer("count", minimum=2, maximum=MAX_RUNS)
-            log = table.boolean("log", False)
-            if log and (start <= 0 or stop <= 0):
-                raise table.error("log", "a logarithmic range needs start and stop > 0")
-            values = tuple(np.geomspace(start, stop, count) if log else np.linspace(start, stop, count))
-        table.done()
-        return Parameter(key, values=values)
-    if table.has("uniform") == table.has("normal"):
-        raise table.error(None, "give uniform = [low, high] or normal = [mean, std]")
-    kind = "uniform" if table.has("uniform") else "normal"
-    pair = table.raw(kind, None)
-    numbers = isinstance(pair, list) and all(map(numeric, pair))
-    if not (numbers and len(pair) == 2 and all(math.isfinite(v) for v in pair)):
-        raise table.error(kind, f"must be two finite numbers, got {pair!r}")
-    log = table.boolean("log", False)
-    table.done()
-    low, high = float(pair[0]), float(pair[1])
-    if kind == "uniform" and not low < high:
-        raise table.error(kind, f"needs low < high, got {low:g}, {high:g}")
-    if not math.isfinite(high - low):
-        raise table.error(kind, f"spans more than a float holds: {low:g}, {high:g}")
-    if kind == "normal" and high <= 0:
-        raise table.error(kind, f"needs std > 0, got {high:g}")
-    if log and (kind != "uniform" or low <= 0):
-        raise table.error("log", "a logarithmic distribution needs uniform bounds > 0")
-    return Parameter(key, **{kind: (low, high)}, log=log)
-
-
-def with_values(document: dict[str, Any], values: dict[str, float | str], where: Path) -> dict[str, Any]:
-    """A copy of the scenario ``document`` with each key of ``values`` set (tables made as needed),
-    without its expectations: a sweep compares runs by their metrics."""
-    document = copy.deepcopy(document)
-    document.pop("expect", None)
-    for key, value in values.items():
-        node: Any = document
-        parts = key.split(".")
-        for i, part in enumerate(parts):
-            name, _, index = part.partition("[")
-            last = i == len(parts) - 1
-            if index:
-                items = node.get(name)
-                n = int(index[:-1])
-                if not isinstance(items, list) or not 1 <= n <= len(items):
-                    raise SweepError(f"{where}: parameter {key}: the scenario has no {name}[{n}]")
-                if last:
-                    raise SweepError(f"{where}: parameter {key}: a value must name a key inside {name}[{n}]")
-                node = items[n - 1]
-            elif last:
-                node[name] = value
-            else:
-                node = node.setdefault(name, {})
-                if not isinstance(node, dict):
-                    raise SweepError(f"{where}: parameter {key}: {name} is not a table")
-    simulation = document.get("simulation", {})
-    step, interval = values.get("simulation.step"), simulation.get("output_interval")
-    numbers = numeric(step) and numeric(interval)
-    # a swept step takes the rule of `wip-fmu run --step` (Settings.with_step) for the output interval
-    if numbers and Settings(step=step, output_interval=interval).with_step(step).output_interval is None:
-        del simulation["output_interval"]
-    return document
 
 
 def run_one(
@@ -250,10 +50,10 @@ def run_one(
     """One run in a worker: the scenario, the master, the metrics. Never raises for a run that fails:
     the row says what happened. With a ``parcel``, every file comes from it, none from the client's
     paths (the worker may not see them)."""
-    from . import analysis
-    from .cosim.master import simulate
-    from .cosim.recording import give_back_large_buffers
-    from .scenario import bind
+    from ..cosim.master import simulate
+    from ..cosim.recording import give_back_large_buffers
+    from ..results import analysis
+    from ..scenario import bind
 
     give_back_large_buffers()  # in a worker process of its own: a long run's memory stays bounded
     started = time.perf_counter()
@@ -375,7 +175,7 @@ def execute(
 
     The first run is bound to the FMUs first, so that a key the FMUs do not have is one error
     before anything runs, not a sweep of invalid rows. With ``share`` (workers that may not see
-    this machine's files), the runs carry a :class:`~wip_fmu.parcel.Parcel` of every file they
+    this machine's files), the runs carry a :class:`~wip_fmu.study.parcel.Parcel` of every file they
     read, shared once."""
     runs = sweep.runs()
     try:
@@ -393,7 +193,7 @@ def _files_read(sweep: Sweep, runs: list[dict[str, float | str]], fmu_dir: Path)
     """(the FMUs, the other files) the runs read: those of the first run and of one run per other
     choice of the swept strings (a number never names a file); binding the first run raises its
     ScenarioError, another run that does not bind is left to its own row."""
-    from .scenario import bind
+    from ..scenario import bind
 
     choices: dict[tuple, dict[str, float | str]] = {}
     for values in runs:

@@ -1,0 +1,242 @@
+"""The commands of the command line, one function each: build, run, export, sweep, list, plot, ..."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from ..locations import find, results_folder, shipped
+from .exits import Exit, UsageError
+from .stopping import Interrupted, Progress, deadline, signals_noted
+
+#: the animation's file name in a results folder
+ANIMATION = "animation.gif"
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    from ..build import build_fmus
+    from ..locations import fmu_folder
+
+    for path in build_fmus(Path(args.output) if args.output else fmu_folder(args.fmi), fmi=args.fmi):
+        print(path)
+    return Exit.DONE
+
+
+def _fmu_dir(given: str | None, fmi: int = 2) -> Path:
+    """The folder of the FMUs of FMI version ``fmi``; the default one (the checkout's fmus/ or
+    fmus/fmi3/, else a per-user cache) is (re)built when missing or built from other code."""
+    from ..build import build_fmus, is_current
+    from ..locations import fmu_folder
+
+    if given is not None:
+        return Path(given)
+    folder = fmu_folder(fmi)
+    if not is_current(folder, fmi):
+        print(f"building the FMI {fmi}.0 FMUs into {folder}/", file=sys.stderr)
+        build_fmus(folder, fmi=fmi)
+    return folder
+
+
+def _loaded(args: argparse.Namespace, *settings: float | None):  # noqa: ANN202
+    """The scenario of the command line, with its settings and FMI version (``--fmi``) applied."""
+    from dataclasses import replace
+
+    from .. import scenario
+
+    loaded = scenario.load(find(args.scenario, "scenarios")).with_settings(*settings)
+    return replace(loaded, fmi=args.fmi) if args.fmi is not None else loaded
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .. import scenario
+    from ..cosim.master import simulate
+    from ..results import analysis, store
+
+    loaded = _loaded(args, args.step, args.stop, args.output_interval)
+    with signals_noted() as noted, deadline(args.timeout):
+        setup = scenario.bind(loaded, _fmu_dir(args.fmus, loaded.fmi))
+        if noted:
+            raise Interrupted(noted[0], None)
+        out = Path(args.output) if args.output else results_folder(loaded.name, loaded.path)
+        store.check_folder(out)  # before the run, not after it
+
+        started = time.perf_counter()
+        with Progress(setup.settings, args.quiet, noted) as progress:
+            result = simulate(setup.system, setup.settings, setup.sources, setup.events, progress)
+        wall = time.perf_counter() - started
+        if noted:  # after the last communication point the run looked at
+            raise Interrupted(noted[0], result.stop_time)
+
+    truth = analysis.truth_columns(result, setup)
+    metrics = analysis.metrics(result, setup, truth)
+    verdicts = analysis.verdicts(setup, result, truth)
+    everything = result.table.joined(truth)
+    table, summary_file = store.write(out, everything, store.summary(setup, result, metrics, verdicts, wall))
+
+    steps = round((result.stop_time - setup.settings.start) / setup.settings.step)
+    print(
+        f"{loaded.name}: {result.status} at t = {result.stop_time:g} s, {steps} steps of {setup.settings.step:g} s "
+        f"in {wall:.2f} s"
+    )
+    if result.message:
+        print(f"  {result.message}")
+    for verdict in verdicts:
+        print(f"  {'pass' if verdict.passed else 'FAIL'}: {verdict.expectation} ({verdict.detail})")
+    print(f"  wrote {table} and {summary_file}")
+    if args.plot or args.show:
+        from ..results.plots import plot
+
+        figures = plot(everything, out, loaded.name)
+        for path in figures:
+            print(f"  figure {path}")
+        if args.show:
+            _show(figures[0])
+    if args.animate:
+        from ..results.animation import geometry, sample, write
+
+        plant = setup.parameters("plant") if "plant" in setup.system.interfaces else None
+        frames = sample(everything, str(table), fell=analysis.fell(result))
+        drawn = write(frames, out / ANIMATION, *geometry(plant), loaded.name)
+        print(f"  animation {drawn}")
+    return Exit.DONE if all(v.passed for v in verdicts) and result.status != "error" else Exit.FAILED
+
+
+def _show(figure: Path) -> None:
+    """Open the overview in the desktop's viewer, where there is one."""
+    import webbrowser
+
+    if not webbrowser.open(figure.resolve().as_uri()):
+        print(f"  (no viewer to show {figure}: open it yourself)")
+
+
+def _bound(args: argparse.Namespace):  # noqa: ANN202
+    from .. import scenario
+    from ..interop.export import check_version
+
+    loaded = _loaded(args, args.step, args.stop)
+    check_version(loaded)  # before FMUs of a version the exports cannot hold are built
+    return scenario.bind(loaded, _fmu_dir(args.fmus, loaded.fmi))
+
+
+def cmd_export_ssp(args: argparse.Namespace) -> int:
+    from ..interop.export import export_ssp
+
+    print(export_ssp(_bound(args), Path(args.output)))
+    return Exit.DONE
+
+
+def cmd_export_container(args: argparse.Namespace) -> int:
+    from ..interop.export import export_container
+
+    print(export_container(_bound(args), Path(args.output)))
+    return Exit.DONE
+
+
+def cmd_crosscheck(args: argparse.Namespace) -> int:
+    from ..build import FMUS
+    from ..interop.crosscheck import write_tree
+
+    folder = _fmu_dir(args.fmus, args.fmi)
+    fmus = {spec.name: folder / f"{spec.name}.fmu" for spec in FMUS}
+    for written in write_tree(Path(args.output), fmus, args.fmi):
+        print(written)
+    return Exit.DONE
+
+
+def cmd_matrix(args: argparse.Namespace) -> int:
+    from ..interop.matrix import git_commit, loop_errors, markdown, regressions, run_all
+
+    root = Path(args.tree)
+    if not (root / "fmus").is_dir():
+        raise UsageError(f"{root}: no fmus/ folder: write the tree first (wip-fmu crosscheck -o {root})")
+    text = markdown(run_all(root), loop_errors(_fmu_dir(args.fmus, 2)), git_commit())
+    target = Path(args.output) if args.output else root / "matrix.md"
+    failed = regressions(Path(args.compare).read_text(), text) if args.compare else []
+    target.write_text(text)
+    print(target)
+    for cell in failed:
+        print(f"wip-fmu matrix: passed in {args.compare}, failed now: {cell}", file=sys.stderr)
+    return Exit.FAILED if failed else Exit.DONE
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from ..results.plots import sweep_figures
+    from ..study import sweep as sweeps
+    from ..study import sweep_file, workers
+
+    loaded = sweep_file.load(find(args.sweep, "sweeps"))
+    fmu_dir = _fmu_dir(args.fmus or loaded.fmus, loaded.fmi)
+    out = Path(args.output) if args.output else results_folder(f"sweep_{loaded.path.stem}", loaded.path)
+    total = len(loaded.runs())
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="run", disable=True if args.quiet else None)
+
+    def progress(done: int, _total: int) -> None:
+        bar.update(done - bar.n)
+
+    started = time.perf_counter()
+    if args.scheduler and args.timeout is not None:
+        raise UsageError("--timeout is for local workers: a Dask cluster's runs are not stopped by it")
+    local = workers.local(args.workers, total, args.timeout)
+    with workers.dask(args.scheduler) if args.scheduler else local as pool:
+        table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress, pool.share)
+    bar.close()
+    rows = sweeps.read_rows(out)
+    counts: dict[str, int] = {}
+    for row in rows:
+        key = "fell" if row["fell"] == "True" else row["status"]
+        counts[key] = counts.get(key, 0) + 1
+    summary = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+    wall = time.perf_counter() - started
+    print(f"{loaded.path.stem}: {len(rows)} of {total} runs in {out} ({summary}); {wall:.1f} s")
+    print(f"  wrote {table}")
+    varied = [p.key for p in loaded.parameters if len({r[p.key] for r in rows}) > 1] or [loaded.parameters[0].key]
+    for path in sweep_figures(rows, varied, out, loaded.path.stem):
+        print(f"  figure {path}")
+    return Exit.DONE
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from ..scenario import read_description
+
+    folder = Path(args.folder) if args.folder else shipped("scenarios")
+    if not folder.is_dir():
+        raise UsageError(f"{folder}: no such folder")
+    files = sorted(folder.glob("*.toml"))
+    if not files:
+        raise UsageError(f"{folder}: no scenario files (*.toml)")
+    width = max(len(f.stem) for f in files)
+    for file in files:
+        print(f"{file.stem:<{width}}  {read_description(file) or '(no description)'}")
+    return Exit.DONE
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from ..results.plots import plot
+    from ..results.store import load_summary, read_table
+
+    table = Path(args.results)
+    columns = read_table(table)
+    summary = load_summary(table) or {}
+    title = summary.get("scenario", {}).get("name", table.parent.name)
+    for path in plot(columns, Path(args.output) if args.output else table.parent, title):
+        print(path)
+    return Exit.DONE
+
+
+def cmd_animate(args: argparse.Namespace) -> int:
+    from ..results.animation import geometry, sample, write
+    from ..results.store import load_summary, read_table
+
+    table = Path(args.results)
+    summary = load_summary(table)
+    fell = bool(((summary or {}).get("metrics") or {}).get("fell"))
+    frames = sample(read_table(table), str(table), args.speed, fell=fell)
+    title = (summary or {}).get("scenario", {}).get("name", table.parent.name)
+    plant = ((summary or {}).get("fmus") or {}).get("plant", {}).get("parameters")
+    output = Path(args.output) if args.output else table.parent / ANIMATION
+    print(write(frames, output, *geometry(plant), title))
+    return Exit.DONE

@@ -1,0 +1,39 @@
+"""How the command line ends: its exit statuses and the one table from kinds of error to them."""
+
+from __future__ import annotations
+
+import signal
+from enum import IntEnum
+
+from ..errors import InputError, SetupError, WipFmuError
+
+
+class Exit(IntEnum):
+    """How the command line ends."""
+
+    DONE = 0
+    FAILED = 1  # a run that did not complete or missed an expectation; another tool's run failed
+    INPUT = 2  # a mistake in the input
+    SETUP = 3  # the machine lacks what the command needs
+    TIMED_OUT = 124  # as timeout(1)'s
+    INTERRUPTED = 128 + signal.SIGINT  # as a shell reports a process a signal ended
+    TERMINATED = 128 + signal.SIGTERM
+
+
+#: each kind of error and how the command ends on it, with one line: the first row that matches
+ENDINGS: tuple[tuple[type[BaseException], Exit], ...] = (
+    (BrokenPipeError, Exit.DONE),  # the reader of our output went away (`| head`): nothing to report
+    (InputError, Exit.INPUT),
+    (OSError, Exit.INPUT),  # a file named on the command line that cannot be read or written
+    (SetupError, Exit.SETUP),
+    (WipFmuError, Exit.FAILED),
+)
+
+
+def ending(error: BaseException) -> Exit:
+    """The exit status for ``error`` (:data:`ENDINGS`)."""
+    return next(status for kind, status in ENDINGS if isinstance(error, kind))
+
+
+class UsageError(InputError):
+    """A user's mistake: one line, exit 2."""

@@ -1,0 +1,136 @@
+"""The ``wip-fmu`` command line: build the FMUs; run, list and plot scenarios; sweep them; export
+them for other tools (SSP, container FMU).
+
+Exit statuses (:class:`Exit`; :data:`ENDINGS` maps each kind of error to one): 0 done (and every
+expectation met), 1 the run did not complete or an expectation failed (results are written and say
+why) or another tool's run failed, 2 a mistake in the input (one line, nothing written), 3 the
+machine lacks what the command needs (a C compiler, a package: one line), 124 ``--timeout`` ran
+out, 130 and 143 ended by SIGINT and SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from . import commands
+
+
+def version_text() -> str:
+    """wip-fmu's version and those of the packages and the Python it runs on."""
+    import platform
+    from importlib import metadata
+
+    from .. import __version__
+
+    found = []
+    for package in ("pythonfmu", "pythonfmu3", "fmpy"):
+        try:
+            found.append(f"{package} {metadata.version(package)}")
+        except metadata.PackageNotFoundError:
+            found.append(f"{package} (not installed)")
+    return f"wip-fmu {__version__} ({', '.join(found)}, Python {platform.python_version()})"
+
+
+def _fmi_option(command: argparse.ArgumentParser, text: str, default: int | None = None) -> None:
+    from ..build import VERSIONS
+
+    command.add_argument("--fmi", type=int, choices=VERSIONS, default=default, help=text)
+
+
+def parser() -> argparse.ArgumentParser:
+    main = argparse.ArgumentParser(
+        prog="wip-fmu", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    main.add_argument("--version", action="version", version=version_text())
+    sub = main.add_subparsers(dest="command", required=True)
+
+    build = sub.add_parser("build", help="build the FMUs: WipPlant, WipObserver, WipController and WipLqr")
+    build.add_argument(
+        "-o",
+        "--output",
+        help="folder for the FMUs (default: the checkout's fmus/, or fmus/fmi3/ with --fmi 3; else a per-user cache)",
+    )
+    _fmi_option(build, "the FMI version of the FMUs: 2 (default) or 3", 2)
+    build.set_defaults(func=commands.cmd_build)
+
+    run = sub.add_parser("run", help="run a scenario: results.csv, summary.json and, with --plot, the figures")
+    run.add_argument("scenario", help="scenario file (TOML), e.g. scenarios/paper.toml")
+    run.add_argument("-o", "--output", help="results folder (default: results/<scenario name>)")
+    run.add_argument("--step", type=float, help="communication step [s] instead of the scenario's")
+    run.add_argument("--stop", type=float, help="stop time [s] instead of the scenario's")
+    run.add_argument(
+        "--output-interval", type=float, help="time between recorded points [s] instead of the scenario's (>= step)"
+    )
+    run.add_argument("--plot", action="store_true", help="also write the paper's Figures 4-8 and an overview")
+    run.add_argument("--show", action="store_true", help="--plot, then open the overview figure")
+    run.add_argument("--animate", action="store_true", help="also write animation.gif: the unicycle as it ran")
+    run.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+    _fmi_option(run, "run on the FMI 3.0 FMUs (3) or the FMI 2.0 ones (2) instead of [system] fmi")
+    run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--timeout", type=float, help="end after this many seconds of wall time (exit 124), e.g. for an FMU that hangs"
+    )
+    run.set_defaults(func=commands.cmd_run)
+
+    for name, func, suffix, what in (
+        (
+            "export-ssp",
+            commands.cmd_export_ssp,
+            ".ssp",
+            "an SSP 1.0 package of the scenario (SystemStructure.ssd, the FMUs)",
+        ),
+        ("export-container", commands.cmd_export_container, ".fmu", "one container FMU of the scenario's closed loop"),
+    ):
+        export = sub.add_parser(name, help=what)
+        export.add_argument("scenario", help="scenario file (TOML)")
+        export.add_argument("-o", "--output", required=True, help=f"the file to write (FILE{suffix})")
+        export.add_argument("--step", type=float, help="communication step [s] instead of the scenario's")
+        export.add_argument("--stop", type=float, help="stop time [s] instead of the scenario's")
+        export.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+        _fmi_option(export, "the FMI version of the FMUs to export (SSP 1.0 and fmucontainer hold FMI 2.0 FMUs)")
+        export.set_defaults(func=func)
+
+    crosscheck = sub.add_parser(
+        "crosscheck", help="the FMUs in the FMI Cross-Check's exporter layout, with input and reference files"
+    )
+    crosscheck.add_argument("-o", "--output", required=True, help="the folder of the tree (DIR/fmus/...)")
+    crosscheck.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+    _fmi_option(crosscheck, "the FMI version of the FMUs: 2 (default) or 3", 2)
+    crosscheck.set_defaults(func=commands.cmd_crosscheck)
+
+    matrix = sub.add_parser("matrix", help="the cross-check tree run by each importing tool found here, as a matrix")
+    matrix.add_argument("tree", help="the folder `wip-fmu crosscheck` wrote")
+    matrix.add_argument("-o", "--output", help="the Markdown matrix to write (default: TREE/matrix.md)")
+    matrix.add_argument("--compare", help="an earlier matrix: exit 1 when a cell that passed there fails now")
+    matrix.add_argument("--fmus", help="folder of the FMI 2.0 FMUs for the closed loop (default: fmus/)")
+    matrix.set_defaults(func=commands.cmd_matrix)
+
+    sweep = sub.add_parser("sweep", help="many runs of a scenario with values varied (grid or Monte Carlo)")
+    sweep.add_argument("sweep", help="sweep file (TOML), e.g. sweeps/sampling_rate.toml")
+    sweep.add_argument("-o", "--output", help="results folder (default: results/sweep_<name>); reruns resume there")
+    sweep.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    sweep.add_argument("--scheduler", help="a Dask scheduler address, tcp://host:port, instead of local workers")
+    sweep.add_argument(
+        "--timeout", type=float, help="local workers: a run taking longer [s] is stopped, a row with status timeout"
+    )
+    sweep.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+    sweep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(func=commands.cmd_sweep)
+
+    listing = sub.add_parser("list", help="the scenarios, one line each")
+    listing.add_argument("folder", nargs="?", help="folder (default: the shipped scenarios)")
+    listing.set_defaults(func=commands.cmd_list)
+
+    plotting = sub.add_parser("plot", help="the figures of a results.csv")
+    plotting.add_argument("results", help="a results.csv written by `wip-fmu run`")
+    plotting.add_argument("-o", "--output", help="folder for the figures (default: beside the table)")
+    plotting.set_defaults(func=commands.cmd_plot)
+
+    animating = sub.add_parser("animate", help="the unicycle drawn from a results.csv, as a GIF or an MP4")
+    animating.add_argument("results", help="a results.csv written by `wip-fmu run`")
+    animating.add_argument("-o", "--output", help="FILE.gif or FILE.mp4 (default: animation.gif beside the table)")
+    animating.add_argument(
+        "--speed", type=float, default=1.0, help="simulated seconds per second of animation (default 1: real time)"
+    )
+    animating.set_defaults(func=commands.cmd_animate)
+    return main

@@ -1,0 +1,107 @@
+"""How a run of the command line stops early: signals noted at communication points, a wall-clock
+deadline, and the progress bar that looks at both."""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+from collections.abc import Iterator
+
+from .exits import Exit, UsageError
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run that a signal ended at a communication point: which signal, and when (None: before
+    the run began)."""
+
+    def __init__(self, signum: int, time: float | None) -> None:
+        super().__init__(signum, time)
+        self.signum, self.time = signum, time
+
+
+@contextlib.contextmanager
+def signals_noted() -> Iterator[list[int]]:
+    """SIGINT and SIGTERM only noted while a run's FMUs execute Python in this process: raised
+    there, the exception would end the FMU's call (an FMU error) instead of the run. The run looks
+    at the list at its communication points (``Progress``)."""
+    noted: list[int] = []
+    handlers = {number: signal.signal(number, lambda n, _frame: noted.append(n)) for number in STOPPING}
+    try:
+        yield noted
+    finally:
+        for number, handler in handlers.items():
+            signal.signal(number, handler)
+
+
+#: the signals that end a run cleanly
+STOPPING = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def deadline(seconds: float | None) -> Iterator[None]:
+    """End the process after ``seconds`` [s] of wall time in the block, with one line and exit 124:
+    an FMU that hangs in a call never hands control back, so the end cannot wait for it. The open
+    FMUs' extracted folders are removed first; no results are written."""
+    if seconds is None:
+        yield
+        return
+    if not seconds > 0 or seconds == float("inf"):
+        raise UsageError(f"--timeout {seconds:g}: must be a number of seconds > 0")
+    import os
+    import threading
+
+    from ..cosim.slave import remove_extracted
+
+    def expire() -> None:
+        print(f"wip-fmu run: timed out after {seconds:g} s (an FMU call may hang); nothing written", file=sys.stderr)
+        remove_extracted()
+        sys.stderr.flush()
+        os._exit(Exit.TIMED_OUT)
+
+    timer = threading.Timer(seconds, expire)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+
+
+class Progress:
+    """A tqdm bar over simulated time, shown on a terminal only; it ends the run at a
+    communication point when a stopping signal has been noted."""
+
+    def __init__(self, settings, quiet: bool, noted: list[int] | None = None) -> None:  # noqa: ANN001
+        self.settings, self.quiet, self.bar = settings, quiet, None
+        self.noted = noted if noted is not None else []
+
+    def __enter__(self):  # noqa: ANN204
+        from tqdm import tqdm
+
+        span = self.settings.stop - self.settings.start
+        self.bar = tqdm(
+            total=span,
+            unit="s",
+            disable=True if self.quiet else None,
+            leave=False,
+            bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]",
+        )
+        return self.update
+
+    def update(self, t: float) -> None:
+        if self.noted:
+            raise Interrupted(self.noted[0], t)
+        self.bar.update(t - self.settings.start - self.bar.n)
+
+    def __exit__(self, *_: object) -> None:
+        self.bar.close()
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the process is, so that it ends as on Ctrl-C: the FMUs freed and their
+    extracted copies removed, workers stopped, no results pair written."""
+
+
+def terminate(_signal: int, _frame: object) -> None:
+    raise Terminated
