@@ -6,6 +6,7 @@ The names a script needs::
     setup = wip_fmu.bind(wip_fmu.load("scenarios/paper.toml"), "fmus")
     result = setup.run()            # a wip_fmu.Result
     print(result.status, result["plant.theta_b"][-1])
+    run = wip_fmu.execute(setup)    # a wip_fmu.Run: the result, its metrics and verdicts
 
 They are imported when first used, so that ``import wip_fmu`` stays cheap.
 """
@@ -24,6 +25,9 @@ _PUBLIC = {
     "Scenario": "scenario",
     "Setup": "scenario",
     "ScenarioError": "scenario",
+    "execute": "runs",
+    "Run": "runs",
+    "WipFmuError": "errors",
     "InputError": "errors",
     "simulate": "cosim.master",
     "Settings": "cosim.settings",

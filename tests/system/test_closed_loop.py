@@ -8,7 +8,7 @@ from wip_fmu.cosim.settings import Settings
 from wip_fmu.model import observer, plant
 from wip_fmu.model.parameters import NOMINAL_BODY, TRUE_BODY, TRUE_FRICTION
 from wip_fmu.reference import ClosedLoop, paper_disturbance, simulate_reference
-from wip_fmu.wip_system import paper_loop
+from wip_fmu.systems.paper import PAPER
 
 DISTURBANCE = paper_disturbance()
 
@@ -21,7 +21,7 @@ def true_tau_d(ref, i, tau_ex):
 
 @pytest.fixture(scope="module")
 def system(fmus):
-    return paper_loop(next(iter(fmus.values())).parent)
+    return PAPER.system(next(iter(fmus.values())).parent)
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +73,7 @@ def test_behaviour_listed_in_model_md(runs):
 def test_an_observer_that_holds_its_inputs_misses_the_target(fmus, runs):
     """The issue's warning, measured: a zero-order hold of the measured inputs loses the rates between
     samples in X q' and ends near 1e-3 rad at 0.1 ms, ten times the interpolating observer's bound."""
-    held = paper_loop(next(iter(fmus.values())).parent, {"observer": {"hold_inputs": True}})
+    held = PAPER.system(next(iter(fmus.values())).parent, {"observer": {"hold_inputs": True}})
     result = simulate(
         held, Settings(stop=10.0, step=1e-4, output_interval=1e-3), {"plant.tau_ex": lambda t: float(DISTURBANCE(t))}
     )

@@ -53,7 +53,7 @@ def test_weights_and_explicit_gains(fmu_dir, tmp_path):
 def test_weights_without_the_lqr_are_refused(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text("[lqr]\nr = 0.1\n")
-    with pytest.raises(ScenarioError, match="lqr: weights for an LQR"):
+    with pytest.raises(ScenarioError, match=r'lqr: a table of \[system\] controller = "lqr", not of "tsmc"'):
         load(path)
 
 

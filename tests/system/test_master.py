@@ -7,7 +7,7 @@ from wip_fmu.cosim.events import Event
 from wip_fmu.cosim.master import simulate
 from wip_fmu.cosim.settings import Settings
 from wip_fmu.cosim.system import Component, Connection, Port, System, SystemConfigError
-from wip_fmu.wip_system import CONNECTIONS, paper_loop
+from wip_fmu.systems.paper import CONNECTIONS, PAPER
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +16,7 @@ def fmu_dir(fmus):
 
 
 def test_algebraic_loop_is_reported_with_its_variables(fmu_dir):
-    system = paper_loop(fmu_dir)
+    system = PAPER.system(fmu_dir)
     connections = [c for c in system.connections if str(c.target) != "controller.omega_b"]
     loop = System(system.components, [*connections, Connection.parse("plant.alpha_b -> controller.omega_b")])
     with pytest.raises(SystemConfigError, match="algebraic loop") as error:
@@ -35,13 +35,13 @@ def test_algebraic_loop_is_reported_with_its_variables(fmu_dir):
     ],
 )
 def test_bad_connections_are_named(fmu_dir, text, reason):
-    system = paper_loop(fmu_dir)
+    system = PAPER.system(fmu_dir)
     with pytest.raises(SystemConfigError, match=reason):
         System(system.components, [Connection.parse(text)])
 
 
 def test_a_fall_stops_cleanly_and_keeps_the_results(fmu_dir):
-    system = paper_loop(fmu_dir, {"controller": {"u_max": 20.0}})
+    system = PAPER.system(fmu_dir, {"controller": {"u_max": 20.0}})
     result = simulate(system, Settings(stop=5.0, step=1e-3))
     assert result.status == "discarded" and "plant" in result.message and "reached the ground" in result.message
     # how it stopped, from the plant's state read after the discard (not from the log's words)
@@ -52,7 +52,7 @@ def test_a_fall_stops_cleanly_and_keeps_the_results(fmu_dir):
 
 
 def test_an_event_changes_a_tunable_parameter(fmu_dir):
-    system = paper_loop(fmu_dir)
+    system = PAPER.system(fmu_dir)
     result = simulate(
         system, Settings(stop=2.0, step=1e-3), events=[Event(1.0, Port.parse("controller.theta_b_desired"), 0.02)]
     )
@@ -62,14 +62,14 @@ def test_an_event_changes_a_tunable_parameter(fmu_dir):
 
 
 def test_initial_torque_uses_initial_state_and_estimate(fmu_dir):
-    result = simulate(paper_loop(fmu_dir), Settings(stop=0.01, step=1e-3))
+    result = simulate(PAPER.system(fmu_dir), Settings(stop=0.01, step=1e-3))
     # tau_d_hat(0) = z(0) + X q'(0) = 0 and s(0) = 0: u(0) is the nominal law at the initial tilt
     assert result["observer.tau_d1_hat"][0] == 0.0 and result["controller.s"][0] == 0.0
     assert result["controller.u"][0] == pytest.approx(-122.42794177352255, rel=1e-12)
 
 
 def test_jacobi_runs_and_stays_close_to_gauss_seidel(fmu_dir):
-    system = paper_loop(fmu_dir)
+    system = PAPER.system(fmu_dir)
     gs = simulate(system, Settings(stop=1.0, step=1e-4, output_interval=1e-3))
     jacobi = simulate(system, Settings(stop=1.0, step=1e-4, output_interval=1e-3, algorithm="jacobi"))
     assert gs.complete and jacobi.complete
@@ -77,14 +77,14 @@ def test_jacobi_runs_and_stays_close_to_gauss_seidel(fmu_dir):
 
 
 def test_integer_time_base(fmu_dir):
-    result = simulate(paper_loop(fmu_dir), Settings(stop=1.0, step=0.1))
+    result = simulate(PAPER.system(fmu_dir), Settings(stop=1.0, step=0.1))
     assert result["time"].tolist() == [k * 0.1 for k in range(11)]
     assert len(CONNECTIONS) == 10
 
 
 def test_a_refused_event_value_stops_with_its_reason(fmu_dir):
     event = Event(0.5, Port.parse("controller.u_max"), -1.0)
-    result = simulate(paper_loop(fmu_dir), Settings(stop=1.0, step=1e-3), events=[event])
+    result = simulate(PAPER.system(fmu_dir), Settings(stop=1.0, step=1e-3), events=[event])
     assert result.status == "error" and "u_max = -1.0 refused at t = 0.5 s" in result.message
     assert result.stop_time == pytest.approx(0.5) and result["time"][-1] == pytest.approx(0.5)
 
@@ -105,7 +105,7 @@ def test_a_span_that_is_not_whole_steps_ends_with_a_shorter_step_at_stop(fmu_dir
 
 def test_progress_is_reported_in_simulated_time(fmu_dir):
     seen = []
-    simulate(paper_loop(fmu_dir), Settings(stop=0.5, step=1e-4), progress=seen.append)
+    simulate(PAPER.system(fmu_dir), Settings(stop=0.5, step=1e-4), progress=seen.append)
     assert seen == pytest.approx([k * 0.1 for k in range(5)])
 
 

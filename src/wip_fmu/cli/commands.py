@@ -51,8 +51,8 @@ def _loaded(args: argparse.Namespace, *settings: float | None):  # noqa: ANN202
 
 def cmd_run(args: argparse.Namespace) -> int:
     from .. import scenario
-    from ..cosim.master import simulate
     from ..results import analysis, store
+    from ..runs import execute
 
     loaded = _loaded(args, args.step, args.stop, args.output_interval)
     with signals_noted() as noted, deadline(args.timeout):
@@ -62,18 +62,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         out = Path(args.output) if args.output else results_folder(loaded.name, loaded.path)
         store.check_folder(out)  # before the run, not after it
 
-        started = time.perf_counter()
         with Progress(setup.settings, args.quiet, noted) as progress:
-            result = simulate(setup.system, setup.settings, setup.sources, setup.events, progress)
-        wall = time.perf_counter() - started
+            run = execute(setup, progress)
         if noted:  # after the last communication point the run looked at
-            raise Interrupted(noted[0], result.stop_time)
+            raise Interrupted(noted[0], run.result.stop_time)
 
-    truth = analysis.truth_columns(result, setup)
-    metrics = analysis.metrics(result, setup, truth)
-    verdicts = analysis.verdicts(setup, result, truth)
-    everything = result.table.joined(truth)
-    table, summary_file = store.write(out, everything, store.summary(setup, result, metrics, verdicts, wall))
+    result, verdicts, wall, everything = run.result, run.verdicts, run.wall_time, run.table
+    table, summary_file = run.write(out)
 
     steps = round((result.stop_time - setup.settings.start) / setup.settings.step)
     print(
@@ -100,7 +95,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         frames = sample(everything, str(table), fell=analysis.fell(result))
         drawn = write(frames, out / ANIMATION, *geometry(plant), loaded.name)
         print(f"  animation {drawn}")
-    return Exit.DONE if all(v.passed for v in verdicts) and result.status != "error" else Exit.FAILED
+    return Exit.DONE if run.passed else Exit.FAILED
 
 
 def _show(figure: Path) -> None:

@@ -9,7 +9,7 @@ import threading
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from fmpy import extract, read_model_description
+from fmpy import extract
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -23,6 +23,7 @@ from fmpy.model_description import ModelDescription
 
 from ..errors import InputError, RunError
 from ..native.carried import is_carried
+from .descriptions import model_description
 from .system import VariableInfo
 from .values import Kind, Value, c_value, from_c
 
@@ -117,7 +118,7 @@ class Slave:
     def __init__(self, fmu: str | Path, name: str, logging_on: bool = True) -> None:
         self.path = Path(fmu)
         self.name = name
-        self.description: ModelDescription = read_model_description(str(self.path))
+        self.description: ModelDescription = model_description(self.path)
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log: list[str] = []
         self.time = 0.0
@@ -389,5 +390,5 @@ class Slave3(Slave):
 
 def open_slave(fmu: str | Path, name: str, logging_on: bool = True) -> Slave:
     """An instance of ``fmu`` named ``name``, of its FMI version (2.0 or 3.0)."""
-    version = read_model_description(str(fmu)).fmiVersion
+    version = model_description(fmu).fmiVersion
     return (Slave3 if version.startswith("3") else Slave)(fmu, name, logging_on)

@@ -10,10 +10,9 @@ from dataclasses import InitVar, dataclass, field
 from graphlib import CycleError, TopologicalSorter
 from pathlib import Path
 
-from fmpy import read_model_description
-
 from ..errors import InputError
 from . import values
+from .descriptions import model_description
 
 
 class SystemConfigError(InputError):
@@ -126,7 +125,7 @@ class Interface:
 
     @classmethod
     def read(cls, fmu: Path) -> Interface:
-        md = read_model_description(str(fmu))
+        md = model_description(fmu)
         fmi = 3 if md.fmiVersion.startswith("3") else 2
         # the ports the master moves: scalars of a type with fmiXSet/Get calls (not FMI 3.0's
         # arrays, Binary or Clock variables, which it leaves alone)

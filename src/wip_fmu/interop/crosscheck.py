@@ -133,7 +133,7 @@ def write_tree(root: Path, fmus: dict[str, Path], fmi: int) -> list[Path]:
         if model.controller not in loops:
             # the paper's case on Table 2's defaults: the FMU alone, on its defaults, is the FMU of the loop
             scenario = load(shipped("sweeps") / "comparison_base.toml").with_settings(STEP, STOP, STEP)
-            scenario = replace(scenario, controller=model.controller, fmi=fmi)
+            scenario = replace(scenario, template=model.controller, fmi=fmi)
             loops[model.controller] = loop_inputs(bind(scenario, fmus[model.name].parent))
         inputs = loops[model.controller][model.component]
         kinds = ["cs", "me"] if fmi == 3 and model.name == "WipPlant" else ["cs"]

@@ -26,7 +26,7 @@ from ..model.parameters import (
     initial_state,
 )
 from ..scenario import Expectation, Setup
-from ..wip_system import GROUND_CONTACT
+from ..systems.paper import GROUND_CONTACT
 
 #: |theta_b| below this for good counts as settled [rad]
 SETTLED = 1e-3

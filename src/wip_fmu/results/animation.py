@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from ..cosim.recording import Table
 from ..errors import InputError
 from ..model.parameters import TRUE_BODY
-from ..wip_system import GROUND_CONTACT
+from ..systems.paper import GROUND_CONTACT
 
 #: frames per second of the animation (of wall time, not of simulated time)
 FPS = 25

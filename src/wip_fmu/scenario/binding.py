@@ -6,8 +6,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from ..cosim.events import Event
 from ..cosim.master import simulate
 from ..cosim.result import Result
@@ -15,9 +13,9 @@ from ..cosim.settings import Settings
 from ..cosim.system import Component, Connection, Interface, Port, System, SystemConfigError
 from ..cosim.values import Value
 from ..model import disturbances as dist
-from ..wip_system import CONNECTIONS, DEFAULT_FMUS, GROUND_CONTACT, LQR_CONNECTIONS, LQR_FMUS
+from ..systems import TEMPLATES
 from .reader import ScenarioError
-from .specs import Scenario, StartValue
+from .specs import Scenario
 
 
 @dataclass
@@ -47,34 +45,11 @@ def parameters(system: System, component: str) -> dict[str, Value]:
     return values
 
 
-def _lqr_start_values(scenario: Scenario, given: list[StartValue]) -> list[StartValue]:
-    """With the LQR as controller: [nominal] goes to the observer and to the gains (scipy's Riccati
-    solver, ``wip_fmu.lqr_design``), which become the controller's k1..k4 unless [controller] gives them."""
-    from dataclasses import replace as replaced
-
-    from ..lqr_design import Q_DEFAULT, R_DEFAULT, gains
-    from ..model.parameters import NOMINAL_BODY, NOMINAL_SUFFIX, body_names
-
-    nominal = {s.variable: s.value for s in given if s.component == "controller" and s.key.startswith("nominal.")}
-    kept = [s for s in given if not (s.component == "controller" and s.key.startswith("nominal."))]
-    fields = {name: field for field, name in body_names(NOMINAL_SUFFIX).items()}
-    body = replaced(NOMINAL_BODY, **{fields[name]: float(v) for name, v in nominal.items()})
-    q, r = scenario.lqr_weights or (Q_DEFAULT, R_DEFAULT)
-    try:
-        k = gains(body, q, r)
-    except (ValueError, np.linalg.LinAlgError) as error:
-        raise ScenarioError(f"{scenario.path}: lqr: no LQR for these weights: {error}") from None
-    explicit = {s.variable for s in kept if s.component == "controller"}
-    for i, value in enumerate(k, start=1):
-        if f"k{i}" not in explicit:
-            kept.append(StartValue("controller", f"k{i}", value, f"lqr (k{i} from the Riccati equation)"))
-    return kept
-
-
 def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
     """Check ``scenario`` against the FMUs (those it names, the others from ``fmu_dir``) and build the system."""
     file = scenario.path
-    defaults = LQR_FMUS if scenario.controller == "lqr" else DEFAULT_FMUS
+    template = TEMPLATES[scenario.template]
+    defaults = template.fmus
     names = [*defaults, *scenario.added]
     fmus = {name: scenario.fmus.get(name, Path(fmu_dir) / defaults.get(name, "")) for name in names}
     for name, fmu in fmus.items():
@@ -109,8 +84,8 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
     start_values: dict[str, dict[str, Value]] = {name: {} for name in names}
     keys: dict[Port, str] = {}  # where the scenario gave each start value
     given = list(scenario.start_values)
-    if scenario.controller == "lqr":
-        given = _lqr_start_values(scenario, given)
+    if template.design is not None:
+        given = template.design.start_values(scenario, given)
     for start in given:
         port = Port(start.component, start.variable)
         check(start.key, port, "settable")
@@ -121,7 +96,7 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
         start_values[start.component][start.variable] = value
         keys[port] = start.key
 
-    connections = list(LQR_CONNECTIONS if scenario.controller == "lqr" else CONNECTIONS)
+    connections = list(template.connections)
     for text in scenario.disconnect:
         wanted = Connection.parse(text)
         kept = [c for c in connections if Connection.parse(c) != wanted]
@@ -133,6 +108,7 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
         system = System(
             [Component(name, fmus[name], start_values[name]) for name in names],
             [Connection.parse(text) for text in connections],
+            interfaces,  # each model description read once
         )
         system.port_order()
     except SystemConfigError as error:
@@ -149,10 +125,12 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
         if spec.port in targets:
             raise ScenarioError(f"{file}: {spec.key}.input: {spec.port} is already driven by a connection")
         component = spec.component
-        if component is None:  # a sine in units of the plant's gravity torque m_b g l
-            plant = parameters(system, "plant")
+        if component is None:  # a sine in units of the template's gravity torque (the plant's m_b g l)
             try:
-                torque = float(plant["m_b"]) * float(plant["g"]) * float(plant["l"])
+                if template.gravity is None:
+                    raise KeyError("gravity")
+                owner, torque_of = template.gravity
+                torque = torque_of(parameters(system, owner))
             except KeyError:
                 raise ScenarioError(
                     f"{file}: {spec.key}.gravity_fraction: the plant has no m_b, g and l; give amplitude instead"
@@ -179,11 +157,10 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
     recorded = {f"{n}.{o}" for n in names for o in interfaces[n].columns} | set(sources)
     texts = {f"{n}.{o}" for n in names for o in interfaces[n].strings}
     for expectation in scenario.expectations:
-        if expectation.falls and GROUND_CONTACT not in recorded:
-            raise ScenarioError(
-                f"{file}: {expectation.key}.falls: the plant has no output {GROUND_CONTACT.split('.')[1]} "
-                "to tell a fall by"
-            )
+        ground = template.ground_contact
+        if expectation.falls and (ground is None or ground not in recorded):
+            what = f"no output {ground.split('.')[1]}" if ground else "no output"
+            raise ScenarioError(f"{file}: {expectation.key}.falls: the plant has {what} to tell a fall by")
         if expectation.variable in texts:
             raise ScenarioError(
                 f"{file}: {expectation.key}.variable: '{expectation.variable}' is a String output "

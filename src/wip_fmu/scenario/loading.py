@@ -10,16 +10,11 @@ from typing import Any
 
 from ..cosim.settings import ALGORITHMS, Settings
 from ..cosim.system import Connection, Port, SystemConfigError
-from ..cosim.values import numeric
 from ..files import file_problem, read_bounded
 from ..model import disturbances as dist
-from ..wip_system import DEFAULT_FMUS
+from ..systems import TEMPLATES, Template, owner_of
 from .reader import MISSING, Files, ScenarioError, TomlTable, is_number, read_toml, show
 from .specs import (
-    CONTROLLERS,
-    INITIAL_KEYS,
-    NOMINAL_KEYS,
-    NOMINAL_TARGETS,
     SECTIONS,
     DisturbanceSpec,
     EventSpec,
@@ -44,12 +39,12 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
     settings = _settings(top.table("simulation"))
 
     system = top.table("system")
+    template = TEMPLATES[system.string("controller", "tsmc", tuple(TEMPLATES))]
     fmus = {name: _fmu_path(system, "fmus", name, value) for name, value in system.table("fmus").rest().items()}
-    added = tuple(name for name in fmus if name not in DEFAULT_FMUS)
+    added = tuple(name for name in fmus if name not in template.fmus)
     for name in added:
-        if name in SECTIONS or not name.isidentifier():
+        if name in (*SECTIONS, *template.tables) or not name.isidentifier():
             raise system.error(f"fmus.{name}", "a component name must be an identifier and not a section name")
-    controller = system.string("controller", "tsmc", CONTROLLERS)
     fmi = _fmi_version(system)
     connect = system.strings("connect")
     disconnect = system.strings("disconnect")
@@ -61,30 +56,21 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
                 raise system.error(key, str(error)) from None
     system.done()
 
-    start_values: list[StartValue] = []
-    initial = top.table("initial")
-    for key, parameter in INITIAL_KEYS.items():
-        value = initial.number(key, None)
-        if key == "theta_b" and value is not None and abs(value) >= math.pi / 2:
-            raise initial.error(key, "the body starts on the ground: need |theta_b| < pi/2 rad")
-        if value is not None:
-            start_values.append(StartValue("plant", parameter, value, initial.key(key)))
-    initial.done()
-    nominal = top.table("nominal")
-    for key, parameter in NOMINAL_KEYS.items():
-        value = nominal.number(key, None)  # the FMUs judge the value (binding)
-        if value is not None:
-            start_values += [StartValue(c, parameter, value, nominal.key(key)) for c in NOMINAL_TARGETS]
-    nominal.done()
-
-    lqr = top.table("lqr")
-    lqr_weights = _lqr_weights(lqr) if lqr.data else None
-    if lqr_weights is not None and controller != "lqr":
-        raise lqr.error(None, 'weights for an LQR, but [system] controller is not "lqr"')
-    disturbances = tuple(_disturbance(t) for t in top.tables("disturbance"))
+    start_values = _key_tables(top, template)
+    design = None
+    if template.design is not None:
+        table = top.table(template.design.table)
+        design = template.design.read(table) if table.data else None
+    for name in list(top.data):
+        other = owner_of(name)
+        if other is not None and other is not template:
+            raise top.table(name).error(
+                None, f'a table of [system] controller = "{other.name}", not of "{template.name}"'
+            )
+    disturbances = tuple(_disturbance(t, template) for t in top.tables("disturbance"))
     events = tuple(_event(t, settings) for t in top.tables("event"))
     expectations = tuple(_expectation(t) for t in top.tables("expect"))
-    components = set(DEFAULT_FMUS) | set(added)
+    components = set(template.fmus) | set(added)
     for name in list(top.data):
         if name not in components:
             continue
@@ -92,7 +78,7 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
         for variable in list(section.data):
             start_values.append(StartValue(name, variable, section.value(variable), section.key(variable)))
     for name in top.data:
-        expected = ", ".join([*SECTIONS, *sorted(components)])
+        expected = ", ".join([*SECTIONS, *template.tables, *sorted(components)])
         raise ScenarioError(f"{path}: {name}: unknown key (expected: {expected})")
     return Scenario(
         path=path,
@@ -107,8 +93,8 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
         events=events,
         expectations=expectations,
         document=document,
-        controller=controller,
-        lqr_weights=lqr_weights,
+        template=template.name,
+        design=design,
         files=tuple(dict.fromkeys(top.files.named)),
         fmi=fmi,
     )
@@ -125,15 +111,22 @@ def _fmi_version(table: TomlTable) -> int:
     return version
 
 
-def _lqr_weights(table: TomlTable) -> tuple[tuple[float, ...], float]:
-    from ..lqr_design import Q_DEFAULT, R_DEFAULT
-
-    q = table.raw("q", list(Q_DEFAULT))
-    if not (isinstance(q, list) and len(q) == 4 and all(numeric(v) and v >= 0 for v in q)):
-        raise table.error("q", "must be four numbers >= 0: the weights of theta_w, theta_b, omega_w, omega_b")
-    r = table.number("r", R_DEFAULT, minimum=0.0, above=True)
-    table.done()
-    return tuple(float(v) for v in q), r
+def _key_tables(top: TomlTable, template: Template) -> list[StartValue]:
+    """The start values of the template's key tables ([initial], [nominal], ...); the FMUs judge
+    each value at binding, the table's own check (if any) here."""
+    start_values: list[StartValue] = []
+    for spec in template.key_tables:
+        table = top.table(spec.name)
+        for key, parameter in spec.parameters.items():
+            value = table.number(key, None)
+            if value is None:
+                continue
+            reason = spec.check(key, value)
+            if reason is not None:
+                raise table.error(key, reason)
+            start_values += [StartValue(c, parameter, value, table.key(key)) for c in spec.components]
+        table.done()
+    return start_values
 
 
 def _settings(table: TomlTable) -> Settings:
@@ -169,10 +162,10 @@ def _port(table: TomlTable, name: str, default: Any = MISSING) -> Port:
         raise table.error(name, str(error)) from None
 
 
-def _disturbance(table: TomlTable) -> DisturbanceSpec:
+def _disturbance(table: TomlTable, template: Template) -> DisturbanceSpec:
     kinds = ("sine", "step", "pulse", "ramp", "chirp", "noise", "table")
     kind = table.string("kind", choices=kinds)
-    port = _port(table, "input", "plant.tau_ex")
+    port = _port(table, "input", template.disturbed or MISSING)
     component: dist.Component | None = None
     gravity_fraction = None
     if kind == "sine":

@@ -10,16 +10,10 @@ from ..cosim.settings import Settings
 from ..cosim.system import Port
 from ..cosim.values import Value
 from ..model import disturbances as dist
-from ..model.parameters import NOMINAL_SUFFIX, STATE_NAMES, body_names
 from .reader import ScenarioError
 
-#: [initial] key -> the plant parameter it sets
-INITIAL_KEYS = {name: f"{name}_0" for name in STATE_NAMES}
-#: [nominal] key -> the observer's and controller's parameter it sets
-NOMINAL_KEYS = body_names(NOMINAL_SUFFIX)
-NOMINAL_TARGETS = ("observer", "controller")
-SECTIONS = ("description", "simulation", "system", "initial", "nominal", "lqr", "disturbance", "event", "expect")
-CONTROLLERS = ("tsmc", "lqr")
+#: the sections of every scenario file (a template adds its own: :attr:`Template.tables`)
+SECTIONS = ("description", "simulation", "system", "disturbance", "event", "expect")
 
 
 @dataclass(frozen=True)
@@ -99,8 +93,8 @@ class Scenario:
     events: tuple[EventSpec, ...]
     expectations: tuple[Expectation, ...]
     document: dict[str, Any]  # the TOML as read, for the summary
-    controller: str = "tsmc"  # or "lqr": WipLqr in the controller's place
-    lqr_weights: tuple[tuple[float, ...], float] | None = None  # (Q diagonal, R) of [lqr]
+    template: str = "tsmc"  # the system template ([system] controller): see wip_fmu.systems
+    design: Any = None  # the template's design table as read (the LQR's (Q diagonal, R)), or None
     files: tuple[Path, ...] = ()  # every file the scenario names (FMUs, tables), as named
     fmi: int = 2  # the FMI version of the built FMUs it runs on ([system] fmi); its own FMUs may differ
 

@@ -50,9 +50,9 @@ def run_one(
     """One run in a worker: the scenario, the master, the metrics. Never raises for a run that fails:
     the row says what happened. With a ``parcel``, every file comes from it, none from the client's
     paths (the worker may not see them)."""
-    from ..cosim.master import simulate
     from ..cosim.recording import give_back_large_buffers
     from ..results import analysis
+    from ..runs import execute
     from ..scenario import bind
 
     give_back_large_buffers()  # in a worker process of its own: a long run's memory stays bounded
@@ -62,17 +62,18 @@ def run_one(
         if parcel is not None:
             fmu_dir, located = unpack(parcel)
         setup = bind(from_document(document, Path(scenario_path), located), Path(fmu_dir))
-        result = simulate(setup.system, setup.settings, setup.sources, setup.events)
+        bound = time.perf_counter()
+        run = execute(setup)
     except Exception as error:  # noqa: BLE001 - a row, not a crashed sweep
         return {
             "status": "invalid",
             "message": str(error).replace("\n", " "),
             "wall_time": time.perf_counter() - started,
         }
-    wall = time.perf_counter() - started
-    truth = analysis.truth_columns(result, setup)
+    result = run.result
+    wall = bound - started + run.wall_time  # binding and the run, not the metrics
     row: dict[str, Any] = {"status": result.status, "message": result.message, "wall_time": wall}
-    row.update(analysis.metrics(result, setup, truth))
+    row.update(run.metrics)
     if reference and result.complete:
         row["reference_error"] = analysis.reference_error(result, setup)
     return row

@@ -1,0 +1,28 @@
+"""Model descriptions, each parsed once per process: the one place the master reads an FMU's
+modelDescription.xml. Keyed by the FMU file's resolved path, size and modification time, so that
+a rebuilt FMU is read again."""
+
+from __future__ import annotations
+
+import functools
+import os
+from pathlib import Path
+
+from fmpy import read_model_description
+from fmpy.model_description import ModelDescription
+
+#: FMUs whose descriptions are kept (a sweep's worker sees the same few again and again)
+KEPT = 64
+
+
+@functools.lru_cache(maxsize=KEPT)
+def _parsed(path: str, _size: int, _mtime_ns: int) -> ModelDescription:
+    return read_model_description(path)
+
+
+def model_description(fmu: str | Path) -> ModelDescription:
+    """The model description of the FMU file ``fmu``; the same object while the file is unchanged
+    (treat it as read-only)."""
+    path = Path(fmu).resolve()
+    status = os.stat(path)
+    return _parsed(str(path), status.st_size, status.st_mtime_ns)

@@ -1,0 +1,56 @@
+"""One run of a scenario, the same for the command line, the sweeps and the Python API: a bound
+:class:`~wip_fmu.scenario.Setup` run by the master, then what its results say (the true equivalent
+disturbance, the metrics, the verdicts), and the results pair written from it."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .cosim.recording import Table
+from .cosim.result import Result
+from .results import analysis, store
+from .scenario import Setup
+
+
+@dataclass
+class Run:
+    """A finished run: the setup, the master's result, the computed columns (``truth``), the
+    metrics, the verdicts, and the run's wall time [s]."""
+
+    setup: Setup
+    result: Result
+    truth: Table
+    metrics: dict[str, Any]
+    verdicts: list[analysis.Verdict]
+    wall_time: float
+
+    @property
+    def table(self) -> Table:
+        """What results.csv holds: the recorded columns, then the computed ones."""
+        return self.result.table.joined(self.truth)
+
+    @property
+    def passed(self) -> bool:
+        """Every expectation met, and no FMU error."""
+        return all(v.passed for v in self.verdicts) and self.result.status != "error"
+
+    def write(self, folder: Path) -> tuple[Path, Path]:
+        """results.csv and summary.json into ``folder``, moved in together."""
+        return store.write(
+            folder, self.table, store.summary(self.setup, self.result, self.metrics, self.verdicts, self.wall_time)
+        )
+
+
+def execute(setup: Setup, progress: Callable[[float], None] | None = None) -> Run:
+    """Run ``setup`` and judge it (``progress(t)`` as it runs, every thousand steps)."""
+    started = time.perf_counter()
+    result = setup.run(progress)
+    wall = time.perf_counter() - started
+    truth = analysis.truth_columns(result, setup)
+    return Run(
+        setup, result, truth, analysis.metrics(result, setup, truth), analysis.verdicts(setup, result, truth), wall
+    )
