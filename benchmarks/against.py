@@ -40,6 +40,14 @@ def timed(tree: Path, arguments: list[str]) -> float:
     return float(done.stdout)
 
 
+def built(tree: Path, folder: Path) -> Path:
+    """The FMI 2.0 FMUs of ``tree``'s code, built into ``folder``."""
+    code = f"from pathlib import Path; from wip_fmu.build import build_fmus; build_fmus(Path({str(folder)!r}))"
+    env = {"PYTHONPATH": str(tree / "src"), "PATH": "/usr/bin:/bin"}
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
+    return folder
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("commit")
@@ -47,18 +55,23 @@ def main() -> None:
     parser.add_argument("--step", default="1e-4")
     parser.add_argument("--stop", default="10")
     parser.add_argument("--fmus", default=str(ROOT / "fmus"))
+    parser.add_argument("--own-fmus", action="store_true", help="each tree on the FMUs it builds")
     options = parser.parse_args()
     arguments = [str(ROOT / "scenarios" / "paper.toml"), options.step, options.stop, options.fmus]
     with tempfile.TemporaryDirectory() as folder:
         base = Path(folder) / "base"
         subprocess.run(["git", "worktree", "add", "-q", "--detach", str(base), options.commit], cwd=ROOT, check=True)
         try:
+            mine, theirs = arguments, arguments
+            if options.own_fmus:
+                mine = [*arguments[:3], str(built(ROOT, Path(folder) / "mine"))]
+                theirs = [*arguments[:3], str(built(base, Path(folder) / "theirs"))]
             ratios = []
             for round_ in range(options.rounds):
                 if round_ % 2:  # who goes first alternates: a machine warming up favours neither
-                    after, before = timed(ROOT, arguments), timed(base, arguments)
+                    after, before = timed(ROOT, mine), timed(base, theirs)
                 else:
-                    before, after = timed(base, arguments), timed(ROOT, arguments)
+                    before, after = timed(base, theirs), timed(ROOT, mine)
                 ratios.append(after / before)
                 times = f"{options.commit} {before:.3f} s, this tree {after:.3f} s"
                 print(f"round {round_ + 1}: {times}, ratio {ratios[-1]:.3f}")

@@ -169,7 +169,7 @@ def vendored_sources(package: str) -> dict[str, bytes]:
     bundled copy, its folder since deleted, once an FMU was loaded here first.)"""
     from importlib import metadata
 
-    folder = Path(metadata.distribution(package).locate_file(package))
+    folder = Path(str(metadata.distribution(package).locate_file(package)))
     files = {path.name: path.read_bytes() for path in sorted(folder.glob("*.py")) if path.name not in _BUILD_ONLY}
     files["__init__.py"] = _BUILDER_IMPORT.sub(b"", files["__init__.py"])
     return files

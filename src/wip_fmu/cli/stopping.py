@@ -7,6 +7,7 @@ import contextlib
 import signal
 import sys
 from collections.abc import Iterator
+from typing import Any
 
 from .exits import Exit, UsageError
 
@@ -73,7 +74,8 @@ class Progress:
     communication point when a stopping signal has been noted."""
 
     def __init__(self, settings, quiet: bool, noted: list[int] | None = None) -> None:  # noqa: ANN001
-        self.settings, self.quiet, self.bar = settings, quiet, None
+        self.settings, self.quiet = settings, quiet
+        self.bar: Any = None  # tqdm's bar, while the run goes
         self.noted = noted if noted is not None else []
 
     def __enter__(self):  # noqa: ANN204

@@ -59,6 +59,10 @@ class EventSchedule:
             value = event.value
             if value is None:  # an input nothing drives, released: back to its start value
                 value = self.start_value(event.port)
+                if value is None:
+                    raise SystemConfigError(
+                        f"event at t = {event.time:g} s: {event.port} has no start value to go back to"
+                    )
             slave = wiring.bound[event.port.component].slave
             slave.time = t
             slave.set({event.port.variable: value})

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Callable
+from typing import Any
 
 from .slave import Slave
 from .system import Port, System
@@ -31,7 +32,7 @@ class Channel:
         self.out_refs = slave.value_references(self.outputs)
         self.in_values = (kind.ctype * len(inputs))()
         self.out_values = (kind.ctype * len(outputs))()
-        self.links: list[tuple[int, object, int]] = []  # input <- (output array, index)
+        self.links: list[tuple[int, ctypes.Array[Any], int]] = []  # input <- (output array, index)
         self.functions: list[tuple[int, Source]] = []  # input <- a function of time
         rest = len(outputs) - len(connected)
         self.set, self.get = slave.raw(kind.setter), slave.raw(kind.getter)
@@ -71,9 +72,10 @@ class BoundSlave:
             # eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime: outputs
             self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
             self._step_out = tuple(ctypes.byref(flag) for flag in self._flags)
-            self.step = self._step3
+            self.step: Callable[[float, float], bool] = self._step3
         else:
             self._do_step = slave.raw("fmi2DoStep")
+            self.step = self._step2
         self.prepare()
 
     def prepare(self) -> None:
@@ -101,7 +103,7 @@ class BoundSlave:
             if status > 1:
                 raise self.slave.failure(name, status, t)
 
-    def step(self, t: float, h: float) -> bool:
+    def _step2(self, t: float, h: float) -> bool:
         """doStep: True when done, False on discard."""
         status = self._do_step(self.component, t, h, 1)
         if status < 2:
@@ -207,10 +209,14 @@ def plan_sources(bound: dict[str, BoundSlave], links: dict[Port, Port], sources:
             for i, var in enumerate(channel.inputs):
                 port = Port(name, var)
                 if port in overrides:
-                    fixed = c_value(overrides[port])
-                    channel.functions.append((i, lambda _t, value=fixed: value))
+                    channel.functions.append((i, constant(c_value(overrides[port]))))
                 elif port in links:
                     source, j = bound[links[port].component].channel(links[port].variable)
                     channel.links.append((i, source.out_values, j))
                 else:
                     channel.functions.append((i, sources[port]))
+
+
+def constant(value: Any) -> Source:
+    """A source that gives ``value``, a C value of the input's kind, at every time (an override)."""
+    return lambda _t: value

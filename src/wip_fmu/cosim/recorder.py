@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import ctypes
+from typing import Any
 
 from .recording import Rows
 from .values import from_c
@@ -38,13 +39,13 @@ class Recorder:
 
     def __call__(self, t: float) -> None:
         """Record the point ``t`` [s]."""
-        values = [t]
+        values: list[Any] = [t]
         for array, indices in self._segments:
             values.extend([array[i] for i in indices])
         overrides = self.wiring.overrides
         values.extend(overrides[port] if port in overrides else fn(t) for port, fn in self.wiring.sources.items())
         self.rows.append(values)
         for array, i, changes in self._texts:
-            text = from_c(array[i])
+            text = str(from_c(array[i]))
             if not changes or changes[-1][1] != text:
                 changes.append((t, text))

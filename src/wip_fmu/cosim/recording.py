@@ -9,6 +9,7 @@ import mmap
 import tempfile
 import weakref
 from collections.abc import Iterator, Mapping
+from typing import IO
 
 import numpy as np
 
@@ -40,7 +41,7 @@ class Rows:
         self.buffer = np.empty((self.capacity, n_columns))
         self.fill = 0
         self.count = 0
-        self.file = None
+        self.file: IO[bytes] | None = None
 
     def append(self, values: list[float]) -> None:
         self.buffer[self.fill] = values
@@ -82,7 +83,7 @@ class Rows:
 
 def mapped(array: np.ndarray) -> mmap.mmap | None:
     """The file map under ``array``, if it has one."""
-    base = array
+    base: object = array
     while isinstance(base, np.ndarray):
         base = base.base
     if isinstance(base, memoryview):

@@ -8,6 +8,7 @@ import shutil
 import threading
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 from fmpy import extract
 from fmpy.fmi1 import FMICallException
@@ -293,7 +294,7 @@ class Slave:
 
     # --- FMU state ------------------------------------------------------------------------------
 
-    def _state_call(self, which: str, *arguments: object) -> object:
+    def _state_call(self, which: str, *arguments: object) -> Any:  # fmpy's state handles and bytes
         call, method = self.STATE_CALLS[which]
         return self._call(call, lambda: getattr(self.fmu, method)(*arguments))
 

@@ -8,6 +8,7 @@ import ctypes
 import math
 import numbers
 from dataclasses import dataclass
+from typing import Any, TypeGuard
 
 from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2String
 
@@ -23,7 +24,7 @@ class Kind:
     String, or one of FMI 3.0's types (an Enumeration with Int64)."""
 
     name: str
-    ctype: type
+    ctype: Any  # the ctypes type: c_double, c_int, c_bool, c_char_p, ...
     setter: str  # fmi2SetReal, fmi3SetFloat64, ...
     getter: str
     column: bool  # recorded as a results.csv column (a String is not: summary.json)
@@ -92,7 +93,7 @@ def named(type_name: str) -> str:
     return f"{'an' if type_name[0] in 'AEIOU' else 'a'} {type_name}"
 
 
-def numeric(value: object) -> bool:
+def numeric(value: object) -> TypeGuard[float]:
     """A real number, numpy's included, but not a bool (which Python counts as an int): the one
     test of a number given in a TOML file or a sweep."""
     return isinstance(value, numbers.Real) and not isinstance(value, bool)

@@ -22,7 +22,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from operator import attrgetter
-from typing import Any
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from ..errors import WipFmuError
 from ..model.integrator import MAX_SUBSTEPS
@@ -122,7 +122,28 @@ def local(name: str, unit: str, description: str, event_indicator: bool = False)
     return Var(name, "local", description, unit, event_indicator=event_indicator)
 
 
-class WipModel:
+if TYPE_CHECKING:
+
+    class SlaveInterface:
+        """What :class:`WipModel` uses of the slave class it is mixed with (pythonfmu's Fmi2Slave,
+        pythonfmu3's Fmi3Slave) and of the wrapper of its FMI version (``_fmi_variable``)."""
+
+        modelName: str
+        instance_name: str
+        resources: str
+        vars: dict[int, Any]  # value reference -> pythonfmu's variable
+        event_indicators: list[int]  # pythonfmu3's, for Model Exchange
+
+        def __init__(self, **kwargs: Any) -> None: ...
+        def register_variable(self, variable: Any) -> None: ...
+        def log(self, msg: str, status: Any = ..., category: str | None = ..., debug: bool = ...) -> None: ...
+        def _fmi_variable(self, var: Var) -> Any: ...
+
+else:
+    SlaveInterface = object
+
+
+class WipModel(SlaveInterface):
     """Base of our FMUs' models (plant, observer, controller, LQR, disturbance): subclasses
     declare ``VARIABLES`` and implement the hooks; a wrapper of one FMI version (``fmi2.py``)
     gives the interface, and ``CALLS`` the names of its calls for the messages.
@@ -169,7 +190,7 @@ class WipModel:
 
     # --- values in --------------------------------------------------------------------------
 
-    def _set_checked(self, call: str, vr: int, value: object, boolean: bool) -> None:
+    def _set_checked(self, call: str, vr: int, value: float | bool, boolean: bool) -> None:
         """Set one variable by the rules of FMI 2.0 and its own check, or raise a :class:`RefusedCallError`."""
         var = self._declared.get(vr)
         if var is None:
@@ -233,7 +254,7 @@ class WipModel:
         for vr, value in zip(vrs, values):
             self._set_checked(call, vr, value, True)
 
-    def _refuse(self, call: str, kind: str, vrs: list[int]) -> None:
+    def _refuse(self, call: str, kind: str, vrs: list[int]) -> NoReturn:
         raise RefusedCallError(f"{self._who()}: {call}: this FMU has no {kind} variables (value references {vrs})")
 
     def _get_booleans(self, call: str, vrs: list[int]) -> list[bool]:
@@ -268,7 +289,7 @@ class WipModel:
             if var is None or var.boolean:
                 raise RefusedCallError(f"{self._who()}: {call}: value reference {vr} is no Real variable")
             names.append(var.name)
-        values = attrgetter(*names)
+        values: Callable[[Any], Any] = attrgetter(*names)
         if len(names) == 1:
             return (lambda slave: [values(slave)]), names[0] in self.DERIVED
         return (lambda slave: list(values(slave))), not self.DERIVED.isdisjoint(names)

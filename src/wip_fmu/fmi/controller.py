@@ -23,6 +23,34 @@ class ControllerModel(WipModel):
     start values through initialization makes it plan again from that next sample.
     """
 
+    # the FMU variables of VARIABLES, as attributes (tests/unit/test_variable_attributes.py)
+    theta_b: float
+    omega_b: float
+    tau_d1_hat: float
+    tau_d2_hat: float
+    u: float
+    u_demand: float
+    s: float
+    w: float
+    v: float
+    e: float
+    m_b_hat: float
+    m_w_hat: float
+    I_b_hat: float
+    I_w_hat: float
+    l_hat: float
+    r_hat: float
+    g: float
+    c_smc: float
+    T_f: float
+    phi: float
+    gamma: float
+    d1: float
+    d2: float
+    theta_b_desired: float
+    u_max: float
+    authors_v: bool
+
     description = (
         "Terminal sliding mode controller (eq. (16)-(28)) of the unicycle pitch, fed by the "
         "disturbance observer. Sampled: outputs are the law at the communication point with "

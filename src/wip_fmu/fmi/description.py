@@ -50,18 +50,26 @@ def initial_knowns(var: Var, declared: Sequence[Var]) -> list[str]:
     return [*var.depends_on, *(parameters if var.init_params is None else var.init_params)]
 
 
+def required(root: Element, tag: str) -> Element:
+    """The element ``tag`` of pythonfmu(3)'s model description (its writer always has it)."""
+    found = root.find(tag)
+    if found is None:
+        raise ValueError(f"the model description has no {tag}")
+    return found
+
+
 def complete(root: Element, declared: Sequence[Var]) -> Element:
     """``root`` (pythonfmu's FMI 2.0 ``fmiModelDescription``) with the units, ``UnitDefinitions``
     and ``ModelStructure`` of the variables ``declared``, in the order they were registered."""
-    variables = root.find("ModelVariables")
+    variables = required(root, "ModelVariables")
     index = {var.name: i + 1 for i, var in enumerate(declared)}
     for element, var in zip(variables, declared):
         if var.unit is not None:
             element[0].set("unit", var.unit)
-    position = list(root).index(root.find("CoSimulation")) + 1
+    position = list(root).index(required(root, "CoSimulation")) + 1
     root.insert(position, unit_definitions(declared))
 
-    structure = root.find("ModelStructure")
+    structure = required(root, "ModelStructure")
     for child in list(structure):
         structure.remove(child)
     outputs = [var for var in declared if var.causality == "output"]
@@ -96,7 +104,7 @@ def complete3(
             element.set(name, value)
     if root.find("UnitDefinitions") is None:
         root.insert(list(root).index(interfaces[-1]) + 1, unit_definitions(declared))
-    structure = root.find("ModelStructure")
+    structure = required(root, "ModelStructure")
     derivatives = [element for element in structure if element.tag == "ContinuousStateDerivative"]
     indicators = [element for element in structure if element.tag == "EventIndicator"]
     for child in list(structure):

@@ -17,6 +17,9 @@ class DisturbanceModel(WipModel):
     ``wip-fmu export-ssp`` from a scenario. A master that sets the plant's input from it before
     each step gives the plant what our master's source gives it: tau_ex(t) held over the step."""
 
+    # the FMU variables of VARIABLES, as attributes (tests/unit/test_variable_attributes.py)
+    tau_ex: float
+
     description = (
         "External disturbance torque tau_ex(t) of a wip-fmu scenario: a sum of sines, steps, pulses, "
         "ramps, chirps, band-limited noise and tables, defined in resources/disturbance.json."
@@ -29,11 +32,9 @@ class DisturbanceModel(WipModel):
     def _configure(self) -> str | None:
         path = Path(self.resources) / DEFINITION
         try:
-            self._total = disturbances.from_data(json.loads(path.read_text())) if path.is_file() else None
+            self._total = disturbances.from_data(json.loads(path.read_text())) if path.is_file() else disturbances.Sum()
         except (OSError, ValueError, KeyError, TypeError) as error:
             return f"cannot read {path}: {error}"
-        if self._total is None:
-            self._total = disturbances.Sum()
         return None
 
     def _advance(self, t: float, h: float) -> str | None:

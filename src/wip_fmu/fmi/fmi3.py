@@ -4,7 +4,7 @@ description. Nothing of the models' behaviour is here."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from xml.etree.ElementTree import Element
 
 from pythonfmu3 import Boolean, Float64, Fmi3Causality, Fmi3Initial, Fmi3Slave, Fmi3Variability
@@ -131,7 +131,13 @@ class WipSlave3(WipModel, Fmi3Slave):
         return complete3(super().to_xml(model_options or {}), (*self.VARIABLES, TIME), references, options)
 
 
-class WipExchange3:
+if TYPE_CHECKING:
+    ExchangeBase = WipModel  # the model it is mixed with
+else:
+    ExchangeBase = object
+
+
+class WipExchange3(ExchangeBase):
     """Model Exchange for a :class:`WipSlave3` whose model declares ``CONTINUOUS_STATES`` and
     gives their derivatives (``_derivatives``): the host integrates. Put it before Fmi3Slave (its
     methods win over Fmi3SlaveBase's) and pythonfmu3's ModelExchange last among the bases (which

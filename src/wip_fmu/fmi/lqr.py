@@ -17,6 +17,19 @@ class LqrModel(WipModel):
     computes them (scipy's Riccati solver) for a scenario's nominal model and weights. Sampled like
     WipController: after a step that ends at t, u is the law with the inputs last set."""
 
+    # the FMU variables of VARIABLES, as attributes (tests/unit/test_variable_attributes.py)
+    theta_w: float
+    theta_b: float
+    omega_w: float
+    omega_b: float
+    u: float
+    u_demand: float
+    k1: float
+    k2: float
+    k3: float
+    k4: float
+    u_max: float
+
     description = (
         "LQR state feedback u = -K x of the unicycle, x = (theta_w, theta_b, omega_w, omega_b), for the "
         "nominal model linearized about upright; the linear baseline the paper argues against."

@@ -30,6 +30,32 @@ class ObserverModel(WipModel):
     (``samples.continues``): a host that left the inputs at zero or at their start values
     through initialization makes the observer start from its next sample instead."""
 
+    # the FMU variables of VARIABLES, as attributes (tests/unit/test_variable_attributes.py)
+    theta_b: float
+    omega_w: float
+    omega_b: float
+    u: float
+    sample_time: float
+    tau_d1_hat: float
+    tau_d2_hat: float
+    z1: float
+    z2: float
+    m_b_hat: float
+    m_w_hat: float
+    I_b_hat: float
+    I_w_hat: float
+    l_hat: float
+    r_hat: float
+    g: float
+    c1: float
+    c2: float
+    c3: float
+    c4: float
+    z1_0: float
+    z2_0: float
+    max_step: float
+    hold_inputs: bool
+
     description = (
         "Nonlinear disturbance observer of the equivalent disturbance tau_d (eq. (4)-(16)). "
         "Measured inputs interpolated linearly between the samples at the start and the end of "
@@ -181,8 +207,8 @@ class ObserverModel(WipModel):
         def f(dt: float, z1: float, z2: float) -> tuple[float, float]:  # dt: time into the step [s]
             return rate(z1, z2, theta_b0 + d_theta_b * dt, omega_w0 + d_omega_w * dt, omega_b0 + d_omega_b * dt, u)
 
-        _, z, _ = integrate(f, 0.0, (self.z1_from, self.z2_from), h, self.max_step, step=rk4_step_2)
-        return z
+        _, (z1, z2), _ = integrate(f, 0.0, (self.z1_from, self.z2_from), h, self.max_step, step=rk4_step_2)
+        return z1, z2
 
     def _update_outputs(self) -> None:
         if self.h_from > 0.0 and not self.end_set:

@@ -17,6 +17,35 @@ class PlantModel(WipModel):
     step, ``u_applied`` is the torque that acted over it and ``state_time`` the time at its end:
     what an observer of the plant needs with the state, whatever order a host calls the FMUs in."""
 
+    # the FMU variables of VARIABLES, as attributes (tests/unit/test_variable_attributes.py)
+    u: float
+    tau_ex: float
+    theta_w: float
+    theta_b: float
+    omega_w: float
+    omega_b: float
+    alpha_w: float
+    alpha_b: float
+    u_applied: float
+    state_time: float
+    ground_contact: float
+    energy: float
+    m_b: float
+    m_w: float
+    I_b: float
+    I_w: float
+    l: float
+    r: float
+    D_b: float
+    D_w: float
+    g: float
+    theta_w_0: float
+    theta_b_0: float
+    omega_w_0: float
+    omega_b_0: float
+    max_step: float
+    ground_margin: float
+
     description = (
         "Wheeled inverted pendulum (rider on a unicycle), eq. (1)-(3) of the TSMC+NDO paper. "
         "Inputs held over each communication step; fixed-step RK4 with substeps of at most "
@@ -101,7 +130,7 @@ class PlantModel(WipModel):
         def accel(theta_b: float, omega_w: float, omega_b: float) -> tuple[float, float]:
             return accelerations(theta_b, omega_w, omega_b, drive)
 
-        state = (self.theta_w, self.theta_b, self.omega_w, self.omega_b)
+        state: tuple[float, ...] = (self.theta_w, self.theta_b, self.omega_w, self.omega_b)
         t_end, state, fell = integrate(accel, t, state, h, self.max_step, _on_ground, rk4_step_mechanical)
         if not all(map(math.isfinite, state)):
             return f"the state is not finite after the step: {state}"

@@ -13,7 +13,7 @@ from __future__ import annotations
 import ctypes
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -148,8 +148,9 @@ def _first_parameter_sets(package: Path) -> dict[str, str]:
     first = {}
     for component in root.iter(f"{{{SSD}}}Component"):
         found = component.find(f".//{{{SSV}}}ParameterSet")
-        if found is not None:
-            first[component.get("name")] = found.get("name")
+        name, parameter_set = component.get("name"), None if found is None else found.get("name")
+        if name is not None and parameter_set is not None:
+            first[name] = parameter_set
     return first
 
 
@@ -240,7 +241,7 @@ def _stepped(
     ports: list[Port],
     every: int,
     times: Callable[[int], float],
-    sources: list[tuple[Port, Callable[[float], float]]] = (),
+    sources: Sequence[tuple[Port, Callable[[float], float]]] = (),
 ) -> np.ndarray:
     """The shared loop: sources set before each step (at its start time), then the step; ``ports``
     read every ``every`` steps. One row per read: the end time of the step, then the values."""

@@ -65,7 +65,10 @@ def _disturbance_source(setup: Setup) -> Sum | None:
         raise ExportError(f"{setup.scenario.path}: only a disturbance on plant.tau_ex can be exported, not {ports}")
     if DISTURBANCE in setup.system.interfaces:
         raise ExportError(f"{setup.scenario.path}: a component is already named '{DISTURBANCE}'")
-    return setup.sources["plant.tau_ex"]
+    source = setup.sources["plant.tau_ex"]
+    if not isinstance(source, Sum):  # a function given from Python, not a scenario's disturbance
+        raise ExportError(f"{setup.scenario.path}: plant.tau_ex is driven by a function, which cannot be exported")
+    return source
 
 
 def _members(setup: Setup, work: Path) -> tuple[dict[str, Path], list[Connection]]:
@@ -100,6 +103,7 @@ def _type_element(parent: Element, namespace: str, info: VariableInfo | None, en
     """The SSC/SSV element of a variable's type (a Real without ``info``: the disturbance FMU's
     output); an Enumeration's type is also noted in ``enumerations`` (name -> items)."""
     if info is not None and info.type == "Enumeration":
+        assert info.declared_type is not None and info.items is not None  # an Enumeration has its type
         enumerations[info.declared_type] = info.items
         return SubElement(parent, _q(namespace, "Enumeration"), name=info.declared_type)
     return SubElement(parent, _q(namespace, "Real" if info is None else info.type))
@@ -139,7 +143,7 @@ def system_structure(setup: Setup, resources: dict[str, str], connections: list[
             for variable, value in starts[component].items():
                 info = interfaces[component].variables[variable]
                 element = _type_element(SubElement(parameters, _q(SSV, "Parameter"), name=variable), SSV, info, {})
-                if info.type == "Enumeration":  # SSV names the item (SSP 1.0, section 6.3)
+                if info.type == "Enumeration" and info.items is not None:  # SSV names the item (SSP 1.0, 6.3)
                     value = next(name for name, number in info.items.items() if number == value)
                 element.set("value", _value_text(value))
     wires = SubElement(system, _q(SSD, "Connections"))

@@ -16,6 +16,7 @@ import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -89,7 +90,7 @@ def sofirpy(package: Path, folder: Path, setup: Setup, targets: Sequence[str]) -
     ordered = sorted(
         connections, key=lambda c: targets.index(c.endElement) if c.endElement in targets else len(targets)
     )
-    config: dict[str, list[dict[str, str]]] = {}
+    config: dict[str, Any] = {}  # sofirpy's connections_config
     for c in ordered:
         config.setdefault(c.endElement, []).append(
             {
@@ -98,12 +99,13 @@ def sofirpy(package: Path, folder: Path, setup: Setup, targets: Sequence[str]) -
                 "connect_to_external_parameter": c.startConnector,
             }
         )
+    start_values: dict[str, Any] = {name: element.start for name, element in elements.items() if element.start}
     result = host.simulate(
         stop_time=setup.settings.stop,
         step_size=setup.settings.step,
         fmu_paths={name: str(element.path) for name, element in elements.items()},
         connections_config=config,
-        start_values={name: element.start for name, element in elements.items() if element.start},
+        start_values=start_values,
         parameters_to_log={"plant": ["theta_b"]},
         logging_step_size=setup.settings.step,
     )
@@ -158,8 +160,9 @@ def ecos_cli(package: Path, folder: Path, setup: Setup, parameter_set: str) -> n
     for name in ("ecos", "proxyfmu"):  # the wheel installs them without the execute bit
         (binaries / name).chmod(0o755)
     env = {"PATH": "/usr/bin:/bin"}
-    if engines.tbb_library() is not None:
-        env["LD_LIBRARY_PATH"] = str(engines.tbb_library().parent)
+    tbb = engines.tbb_library()
+    if tbb is not None:
+        env["LD_LIBRARY_PATH"] = str(tbb.parent)
     step, stop = setup.settings.step, setup.settings.stop
     command = [str(binaries / "ecos"), "simulate", "--path", str(package), "--stepSize", repr(step)]
     # it adds float steps, so the stop time gets half a step more

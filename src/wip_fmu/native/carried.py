@@ -191,7 +191,7 @@ def share(entries: dict[str, bytes]) -> dict[str, bytes]:
             else:
                 files[inner] = data
         needed = [line.split("=", 1)[1] for line in lines if line.startswith("glibc=")]
-        glibc = max([glibc, *(tuple(map(int, value.split("."))) for value in needed)])
+        glibc = max([glibc, *((int(v.split(".")[0]), int(v.split(".")[1])) for v in needed)])
     if not modules:
         return entries
     files[f"{FOLDER}/stdlib.zip"] = stdlib_archive(modules)

@@ -54,7 +54,9 @@ def write(found: dict[str, tuple[str, bool]], mapped: list[str], out: str) -> No
     import importlib.util
     import json
     import sysconfig
-    from importlib._bootstrap_external import _code_to_hash_pyc  # the format the import system reads
+
+    # the format the import system reads: CPython's own writer (private, in every 3.x since 3.7)
+    from importlib._bootstrap_external import _code_to_hash_pyc  # type: ignore[attr-defined]
     from pathlib import Path
 
     roots = [Path(sysconfig.get_paths()[key]).resolve() for key in ("stdlib", "platstdlib")]

@@ -7,7 +7,7 @@ that produced it; no I/O. A metric whose columns the system does not have (a swa
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +15,7 @@ import numpy as np
 from ..cosim.recording import Rows, Table
 from ..cosim.result import Result
 from ..cosim.system import Port
+from ..cosim.values import Value, numeric
 from ..model import observer, plant
 from ..model.parameters import (
     NOMINAL_SUFFIX,
@@ -171,23 +172,25 @@ def metrics(result: Result, setup: Setup, truth: Table) -> dict[str, float | boo
     controller = setup.parameters("controller") if "controller" in setup.system.interfaces else {}
     after_tf = setup.settings.start + float(controller.get("T_f", 0.0) or 0.0)
     phi = controller.get("phi")
-    windows = {
+    windows: dict[str, tuple[str, _Window]] = {
         "max_abs_theta_b": ("plant.theta_b", _Window()),
         "max_abs_theta_b_after_T_f": ("plant.theta_b", _Window(after=after_tf)),
         "max_abs_theta_b_after_1s": ("plant.theta_b", _Window(after=setup.settings.start + 1.0)),
         "max_abs_u": ("controller.u", _Window()),
     }
-    entries = {"settling_time": ("plant.theta_b", lambda x: np.abs(x) < SETTLED, _Entry())}
+    entries: dict[str, tuple[str, Callable[[np.ndarray], np.ndarray], _Entry]] = {
+        "settling_time": ("plant.theta_b", lambda x: np.abs(x) < SETTLED, _Entry())
+    }
     if phi is not None:
         entries["boundary_layer_time"] = ("controller.s", lambda x: np.abs(x) <= float(phi), _Entry())
-    errors = {
+    errors: dict[str, tuple[str, str, _MeanSquare]] = {
         f"rms_tau_d{i}_error_after_T_f": (f"observer.tau_d{i}_hat", name, _MeanSquare(after_tf))
         for i, name in enumerate(TRUTH, start=1)
     }
     windows = {k: v for k, v in windows.items() if v[0] in table}
     entries = {k: v for k, v in entries.items() if v[0] in table}
     errors = {k: v for k, v in errors.items() if v[0] in table and v[1] in table}
-    names = {"time", *(v[0] for v in (*windows.values(), *entries.values()))}
+    names = {"time", *(v[0] for v in windows.values()), *(v[0] for v in entries.values())}
     names |= {name for estimate, true, _ in errors.values() for name in (estimate, true)}
     for chunk in table.chunks(sorted(names)):
         times = chunk["time"]
@@ -222,6 +225,7 @@ def _verdict(expectation: Expectation, result: Result, window: _Window | None, l
         detail = f"status {result.status} at t = {result.stop_time:g} s"
         # "does not fall" asks for a run that went to its end, not only for no fall
         return Verdict(text, fell(result) if expectation.falls else result.complete, detail)
+    assert window is not None  # an expectation on a variable has its window (verdicts)
     short = expectation.before is not None and (last_time is None or last_time < expectation.before - 1e-12)
     if short or not window.count:
         return Verdict(text, False, f"the run stopped at {result.stop_time:g} s, before the window ends")
@@ -254,7 +258,7 @@ def verdicts(setup: Setup, result: Result, truth: Table) -> list[Verdict]:
         )
         for e in expectations
     ]
-    watched = [(e.variable, w) for e, w in zip(expectations, windows) if w is not None]
+    watched = [(e.variable, w) for e, w in zip(expectations, windows) if w is not None and e.variable is not None]
     last_time = None
     for chunk in table.chunks(sorted({"time", *(name for name, _ in watched)})):
         for name, window in watched:
@@ -289,9 +293,9 @@ def reference_error(result: Result, setup: Setup) -> float | None:
         gains=from_parameters(TsmcGains, controller_),
         observer_gains=from_parameters(ObserverGains, observer_).matrix,
         initial_state=initial_state(plant_),
-        z0=(float(observer_["z1_0"]), float(observer_["z2_0"])),
-        theta_b_desired=float(controller_["theta_b_desired"]),
-        u_max=float(controller_["u_max"]),
+        z0=(_real(observer_, "z1_0"), _real(observer_, "z2_0")),
+        theta_b_desired=_real(controller_, "theta_b_desired"),
+        u_max=_real(controller_, "u_max"),
     )
     start = setup.settings.start
     tau_ex = setup.sources.get("plant.tau_ex")
@@ -303,3 +307,11 @@ def reference_error(result: Result, setup: Setup) -> float | None:
     except RuntimeError:
         return None
     return float(np.max(np.abs(result["plant.theta_b"] - reference["theta_b"])))
+
+
+def _real(values: Mapping[str, Value | None], name: str) -> float:
+    """Parameter ``name`` of a component's ``values``, a number."""
+    value = values[name]
+    if not numeric(value):
+        raise ValueError(f"parameter {name} is {value!r}, not a number")
+    return float(value)

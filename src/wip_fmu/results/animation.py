@@ -73,11 +73,12 @@ def sample(table: Table, where: str, speed: float = 1.0, fps: int = FPS, fell: b
         raise AnimationError(f"{where}: no column {missing[0]} (an animation needs {', '.join(NEEDED)})")
     if not (math.isfinite(speed) and speed > 0):
         raise AnimationError(f"--speed: must be a number > 0, got {speed:g}")
-    start = end = None
+    start: float | None = None
+    end: float | None = None
     for chunk in table.chunks(["time"]):
         start = float(chunk["time"][0]) if start is None else start
         end = float(chunk["time"][-1])
-    if start is None or not end > start:
+    if start is None or end is None or not end > start:
         raise AnimationError(f"{where}: needs at least two times to animate")
     times = frame_times(start, end, speed, fps)
     if len(times) > MAX_FRAMES:
@@ -115,8 +116,9 @@ def geometry(plant: Mapping[str, Any] | None) -> tuple[float, float]:
 
     def length(name: str, default: float) -> float:
         value = (plant or {}).get(name)
-        number = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value) and value > 0
-        return float(value) if number else default
+        if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value) and value > 0:
+            return float(value)
+        return default
 
     return length("r", TRUE_BODY.r), length("l", TRUE_BODY.l)
 
@@ -127,7 +129,7 @@ class Drawing:
     def __init__(self, frames: Frames, r: float, l: float, title: str = "") -> None:
         self.frames, self.r, self.body = frames, r, 2.0 * l  # the body drawn to twice its centre of gravity
         self.figure = Figure(figsize=(6.4, 4.4), dpi=80, layout="constrained")
-        FigureCanvasAgg(self.figure)
+        self.canvas = FigureCanvasAgg(self.figure)  # rendered to pixels, no window
         scene, self.bars = self.figure.subplots(2, 1, height_ratios=(4, 1))
         reach = 1.05 * (self.body + r)  # the body on the ground on either side stays in view
         scene.set(xlim=(-reach, reach), ylim=(-0.1, reach), aspect="equal", xticks=[], yticks=[])
@@ -178,8 +180,8 @@ class Drawing:
     def pixels(self, index: int) -> np.ndarray:
         """Frame ``index`` rendered: an RGBA array."""
         self.show(index)
-        self.figure.canvas.draw()
-        return np.asarray(self.figure.canvas.buffer_rgba()).copy()
+        self.canvas.draw()
+        return np.asarray(self.canvas.buffer_rgba()).copy()
 
 
 def _circle(r: float):  # noqa: ANN202 - a matplotlib Circle
@@ -193,6 +195,7 @@ def write(frames: Frames, path: Path, r: float, l: float, title: str = "", fps: 
     from matplotlib import animation
 
     suffix = path.suffix.lower()
+    writer: animation.AbstractMovieWriter
     if suffix == ".gif":
         writer = animation.PillowWriter(fps=fps)
     elif suffix == ".mp4":

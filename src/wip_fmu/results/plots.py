@@ -41,7 +41,7 @@ FIGURES: dict[str, tuple[str, tuple[Panel, ...]]] = {
     "figure7_disturbance": ("Figure 7: equivalent disturbance, true and estimated", (TAU_D1, TAU_D2)),
     "figure8_sliding": ("Figure 8: body pitch, sliding variable and terminal term", (THETA_B, S, W)),
 }
-OVERVIEW = ((U, S), (THETA_W, THETA_B), (OMEGA_W, OMEGA_B), (TAU_D1, TAU_D2), (ABS_THETA_B, W))
+OVERVIEW: tuple[tuple[Panel, ...], ...] = ((U, S), (THETA_W, THETA_B), (OMEGA_W, OMEGA_B), (TAU_D1, TAU_D2), (ABS_THETA_B, W))
 
 
 #: columns of a figure's width: a longer series is drawn as its envelope, one min and one max per column
@@ -232,7 +232,8 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
         points = None
         for axes, (label, subset) in zip(grid, sorted(facets.items())):
             x, y = positions(keys[0], subset), positions(keys[1], subset)
-            label_axis(axes.xaxis, keys[0]), label_axis(axes.yaxis, keys[1])
+            label_axis(axes.xaxis, keys[0])
+            label_axis(axes.yaxis, keys[1])
             status = np.array([r["status"] for r in subset])
             fell = np.array([r["fell"] == "True" for r in subset])
             held = status == "completed"

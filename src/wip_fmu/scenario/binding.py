@@ -28,7 +28,7 @@ class Setup:
     sources: dict[str, Callable[[float], float]]
     events: list[Event]
 
-    def parameters(self, component: str) -> dict[str, Value]:
+    def parameters(self, component: str) -> dict[str, Value | None]:
         """The component's parameter values for this run: the FMU's start values and the scenario's."""
         return parameters(self.system, component)
 
@@ -37,7 +37,7 @@ class Setup:
         return simulate(self.system, self.settings, self.sources, self.events, progress)
 
 
-def parameters(system: System, component: str) -> dict[str, Value]:
+def parameters(system: System, component: str) -> dict[str, Value | None]:
     """A component's parameter values in ``system``: its FMU's start values and the ones given."""
     info = system.interfaces[component].variables
     values = {name: v.start_value() for name, v in info.items() if v.causality == "parameter"}
@@ -135,24 +135,24 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
                 raise ScenarioError(
                     f"{file}: {spec.key}.gravity_fraction: the plant has no m_b, g and l; give amplitude instead"
                 ) from None
+            assert spec.gravity_fraction is not None  # a sine without amplitude has one (loading)
             component = dist.Sine(spec.gravity_fraction * torque, **spec.sine)
         components.setdefault(spec.port, []).append(component)
-    sources = {str(port): dist.Sum(tuple(parts)) for port, parts in components.items()}
+    sources: dict[str, Callable[[float], float]] = {str(p): dist.Sum(tuple(parts)) for p, parts in components.items()}
 
     events: list[Event] = []
-    for spec in scenario.events:
-        check(f"{spec.key}.set", spec.port, "changeable")
-        if spec.duration is not None and interfaces[spec.port.component].variables[spec.port.variable].causality != (
-            "input"
-        ):
-            raise ScenarioError(f"{file}: {spec.key}.duration: only an input override has a duration")
+    for change in scenario.events:
+        check(f"{change.key}.set", change.port, "changeable")
+        variable = interfaces[change.port.component].variables[change.port.variable]
+        if change.duration is not None and variable.causality != "input":
+            raise ScenarioError(f"{file}: {change.key}.duration: only an input override has a duration")
         try:
-            value = interfaces[spec.port.component].variables[spec.port.variable].convert(spec.value)
+            value = variable.convert(change.value)
         except ValueError as error:
-            raise ScenarioError(f"{file}: {spec.key}.value: {spec.port} {error}") from None
-        events.append(Event(spec.time, spec.port, value))
-        if spec.duration is not None:
-            events.append(Event(spec.time + spec.duration, spec.port, None))
+            raise ScenarioError(f"{file}: {change.key}.value: {change.port} {error}") from None
+        events.append(Event(change.time, change.port, value))
+        if change.duration is not None:
+            events.append(Event(change.time + change.duration, change.port, None))
 
     recorded = {f"{n}.{o}" for n in names for o in interfaces[n].columns} | set(sources)
     texts = {f"{n}.{o}" for n in names for o in interfaces[n].strings}

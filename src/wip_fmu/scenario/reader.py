@@ -196,7 +196,7 @@ def _parse(path: Path) -> dict[str, Any]:
     if len(data) > MAX_FILE_BYTES:
         raise ScenarioError(f"{path}: larger than {MAX_FILE_BYTES >> 20} MiB: not a scenario or sweep file")
     document = tomllib.loads(data.decode("utf-8"))
-    stack = [(document, 1)]
+    stack: list[tuple[dict[str, Any] | list[Any], int]] = [(document, 1)]
     while stack:  # no key of ours is nested deeper; what is would overflow the copies made later
         node, depth = stack.pop()
         if depth > MAX_DEPTH:

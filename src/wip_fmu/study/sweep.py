@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import fcntl
+import functools
 import itertools
 import json
 import os
@@ -58,10 +59,10 @@ def run_one(
     give_back_large_buffers()  # in a worker process of its own: a long run's memory stays bounded
     started = time.perf_counter()
     try:
-        located = None
+        located, fmus = None, Path(fmu_dir)
         if parcel is not None:
-            fmu_dir, located = unpack(parcel)
-        setup = bind(from_document(document, Path(scenario_path), located), Path(fmu_dir))
+            fmus, located = unpack(parcel)
+        setup = bind(from_document(document, Path(scenario_path), located), fmus)
         bound = time.perf_counter()
         run = execute(setup)
     except Exception as error:  # noqa: BLE001 - a row, not a crashed sweep
@@ -106,6 +107,11 @@ def _steps(document: dict[str, Any], values: dict[str, float | str]) -> float:
     return max((stop - start) / step, 1.0)
 
 
+def _put(finished: queue.SimpleQueue, i: int, future: Future) -> None:
+    """A finished run's future, queued with its index (a done callback, from any thread)."""
+    finished.put((i, future))
+
+
 def _completed(todo: list[int], start: Callable[[int], Future]) -> Iterator[tuple[int, dict[str, Any]]]:
     """(run, row values) of each of ``todo`` as it finishes, started by ``start(run)``, with at most
     IN_FLIGHT started and unfinished: a sweep of a million runs holds a thousand scenarios, not all."""
@@ -115,7 +121,7 @@ def _completed(todo: list[int], start: Callable[[int], Future]) -> Iterator[tupl
     def launch(count: int) -> int:
         started = 0
         for i in itertools.islice(waiting, count):
-            start(i).add_done_callback(lambda future, i=i: finished.put((i, future)))
+            start(i).add_done_callback(functools.partial(_put, finished, i))
             started += 1
         return started
 
@@ -150,7 +156,7 @@ def _drop_lost_rows(path: Path) -> None:
     if len(kept) < len(rows):
         temporary = path.with_name(f".{RUNS}.{os.getpid()}.tmp")
         with open(temporary, "w", newline="") as file:
-            writer = csv.DictWriter(file, fieldnames=reader.fieldnames)
+            writer = csv.DictWriter(file, fieldnames=reader.fieldnames or [])
             writer.writeheader()
             writer.writerows(kept)
         os.replace(temporary, path)

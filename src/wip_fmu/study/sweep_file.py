@@ -80,10 +80,13 @@ class Sweep:
         for p in self.parameters:
             if p.normal is not None:
                 draws[p.key] = rng.normal(p.normal[0], p.normal[1], self.samples)
-            elif p.log:
-                draws[p.key] = np.exp(rng.uniform(math.log(p.uniform[0]), math.log(p.uniform[1]), self.samples))
             else:
-                draws[p.key] = rng.uniform(p.uniform[0], p.uniform[1], self.samples)
+                assert p.uniform is not None  # a Monte Carlo parameter has one of normal and uniform (load)
+                low, high = p.uniform
+                if p.log:
+                    draws[p.key] = np.exp(rng.uniform(math.log(low), math.log(high), self.samples))
+                else:
+                    draws[p.key] = rng.uniform(low, high, self.samples)
         return [{key: float(values[i]) for key, values in draws.items()} for i in range(self.samples)]
 
 
@@ -213,8 +216,11 @@ def with_values(document: dict[str, Any], values: dict[str, float | str], where:
                     raise SweepError(f"{where}: parameter {key}: {name} is not a table")
     simulation = document.get("simulation", {})
     step, interval = values.get("simulation.step"), simulation.get("output_interval")
-    numbers = numeric(step) and numeric(interval)
     # a swept step takes the rule of `wip-fmu run --step` (Settings.with_step) for the output interval
-    if numbers and Settings(step=step, output_interval=interval).with_step(step).output_interval is None:
+    if (
+        numeric(step)
+        and numeric(interval)
+        and Settings(step=step, output_interval=interval).with_step(step).output_interval is None
+    ):
         del simulation["output_interval"]
     return document

@@ -17,7 +17,8 @@ class WorkersError(InputError):
     """Workers that cannot be had as asked: one line."""
 
 
-Submit = Callable[..., Future]
+#: submit(fn, *args): a future with add_done_callback (concurrent.futures' or Dask's)
+Submit = Callable[..., Any]
 
 #: how many times a local run whose worker process died is run again, on a fresh process
 RETRIES = 1

@@ -61,9 +61,12 @@ INITIAL = KeyTable("initial", ("plant",), {name: f"{name}_0" for name in STATE_N
 NOMINAL = KeyTable("nominal", ("observer", "controller"), body_names(NOMINAL_SUFFIX))
 
 
-def gravity_torque(plant: Mapping[str, Value]) -> float:
+def gravity_torque(plant: Mapping[str, Value | None]) -> float:
     """The plant's m_b g l [N.m]: the unit of a sine disturbance's ``gravity_fraction``."""
-    return float(plant["m_b"]) * float(plant["g"]) * float(plant["l"])
+    m_b, g, l = plant["m_b"], plant["g"], plant["l"]
+    if not (numeric(m_b) and numeric(g) and numeric(l)):
+        raise KeyError("m_b, g and l")
+    return float(m_b) * float(g) * float(l)
 
 
 PAPER = register(

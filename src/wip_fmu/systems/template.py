@@ -59,7 +59,7 @@ class Template:
     #: the input a ``[[disturbance]]`` without ``input`` drives
     disturbed: str | None = None
     #: the component whose parameters give a sine's ``gravity_fraction`` torque [N.m], and how
-    gravity: tuple[str, Callable[[Mapping[str, Value]], float]] | None = None
+    gravity: tuple[str, Callable[[Mapping[str, Value | None]], float]] | None = None
     #: the output that says the system fell (1 once it did), for ``falls`` expectations
     ground_contact: str | None = None
     tables: tuple[str, ...] = field(init=False)
