@@ -12,7 +12,9 @@ from wip_fmu.fmi.plant import PlantModel
 
 @pytest.mark.parametrize("model", [PlantModel, ObserverModel, ControllerModel, LqrModel, DisturbanceModel])
 def test_the_annotations_are_the_variables(model):
-    annotations = {k: v for k, v in vars(model).get("__annotations__", {}).items() if k not in ("VARIABLES",)}
+    annotations: dict[str, str] = {}
+    for klass in reversed(model.__mro__):  # the model's own and its mixins' (NominalParameters)
+        annotations.update(vars(klass).get("__annotations__", {}))
     variables = {var.name: "bool" if var.boolean else "float" for var in model.VARIABLES}
     declared = {name: kind for name, kind in annotations.items() if name in variables or not name.isupper()}
     assert declared == variables

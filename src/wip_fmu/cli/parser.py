@@ -38,6 +38,8 @@ def _fmi_option(command: argparse.ArgumentParser, text: str, default: int | None
 
 
 def parser() -> argparse.ArgumentParser:
+    """The command line, every command and option declared here, in one place (a function longer
+    than the others for that reason: split, the one description of the command line would scatter)."""
     main = argparse.ArgumentParser(
         prog="wip-fmu", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )

@@ -5,13 +5,13 @@ from __future__ import annotations
 from ..model import controller, samples
 from ..model.controller import TsmcGains
 from .base import Experiment, Var, WipModel, flag, nonnegative, output, parameter, positive, real_input
-from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
+from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, NominalParameters, nominal_body
 
 ALL_INPUTS = ("theta_b", "omega_b", "tau_d1_hat", "tau_d2_hat")
 MEASURED = ("theta_b", "omega_b")
 
 
-class ControllerModel(WipModel):
+class ControllerModel(WipModel, NominalParameters):
     """A sampled controller: after a step that ends at t its outputs are the law evaluated at t
     with the inputs last set; in initialization mode, with the initial inputs.
 
@@ -34,13 +34,6 @@ class ControllerModel(WipModel):
     w: float
     v: float
     e: float
-    m_b_hat: float
-    m_w_hat: float
-    I_b_hat: float
-    I_w_hat: float
-    l_hat: float
-    r_hat: float
-    g: float
     c_smc: float
     T_f: float
     phi: float

@@ -37,6 +37,18 @@ NOMINAL_VARIABLES: tuple[Var, ...] = tuple(
 )
 
 
+class NominalParameters:
+    """The attributes of :data:`NOMINAL_VARIABLES`, for a model that declares them."""
+
+    m_b_hat: float
+    m_w_hat: float
+    I_b_hat: float
+    I_w_hat: float
+    l_hat: float
+    r_hat: float
+    g: float
+
+
 def nominal_body(slave: object) -> BodyWheel:
     """The nominal model from a slave's ``*_hat`` and ``g`` attributes."""
     body = from_parameters(BodyWheel, vars(slave), body_names(NOMINAL_SUFFIX))

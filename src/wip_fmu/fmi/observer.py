@@ -8,13 +8,13 @@ from ..model import observer, samples
 from ..model.integrator import integrate, rk4_step_2
 from ..model.observer import ObserverGains
 from .base import Experiment, Var, WipModel, flag, local, output, parameter, positive, real_input
-from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, nominal_body
+from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, NominalParameters, nominal_body
 
 #: the inputs of one sample of the plant: the estimates at a communication point integrate up to them
 SAMPLE = ("theta_b", "omega_w", "omega_b", "u", "sample_time")
 
 
-class ObserverModel(WipModel):
+class ObserverModel(WipModel, NominalParameters):
     """The observer integrates eq. (12) from one sample of the plant to the next: the measured
     theta_b, omega_w, omega_b linear between them (the X q' term of eq. (14) needs the rates
     between samples), and u the torque that acted between them, which comes with the later
@@ -40,13 +40,6 @@ class ObserverModel(WipModel):
     tau_d2_hat: float
     z1: float
     z2: float
-    m_b_hat: float
-    m_w_hat: float
-    I_b_hat: float
-    I_w_hat: float
-    l_hat: float
-    r_hat: float
-    g: float
     c1: float
     c2: float
     c3: float

@@ -14,6 +14,7 @@ class Dataclass(Protocol):
 
     __dataclass_fields__: ClassVar[dict[str, Any]]
 
+
 T = TypeVar("T", bound=Dataclass)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -177,105 +178,133 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
     or more, a success map over the first two (held up / fell / invalid, colour = max |theta_b| after
     T_f); and the distribution of each metric over the runs that completed."""
     folder.mkdir(parents=True, exist_ok=True)
-    written = []
+    table = _SweepRows(rows, keys)
+    done = [r for r in rows if r["status"] == "completed"]
+    metrics = [m for m in SWEEP_FIGURE_METRICS if np.isfinite(table.column(m, done)).any()] if done else []
+    if len(keys) == 1:
+        written = [_metrics_figure(table, metrics, folder, title)]
+    else:
+        written = [_success_map(table, folder, title)]
+    if metrics and len(done) > 1:
+        written.append(_distributions(table, metrics, done, folder, title))
+    return written
 
+
+class _SweepRows:
+    """A sweep's rows as numbers: a swept key of words (system.controller) is an axis of
+    categories, in the order they come."""
+
+    def __init__(self, rows: list[dict[str, str]], keys: list[str]) -> None:
+        self.rows, self.keys = rows, keys
+        self.categories = {
+            k: list(dict.fromkeys(r[k] for r in rows)) for k in keys if not all(is_number(r[k]) for r in rows)
+        }
+
+    @staticmethod
     def column(name: str, subset: list[dict[str, str]]) -> np.ndarray:
         return np.array([float(r[name]) if r.get(name) not in (None, "") else np.nan for r in subset])
 
-    # a swept key of words (system.controller) is an axis of categories, in the order they come
-    categories = {k: list(dict.fromkeys(r[k] for r in rows)) for k in keys if not all(is_number(r[k]) for r in rows)}
+    def positions(self, name: str, subset: list[dict[str, str]]) -> np.ndarray:
+        if name in self.categories:
+            return np.array([float(self.categories[name].index(r[name])) for r in subset])
+        return self.column(name, subset)
 
-    def positions(name: str, subset: list[dict[str, str]]) -> np.ndarray:
-        if name in categories:
-            return np.array([float(categories[name].index(r[name])) for r in subset])
-        return column(name, subset)
+    def label_axis(self, axis: Any, name: str) -> None:  # a matplotlib Axis
+        if name in self.categories:
+            axis.set_ticks(range(len(self.categories[name])), self.categories[name])
 
-    def label_axis(axis, name: str) -> None:  # noqa: ANN001 - a matplotlib Axis
-        if name in categories:
-            axis.set_ticks(range(len(categories[name])), categories[name])
 
-    done = [r for r in rows if r["status"] == "completed"]
-    metrics = [m for m in SWEEP_FIGURE_METRICS if np.isfinite(column(m, done)).any()] if done else []
-    if len(keys) == 1:
-        key = keys[0]
-        figure = Figure(figsize=(8, 2.2 * max(1, len(metrics)) + 0.8), layout="constrained")
-        grid = figure.subplots(max(1, len(metrics)), 1, sharex=True, squeeze=False)[:, 0]
-        x = positions(key, rows)
-        fell = np.array([r["fell"] == "True" for r in rows])
-        for axes, metric in zip(grid, metrics):
-            order = np.argsort(x)
-            axes.plot(x[order], column(metric, rows)[order], "o-", markersize=3, label="held up")
-            if fell.any():
-                for xf in x[fell]:
-                    axes.axvline(xf, color="tab:red", alpha=0.3)
-            axes.set_ylabel(metric)
-            axes.grid(True, alpha=0.3)
-            positive = column(metric, rows)[np.isfinite(column(metric, rows))]
-            if positive.size and np.all(positive > 0) and positive.max() / positive.min() > 50:
-                axes.set_yscale("log")
-        grid[-1].set_xlabel(key + ("   (red: the body fell)" if fell.any() else ""))
-        label_axis(grid[-1].xaxis, key)
-        if key not in categories and x.size and np.all(x > 0) and x.max() / x.min() > 50:
-            grid[-1].set_xscale("log")
-        written.append(_save(figure, folder / "sweep_metrics.png", f"{title}: metrics against {key}"))
-    else:
-        facets: dict[tuple[str, ...], list[dict[str, str]]] = {}
-        for row in rows:
-            facets.setdefault(tuple(row[k] for k in keys[2:]), []).append(row)
-        n = len(facets)
-        cols = min(n, 2)
-        figure = Figure(figsize=(6.5 * cols, 5.0 * math.ceil(n / cols)), layout="constrained")
-        grid = figure.subplots(math.ceil(n / cols), cols, squeeze=False).ravel()
-        scores = column("max_abs_theta_b_after_1s", [r for r in rows if r["status"] == "completed"])
-        finite = scores[np.isfinite(scores) & (scores > 0)]
-        low, high = (np.log10(finite.min()), np.log10(finite.max())) if finite.size else (-6.0, 0.0)
-        points = None
-        for axes, (label, subset) in zip(grid, sorted(facets.items())):
-            x, y = positions(keys[0], subset), positions(keys[1], subset)
-            label_axis(axes.xaxis, keys[0])
-            label_axis(axes.yaxis, keys[1])
-            status = np.array([r["status"] for r in subset])
-            fell = np.array([r["fell"] == "True" for r in subset])
-            held = status == "completed"
-            score = column("max_abs_theta_b_after_1s", subset)
-            if held.any():
-                points = axes.scatter(
-                    x[held],
-                    y[held],
-                    c=np.log10(np.maximum(score[held], 1e-12)),
-                    cmap="viridis",
-                    vmin=low,
-                    vmax=high,
-                    s=60,
-                    marker="o",
-                    label="held up",
-                )
-            if fell.any():
-                axes.scatter(x[fell], y[fell], marker="x", s=60, color="tab:red", label="fell")
-            other = ~held & ~fell
-            if other.any():
-                axes.scatter(x[other], y[other], marker="s", color="grey", label="error or invalid")
-            axes.set_xlabel(keys[0])
-            axes.set_ylabel(keys[1])
-            axes.set_title(
-                ", ".join(f"{k.split('.')[-1]} = {_short(v)}" for k, v in zip(keys[2:], label)), fontsize="small"
-            )
-            axes.legend(loc="best", fontsize="small")
-            axes.grid(True, alpha=0.3)
-        for axes in grid[n:]:
-            axes.set_visible(False)
-        if points is not None:
-            figure.colorbar(points, ax=list(grid[:n]), label="log10 max |theta_b| after 1 s [rad]")
-        written.append(_save(figure, folder / "success_map.png", f"{title}: where the controller holds"))
-    if metrics and len(done) > 1:
-        figure = Figure(figsize=(10, 2.6 * math.ceil(len(metrics) / 2) + 0.6), layout="constrained")
-        grid = figure.subplots(math.ceil(len(metrics) / 2), 2, squeeze=False).ravel()
-        for axes, metric in zip(grid, metrics):
-            values = column(metric, done)
-            axes.hist(values[np.isfinite(values)], bins=min(30, max(5, len(done) // 3)))
-            axes.set_xlabel(metric)
-            axes.grid(True, alpha=0.3)
-        for axes in grid[len(metrics) :]:
-            axes.set_visible(False)
-        written.append(_save(figure, folder / "distributions.png", f"{title}: metrics over {len(done)} runs that held"))
-    return written
+def _metrics_figure(table: _SweepRows, metrics: list[str], folder: Path, title: str) -> Path:
+    """Each metric against the one swept key; red lines where the body fell."""
+    rows, key = table.rows, table.keys[0]
+    figure = Figure(figsize=(8, 2.2 * max(1, len(metrics)) + 0.8), layout="constrained")
+    grid = figure.subplots(max(1, len(metrics)), 1, sharex=True, squeeze=False)[:, 0]
+    x = table.positions(key, rows)
+    fell = np.array([r["fell"] == "True" for r in rows])
+    for axes, metric in zip(grid, metrics):
+        order = np.argsort(x)
+        values = table.column(metric, rows)
+        axes.plot(x[order], values[order], "o-", markersize=3, label="held up")
+        if fell.any():
+            for xf in x[fell]:
+                axes.axvline(xf, color="tab:red", alpha=0.3)
+        axes.set_ylabel(metric)
+        axes.grid(True, alpha=0.3)
+        positive = values[np.isfinite(values)]
+        if positive.size and np.all(positive > 0) and positive.max() / positive.min() > 50:
+            axes.set_yscale("log")
+    grid[-1].set_xlabel(key + ("   (red: the body fell)" if fell.any() else ""))
+    table.label_axis(grid[-1].xaxis, key)
+    if key not in table.categories and x.size and np.all(x > 0) and x.max() / x.min() > 50:
+        grid[-1].set_xscale("log")
+    return _save(figure, folder / "sweep_metrics.png", f"{title}: metrics against {key}")
+
+
+def _success_map(table: _SweepRows, folder: Path, title: str) -> Path:
+    """Held up / fell / invalid over the first two swept keys, a panel per value of the others;
+    the colour is max |theta_b| after 1 s."""
+    rows, keys = table.rows, table.keys
+    facets: dict[tuple[str, ...], list[dict[str, str]]] = {}
+    for row in rows:
+        facets.setdefault(tuple(row[k] for k in keys[2:]), []).append(row)
+    n = len(facets)
+    cols = min(n, 2)
+    figure = Figure(figsize=(6.5 * cols, 5.0 * math.ceil(n / cols)), layout="constrained")
+    grid = figure.subplots(math.ceil(n / cols), cols, squeeze=False).ravel()
+    scores = table.column("max_abs_theta_b_after_1s", [r for r in rows if r["status"] == "completed"])
+    finite = scores[np.isfinite(scores) & (scores > 0)]
+    low, high = (np.log10(finite.min()), np.log10(finite.max())) if finite.size else (-6.0, 0.0)
+    points = None
+    for axes, (label, subset) in zip(grid, sorted(facets.items())):
+        held = _success_panel(table, axes, subset, (low, high))
+        points = held if held is not None else points
+        axes.set_title(", ".join(f"{k.split('.')[-1]} = {_short(v)}" for k, v in zip(keys[2:], label)), fontsize="small")
+    for axes in grid[n:]:
+        axes.set_visible(False)
+    if points is not None:
+        figure.colorbar(points, ax=list(grid[:n]), label="log10 max |theta_b| after 1 s [rad]")
+    return _save(figure, folder / "success_map.png", f"{title}: where the controller holds")
+
+
+def _success_panel(table: _SweepRows, axes: Any, subset: list[dict[str, str]], limits: tuple[float, float]) -> Any:
+    """One panel of the success map; the scatter of the runs that held (for the colour bar), or None."""
+    keys = table.keys
+    x, y = table.positions(keys[0], subset), table.positions(keys[1], subset)
+    table.label_axis(axes.xaxis, keys[0])
+    table.label_axis(axes.yaxis, keys[1])
+    status = np.array([r["status"] for r in subset])
+    fell = np.array([r["fell"] == "True" for r in subset])
+    held = status == "completed"
+    score = table.column("max_abs_theta_b_after_1s", subset)
+    points = None
+    if held.any():
+        colour = np.log10(np.maximum(score[held], 1e-12))
+        points = axes.scatter(
+            x[held], y[held], c=colour, cmap="viridis", vmin=limits[0], vmax=limits[1], s=60, marker="o", label="held up"
+        )
+    if fell.any():
+        axes.scatter(x[fell], y[fell], marker="x", s=60, color="tab:red", label="fell")
+    other = ~held & ~fell
+    if other.any():
+        axes.scatter(x[other], y[other], marker="s", color="grey", label="error or invalid")
+    axes.set_xlabel(keys[0])
+    axes.set_ylabel(keys[1])
+    axes.legend(loc="best", fontsize="small")
+    axes.grid(True, alpha=0.3)
+    return points
+
+
+def _distributions(
+    table: _SweepRows, metrics: list[str], done: list[dict[str, str]], folder: Path, title: str
+) -> Path:
+    """The distribution of each metric over the runs that completed."""
+    figure = Figure(figsize=(10, 2.6 * math.ceil(len(metrics) / 2) + 0.6), layout="constrained")
+    grid = figure.subplots(math.ceil(len(metrics) / 2), 2, squeeze=False).ravel()
+    for axes, metric in zip(grid, metrics):
+        values = table.column(metric, done)
+        axes.hist(values[np.isfinite(values)], bins=min(30, max(5, len(done) // 3)))
+        axes.set_xlabel(metric)
+        axes.grid(True, alpha=0.3)
+    for axes in grid[len(metrics) :]:
+        axes.set_visible(False)
+    return _save(figure, folder / "distributions.png", f"{title}: metrics over {len(done)} runs that held")

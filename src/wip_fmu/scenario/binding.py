@@ -10,7 +10,7 @@ from ..cosim.events import Event
 from ..cosim.master import simulate
 from ..cosim.result import Result
 from ..cosim.settings import Settings
-from ..cosim.system import Component, Connection, Interface, Port, System, SystemConfigError
+from ..cosim.system import Component, Connection, Interface, Port, System, SystemConfigError, VariableInfo
 from ..cosim.values import Value
 from ..model import disturbances as dist
 from ..systems import TEMPLATES
@@ -47,30 +47,49 @@ def parameters(system: System, component: str) -> dict[str, Value | None]:
 
 def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
     """Check ``scenario`` against the FMUs (those it names, the others from ``fmu_dir``) and build the system."""
-    file = scenario.path
-    template = TEMPLATES[scenario.template]
-    defaults = template.fmus
-    names = [*defaults, *scenario.added]
-    fmus = {name: scenario.fmus.get(name, Path(fmu_dir) / defaults.get(name, "")) for name in names}
-    for name, fmu in fmus.items():
-        if not fmu.is_file():
-            raise ScenarioError(f"{file}: system: FMU of '{name}' not found: {fmu} (run `wip-fmu build`)")
-    try:
-        interfaces = {name: Interface.read(fmu) for name, fmu in fmus.items()}
-    except Exception as error:  # fmpy raises several kinds on a broken FMU
-        raise ScenarioError(f"{file}: system: cannot read a model description: {error}") from None
-    for name, interface in interfaces.items():
-        if name not in scenario.fmus and interface.fmi != scenario.fmi:
-            raise ScenarioError(
-                f"{file}: system: {fmus[name]} ('{name}') is an FMI {interface.fmi}.0 FMU, and the run is on FMI "
-                f"{scenario.fmi}.0 FMUs ([system] fmi or --fmi): build them with `wip-fmu build --fmi {scenario.fmi}`"
-            )
+    binding = _Binding(scenario, Path(fmu_dir))
+    start_values, keys = binding.start_values()
+    system = binding.system(start_values)
+    sources = binding.sources(system)
+    events = binding.events()
+    binding.check_expectations(set(sources))
+    setup = Setup(scenario=scenario, system=system, settings=scenario.settings, sources=sources, events=events)
+    _offer_values(setup, keys)
+    return setup
 
-    def check(key: str, port: Port, need: str) -> None:
-        if port.component not in interfaces:
-            raise ScenarioError(f"{file}: {key}: unknown component '{port.component}' (have: {', '.join(names)})")
-        info = interfaces[port.component].variables.get(port.variable)
-        model = interfaces[port.component].model_name
+
+class _Binding:
+    """One scenario against its template's FMUs and its own: each model description read once,
+    then each part of the scenario checked against them (every refusal names the scenario's key)."""
+
+    def __init__(self, scenario: Scenario, fmu_dir: Path) -> None:
+        self.scenario, self.file = scenario, scenario.path
+        self.template = TEMPLATES[scenario.template]
+        defaults = self.template.fmus
+        self.names = [*defaults, *scenario.added]
+        self.fmus = {name: scenario.fmus.get(name, fmu_dir / defaults.get(name, "")) for name in self.names}
+        for name, fmu in self.fmus.items():
+            if not fmu.is_file():
+                raise ScenarioError(f"{self.file}: system: FMU of '{name}' not found: {fmu} (run `wip-fmu build`)")
+        try:
+            self.interfaces = {name: Interface.read(fmu) for name, fmu in self.fmus.items()}
+        except Exception as error:  # fmpy raises several kinds on a broken FMU
+            raise ScenarioError(f"{self.file}: system: cannot read a model description: {error}") from None
+        for name, interface in self.interfaces.items():
+            if name not in scenario.fmus and interface.fmi != scenario.fmi:
+                raise ScenarioError(
+                    f"{self.file}: system: {self.fmus[name]} ('{name}') is an FMI {interface.fmi}.0 FMU, and the run "
+                    f"is on FMI {scenario.fmi}.0 FMUs ([system] fmi or --fmi): build them with "
+                    f"`wip-fmu build --fmi {scenario.fmi}`"
+                )
+
+    def check(self, key: str, port: Port, need: str) -> VariableInfo:
+        """The variable ``port``, if it is what ``need`` asks: settable, changeable or an input."""
+        file = self.file
+        if port.component not in self.interfaces:
+            raise ScenarioError(f"{file}: {key}: unknown component '{port.component}' (have: {', '.join(self.names)})")
+        info = self.interfaces[port.component].variables.get(port.variable)
+        model = self.interfaces[port.component].model_name
         if info is None:
             raise ScenarioError(f"{file}: {key}: {model} ('{port.component}') has no variable '{port.variable}'")
         if need == "settable" and not info.settable:
@@ -80,100 +99,111 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
             raise ScenarioError(f"{file}: {key}: {port} is {kind}: events change inputs and tunable parameters")
         if need == "input" and info.causality != "input":
             raise ScenarioError(f"{file}: {key}: {port} is an {info.causality}, not an input")
+        return info
 
-    start_values: dict[str, dict[str, Value]] = {name: {} for name in names}
-    keys: dict[Port, str] = {}  # where the scenario gave each start value
-    given = list(scenario.start_values)
-    if template.design is not None:
-        given = template.design.start_values(scenario, given)
-    for start in given:
-        port = Port(start.component, start.variable)
-        check(start.key, port, "settable")
-        try:
-            value = interfaces[start.component].variables[start.variable].convert(start.value)
-        except ValueError as error:
-            raise ScenarioError(f"{file}: {start.key}: {port} {error}") from None
-        start_values[start.component][start.variable] = value
-        keys[port] = start.key
-
-    connections = list(template.connections)
-    for text in scenario.disconnect:
-        wanted = Connection.parse(text)
-        kept = [c for c in connections if Connection.parse(c) != wanted]
-        if len(kept) == len(connections):
-            raise ScenarioError(f"{file}: system.disconnect: '{text}' is not one of the default connections")
-        connections = kept
-    connections += scenario.connect
-    try:
-        system = System(
-            [Component(name, fmus[name], start_values[name]) for name in names],
-            [Connection.parse(text) for text in connections],
-            interfaces,  # each model description read once
-        )
-        system.port_order()
-    except SystemConfigError as error:
-        raise ScenarioError(f"{file}: system: {error}") from None
-    targets = {c.target for c in system.connections}
-
-    components: dict[Port, list[dist.Component]] = {}
-    for spec in scenario.disturbances:
-        check(f"{spec.key}.input", spec.port, "input")
-        try:
-            system.check_source(spec.port)
-        except SystemConfigError as error:
-            raise ScenarioError(f"{file}: {spec.key}.input: {error}") from None
-        if spec.port in targets:
-            raise ScenarioError(f"{file}: {spec.key}.input: {spec.port} is already driven by a connection")
-        component = spec.component
-        if component is None:  # a sine in units of the template's gravity torque (the plant's m_b g l)
+    def start_values(self) -> tuple[dict[str, dict[str, Value]], dict[Port, str]]:
+        """The start values by component, converted for their variables, and where each was given."""
+        start_values: dict[str, dict[str, Value]] = {name: {} for name in self.names}
+        keys: dict[Port, str] = {}
+        given = list(self.scenario.start_values)
+        if self.template.design is not None:
+            given = self.template.design.start_values(self.scenario, given)
+        for start in given:
+            port = Port(start.component, start.variable)
+            info = self.check(start.key, port, "settable")
             try:
-                if template.gravity is None:
-                    raise KeyError("gravity")
-                owner, torque_of = template.gravity
-                torque = torque_of(parameters(system, owner))
-            except KeyError:
-                raise ScenarioError(
-                    f"{file}: {spec.key}.gravity_fraction: the plant has no m_b, g and l; give amplitude instead"
-                ) from None
-            assert spec.gravity_fraction is not None  # a sine without amplitude has one (loading)
-            component = dist.Sine(spec.gravity_fraction * torque, **spec.sine)
-        components.setdefault(spec.port, []).append(component)
-    sources: dict[str, Callable[[float], float]] = {str(p): dist.Sum(tuple(parts)) for p, parts in components.items()}
+                start_values[start.component][start.variable] = info.convert(start.value)
+            except ValueError as error:
+                raise ScenarioError(f"{self.file}: {start.key}: {port} {error}") from None
+            keys[port] = start.key
+        return start_values, keys
 
-    events: list[Event] = []
-    for change in scenario.events:
-        check(f"{change.key}.set", change.port, "changeable")
-        variable = interfaces[change.port.component].variables[change.port.variable]
-        if change.duration is not None and variable.causality != "input":
-            raise ScenarioError(f"{file}: {change.key}.duration: only an input override has a duration")
+    def system(self, start_values: dict[str, dict[str, Value]]) -> System:
+        """The template's connections less ``disconnect``, plus ``connect``, as a checked system."""
+        connections = list(self.template.connections)
+        for text in self.scenario.disconnect:
+            wanted = Connection.parse(text)
+            kept = [c for c in connections if Connection.parse(c) != wanted]
+            if len(kept) == len(connections):
+                raise ScenarioError(f"{self.file}: system.disconnect: '{text}' is not one of the default connections")
+            connections = kept
+        connections += self.scenario.connect
         try:
-            value = variable.convert(change.value)
-        except ValueError as error:
-            raise ScenarioError(f"{file}: {change.key}.value: {change.port} {error}") from None
-        events.append(Event(change.time, change.port, value))
-        if change.duration is not None:
-            events.append(Event(change.time + change.duration, change.port, None))
+            system = System(
+                [Component(name, self.fmus[name], start_values[name]) for name in self.names],
+                [Connection.parse(text) for text in connections],
+                self.interfaces,  # each model description read once
+            )
+            system.port_order()
+        except SystemConfigError as error:
+            raise ScenarioError(f"{self.file}: system: {error}") from None
+        return system
 
-    recorded = {f"{n}.{o}" for n in names for o in interfaces[n].columns} | set(sources)
-    texts = {f"{n}.{o}" for n in names for o in interfaces[n].strings}
-    for expectation in scenario.expectations:
-        ground = template.ground_contact
-        if expectation.falls and (ground is None or ground not in recorded):
-            what = f"no output {ground.split('.')[1]}" if ground else "no output"
-            raise ScenarioError(f"{file}: {expectation.key}.falls: the plant has {what} to tell a fall by")
-        if expectation.variable in texts:
-            raise ScenarioError(
-                f"{file}: {expectation.key}.variable: '{expectation.variable}' is a String output "
-                "(recorded in summary.json, not as a column): expectations bound numbers"
-            )
-        if expectation.variable is not None and expectation.variable not in recorded:
-            raise ScenarioError(
-                f"{file}: {expectation.key}.variable: '{expectation.variable}' is not recorded "
-                "(outputs of the components and the disturbed inputs are)"
-            )
-    setup = Setup(scenario=scenario, system=system, settings=scenario.settings, sources=sources, events=events)
-    _offer_values(setup, keys)
-    return setup
+    def sources(self, system: System) -> dict[str, Callable[[float], float]]:
+        """The disturbances, summed per input port; a sine's ``gravity_fraction`` in the template's
+        gravity torque (the plant's m_b g l)."""
+        file, targets = self.file, {c.target for c in system.connections}
+        components: dict[Port, list[dist.Component]] = {}
+        for spec in self.scenario.disturbances:
+            self.check(f"{spec.key}.input", spec.port, "input")
+            try:
+                system.check_source(spec.port)
+            except SystemConfigError as error:
+                raise ScenarioError(f"{file}: {spec.key}.input: {error}") from None
+            if spec.port in targets:
+                raise ScenarioError(f"{file}: {spec.key}.input: {spec.port} is already driven by a connection")
+            component = spec.component
+            if component is None:
+                try:
+                    if self.template.gravity is None:
+                        raise KeyError("gravity")
+                    owner, torque_of = self.template.gravity
+                    torque = torque_of(parameters(system, owner))
+                except KeyError:
+                    raise ScenarioError(
+                        f"{file}: {spec.key}.gravity_fraction: the plant has no m_b, g and l; give amplitude instead"
+                    ) from None
+                assert spec.gravity_fraction is not None  # a sine without amplitude has one (loading)
+                component = dist.Sine(spec.gravity_fraction * torque, **spec.sine)
+            components.setdefault(spec.port, []).append(component)
+        return {str(port): dist.Sum(tuple(parts)) for port, parts in components.items()}
+
+    def events(self) -> list[Event]:
+        """The events, their values converted; an override with a duration is released after it."""
+        events: list[Event] = []
+        for change in self.scenario.events:
+            variable = self.check(f"{change.key}.set", change.port, "changeable")
+            if change.duration is not None and variable.causality != "input":
+                raise ScenarioError(f"{self.file}: {change.key}.duration: only an input override has a duration")
+            try:
+                value = variable.convert(change.value)
+            except ValueError as error:
+                raise ScenarioError(f"{self.file}: {change.key}.value: {change.port} {error}") from None
+            events.append(Event(change.time, change.port, value))
+            if change.duration is not None:
+                events.append(Event(change.time + change.duration, change.port, None))
+        return events
+
+    def check_expectations(self, disturbed: set[str]) -> None:
+        """Each expectation bounds a recorded column (or asks for a fall the template can tell)."""
+        file, names, interfaces = self.file, self.names, self.interfaces
+        recorded = {f"{n}.{o}" for n in names for o in interfaces[n].columns} | disturbed
+        texts = {f"{n}.{o}" for n in names for o in interfaces[n].strings}
+        ground = self.template.ground_contact
+        for expectation in self.scenario.expectations:
+            if expectation.falls and (ground is None or ground not in recorded):
+                what = f"no output {ground.split('.')[1]}" if ground else "no output"
+                raise ScenarioError(f"{file}: {expectation.key}.falls: the plant has {what} to tell a fall by")
+            if expectation.variable in texts:
+                raise ScenarioError(
+                    f"{file}: {expectation.key}.variable: '{expectation.variable}' is a String output "
+                    "(recorded in summary.json, not as a column): expectations bound numbers"
+                )
+            if expectation.variable is not None and expectation.variable not in recorded:
+                raise ScenarioError(
+                    f"{file}: {expectation.key}.variable: '{expectation.variable}' is not recorded "
+                    "(outputs of the components and the disturbed inputs are)"
+                )
 
 
 def _offer_values(setup: Setup, keys: dict[Port, str]) -> None:

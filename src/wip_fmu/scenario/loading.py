@@ -57,16 +57,7 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
     system.done()
 
     start_values = _key_tables(top, template)
-    design = None
-    if template.design is not None:
-        table = top.table(template.design.table)
-        design = template.design.read(table) if table.data else None
-    for name in list(top.data):
-        other = owner_of(name)
-        if other is not None and other is not template:
-            raise top.table(name).error(
-                None, f'a table of [system] controller = "{other.name}", not of "{template.name}"'
-            )
+    design = _design(top, template)
     disturbances = tuple(_disturbance(t, template) for t in top.tables("disturbance"))
     events = tuple(_event(t, settings) for t in top.tables("event"))
     expectations = tuple(_expectation(t) for t in top.tables("expect"))
@@ -109,6 +100,20 @@ def _fmi_version(table: TomlTable) -> int:
             "fmi", f"must be the FMI version of the built FMUs, {' or '.join(map(str, VERSIONS))}, got {show(version)}"
         )
     return version
+
+
+def _design(top: TomlTable, template: Template) -> Any:
+    """The template's design table as its reader checks it (None without one); a table of another
+    template's is refused, naming that template."""
+    for name in list(top.data):
+        other = owner_of(name)
+        if other is not None and other is not template:
+            mine = f'a table of [system] controller = "{other.name}", not of "{template.name}"'
+            raise top.table(name).error(None, mine)
+    if template.design is None:
+        return None
+    table = top.table(template.design.table)
+    return template.design.read(table) if table.data else None
 
 
 def _key_tables(top: TomlTable, template: Template) -> list[StartValue]:
