@@ -179,3 +179,17 @@ def test_a_change_of_the_runtime_makes_the_built_fmus_stale(tmp_path, monkeypatc
     sources[which] = changed
     monkeypatch.setattr(build, "RUNTIME_SOURCES", tuple(sources))
     assert build.bundle_name() != before
+
+
+def test_a_build_moves_each_fmu_in_whole(tmp_path, fmus):
+    """A run that opens the FMU folder while another builds it reads a whole FMU, the old or the
+    new: the archive is written beside its place and moved in (no temporary file is left)."""
+    folder = tmp_path / "fmus"
+    first = build_fmus(folder)
+    inodes = {path.name: path.stat().st_ino for path in first}
+    again = build_fmus(folder)
+    assert sorted(p.name for p in folder.iterdir()) == sorted(p.name for p in again)
+    assert all(path.stat().st_ino != inodes[path.name] for path in again)  # replaced, not rewritten in place
+    for path in again:
+        with zipfile.ZipFile(path) as archive:
+            assert archive.testzip() is None
