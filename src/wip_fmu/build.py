@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 import sys
 import tempfile
@@ -30,6 +29,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from . import __version__
+from .files import writing
 from .model.disturbances import Sum, to_data
 from .native import SOURCES as RUNTIME_SOURCES
 from .native import compile_runtime
@@ -341,18 +341,13 @@ def _content_token(xml: str, attribute: re.Pattern, config: bytes, entries: dict
 def _write_archive(target: Path, entries: dict[str, bytes]) -> None:
     """Write the archive beside ``target`` and move it in: a process that opens ``target`` meanwhile
     (another run building the same folder) reads the old FMU or the new one, never half of one."""
-    temporary = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-    try:
-        with zipfile.ZipFile(temporary, "w") as archive:
-            for name in sorted(entries):
-                info = zipfile.ZipInfo(name, date_time=_DATE)
-                info.compress_type = zipfile.ZIP_DEFLATED
-                executable = name.startswith("binaries/") or name.endswith(".so") or ".so." in name
-                info.external_attr = (0o755 if executable else 0o644) << 16
-                archive.writestr(info, entries[name], compresslevel=6)  # 9: 4x the time for 1 % less
-        os.replace(temporary, target)
-    finally:
-        temporary.unlink(missing_ok=True)
+    with writing(target) as temporary, zipfile.ZipFile(temporary, "w") as archive:
+        for name in sorted(entries):
+            info = zipfile.ZipInfo(name, date_time=_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            executable = name.startswith("binaries/") or name.endswith(".so") or ".so." in name
+            info.external_attr = (0o755 if executable else 0o644) << 16
+            archive.writestr(info, entries[name], compresslevel=6)  # 9: 4x the time for 1 % less
 
 
 def _forget(package: str) -> None:

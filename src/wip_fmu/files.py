@@ -13,6 +13,7 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import IO
 
 from .errors import InputError
 
@@ -69,17 +70,41 @@ def check_output(target: Path) -> None:
 
 
 @contextmanager
-def writing(target: Path) -> Iterator[Path]:
-    """A temporary path to write ``target``'s content to, moved onto ``target`` when the block ends
-    without an error (and removed otherwise): in a folder of its own beside the target, made by
-    ``mkdtemp`` (mode 0700, a name no one can plant in advance). A target that exists and is no
-    regular file is refused first."""
-    check_output(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    private = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+def private_folder(beside: Path) -> Iterator[Path]:
+    """A folder of its own in ``beside``'s folder for temporary files, removed at the end: made by
+    ``mkdtemp`` (mode 0700, a random name: nothing can be planted in it in advance, and a move
+    from it onto a neighbour stays on one file system)."""
+    beside.parent.mkdir(parents=True, exist_ok=True)
+    private = Path(tempfile.mkdtemp(prefix=f".{beside.name}.", dir=beside.parent))
     try:
+        yield private
+    finally:
+        shutil.rmtree(private, ignore_errors=True)
+
+
+@contextmanager
+def writing(target: Path) -> Iterator[Path]:
+    """A temporary path to write ``target``'s content to (in a :func:`private_folder`), moved onto
+    ``target`` when the block ends without an error, removed otherwise. A target that exists and is
+    no regular file is refused first."""
+    check_output(target)
+    with private_folder(target) as private:
         partial = private / target.name
         yield partial
         os.replace(partial, target)
-    finally:
-        shutil.rmtree(private, ignore_errors=True)
+
+
+def open_lock(path: Path, mode: str = "a+") -> IO[str]:
+    """A lock file opened for ``fcntl.flock``, created if need be (mode 0600), never through a
+    symbolic link (a link planted at its name is refused, not followed) and only as a regular file."""
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
+    except OSError as error:
+        if error.errno == errno.ELOOP:
+            raise OutputError(f"{path}: a symbolic link, not a lock file: remove it") from None
+        raise
+    kind = _kind(os.fstat(fd).st_mode)
+    if kind is not None:
+        os.close(fd)
+        raise OutputError(f"{path}: {kind}, not a lock file")
+    return os.fdopen(fd, mode)

@@ -23,6 +23,7 @@ from matplotlib.figure import Figure
 from ..cosim.recording import Table
 from ..errors import InputError
 from ..model.parameters import TRUE_BODY
+from ..files import writing
 from ..systems.paper import GROUND_CONTACT
 
 #: frames per second of the animation (of wall time, not of simulated time)
@@ -207,14 +208,9 @@ def write(frames: Frames, path: Path, r: float, l: float, title: str = "", fps: 
     else:
         raise AnimationError(f"{path}: the animation's file must end in .gif or .mp4")
     drawing = Drawing(frames, r, l, title)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    try:
+    with writing(path) as temporary:  # never a half-written animation under its name
         with writer.saving(drawing.figure, str(temporary), dpi=drawing.figure.dpi):
             for index in range(len(frames)):
                 drawing.show(index)
                 writer.grab_frame()
-        temporary.replace(path)  # never a half-written animation under its name
-    finally:
-        temporary.unlink(missing_ok=True)
     return path

@@ -25,6 +25,7 @@ from .analysis import Verdict
 from ..cosim.recording import Rows, Table
 from ..cosim.result import Result
 from ..errors import InputError
+from ..files import open_lock, private_folder
 from ..locations import folder_problem
 from ..scenario import Setup
 
@@ -119,32 +120,33 @@ def write(folder: Path, table: Table, summary: dict[str, Any]) -> tuple[Path, Pa
     check_folder(folder)
     folder.mkdir(parents=True, exist_ok=True)
     targets = (folder / RESULTS, folder / SUMMARY)
-    temporary = [target.with_name(f".{target.name}.{os.getpid()}.tmp") for target in targets]
-    previous = folder / f".{RESULTS}.{os.getpid()}.previous"
-    lock = open(folder / LOCK, "a")  # noqa: SIM115 - held to the end of the moves
-    fcntl.flock(lock, fcntl.LOCK_EX)  # two runs into one folder: one pair moves in after the other
-    try:
-        with open(temporary[0], "wb") as file:
-            sha256 = write_csv(file, table)
-        summary = {**summary, "results": {"file": RESULTS, "rows": table.rows, "sha256": sha256}}
-        temporary[1].write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
-        had_table = targets[0].is_file()
-        if had_table:
-            os.link(targets[0], previous)  # the earlier table, to put back if the summary cannot move
-        os.replace(temporary[0], targets[0])
-        try:
-            os.replace(temporary[1], targets[1])
-        except OSError:
-            if had_table:
-                os.replace(previous, targets[0])
-            else:
-                targets[0].unlink(missing_ok=True)
-            raise
-    finally:
-        for path in (*temporary, previous):
-            path.unlink(missing_ok=True)
-        lock.close()
+    with open_lock(folder / LOCK) as lock, private_folder(targets[0]) as private:
+        # two runs into one folder: one pair moves in after the other
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        _move_in(targets, table, summary, private)
     return targets
+
+
+def _move_in(targets: tuple[Path, Path], table: Table, summary: dict[str, Any], private: Path) -> None:
+    """The pair written in the ``private`` folder and moved onto ``targets``: the table first,
+    then the summary; if the summary cannot move, the earlier table is put back."""
+    temporary, previous = [private / target.name for target in targets], private / "previous"
+    with open(temporary[0], "wb") as file:
+        sha256 = write_csv(file, table)
+    summary = {**summary, "results": {"file": RESULTS, "rows": table.rows, "sha256": sha256}}
+    temporary[1].write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    had_table = targets[0].is_file()
+    if had_table:
+        os.link(targets[0], previous)  # the earlier table, to put back if the summary cannot move
+    os.replace(temporary[0], targets[0])
+    try:
+        os.replace(temporary[1], targets[1])
+    except OSError:
+        if had_table:
+            os.replace(previous, targets[0])
+        else:
+            targets[0].unlink(missing_ok=True)
+        raise
 
 
 def _json_default(value: Any) -> Any:

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from ..cosim.values import numeric
+from ..files import open_lock, writing
 from ..locations import folder_problem
 from ..results.analysis import METRICS, SWEEP_METRICS
 from ..scenario import ScenarioError, from_document
@@ -154,12 +155,10 @@ def _drop_lost_rows(path: Path) -> None:
         return
     kept = [row for row in rows if row.get("status") != LOST]
     if len(kept) < len(rows):
-        temporary = path.with_name(f".{RUNS}.{os.getpid()}.tmp")
-        with open(temporary, "w", newline="") as file:
+        with writing(path) as temporary, open(temporary, "w", newline="") as file:
             writer = csv.DictWriter(file, fieldnames=reader.fieldnames or [])
             writer.writeheader()
             writer.writerows(kept)
-        os.replace(temporary, path)
 
 
 def read_rows(folder: Path) -> list[dict[str, str]]:
@@ -230,7 +229,7 @@ def check_folder(folder: Path) -> None:
 def _exclusive(folder: Path) -> Iterator[None]:
     """Hold the folder's lock for the sweep: a second sweep into it is refused while this one runs
     (the lock goes with the process, however it ends)."""
-    with open(folder / LOCK, "a+") as lock:
+    with open_lock(folder / LOCK) as lock:
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -259,9 +258,8 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, shared) -> Path:  #
         if previous != sweep.digest:
             raise SweepError(f"{folder}: holds the runs of another sweep (digest {previous}); use another folder")
     else:
-        temporary = definition.with_name(f".{DEFINITION}.{os.getpid()}.tmp")
-        temporary.write_text(json.dumps(record, indent=1) + "\n")
-        os.replace(temporary, definition)
+        with writing(definition) as temporary:
+            temporary.write_text(json.dumps(record, indent=1) + "\n")
     _drop_torn_row(folder / RUNS)
     _drop_lost_rows(folder / RUNS)
     keys = [p.key for p in sweep.parameters]
