@@ -211,12 +211,11 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     from ..results.plots import plot
-    from ..results.store import load_summary, read_table
+    from ..results.store import read_table, summary_beside
 
     table = Path(args.results)
     columns = read_table(table)
-    summary = load_summary(table) or {}
-    title = summary.get("scenario", {}).get("name", table.parent.name)
+    title = summary_beside(table).name or table.parent.name
     for path in plot(columns, Path(args.output) if args.output else table.parent, title):
         print(path)
     return Exit.DONE
@@ -224,14 +223,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def cmd_animate(args: argparse.Namespace) -> int:
     from ..results.animation import geometry, sample, write
-    from ..results.store import load_summary, read_table
+    from ..results.store import read_table, summary_beside
 
     table = Path(args.results)
-    summary = load_summary(table)
-    fell = bool(((summary or {}).get("metrics") or {}).get("fell"))
-    frames = sample(read_table(table), str(table), args.speed, fell=fell)
-    title = (summary or {}).get("scenario", {}).get("name", table.parent.name)
-    plant = ((summary or {}).get("fmus") or {}).get("plant", {}).get("parameters")
+    beside = summary_beside(table)
+    frames = sample(read_table(table), str(table), args.speed, fell=beside.fell)
     output = Path(args.output) if args.output else table.parent / ANIMATION
-    print(write(frames, output, *geometry(plant), title))
+    print(write(frames, output, *geometry(beside.plant), beside.name or table.parent.name))
     return Exit.DONE

@@ -55,12 +55,18 @@ class Frames:
         return len(self.time)
 
 
+def frame_count(start: float, end: float, speed: float = 1.0, fps: int = FPS) -> float:
+    """How many frames one every ``speed / fps`` simulated seconds from ``start`` to ``end`` makes
+    (infinite for an infinite span), before any is made."""
+    frames = (end - start) * fps / speed
+    return math.floor(frames + 1e-9) + 1 if math.isfinite(frames) else math.inf
+
+
 def frame_times(start: float, end: float, speed: float = 1.0, fps: int = FPS) -> np.ndarray:
     """The simulated times of the frames: one every ``speed / fps`` seconds from ``start``
     (``speed`` simulated seconds per second of animation), and one at ``end`` when that is not a
     frame's time already (a run that stopped early shows how it stopped)."""
-    count = math.floor((end - start) * fps / speed + 1e-9) + 1
-    times = start + np.arange(count) * (speed / fps)
+    times = start + np.arange(frame_count(start, end, speed, fps)) * (speed / fps)
     return times if end - times[-1] <= 1e-9 * max(1.0, abs(end)) else np.append(times, end)
 
 
@@ -81,11 +87,12 @@ def sample(table: Table, where: str, speed: float = 1.0, fps: int = FPS, fell: b
         end = float(chunk["time"][-1])
     if start is None or end is None or not end > start:
         raise AnimationError(f"{where}: needs at least two times to animate")
+    if not math.isfinite(end - start):
+        raise AnimationError(f"{where}: its times run from {start:g} s to {end:g} s: an animation needs finite times")
+    count = frame_count(start, end, speed, fps)
+    if count > MAX_FRAMES:
+        raise AnimationError(f"--speed {speed:g}: {count:.4g} frames, more than {MAX_FRAMES}; a larger --speed makes fewer")
     times = frame_times(start, end, speed, fps)
-    if len(times) > MAX_FRAMES:
-        raise AnimationError(
-            f"--speed {speed:g}: {len(times)} frames, more than {MAX_FRAMES}; a larger --speed makes fewer"
-        )
     smooth = [*NEEDED[1:], *(name for name in TORQUES if name in table)]
     held = [GROUND_CONTACT] if GROUND_CONTACT in table else []
     values = {name: np.zeros(len(times)) for name in smooth + held}

@@ -13,7 +13,7 @@ import itertools
 import json
 import os
 import platform
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -25,7 +25,7 @@ from .analysis import Verdict
 from ..cosim.recording import Rows, Table
 from ..cosim.result import Result
 from ..errors import InputError
-from ..files import open_lock, private_folder
+from ..files import file_problem, open_lock, private_folder, read_bounded
 from ..locations import folder_problem
 from ..scenario import Setup
 
@@ -210,9 +210,48 @@ def read(path: Path) -> dict[str, np.ndarray]:
     return {name: table[name] for name in table}
 
 
-def load_summary(results_csv: Path) -> dict[str, Any] | None:
-    """The ``summary.json`` beside a results table, if there is one that can be read."""
+#: the largest summary.json read [bytes] (the paper's is 12 kB; a run's String changes add to it)
+SUMMARY_BYTES = 64 << 20
+
+
+@dataclass(frozen=True)
+class Beside:
+    """What the figures and the animation take from the ``summary.json`` beside a results table."""
+
+    name: str | None = None  # the scenario's
+    fell: bool = False
+    plant: dict[str, Any] | None = None  # the plant's parameters
+
+
+def summary_beside(results_csv: Path) -> Beside:
+    """The facts of the ``summary.json`` beside ``results_csv``: none when there is no summary (a
+    table alone is drawn as it is); a summary that is not what ``wip-fmu run`` writes (not JSON, a
+    list, a scenario that is a string, ...) is a ResultsError naming the file and the key."""
+    path = results_csv.parent / SUMMARY
+    if file_problem(path) == "not found":
+        return Beside()
     try:
-        return json.loads((results_csv.parent / SUMMARY).read_text())
-    except (OSError, ValueError):
-        return None
+        data = read_bounded(path, SUMMARY_BYTES)
+        document = json.loads(data) if len(data) <= SUMMARY_BYTES else None
+    except (OSError, ValueError) as error:
+        reason = error.strerror if isinstance(error, OSError) and error.strerror else error
+        raise ResultsError(f"{path}: not a summary written by `wip-fmu run`: {reason}") from None
+
+    def table(value: Any, key: str) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise ResultsError(f"{path}: {key}: a table in a summary written by `wip-fmu run`, got {type(value).__name__}")
+        return value
+
+    def entry(parent: dict[str, Any], key: str, name: str) -> dict[str, Any]:
+        value = parent.get(key)
+        return {} if value is None else table(value, name)
+
+    top = table(document, "(the file)")
+    scenario, metrics = entry(top, "scenario", "scenario"), entry(top, "metrics", "metrics")
+    plant = entry(entry(top, "fmus", "fmus"), "plant", "fmus.plant").get("parameters")
+    name = scenario.get("name")
+    return Beside(
+        name=name if isinstance(name, str) else None,
+        fell=metrics.get("fell") is True,
+        plant=table(plant, "fmus.plant.parameters") if plant is not None else None,
+    )
