@@ -60,6 +60,16 @@ BAD = [
     ),
     ("[[expect]]\nvariable = 'plant.height'\nmax = 1.0\n", "expect[1].variable", "not recorded"),
     ("[system]\ndisconnect = ['plant.theta_b -> plant.u']\n", "system.disconnect", "not one of the default"),
+    *(
+        (f"[[disturbance]]\nkind = '{kind}'\n{fields}\n", "disturbance[1]", "Nyquist frequency of the 0.001 s step")
+        for kind, fields in (
+            ("sine", "amplitude = 1.0\nfrequency = 1e308"),
+            ("sine", "amplitude = 1.0\nfrequency = 501.0"),
+            ("sine", "amplitude = 1.0\nomega = 1e4"),
+            ("chirp", "amplitude = 1.0\nf0 = 1.0\nf1 = 2000.0\nstart = 0.0\nduration = 1.0"),
+            ("noise", "std = 1.0\nbandwidth = 600.0\nseed = 1"),
+        )
+    ),
     (
         "[system]\ndisconnect = ['plant.omega_b -> controller.omega_b']\n"
         "connect = ['plant.alpha_b -> controller.omega_b']\n",
@@ -181,3 +191,10 @@ def test_each_shipped_scenario_meets_its_expectations(path, fmu_dir):
     setup, result = run(path, fmu_dir)
     verdicts = analysis.verdicts(setup, result, analysis.truth_columns(result, setup))
     assert all(v.passed for v in verdicts), [v for v in verdicts if not v.passed]
+
+
+def test_an_ill_posed_lqr_design_is_one_line_without_warnings(tmp_path, fmu_dir, capsys):
+    path = scenario_file(tmp_path, "[system]\ncontroller = 'lqr'\n[lqr]\nq = [1e300, 1e300, 1.0, 1.0]\n")
+    with pytest.raises(ScenarioError, match="lqr: no LQR for these weights"):
+        bind(load(path), fmu_dir)
+    assert capsys.readouterr().err == ""

@@ -26,6 +26,11 @@ class Sine:
     def value_at(self, t: float) -> float:
         return self.offset + self.amplitude * math.sin(self.omega * t + self.phase)
 
+    @property
+    def highest_frequency(self) -> float:
+        """[Hz]"""
+        return abs(self.omega) / (2.0 * math.pi)
+
 
 @dataclass(frozen=True)
 class Step:
@@ -82,6 +87,11 @@ class Chirp:
         phase = self.f0 * tau + (self.f1 - self.f0) * tau * tau / (2.0 * self.duration)
         return self.amplitude * math.sin(2.0 * math.pi * phase)
 
+    @property
+    def highest_frequency(self) -> float:
+        """[Hz]"""
+        return max(abs(self.f0), abs(self.f1))
+
 
 @dataclass(frozen=True)
 class Noise:
@@ -107,6 +117,11 @@ class Noise:
         amplitude = self.std * math.sqrt(2.0 / self.lines)
         step = 2.0 * math.pi * self.bandwidth / self.lines
         return amplitude * sum(math.cos(k * step * t + p) for k, p in enumerate(self._phases, start=1))
+
+    @property
+    def highest_frequency(self) -> float:
+        """[Hz]: its highest line"""
+        return abs(self.bandwidth)
 
 
 @dataclass(frozen=True)
@@ -135,6 +150,20 @@ class Table:
 
 
 Component = Sine | Step | Pulse | Ramp | Chirp | Noise | Table
+
+
+def unresolved(component: object, step: float) -> str | None:
+    """Why a run whose communication step is ``step`` [s] cannot resolve ``component`` (a sine, a
+    chirp, a noise): its highest frequency at or above the step's Nyquist frequency 1 / (2 step),
+    where the samples a run takes alias it to another signal. None when it can."""
+    frequency = getattr(component, "highest_frequency", 0.0)
+    nyquist = 0.5 / step
+    if frequency < nyquist:
+        return None
+    return (
+        f"{frequency:.6g} Hz is at or above the Nyquist frequency of the {step:g} s step ({nyquist:.6g} Hz): "
+        "no step of the run can resolve it (a smaller step, or a lower frequency)"
+    )
 
 
 @dataclass(frozen=True)

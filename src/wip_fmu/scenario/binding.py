@@ -165,6 +165,9 @@ class _Binding:
                     ) from None
                 assert spec.gravity_fraction is not None  # a sine without amplitude has one (loading)
                 component = dist.Sine(spec.gravity_fraction * torque, **spec.sine)
+            reason = dist.unresolved(component, self.scenario.settings.step)
+            if reason is not None:
+                raise ScenarioError(f"{file}: {spec.key}: {reason}")
             components.setdefault(spec.port, []).append(component)
         return {str(port): dist.Sum(tuple(parts)) for port, parts in components.items()}
 

@@ -4,6 +4,7 @@ the controller's place."""
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import replace
 from typing import TYPE_CHECKING
@@ -111,7 +112,9 @@ def lqr_start_values(scenario: Scenario, given: list[StartValue]) -> list[StartV
     body = replace(NOMINAL_BODY, **{fields[name]: float(v) for name, v in nominal.items()})
     q, r = scenario.design or (Q_DEFAULT, R_DEFAULT)
     try:
-        k = gains(body, q, r)
+        with warnings.catch_warnings():  # scipy's warnings on an ill-posed design: the one line below says it
+            warnings.simplefilter("ignore")
+            k = gains(body, q, r)
     except (ValueError, np.linalg.LinAlgError) as error:
         raise ScenarioError(f"{scenario.path}: lqr: no LQR for these weights: {error}") from None
     explicit = {s.variable for s in kept if s.component == "controller"}
