@@ -108,3 +108,27 @@ def open_lock(path: Path, mode: str = "a+") -> IO[str]:
         os.close(fd)
         raise OutputError(f"{path}: {kind}, not a lock file")
     return os.fdopen(fd, mode)
+
+
+def private_user_folder(*parts: str) -> Path:
+    """This user's folder ``parts`` under the shared temporary folder (``wip-fmu-<uid>/...``),
+    each level made with mode 0700 and, made or found, checked before use: a folder (not a link),
+    owned by this user, then closed to everyone else. One made in advance by another user (who
+    could swap a file after a check) is refused in one line."""
+    folder = Path(tempfile.gettempdir()) / f"wip-fmu-{os.getuid()}"
+    for level in (folder, *(folder.joinpath(*parts[: i + 1]) for i in range(len(parts)))):
+        try:
+            level.mkdir(mode=0o700)
+        except FileExistsError:
+            pass
+        status = os.lstat(level)
+        if not stat.S_ISDIR(status.st_mode):
+            raise OutputError(f"{level}: not a folder of this user's (a link or a file): remove it or set TMPDIR")
+        if status.st_uid != os.getuid():
+            raise OutputError(
+                f"{level}: owned by uid {status.st_uid}, not by this user ({os.getuid()}), who alone may use it: "
+                "remove it or set TMPDIR"
+            )
+        if status.st_mode & 0o077:  # ours, made by an older wip-fmu with the umask's mode
+            os.chmod(level, 0o700)
+    return folder.joinpath(*parts)

@@ -12,7 +12,6 @@ where they ran.
 from __future__ import annotations
 
 import hashlib
-import os
 import shutil
 import tempfile
 import threading
@@ -21,6 +20,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import InputError
+from ..files import private_user_folder
 
 
 class ParcelError(InputError):
@@ -72,8 +72,8 @@ _lock = threading.Lock()
 
 
 def root() -> Path:
-    """Where a worker keeps its parcels: a folder of this user's under the temporary folder."""
-    return Path(tempfile.gettempdir()) / f"wip-fmu-{os.getuid()}" / "parcels"
+    """Where a worker keeps its parcels: a private folder of this user's under the temporary folder."""
+    return private_user_folder("parcels")
 
 
 def unpack(parcel: Parcel, under: Path | None = None) -> tuple[Path, dict[Path, Path]]:
