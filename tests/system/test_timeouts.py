@@ -77,3 +77,21 @@ def test_sweep_timeout_makes_a_row_of_a_hung_run(fmus, hang, tmp_path):
     done = subprocess.run(command, capture_output=True, text=True, timeout=120)
     rows = (out / "runs.csv").read_text().splitlines()[1:]
     assert len(rows) == 2 and all(",timeout," in row for row in rows), (rows, done.stderr[-2000:])
+
+
+@pytest.mark.slow
+def test_sweep_timeout_ends_a_hang_in_the_check_of_its_base(fmus, hang, tmp_path):
+    """The sweep binds its first run in its own process (each FMU takes a step there): an FMU that
+    hangs in that step is ended by --timeout too, with one line and exit 124."""
+    base = _scenario(tmp_path, hang)
+    base.write_text(base.read_text() + "[hang]\nhang_from = 0.0\n")
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'scenario = "{base}"\nmode = "grid"\n[[parameter]]\nkey = "simulation.stop"\nvalues = [0.05]\n')
+    command = [sys.executable, "-m", "wip_fmu.cli", "sweep", str(sweep), "-o", str(tmp_path / "out"), "-q"]
+    command += ["--fmus", str(fmus["WipPlant"].parent), "--timeout", "4", "--workers", "1"]
+    started = time.monotonic()
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 124 and time.monotonic() - started < 60, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("wip-fmu sweep: timed out after 4 s"), done.stderr
+    assert not (tmp_path / "out" / "runs.csv").exists()

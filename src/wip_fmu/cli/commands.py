@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
 from pathlib import Path
@@ -177,7 +178,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise UsageError("--timeout is for local workers: a Dask cluster's runs are not stopped by it")
     local = workers.local(args.workers, total, args.timeout)
     with workers.dask(args.scheduler) if args.scheduler else local as pool:
-        table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress, pool.share)
+        guard = (lambda: deadline(args.timeout, "sweep")) if args.timeout is not None else contextlib.nullcontext
+        table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress, pool.share, guard)
     bar.close()
     rows = sweeps.read_rows(out)
     counts: dict[str, int] = {}

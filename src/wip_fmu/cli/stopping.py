@@ -40,10 +40,11 @@ STOPPING = (signal.SIGINT, signal.SIGTERM)
 
 
 @contextlib.contextmanager
-def deadline(seconds: float | None) -> Iterator[None]:
+def deadline(seconds: float | None, what: str = "run") -> Iterator[None]:
     """End the process after ``seconds`` [s] of wall time in the block, with one line and exit 124:
     an FMU that hangs in a call never hands control back, so the end cannot wait for it. The open
-    FMUs' extracted folders are removed first; no results are written."""
+    FMUs' extracted folders are removed first; no results are written. ``what``: the command, for
+    the line."""
     if seconds is None:
         yield
         return
@@ -55,7 +56,8 @@ def deadline(seconds: float | None) -> Iterator[None]:
     from ..cosim.slave import remove_extracted
 
     def expire() -> None:
-        print(f"wip-fmu run: timed out after {seconds:g} s (an FMU call may hang); nothing written", file=sys.stderr)
+        line = f"wip-fmu {what}: timed out after {seconds:g} s (an FMU call may hang); nothing written"
+        print(line, file=sys.stderr)
         remove_extracted()
         sys.stderr.flush()
         os._exit(Exit.TIMED_OUT)

@@ -19,6 +19,7 @@ import signal
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import Any
 
@@ -176,16 +177,18 @@ def execute(
     submit: Callable[..., Future],
     progress: Callable[[int, int], None] | None = None,
     share: Callable[[Parcel], Any] | None = None,
+    guard: Callable[[], AbstractContextManager[Any]] = contextlib.nullcontext,
 ) -> Path:
     """Run every run of ``sweep`` not yet in ``folder/runs.csv``, appending rows as runs finish.
 
     The first run is bound to the FMUs first, so that a key the FMUs do not have is one error
     before anything runs, not a sweep of invalid rows. With ``share`` (workers that may not see
     this machine's files), the runs carry a :class:`~wip_fmu.study.parcel.Parcel` of every file they
-    read, shared once."""
+    read, shared once. ``guard()`` holds that check here (a deadline: it runs FMUs in this process)."""
     runs = sweep.runs()
     try:
-        fmus, files = _files_read(sweep, runs if share else runs[:1], fmu_dir)
+        with guard():
+            fmus, files = _files_read(sweep, runs if share else runs[:1], fmu_dir)
     except ScenarioError as error:
         raise SweepError(f"{sweep.path}: the first run does not make a valid scenario: {error}") from None
     check_folder(folder)
