@@ -165,3 +165,65 @@ def test_a_local_worker_that_dies_costs_only_its_run(tmp_path, fmu_dir, monkeypa
         )
     assert [a[0]["initial"]["theta_b"] for a in submitted] == [0.05]
     assert [r["status"] for r in rows_of(tmp_path / "out")] == ["completed"] * 4
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@pytest.mark.slow
+def test_a_scheduler_that_dies_mid_sweep_leaves_the_rows_done_and_one_line(fmu_dir, tmp_path):
+    """kill -9 of the scheduler after the first rows: the sweep ends with one line and exit 1 (no
+    asyncio tracebacks), every row written is a whole run (none 'lost'), and it can resume."""
+    import subprocess
+    import sys
+    import time
+
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    bin_dir = Path(sys.executable).parent
+    scheduler = subprocess.Popen(
+        [str(bin_dir / "dask"), "scheduler", "--port", str(port), "--no-dashboard"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    worker = subprocess.Popen(
+        [str(bin_dir / "dask"), "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        values = ", ".join(f"{-0.17 + 0.01 * i:.2f}" for i in range(16))
+        sweep = tmp_path / "s.toml"
+        sweep.write_text(
+            f'scenario = "{ROOT / "scenarios" / "paper.toml"}"\nmode = "grid"\n'
+            f'[[parameter]]\nkey = "initial.theta_b"\nvalues = [{values}]\n'
+            '[[parameter]]\nkey = "simulation.step"\nvalues = [1e-3]\n'
+        )
+        out = tmp_path / "out"
+        command = [sys.executable, "-m", "wip_fmu.cli", "sweep", str(sweep), "-o", str(out), "-q"]
+        command += ["--scheduler", address, "--fmus", str(fmu_dir)]
+        time.sleep(3)  # the scheduler and its worker up
+        running = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and running.poll() is None:
+            rows = (out / "runs.csv").read_text().splitlines()[1:] if (out / "runs.csv").is_file() else []
+            if len(rows) >= 2:
+                break
+            time.sleep(0.2)
+        scheduler.kill()
+        _, err = running.communicate(timeout=120)
+        assert running.returncode == 1, err[-2000:]
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and "went away" in lines[0] and "Traceback" not in err, err[-2000:]
+        with open(out / "runs.csv", newline="") as file:
+            statuses = [row["status"] for row in csv.DictReader(file)]
+        assert 2 <= len(statuses) < 16 and set(statuses) == {"completed"}, statuses
+    finally:
+        for process in (worker, scheduler):
+            process.kill()
+            process.wait()

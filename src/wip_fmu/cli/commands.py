@@ -179,7 +179,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     local = workers.local(args.workers, total, args.timeout)
     with workers.dask(args.scheduler) if args.scheduler else local as pool:
         guard = (lambda: deadline(args.timeout, "sweep")) if args.timeout is not None else contextlib.nullcontext
-        table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress, pool.share, guard)
+        table = sweeps.execute(loaded, out, fmu_dir, pool.submit, progress, pool.share, guard, pool.gone)
     bar.close()
     rows = sweeps.read_rows(out)
     counts: dict[str, int] = {}

@@ -30,6 +30,7 @@ from ..results.analysis import METRICS, SWEEP_METRICS
 from ..scenario import ScenarioError, from_document
 from .parcel import Parcel, pack, unpack
 from .sweep_file import Sweep, SweepError, with_values
+from .workers import WorkersLostError
 
 RUNS = "runs.csv"
 
@@ -82,14 +83,22 @@ def run_one(
     return row
 
 
-def _outcome(future: Future) -> dict[str, Any]:
+#: why a run's error is the end of every worker, or None (``Workers.gone``)
+Gone = Callable[[BaseException], str | None]
+
+
+def _outcome(future: Future, gone: Gone | None = None, rows: Path | None = None) -> dict[str, Any]:
     """A finished run's row values; a run whose worker was lost (it died each time it was tried)
-    is a row too, with status ``lost``: the other runs go on."""
+    is a row too, with status ``lost``: the other runs go on. An error that ``gone`` says is the
+    end of every worker (a Dask scheduler that died) ends the sweep instead: WorkersLostError."""
     try:
         return future.result()
     except TimeoutError as error:  # the pool stopped the run's process (sweep --timeout)
         return {"status": TIMEOUT, "message": f"the run took longer than its timeout ({error or 'stopped'})"}
     except Exception as error:  # noqa: BLE001 - run_one never raises: this is the worker's end
+        lost = gone(error) if gone is not None else None
+        if lost is not None:
+            raise WorkersLostError(f"{lost}: the rows done are kept in {rows}; run the sweep again to go on") from None
         reason = str(error).replace("\n", " ") or "no message"
         code = getattr(error, "exitcode", None)  # a local worker process's (pebble.ProcessExpired)
         if isinstance(code, int):
@@ -114,9 +123,13 @@ def _put(finished: queue.SimpleQueue, i: int, future: Future) -> None:
     finished.put((i, future))
 
 
-def _completed(todo: list[int], start: Callable[[int], Future]) -> Iterator[tuple[int, dict[str, Any]]]:
+def _completed(
+    todo: list[int], start: Callable[[int], Future], gone: Gone | None, rows: Path
+) -> Iterator[tuple[int, dict[str, Any]]]:
     """(run, row values) of each of ``todo`` as it finishes, started by ``start(run)``, with at most
-    IN_FLIGHT started and unfinished: a sweep of a million runs holds a thousand scenarios, not all."""
+    IN_FLIGHT started and unfinished: a sweep of a million runs holds a thousand scenarios, not all.
+    A run whose error ``gone`` says is the workers' end (not the run's) ends the sweep, the rows
+    done kept in ``rows``."""
     finished: queue.SimpleQueue = queue.SimpleQueue()  # filled by the futures' callbacks, in their threads
     waiting = iter(todo)
 
@@ -130,7 +143,7 @@ def _completed(todo: list[int], start: Callable[[int], Future]) -> Iterator[tupl
     running = launch(IN_FLIGHT)
     while running:
         i, future = finished.get()
-        yield i, _outcome(future)
+        yield i, _outcome(future, gone, rows)
         running += launch(1) - 1
 
 
@@ -178,6 +191,7 @@ def execute(
     progress: Callable[[int, int], None] | None = None,
     share: Callable[[Parcel], Any] | None = None,
     guard: Callable[[], AbstractContextManager[Any]] = contextlib.nullcontext,
+    gone: Gone | None = None,
 ) -> Path:
     """Run every run of ``sweep`` not yet in ``folder/runs.csv``, appending rows as runs finish.
 
@@ -195,7 +209,7 @@ def execute(
     folder.mkdir(parents=True, exist_ok=True)
     shared = None if share is None else share(pack(fmu_dir, fmus, files))
     with _exclusive(folder):
-        return _execute(sweep, runs, folder, fmu_dir, submit, progress, shared)
+        return _execute(sweep, runs, folder, fmu_dir, submit, progress, shared, gone)
 
 
 def _files_read(sweep: Sweep, runs: list[dict[str, float | str]], fmu_dir: Path) -> tuple[list[Path], list[Path]]:
@@ -248,7 +262,7 @@ def _exclusive(folder: Path) -> Iterator[None]:
         yield
 
 
-def _execute(sweep, runs, folder, fmu_dir, submit, progress, shared) -> Path:  # noqa: ANN001
+def _execute(sweep, runs, folder, fmu_dir, submit, progress, shared, gone) -> Path:  # noqa: ANN001
     definition = folder / DEFINITION
     record = {"digest": sweep.digest, "sweep": str(sweep.path), "scenario": str(sweep.scenario), "mode": sweep.mode}
     if definition.exists():
@@ -284,7 +298,7 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, shared) -> Path:  #
         finished = len(done)
         if progress:
             progress(finished, len(runs))
-        for i, outcome in _completed(todo, lambda i: submit(run_one, *arguments(i))):
+        for i, outcome in _completed(todo, lambda i: submit(run_one, *arguments(i)), gone, folder / RUNS):
             row = {"run": i, **runs[i], **outcome}
             writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
             file.flush()

@@ -4,17 +4,27 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import logging
 import os
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future
 from typing import Any, NamedTuple
 
-from ..errors import InputError
+from ..errors import InputError, RunError
 
 
 class WorkersError(InputError):
     """Workers that cannot be had as asked: one line."""
+
+
+class WorkersLostError(RunError):
+    """The workers went away in the middle of a sweep (a Dask scheduler that died): the rows done
+    are kept, and one line says so."""
+
+
+def _never(_error: BaseException) -> str | None:
+    return None
 
 
 #: submit(fn, *args): a future with add_done_callback (concurrent.futures' or Dask's)
@@ -31,6 +41,8 @@ class Workers(NamedTuple):
 
     submit: Submit
     share: Callable[[Any], Any] | None = None
+    #: why a run's error means that every run is gone (the cluster's), or None: it is the run's
+    gone: Callable[[BaseException], str | None] = _never
 
 
 @contextlib.contextmanager
@@ -107,11 +119,27 @@ def dask(scheduler: str) -> Iterator[Workers]:
         raise WorkersError(f"--scheduler {scheduler}: cannot connect: {error}") from None
     from . import parcel_plugin
 
-    with client:
-        yield Workers(
-            submit=lambda fn, *a: client.submit(fn, *a, pure=False),
-            share=lambda parcel: parcel_plugin.share(client, parcel),
-        )
+    def gone(error: BaseException) -> str | None:
+        """A run cancelled because the client lost its scheduler: the cluster, not the run."""
+        if client.status != "running" or "scheduler-connection-lost" in str(error):
+            return f"the Dask scheduler at {scheduler} went away"
+        return None
+
+    # distributed logs each lost connection with tracebacks: the sweep says it in one line instead
+    quiet = [logging.getLogger(n) for n in list(logging.root.manager.loggerDict) if n.startswith("distributed")]
+    levels = [logger.level for logger in quiet]
+    for logger in quiet:
+        logger.setLevel(logging.CRITICAL)
+    try:
+        with client:
+            yield Workers(
+                submit=lambda fn, *a: client.submit(fn, *a, pure=False),
+                share=lambda parcel: parcel_plugin.share(client, parcel),
+                gone=gone,
+            )
+    finally:
+        for logger, level in zip(quiet, levels):
+            logger.setLevel(level)
 
 
 def _end_with_parent(parent: int) -> None:
