@@ -98,3 +98,19 @@ def test_large_buffers_are_given_back_on_glibc():
     from wip_fmu.cosim.recording import give_back_large_buffers
 
     assert give_back_large_buffers() is (platform.libc_ver()[0] == "glibc")
+
+
+def test_the_spill_file_of_a_long_run_has_no_name_to_leave_behind(tmp_path, monkeypatch):
+    """Rows beyond memory go to an anonymous temporary file (no entry in TMPDIR even while it is
+    open): a run that a timeout or kill -9 ends leaves nothing there."""
+    import tempfile
+
+    from wip_fmu.cosim import recording
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.setattr(recording, "MEMORY_ROWS", 8)
+    rows = recording.Rows(2)
+    for i in range(100):
+        rows.append([float(i), 2.0 * i])
+    assert rows.file is not None and list(tmp_path.iterdir()) == []
+    assert rows.array()[-1].tolist() == [99.0, 198.0]
