@@ -40,7 +40,7 @@ def test_every_error_class_has_the_one_root():
 
 @pytest.mark.parametrize("kind", [errors.InputError, errors.SetupError, errors.RunError])
 def test_each_kind_of_error_has_its_exit_status(kind):
-    assert ending(kind("x")) == {errors.InputError: 2, errors.SetupError: 3, errors.RunError: 1}[kind]
+    assert ending(kind("x")) == {errors.InputError: 2, errors.SetupError: 2, errors.RunError: 1}[kind]
 
 
 def test_the_table_ends_with_the_root_and_holds_each_status_once_per_kind():
@@ -49,9 +49,9 @@ def test_the_table_ends_with_the_root_and_holds_each_status_once_per_kind():
     assert Exit.INTERRUPTED == 130 and Exit.TERMINATED == 143  # 128 + SIGINT, SIGTERM
 
 
-def test_no_c_compiler_is_one_line_and_exit_3(tmp_path, monkeypatch, capsys):
+def test_no_c_compiler_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
-    assert main(["build", "-o", str(tmp_path / "fmus")]) == Exit.SETUP
+    assert main(["build", "-o", str(tmp_path / "fmus")]) == Exit.INPUT
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "C compiler" in err and "no-such-cc" in err
     assert not (tmp_path / "fmus").exists() or not any((tmp_path / "fmus").iterdir())

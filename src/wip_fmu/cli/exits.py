@@ -14,7 +14,6 @@ class Exit(IntEnum):
     DONE = 0
     FAILED = 1  # a run that did not complete or missed an expectation; another tool's run failed
     INPUT = 2  # a mistake in the input
-    SETUP = 3  # the machine lacks what the command needs
     TIMED_OUT = 124  # as timeout(1)'s
     INTERRUPTED = 128 + signal.SIGINT  # as a shell reports a process a signal ended
     TERMINATED = 128 + signal.SIGTERM
@@ -25,7 +24,7 @@ ENDINGS: tuple[tuple[type[BaseException], Exit], ...] = (
     (BrokenPipeError, Exit.DONE),  # the reader of our output went away (`| head`): nothing to report
     (InputError, Exit.INPUT),
     (OSError, Exit.INPUT),  # a file named on the command line that cannot be read or written
-    (SetupError, Exit.SETUP),
+    (SetupError, Exit.INPUT),  # the machine lacks what the command needs: the user's to fix, as input
     (WipFmuError, Exit.FAILED),
 )
 

@@ -1,11 +1,11 @@
 """The ``wip-fmu`` command line: build the FMUs; run, list and plot scenarios; sweep them; export
 them for other tools (SSP, container FMU).
 
-Exit statuses (:class:`Exit`; :data:`ENDINGS` maps each kind of error to one): 0 done (and every
+Exit statuses (wip_fmu.cli.exits: one table maps each kind of error to one): 0 done (and every
 expectation met), 1 the run did not complete or an expectation failed (results are written and say
-why) or another tool's run failed, 2 a mistake in the input (one line, nothing written), 3 the
-machine lacks what the command needs (a C compiler, a package: one line), 124 ``--timeout`` ran
-out, 130 and 143 ended by SIGINT and SIGTERM.
+why) or another tool's run failed, 2 a mistake in the input or a machine that lacks what the
+command needs (a C compiler, a package): one line, nothing written; 124 --timeout ran out, 130
+and 143 ended by SIGINT and SIGTERM.
 """
 
 from __future__ import annotations
