@@ -95,7 +95,7 @@ def test_rows_extended_by_blocks_and_read_in_chunks_are_the_rows(monkeypatch):
 def test_large_buffers_are_given_back_on_glibc():
     import platform
 
-    from wip_fmu.cosim.recording import give_back_large_buffers
+    from wip_fmu.cosim.heap import give_back_large_buffers
 
     assert give_back_large_buffers() is (platform.libc_ver()[0] == "glibc")
 

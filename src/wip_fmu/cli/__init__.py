@@ -15,7 +15,7 @@ __all__ = ["ENDINGS", "Exit", "ending", "main"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ..cosim.recording import give_back_large_buffers
+    from ..cosim.heap import give_back_large_buffers
 
     args = parser().parse_args(argv)
     give_back_large_buffers()  # a long run's memory stays bounded

@@ -15,6 +15,16 @@ import argparse
 from . import commands
 
 
+class _Version(argparse.Action):
+    """--version: the text made only when asked (it reads three packages' metadata)."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=str(kwargs.get("help")))
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
+        parser.exit(message=version_text() + "\n")
+
+
 def version_text() -> str:
     """wip-fmu's version and those of the packages and the Python it runs on."""
     import platform
@@ -43,7 +53,7 @@ def parser() -> argparse.ArgumentParser:
     main = argparse.ArgumentParser(
         prog="wip-fmu", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    main.add_argument("--version", action="version", version=version_text())
+    main.add_argument("--version", action=_Version, help="show the versions and exit")
     sub = main.add_subparsers(dest="command", required=True)
 
     build = sub.add_parser("build", help="build the FMUs: WipPlant, WipObserver, WipController and WipLqr")

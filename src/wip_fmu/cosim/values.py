@@ -10,8 +10,6 @@ import numbers
 from dataclasses import dataclass
 from typing import Any, TypeGuard
 
-from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2String
-
 #: fmi2Integer is a C int (FMI 2.0, section 2.1.2)
 INT_MIN, INT_MAX = -(2**31), 2**31 - 1
 
@@ -31,10 +29,12 @@ class Kind:
 
 
 KINDS = {
-    "Real": Kind("Real", fmi2Real, "fmi2SetReal", "fmi2GetReal", True),
-    "Integer": Kind("Integer", fmi2Integer, "fmi2SetInteger", "fmi2GetInteger", True),
-    "Boolean": Kind("Boolean", fmi2Boolean, "fmi2SetBoolean", "fmi2GetBoolean", True),
-    "String": Kind("String", fmi2String, "fmi2SetString", "fmi2GetString", False),
+    # fmi2TypesPlatform.h's fmi2Real, fmi2Integer, fmi2Boolean (an int), fmi2String; not taken from
+    # fmpy.fmi2, so that reading a scenario file needs no fmpy (the command line starts faster)
+    "Real": Kind("Real", ctypes.c_double, "fmi2SetReal", "fmi2GetReal", True),
+    "Integer": Kind("Integer", ctypes.c_int, "fmi2SetInteger", "fmi2GetInteger", True),
+    "Boolean": Kind("Boolean", ctypes.c_int, "fmi2SetBoolean", "fmi2GetBoolean", True),
+    "String": Kind("String", ctypes.c_char_p, "fmi2SetString", "fmi2GetString", False),
 }
 #: FMI 3.0's types of values (section 2.4.7.1); Binary and Clock are not moved by this master
 _CTYPES3 = {

@@ -8,10 +8,31 @@ what their own rules refuse. Nothing runs before both pass. The keys are documen
 ``scenarios/README.md``.
 """
 
-from .binding import Setup, bind
-from .loading import from_document, load
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
 from .reader import ScenarioError, TomlTable, read_description, read_toml
-from .specs import DisturbanceSpec, EventSpec, Expectation, Scenario, StartValue
+
+if TYPE_CHECKING:
+    from .binding import Setup, bind
+    from .loading import from_document, load
+    from .specs import DisturbanceSpec, EventSpec, Expectation, Scenario, StartValue
+
+#: the names imported when first used (binding brings in the master and fmpy): `wip-fmu list`
+#: reads descriptions alone
+_LAZY = {
+    "Setup": "binding",
+    "bind": "binding",
+    "from_document": "loading",
+    "load": "loading",
+    **{name: "specs" for name in ("DisturbanceSpec", "EventSpec", "Expectation", "Scenario", "StartValue")},
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = [
     "DisturbanceSpec",

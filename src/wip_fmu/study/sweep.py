@@ -54,7 +54,7 @@ def run_one(
     """One run in a worker: the scenario, the master, the metrics. Never raises for a run that fails:
     the row says what happened. With a ``parcel``, every file comes from it, none from the client's
     paths (the worker may not see them)."""
-    from ..cosim.recording import give_back_large_buffers
+    from ..cosim.heap import give_back_large_buffers
     from ..results import analysis
     from ..runs import execute
     from ..scenario import bind
