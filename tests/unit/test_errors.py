@@ -62,3 +62,10 @@ def test_the_installed_command_exits_with_the_table_status(tmp_path):
         [sys.executable, "-m", "wip_fmu.cli", "run", str(tmp_path / "missing.toml")], capture_output=True, text=True
     )
     assert done.returncode == Exit.INPUT and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+
+
+def test_version_is_printed_on_stdout_alone(capsys):
+    with pytest.raises(SystemExit) as ended:
+        main(["--version"])
+    out = capsys.readouterr()
+    assert ended.value.code == 0 and out.out.startswith("wip-fmu ") and out.err == ""

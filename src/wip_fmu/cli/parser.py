@@ -22,7 +22,8 @@ class _Version(argparse.Action):
         super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=str(kwargs.get("help")))
 
     def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
-        parser.exit(message=version_text() + "\n")
+        print(version_text())  # on stdout, as argparse's own version action writes it
+        parser.exit()
 
 
 def version_text() -> str:
