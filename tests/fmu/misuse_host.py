@@ -302,8 +302,13 @@ def _exchange_instance(fmu: str, instance: str):  # noqa: ANN202
 def in_fresh_process(fmu: Path, case: str, repeats: int) -> None:
     """Run ``case`` ``repeats`` times on ``fmu`` in a new Python process, which must end normally
     and print ``ok`` (a crash of the host shows as its exit status)."""
+    import os
+    import tempfile
+
     command = [sys.executable, __file__, str(fmu), case, str(repeats)]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    with tempfile.TemporaryDirectory(prefix="wipfmu_misuse_") as scratch:  # what the case extracts goes with it
+        env = {**os.environ, "TMPDIR": scratch}
+        done = subprocess.run(command, capture_output=True, text=True, timeout=300, env=env)
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-3000:]
 
 
