@@ -115,7 +115,26 @@ def private_user_folder(*parts: str) -> Path:
     each level made with mode 0700 and, made or found, checked before use: a folder (not a link),
     owned by this user, then closed to everyone else. One made in advance by another user (who
     could swap a file after a check) is refused in one line."""
-    folder = Path(tempfile.gettempdir()) / f"wip-fmu-{os.getuid()}"
+    return _own_folders(Path(tempfile.gettempdir()) / f"wip-fmu-{os.getuid()}", parts, "set TMPDIR")
+
+
+def user_cache_folder(*parts: str) -> Path:
+    """This user's cache folder ``parts`` (``$WIP_FMU_CACHE``, else ``$XDG_CACHE_HOME/wip-fmu``, else
+    ``~/.cache/wip-fmu``), checked as :func:`private_user_folder` checks its levels; where that cannot
+    be made (a read-only home), the private temporary folder's ``cache/...``."""
+    chosen = os.environ.get("WIP_FMU_CACHE")
+    if chosen:
+        return _own_folders(Path(chosen), parts, "set WIP_FMU_CACHE")
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    try:
+        base.mkdir(parents=True, exist_ok=True)
+        return _own_folders(base / "wip-fmu", parts, "set WIP_FMU_CACHE")
+    except PermissionError:
+        return private_user_folder("cache", *parts)
+
+
+def _own_folders(folder: Path, parts: tuple[str, ...], remedy: str) -> Path:
+    """``folder`` and ``folder/parts...``, each level made with mode 0700 or found, and checked."""
     for level in (folder, *(folder.joinpath(*parts[: i + 1]) for i in range(len(parts)))):
         try:
             level.mkdir(mode=0o700)
@@ -123,11 +142,11 @@ def private_user_folder(*parts: str) -> Path:
             pass
         status = os.lstat(level)
         if not stat.S_ISDIR(status.st_mode):
-            raise OutputError(f"{level}: not a folder of this user's (a link or a file): remove it or set TMPDIR")
+            raise OutputError(f"{level}: not a folder of this user's (a link or a file): remove it or {remedy}")
         if status.st_uid != os.getuid():
             raise OutputError(
                 f"{level}: owned by uid {status.st_uid}, not by this user ({os.getuid()}), who alone may use it: "
-                "remove it or set TMPDIR"
+                f"remove it or {remedy}"
             )
         if status.st_mode & 0o077:  # ours, made by an older wip-fmu with the umask's mode
             os.chmod(level, 0o700)

@@ -39,6 +39,13 @@ class FakeModel:
         return Interface(name, list(self.inputs), list(self.outputs), dict(self.feedthrough), variables)
 
 
+#: fmi2SetReal's and fmi2GetReal's C type, and fmi2DoStep's
+VALUES = ctypes.CFUNCTYPE(
+    ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, ctypes.POINTER(ctypes.c_double)
+)
+DO_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+
+
 class FakeSlave:
     """One instance of a :class:`FakeModel`, as the master sees a slave."""
 
@@ -52,10 +59,11 @@ class FakeSlave:
         self.log: list[str] = []
         self.fmu = SimpleNamespace(component=ctypes.c_void_p(id(self)))
         self.description = SimpleNamespace(guid=f"{{fake-{name}}}")
+        # C function pointers, as an FMU's own are: the compiled executor calls them too
         self.functions = {
-            "fmi2SetReal": self._set_real,
-            "fmi2GetReal": self._get_real,
-            "fmi2DoStep": self._do_step,
+            "fmi2SetReal": VALUES(self._set_real),
+            "fmi2GetReal": VALUES(self._get_real),
+            "fmi2DoStep": DO_STEP(self._do_step),
         }
 
     # the per-step path: raw FMI functions with the C signatures

@@ -1,6 +1,7 @@
 """The master's algorithms and execution against fake slaves (tests/unit/fake_slave.py), no FMU:
 the calls each algorithm makes, in order, and the values at each communication point against the
-recurrences they must give on x' = -k x (explicit Euler with and without a step's delay)."""
+recurrences they must give on x' = -k x (explicit Euler with and without a step's delay); each
+test under both executors (the compiled loop calls the fakes' C function pointers)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 
 from wip_fmu.cosim.events import Event
 from wip_fmu.cosim.master import simulate
-from wip_fmu.cosim.settings import Settings
+from wip_fmu.cosim.settings import EXECUTORS, Settings
 from wip_fmu.cosim.slave import FmuError
 from wip_fmu.cosim.system import Port
 
@@ -47,9 +48,22 @@ def loop(plant: FakeModel | None = None, ctrl: FakeModel | None = None) -> FakeS
     return FakeSystem({"ctrl": ctrl or gain(), "plant": plant or integrator()}, CONNECTIONS)
 
 
+EXECUTOR = ["compiled"]
+
+
+@pytest.fixture(autouse=True, params=EXECUTORS)
+def executor(request: pytest.FixtureRequest):
+    EXECUTOR[0] = request.param
+    yield request.param
+    EXECUTOR[0] = "compiled"
+
+
 def run(fake: FakeSystem, algorithm: str = "gauss-seidel", stop: float = 1.0, **keywords):
-    settings = Settings(stop=stop, step=H, algorithm=algorithm, output_interval=keywords.pop("interval", None))
-    return simulate(fake.system, settings, opener=fake.opener, **keywords)
+    interval = keywords.pop("interval", None)
+    settings = Settings(stop=stop, step=H, algorithm=algorithm, output_interval=interval, executor=EXECUTOR[0])
+    result = simulate(fake.system, settings, opener=fake.opener, **keywords)
+    assert result.executor == EXECUTOR[0], result.executor_reason
+    return result
 
 
 def test_gauss_seidel_gives_explicit_euler_at_every_point():
@@ -181,6 +195,6 @@ def test_a_slave_that_cannot_be_opened_leaves_the_ones_opened_before_freed():
             raise FmuError("ctrl", "fmi2Instantiate", 0.0, 3, ["no such model"])
         return opened(fmu, name)
 
-    result = simulate(fake.system, Settings(stop=1.0, step=H), opener=opener)
+    result = simulate(fake.system, Settings(stop=1.0, step=H, executor=EXECUTOR[0]), opener=opener)
     assert result.status == "error" and "fmi2Instantiate" in result.message
     assert fake.calls[-2:] == [("plant", "terminate"), ("plant", "free")]

@@ -51,11 +51,14 @@ def _loaded(args: argparse.Namespace, *settings: float | None):  # noqa: ANN202
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     from .. import scenario
     from ..results import analysis, store
     from ..runs import execute
 
     loaded = _loaded(args, args.step, args.stop, args.output_interval)
+    loaded = replace(loaded, settings=replace(loaded.settings, executor=args.executor))
     with signals_noted() as noted, deadline(args.timeout):
         setup = scenario.bind(loaded, _fmu_dir(args.fmus, loaded.fmi))
         if noted:

@@ -78,6 +78,13 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--show", action="store_true", help="--plot, then open the overview figure")
     run.add_argument("--animate", action="store_true", help="also write animation.gif: the unicycle as it ran")
     run.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+    run.add_argument(
+        "--executor",
+        choices=("compiled", "python"),
+        default="compiled",
+        help="who runs the steps: the compiled loop (default; the Python one where no C compiler is found) "
+        "or the Python reference executor (the same results, slower)",
+    )
     _fmi_option(run, "run on the FMI 3.0 FMUs (3) or the FMI 2.0 ones (2) instead of [system] fmi")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     run.add_argument(

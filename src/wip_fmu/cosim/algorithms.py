@@ -1,4 +1,5 @@
-"""The master's algorithms: what one communication step does with the bound slaves.
+"""The master's algorithms: what one communication step does with the bound slaves, as a plan of
+FMI calls (:mod:`.plan`) that either executor runs (:mod:`.plan`'s Python one, :mod:`.compiled`'s C one).
 
 * Gauss-Seidel: every FMU steps from t to t + h on the inputs it was given at t, then the
   values at t + h are exchanged in the dependency order of the ports (an output is read after
@@ -16,8 +17,9 @@ from abc import ABC, abstractmethod
 from collections.abc import Set
 from typing import TYPE_CHECKING, ClassVar
 
+from .plan import RECORDED, UNRECORDED, Call
+
 if TYPE_CHECKING:
-    from .exchange import BoundSlave
     from .system import System
     from .wiring import Wiring
 
@@ -26,23 +28,19 @@ class Algorithm(ABC):
     """One communication step of a bound system, and the order it steps the components in."""
 
     name: ClassVar[str]
-    wiring: Wiring
-    chain: list[BoundSlave]  # the bound components in :meth:`order`
-
-    def bind(self, wiring: Wiring) -> None:
-        """Step the components of ``wiring`` (opened, in this algorithm's order) from now on."""
-        self.wiring, self.chain = wiring, wiring.chain
 
     @abstractmethod
     def order(self, system: System) -> list[str]:
         """The components in the order this algorithm steps them (and the results' columns)."""
 
     @abstractmethod
-    def step(self, t: float, h: float, t_next: float, recorded: bool, replanned: Set[str]) -> BoundSlave | None:
-        """Step every component from ``t`` [s] by ``h`` [s] and exchange the values at ``t_next``
-        (t + h on the run's integer time base; every output when ``recorded``). ``replanned``:
-        the components whose inputs an event re-routed at t. The component whose step was
-        discarded, or None."""
+    def plan(self, wiring: Wiring) -> list[Call]:
+        """The calls of one step of ``wiring`` (opened), in order."""
+
+    @abstractmethod
+    def begin(self, wiring: Wiring, t: float, replanned: Set[str]) -> None:
+        """What a step that starts at ``t`` [s] does before its plan, ``replanned`` being the
+        components whose inputs an event re-routed at t."""
 
 
 class GaussSeidel(Algorithm):
@@ -51,22 +49,18 @@ class GaussSeidel(Algorithm):
     def order(self, system: System) -> list[str]:
         return system.step_order()
 
-    def bind(self, wiring: Wiring) -> None:
-        super().bind(wiring)
-        self.exchange = wiring.exchange
+    def plan(self, wiring: Wiring) -> list[Call]:
+        calls = [Call("step", b) for b in wiring.chain]
+        calls += [Call(action, b, c, start, n, at_next=True) for b, c, action, start, n in wiring.exchange.runs]
+        for b in wiring.chain:  # the outputs nothing is connected to, for the recorder
+            for c in b.channels.values():
+                if c.n_out > c.n_connected:
+                    calls.append(Call("get", b, c, c.n_connected, c.n_out - c.n_connected, when=RECORDED))
+        return calls
 
-    def step(self, t: float, h: float, t_next: float, recorded: bool, replanned: Set[str]) -> BoundSlave | None:
+    def begin(self, wiring: Wiring, t: float, replanned: Set[str]) -> None:
         for name in replanned:  # an override that starts or ends at t
-            self.wiring.bound[name].push(t)
-        chain = self.chain
-        for b in chain:
-            if not b.step(t, h):
-                return b
-        self.exchange(t_next)
-        if recorded:
-            for b in chain:
-                b.pull_rest(t_next)
-        return None
+            wiring.bound[name].push(t)
 
 
 class Jacobi(Algorithm):
@@ -75,16 +69,20 @@ class Jacobi(Algorithm):
     def order(self, system: System) -> list[str]:
         return [c.name for c in system.components]
 
-    def step(self, t: float, h: float, t_next: float, recorded: bool, replanned: Set[str]) -> BoundSlave | None:
-        chain = self.chain
+    def plan(self, wiring: Wiring) -> list[Call]:
+        chain = wiring.chain
+        calls = [Call("set", b, c, 0, c.n_in) for b in chain for c in b.channels.values() if c.n_in]
+        calls += [Call("step", b) for b in chain]
         for b in chain:
-            b.push(t)
-        for b in chain:
-            if not b.step(t, h):
-                return b
-        for b in chain:
-            b.pull(t_next, recorded)
-        return None
+            for c in b.channels.values():
+                if c.n_out:
+                    calls.append(Call("get", b, c, 0, c.n_out, when=RECORDED))
+                if c.n_connected:
+                    calls.append(Call("get", b, c, 0, c.n_connected, when=UNRECORDED))
+        return calls
+
+    def begin(self, wiring: Wiring, t: float, replanned: Set[str]) -> None:
+        """Nothing: every input is set at the start of every step."""
 
 
 #: the algorithms by the name a scenario gives

@@ -10,6 +10,7 @@ from .system import Port, System, SystemConfigError
 from .values import Value
 
 if TYPE_CHECKING:
+    from .settings import TimeBase
     from .wiring import Wiring
 
 
@@ -67,6 +68,24 @@ class EventSchedule:
             slave.time = t
             slave.set({event.port.variable: value})
         return replanned
+
+    def first_due(self, base: TimeBase, k: int) -> int:
+        """The first step from ``k`` on at whose start an event is due (by :meth:`apply`'s rule), or
+        the number of steps."""
+        n = base.steps
+        if self.next_time == math.inf:
+            return n
+        start, step, due = base.settings.start, base.settings.step, self.next_time
+
+        def due_at(j: int) -> bool:
+            return not due > start + j * step + self.half
+
+        j = min(n, max(k, int((due - self.half - start) / step)))
+        while j > k and due_at(j - 1):  # the estimate is a guess: the rule decides
+            j -= 1
+        while j < n and not due_at(j):
+            j += 1
+        return j
 
     def start_value(self, port: Port) -> Value | None:
         """The value ``port`` starts a run with: the system's start value, else the FMU's."""

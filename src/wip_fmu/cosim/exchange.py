@@ -34,15 +34,12 @@ class Channel:
         self.out_values = (kind.ctype * len(outputs))()
         self.links: list[tuple[int, ctypes.Array[Any], int]] = []  # input <- (output array, index)
         self.functions: list[tuple[int, Source]] = []  # input <- a function of time
-        rest = len(outputs) - len(connected)
         self.set, self.get = slave.raw(kind.setter), slave.raw(kind.getter)
         # the per-step calls' arguments, made once: function(*arguments)
         arguments = slave.values_arguments
         self.set_all = arguments(self.in_refs, self.n_in, self.in_values)
         self.get_all = arguments(self.out_refs, self.n_out, self.out_values)
         self.get_connected = arguments(self.out_refs, self.n_connected, self.out_values)
-        rest_refs, rest_values = view(self.out_refs, len(connected), rest), view(self.out_values, len(connected), rest)
-        self.get_rest = arguments(rest_refs, rest, rest_values) if rest else None
 
     def value(self, output: str) -> float | int | str:
         return from_c(self.out_values[self.outputs.index(output)])
@@ -126,14 +123,6 @@ class BoundSlave:
         for c in self._reads:
             if every_output or c.n_connected:
                 status = c.get(*(c.get_all if every_output else c.get_connected))
-                if status > 1:
-                    raise self.slave.failure(c.kind.getter, status, t)
-
-    def pull_rest(self, t: float) -> None:
-        """Read the outputs that nothing is connected to."""
-        for c in self._reads:
-            if c.get_rest is not None:
-                status = c.get(*c.get_rest)
                 if status > 1:
                     raise self.slave.failure(c.kind.getter, status, t)
 

@@ -12,9 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from ..files import OutputError
+from ..native import NativeBuildError
+from . import compiled
 from .algorithms import ALGORITHMS, Algorithm
 from .events import Event, EventSchedule
-from .exchange import Source
+from .exchange import BoundSlave, Source
+from .plan import Call, PythonSteps
 from .recorder import Recorder
 from .recording import Rows
 from .result import Result
@@ -46,22 +50,49 @@ def simulate(
     schedule = EventSchedule(system, events or [], settings.step)
     algorithm = ALGORITHMS[settings.algorithm]()
     wiring = Wiring(system, algorithm.order(system), inputs, opener)
-    recorder = None
+    recorder, steps = None, None
+    base = TimeBase(settings)
     try:
         wiring.open()
         recorder = Recorder(wiring)
         wiring.initialize(settings.start, settings.stop)
         recorder(settings.start)
-        return _run(wiring, algorithm, schedule, recorder, TimeBase(settings), progress)
+        steps = executor(algorithm.plan(wiring), wiring, recorder, base)
+        if isinstance(steps, compiled.CompiledSteps):
+            return _run_compiled(steps, wiring, algorithm, schedule, recorder, base, progress)
+        return _run_python(steps, wiring, algorithm, schedule, recorder, base, progress)
     except FmuError as error:
         columns, data = (recorder.columns, recorder.rows.array()) if recorder else (["time"], Rows(1).array())
         strings = recorder.strings if recorder else {}
-        return Result(columns, data, "error", str(error), error.time, wiring.guids(), strings=strings)
+        used, reason = (steps.name, steps.reason) if steps is not None else ("python", "")
+        return Result(
+            columns, data, "error", str(error), error.time, wiring.guids(), strings=strings, executor=used,
+            executor_reason=reason,
+        )  # fmt: skip
     finally:
         wiring.close()
 
 
-def _run(
+#: a step plan's executor
+Steps = compiled.CompiledSteps | PythonSteps
+
+
+def executor(calls: list[Call], wiring: Wiring, recorder: Recorder, base: TimeBase) -> Steps:
+    """The executor of ``calls`` the settings name: the compiled loop, or the Python reference
+    where it cannot run (:func:`.compiled.unsupported`; no C compiler: the same bits, slower)."""
+    reason = ""
+    if base.settings.executor == "compiled":
+        reason = compiled.unsupported(wiring, recorder) or ""
+        if not reason:
+            try:
+                return compiled.CompiledSteps(calls, wiring, recorder, base)
+            except (NativeBuildError, OutputError, OSError) as error:  # the same bits, slower
+                reason = f"the compiled loop could not be built: {error}".splitlines()[0]
+    return PythonSteps(calls, reason)
+
+
+def _run_python(
+    steps: PythonSteps,
     wiring: Wiring,
     algorithm: Algorithm,
     schedule: EventSchedule,
@@ -69,29 +100,69 @@ def _run(
     base: TimeBase,
     progress: Callable[[float], None] | None,
 ) -> Result:
-    """The steps from the initialized point on, to the stop or a discarded step."""
     stop_time = base.settings.start
-    algorithm.bind(wiring)
-    step, apply = algorithm.step, schedule.apply
+    step, apply, begin = steps.step, schedule.apply, algorithm.begin
     for k, t, h, t_next, recorded in base.points():
-        failed = step(t, h, t_next, recorded, apply(wiring, t))
+        replanned = apply(wiring, t)
+        if replanned:
+            steps.bind()
+            begin(wiring, t, replanned)
+        failed = step(t, h, t_next, recorded)
         if failed is not None:
-            log = failed.slave.log
-            message = f"{failed.slave.name}: {log[-1] if log else 'fmi2DoStep returned discard'}"
-            failed.pull(t)  # allowed after a discarded step: how the component stopped
-            final = {f"{failed.slave.name}.{o}": value for o, value in failed.values().items()}
-            return _result(wiring, recorder, "discarded", message, stop_time, failed.slave.name, final)
+            return _discarded(wiring, recorder, steps, failed, t, stop_time)
         stop_time = t_next
         if recorded:
             recorder(stop_time)
         if progress is not None and k % PROGRESS_EVERY == 0:
             progress(t)
-    return _result(wiring, recorder, "completed", "", stop_time)
+    return _result(wiring, recorder, steps, "completed", "", stop_time)
+
+
+def _run_compiled(
+    steps: compiled.CompiledSteps,
+    wiring: Wiring,
+    algorithm: Algorithm,
+    schedule: EventSchedule,
+    recorder: Recorder,
+    base: TimeBase,
+    progress: Callable[[float], None] | None,
+) -> Result:
+    """The Python executor's run in chunks of steps that end before an event is due, after each
+    progress point, and at most ``compiled.CHUNK`` long."""
+    k, n = 0, base.steps
+    while k < n:
+        t = base.settings.start + k * base.settings.step
+        replanned = schedule.apply(wiring, t)
+        if replanned:
+            steps.bind()
+            algorithm.begin(wiring, t, replanned)
+        k_end = min(n, k + compiled.CHUNK, schedule.first_due(base, k + 1))
+        if progress is not None:
+            k_end = min(k_end, -(-k // PROGRESS_EVERY) * PROGRESS_EVERY + 1)
+        outcome, k, failed = steps.run(k, k_end)
+        if failed is not None:
+            t = base.settings.start + k * base.settings.step
+            return _discarded(wiring, recorder, steps, failed.bound, t, base.point(k))
+        if progress is not None and (k - 1) % PROGRESS_EVERY == 0:
+            progress(base.settings.start + (k - 1) * base.settings.step)
+    return _result(wiring, recorder, steps, "completed", "", base.point(n))
+
+
+def _discarded(
+    wiring: Wiring, recorder: Recorder, steps: Steps, failed: BoundSlave, t: float, stop_time: float
+) -> Result:
+    """The run's result after ``failed`` discarded the step from ``t`` [s]."""
+    log = failed.slave.log
+    message = f"{failed.slave.name}: {log[-1] if log else 'fmi2DoStep returned discard'}"
+    failed.pull(t)  # allowed after a discarded step: how the component stopped
+    final = {f"{failed.slave.name}.{o}": value for o, value in failed.values().items()}
+    return _result(wiring, recorder, steps, "discarded", message, stop_time, failed.slave.name, final)
 
 
 def _result(
     wiring: Wiring,
     recorder: Recorder,
+    steps: Steps,
     status: str,
     message: str,
     stop_time: float,
@@ -100,5 +171,15 @@ def _result(
 ) -> Result:
     data = recorder.rows.array()
     return Result(
-        recorder.columns, data, status, message, stop_time, wiring.guids(), stopped_by, final or {}, recorder.strings
+        recorder.columns,
+        data,
+        status,
+        message,
+        stop_time,
+        wiring.guids(),
+        stopped_by,
+        final or {},
+        recorder.strings,
+        steps.name,
+        steps.reason,
     )

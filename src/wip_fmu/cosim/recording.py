@@ -14,6 +14,8 @@ import numpy as np
 
 #: rows kept in memory before a run's rows go to a file (about 11 MB for the paper's loop)
 MEMORY_ROWS = 1 << 16
+
+
 class Rows:
     """Rows of ``n_columns`` float64 values, appended one by one."""
 
@@ -41,6 +43,17 @@ class Rows:
             block = block[take:]
             if self.fill == self.capacity:
                 self._flush()
+
+    def room(self) -> np.ndarray:
+        """The free rows of the buffer, for a writer that then says how many it wrote (:meth:`advance`)."""
+        return self.buffer[self.fill :]
+
+    def advance(self, n: int) -> None:
+        """Count ``n`` rows written into :meth:`room`."""
+        self.fill += n
+        self.count += n
+        if self.fill == self.capacity:
+            self._flush()
 
     def _flush(self) -> None:
         if self.file is None:

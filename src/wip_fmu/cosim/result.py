@@ -25,6 +25,10 @@ class Result:
     #: each String output's value at the first recorded point and at each recorded point it changed:
     #: ``component.variable`` -> [(time [s], value), ...] (a String is not a results.csv column)
     strings: dict[str, list[tuple[float, str]]] = field(default_factory=dict)
+    #: which executor ran the steps: "compiled" or "python" (see Settings.executor)
+    executor: str = "python"
+    #: why the Python executor ran where the compiled one was asked (empty otherwise)
+    executor_reason: str = ""
 
     @property
     def complete(self) -> bool:

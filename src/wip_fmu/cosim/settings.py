@@ -10,6 +10,9 @@ from .algorithms import ALGORITHMS as ALGORITHM_CLASSES
 
 #: the names of the master's algorithms (:mod:`.algorithms`)
 ALGORITHMS = tuple(ALGORITHM_CLASSES)
+#: the master's executors of a step's plan: the compiled loop (:mod:`.compiled`; the Python one
+#: where no C compiler is found or the system moves Strings) or the Python reference (:mod:`.plan`)
+EXECUTORS = ("compiled", "python")
 #: the most communication steps a run may take (about an hour at 35 us per step)
 MAX_STEPS = 10**8
 
@@ -23,11 +26,14 @@ class Settings:
     step: float = 1e-4
     output_interval: float | None = None  # None: every step
     algorithm: str = "gauss-seidel"  # or "jacobi"
+    executor: str = "compiled"  # or "python"
 
     def problem(self) -> tuple[str, str] | None:
         """The first rule these settings break, as (field, reason), or None."""
         if self.algorithm not in ALGORITHMS:
             return "algorithm", f"must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}"
+        if self.executor not in EXECUTORS:
+            return "executor", f"must be one of {', '.join(EXECUTORS)}, got {self.executor!r}"
         for name in ("start", "stop", "step"):
             if not math.isfinite(getattr(self, name)):
                 return name, f"must be finite, got {getattr(self, name)}"
@@ -78,6 +84,10 @@ class TimeBase:
     @property
     def steps(self) -> int:
         return self.whole + (self.last > 0.0)
+
+    def point(self, k: int) -> float:
+        """Communication point ``k`` [s]: the start of step k, the end of step k - 1."""
+        return self.settings.start + k * self.settings.step if k <= self.whole else self.settings.stop
 
     def points(self) -> Iterator[tuple[int, float, float, float, bool]]:
         """Each step k as (k, its start t [s], its length h [s], its end t_next [s], whether

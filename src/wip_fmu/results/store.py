@@ -62,6 +62,8 @@ def summary(setup: Setup, result: Result, metrics: dict[str, Any], verdicts: lis
         # String outputs are not results.csv columns: their value at each recorded point it changed
         "strings": {name: [[t, value] for t, value in changes] for name, changes in result.strings.items()},
         "wall_time": wall_time,
+        # what ran the steps (settings.executor says what was asked) and, for the Python one, why
+        "executor": {"used": result.executor, "why": result.executor_reason or None},
         "scenario": {
             "name": scenario.name,
             "file": scenario.path.resolve(),
