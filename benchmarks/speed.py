@@ -4,25 +4,28 @@
 
 Prints a table (times are the best of --repeat runs; ratios are what carry across machines):
 
-- floor: three trivial pythonfmu FMUs, one fmi2SetReal + fmi2DoStep + fmi2GetReal each per step
-  through ctypes with arguments prepared once (benchmarks/floor.py), 100,000 steps;
+- floor: three trivial pythonfmu FMUs on pythonfmu 0.7.0's own binary, one fmi2SetReal +
+  fmi2DoStep + fmi2GetReal each per step through ctypes with arguments prepared once
+  (benchmarks/floor.py), 100,000 steps: the ratios' base; and the same on our runtime;
 - our master stepping those three trivial FMUs: its own overhead;
 - our master on scenarios/paper.toml at 0.1 ms and 1 ms: wall time, us per step, ratio to the
   floor, peak memory (RSS of a process that does only that run); and at 0.1 ms on the FMI 3.0
-  versions of the same FMUs (built into a temporary folder); each run in ROUNDS interleaved rounds,
-  the best kept;
+  versions of the same FMUs (built into a temporary folder); each with the compiled executor (the
+  default) and the Python one; each run in ROUNDS interleaved rounds, the best kept;
 - the same three FMUs stepped by a hand-written loop (prepared ctypes calls, no master): the least
   any master can spend with these FMUs;
 - where the time goes: inside each FMU's set / doStep / get calls, and the master's own share;
 - the monolithic reference (scipy), for comparison;
-- libcosim (libcosimpy) and Ecos (ecospy) running the same three FMUs on paper.toml at 0.1 ms,
-  when installed (pip install -e '.[engines]').
+- fmu-manipulation-toolbox's container of the loop run by fmpy (the test extra), libcosim
+  (libcosimpy) and Ecos (ecospy) running the same three FMUs on paper.toml at 0.1 ms, when
+  installed (pip install -e '.[engines]'), each with the machine's load average as it ran.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -52,19 +55,23 @@ def best(repeat: int, run) -> float:  # noqa: ANN001
     return min(run() for _ in range(repeat))
 
 
-def timed_master(fmu_dir: Path, step: float, stop: float, fmi: int = 2) -> float:
+def timed_master(fmu_dir: Path, step: float, stop: float, fmi: int = 2, executor: str = "compiled") -> float:
     setup = bind(replace(load(PAPER).with_settings(step=step, stop=stop), fmi=fmi), fmu_dir)
+    settings = replace(setup.settings, executor=executor)
     started = time.perf_counter()
-    result = simulate(setup.system, setup.settings, setup.sources, setup.events)
+    result = simulate(setup.system, settings, setup.sources, setup.events)
     wall = time.perf_counter() - started
     assert result.complete, result.message
+    assert result.executor == executor, result.executor_reason
     return wall
 
 
-def child_master(fmu_dir: Path, step: float, stop: float, repeat: int, fmi: int = 2) -> dict:
+def child_master(
+    fmu_dir: Path, step: float, stop: float, repeat: int, fmi: int = 2, executor: str = "compiled"
+) -> dict:
     """Run in a process of its own, so that its peak RSS is this run's."""
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    wall = best(repeat, lambda: timed_master(fmu_dir, step, stop, fmi))
+    wall = best(repeat, lambda: timed_master(fmu_dir, step, stop, fmi, executor))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return {"wall": wall, "peak_rss_mb": peak / 1024, "rss_before_mb": before / 1024}
 
@@ -205,8 +212,8 @@ def where_time_goes(fmu_dir: Path, step: float, stop: float) -> tuple[dict[tuple
         self.prepare()
 
     exchange.BoundSlave.__init__ = init
-    try:
-        wall = timed_master(fmu_dir, step, stop)
+    try:  # the Python executor: the compiled one calls the FMUs' functions, not these timed wrappers
+        wall = timed_master(fmu_dir, step, stop, executor="python")
     finally:
         exchange.BoundSlave.__init__ = original
     # what one timed call adds around the FMU's own time: a timed call of a function that does nothing
@@ -235,6 +242,24 @@ def reference_wall(stop: float) -> float:
     return time.perf_counter() - started
 
 
+def container_step(fmu_dir: Path, step: float, stop: float) -> float | str:
+    """fmu-manipulation-toolbox's container of the loop (``wip-fmu export-container``), run by fmpy
+    at ``step``, recorded every 1 ms as ours is: microseconds per step."""
+    try:
+        from fmpy import simulate_fmu
+
+        from wip_fmu.interop.export import export_container
+    except ImportError as error:
+        return f"not installed ({error.name})"
+    setup = bind(load(PAPER).with_settings(step=step, stop=stop), fmu_dir)
+    with tempfile.TemporaryDirectory() as tmp:
+        container = export_container(setup, Path(tmp) / "loop.fmu")
+        started = time.perf_counter()
+        simulate_fmu(str(container), stop_time=stop, step_size=step, output_interval=1e-3)
+        wall = time.perf_counter() - started
+    return wall / round(stop / step) * 1e6
+
+
 def engine_step(fmu_dir: Path, engine: str, step: float, stop: float) -> float | str:
     from wip_fmu.interop import engines
 
@@ -252,17 +277,22 @@ def main() -> None:
     parser.add_argument("--stop", type=float, default=10.0, help="simulated time of the paper runs [s]")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--fmus", default=str(ROOT / "fmus"))
-    parser.add_argument("--child", nargs=3, metavar=("STEP", "STOP", "FMI"), help=argparse.SUPPRESS)
+    parser.add_argument("--child", nargs=4, metavar=("STEP", "STOP", "FMI", "EXECUTOR"), help=argparse.SUPPRESS)
     parser.add_argument("--long", action="store_true", help="also the command line on a 1000 s run (about 70 s)")
     args = parser.parse_args()
     fmu_dir = Path(args.fmus)
     if args.child:
         step, stop, fmi = float(args.child[0]), float(args.child[1]), int(args.child[2])
-        print(json.dumps(child_master(fmu_dir, step, stop, args.repeat, fmi)))
+        print(json.dumps(child_master(fmu_dir, step, stop, args.repeat, fmi, args.child[3])))
         return
 
-    floor_us = best(args.repeat, lambda: floor.floor(100_000))
-    rows = [("floor: 3 trivial pythonfmu FMUs, prepared ctypes calls", "", f"{floor_us:.1f}", "1.00", "")]
+    # the floor the issue of speed measures against: pythonfmu 0.7.0's own binary; and on our runtime
+    floor_us = best(args.repeat, lambda: floor.floor(100_000, runtime=False))
+    ours_us = best(args.repeat, lambda: floor.floor(100_000))
+    rows = [("floor: 3 trivial pythonfmu FMUs on pythonfmu's binary, ctypes", "", f"{floor_us:.1f}", "1.00", "")]
+    rows.append(
+        ("the same 3 trivial FMUs on our runtime, ctypes", "", f"{ours_us:.1f}", f"{ours_us / floor_us:.2f}", "")
+    )
     on_floor = master_on_floor(100_000, args.repeat)
     rows.append(("our master, the 3 trivial FMUs", "", f"{on_floor:.1f}", f"{on_floor / floor_us:.2f}", ""))
     fmi3 = tempfile.TemporaryDirectory(prefix="wipfmu_speed_fmi3_")
@@ -270,26 +300,28 @@ def main() -> None:
     # memory of the process it was forked from (Linux keeps ru_maxrss across exec)
     fmi3_dir = Path(fmi3.name)
     subprocess.run([sys.executable, "-m", "wip_fmu.cli", "build", "--fmi", "3", "-o", str(fmi3_dir)], check=True)
-    runs = ((1e-4, fmu_dir, 2), (1e-3, fmu_dir, 2), (1e-4, fmi3_dir, 3))
+    runs = ((1e-4, fmu_dir, 2, "compiled"), (1e-3, fmu_dir, 2, "compiled"), (1e-4, fmi3_dir, 3, "compiled"))
+    runs += ((1e-4, fmu_dir, 2, "python"), (1e-4, fmi3_dir, 3, "python"))
     # in ROUNDS interleaved rounds, the best of each: the machine's speed drifts from minute to
     # minute, and the FMI 2.0 and 3.0 rows are compared
     measured: dict[tuple, dict] = {}
     for _ in range(ROUNDS):
-        for step, folder, fmi in runs:
-            child = [sys.executable, __file__, "--child", str(step), str(args.stop), str(fmi), "--repeat"]
+        for step, folder, fmi, executor in runs:
+            child = [sys.executable, __file__, "--child", str(step), str(args.stop), str(fmi), executor, "--repeat"]
             out = subprocess.run(
                 [*child, str(args.repeat), "--fmus", str(folder)], capture_output=True, text=True, check=True
             )
             this = json.loads(out.stdout.strip().splitlines()[-1])
-            best_so_far = measured.get((step, fmi))
+            best_so_far = measured.get((step, fmi, executor))
             if best_so_far is None or this["wall"] < best_so_far["wall"]:
-                measured[(step, fmi)] = this
-    for step, _folder, fmi in runs:
-        this = measured[(step, fmi)]
+                measured[(step, fmi, executor)] = this
+    for step, _folder, fmi, executor in runs:
+        this = measured[(step, fmi, executor)]
         us = this["wall"] / round(args.stop / step) * 1e6
+        version = (", FMI 3.0 FMUs" if fmi == 3 else "") + (", Python executor" if executor == "python" else "")
         rows.append(
             (
-                f"our master, paper.toml at {step * 1e3:g} ms{', FMI 3.0 FMUs' if fmi == 3 else ''}",
+                f"our master, paper.toml at {step * 1e3:g} ms{version}",
                 f"{this['wall']:.2f} s",
                 f"{us:.1f}",
                 f"{us / floor_us:.2f}",
@@ -311,13 +343,19 @@ def main() -> None:
     wall = reference_wall(args.stop)
     rows.append(("monolithic reference (scipy DOP853, rtol 1e-10)", f"{wall:.2f} s", "", "", ""))
     engine_stop = min(args.stop, 1.0)
-    for engine in ("libcosim", "ecos"):
-        us = engine_step(fmu_dir, engine, 1e-4, engine_stop)
+    others = [("container (fmu-manipulation-toolbox) run by fmpy", lambda: container_step(fmu_dir, 1e-4, engine_stop))]
+    others += [
+        (engine, lambda engine=engine: engine_step(fmu_dir, engine, 1e-4, engine_stop))
+        for engine in ("libcosim", "ecos")
+    ]
+    for name, measure in others:
+        us = measure()
+        load = f"load {os.getloadavg()[0]:.2f}"  # the 1-minute load average as it ran: these hosts vary with it
         if isinstance(us, str):
-            rows.append((f"{engine}, paper.toml at 0.1 ms", "", "not run", "", us))
+            rows.append((f"{name}, paper.toml at 0.1 ms", "", "not run", "", us))
         else:
             rows.append(
-                (f"{engine}, paper.toml at 0.1 ms ({engine_stop:g} s)", "", f"{us:.1f}", f"{us / floor_us:.2f}", "")
+                (f"{name}, paper.toml at 0.1 ms ({engine_stop:g} s)", "", f"{us:.1f}", f"{us / floor_us:.2f}", load)
             )
 
     print(f"{'run':<56} {'wall':>8} {'us/step':>8} {'x floor':>8}  memory")
@@ -325,7 +363,10 @@ def main() -> None:
         print(f"{name:<56} {wall_text:>8} {us_text:>8} {ratio:>8}  {extra}")
 
     split, total, timer = where_time_goes(fmu_dir, 1e-4, min(args.stop, 2.0))
-    print(f"\nwhere a 0.1 ms step goes (instrumented run: {total:.1f} us/step; each timed call adds ~{timer:.2f} us)")
+    print(
+        f"\nwhere a 0.1 ms step goes (instrumented run, Python executor: {total:.1f} us/step; "
+        f"each timed call adds ~{timer:.2f} us)"
+    )
     inside = 0.0
     for (name, call), us in split.items():
         own = max(0.0, us - timer)

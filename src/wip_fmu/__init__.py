@@ -14,9 +14,10 @@ They are imported when first used, so that ``import wip_fmu`` stays cheap.
 from __future__ import annotations
 
 from importlib import import_module
-from typing import Any
 
 __version__ = "0.1.0"
+#: the FMI versions of the FMUs the build writes
+FMI_VERSIONS = (2, 3)
 
 #: public name -> the module that holds it
 _PUBLIC = {
@@ -39,7 +40,7 @@ _PUBLIC = {
 __all__ = ["__version__", *_PUBLIC]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:  # no typing import: the command line starts faster
     if name in _PUBLIC:
         return getattr(import_module(f".{_PUBLIC[name]}", __name__), name)
     raise AttributeError(f"module 'wip_fmu' has no attribute {name!r}")

@@ -28,7 +28,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
-from . import __version__
+from . import FMI_VERSIONS, __version__
+from .archive import write as write_archive
+from .bytecode import bytecode
 from .files import writing
 from .model.disturbances import Sum, to_data
 from .native import SOURCES as RUNTIME_SOURCES
@@ -128,7 +130,7 @@ FMUS = (
 #: built per scenario by the exports, with the scenario's disturbance in its resources
 DISTURBANCE = FmuSpec("WipDisturbance", "disturbance", "DisturbanceModel")
 #: the FMI versions the build writes
-VERSIONS = (2, 3)
+VERSIONS = FMI_VERSIONS
 
 
 def bundle_sources(fmi: int = 2) -> dict[str, bytes]:
@@ -250,6 +252,8 @@ def build_fmus(
             drafts.append((spec, draft))
         _forget(package)  # pythonfmu imported it from this temporary folder to write the model descriptions
         carried = _carry([draft for _, draft in drafts], root / "probe", runtime, fmi)
+        # every module of every FMU compiled in one go: finish_fmu then finds them in the cache
+        bytecode({n: d for _, draft in drafts for n, d in _finished_entries(draft, fmi).items() if _is_module(n)})
         built = []
         for spec, draft in drafts:
             target = dest / f"{spec.name}.fmu"
@@ -277,7 +281,6 @@ def _carry(drafts: list[Path], folder: Path, runtime: bytes, fmi: int) -> Carrie
 _NOT_KEPT = re.compile(r"binaries/|sources/|resources/pythonfmu3?/")
 _STAMP = re.compile(r' generationDateAndTime="[^"]*"')
 _TOOL = re.compile(r' generationTool="[^"]*"')
-_DATE = (1980, 1, 1, 0, 0, 0)
 #: what the runtime reads when it is instantiated (the header of native/fmi2_runtime.c)
 RUNTIME_CONFIG = "resources/runtime.txt"
 #: the interfaces of the model description that the runtime serves
@@ -291,7 +294,7 @@ def _finished_entries(draft: Path, fmi: int) -> dict[str, bytes]:
     vendored = vendored_name(package)
     entries = {name: data for name, data in _entries(draft).items() if not _NOT_KEPT.match(name)}
     for name, data in entries.items():
-        if name.startswith("resources/") and name.endswith(".py"):
+        if _is_module(name):
             entries[name] = _point_at_vendored(data, package, vendored)
     entries.update({f"resources/{vendored}/{name}": data for name, data in vendored_sources(package).items()})
     return entries
@@ -308,6 +311,7 @@ def finish_fmu(
     wrapper = WRAPPERS[fmi]
     token = re.compile(f' {wrapper.token}="[^"]*"')
     entries = _finished_entries(draft, fmi)
+    entries.update(bytecode({name: data for name, data in entries.items() if _is_module(name)}))
     entries[wrapper.binary.format(identifier=identifier)] = runtime
     module = entries["resources/slavemodule.txt"].decode().strip()
     xml = entries.pop("modelDescription.xml").decode("utf-8")
@@ -315,13 +319,18 @@ def finish_fmu(
     config = [f"class={identifier}", f"module={module}", *offered]
     if carried is not None:
         config += carried.config
-        entries.update({f"resources/{name}": data for name, data in carried.files.items()})
     tool = f"wip-fmu {__version__} ({'PythonFMU3' if fmi == 3 else 'PythonFMU'}, wip-fmu runtime)"
     xml = _TOOL.sub(f' generationTool="{tool}"', _STAMP.sub("", xml, count=1))
-    guid = _content_token(xml, token, "\n".join(config).encode(), entries)
+    held = carried.digests if carried is not None else {}
+    guid = _content_token(xml, token, "\n".join(config).encode(), entries, held)
     entries["modelDescription.xml"] = token.sub(f' {wrapper.token}="{guid}"', xml, count=1).encode("utf-8")
     entries[RUNTIME_CONFIG] = "".join(f"{line}\n" for line in [f"guid={guid}", *config]).encode()
-    _write_archive(target, entries)
+    _write_archive(target, entries, carried.archive if carried is not None else None)
+
+
+def _is_module(name: str) -> bool:
+    """Whether an FMU's entry is Python source the slaves import (not the carried interpreter's)."""
+    return name.startswith("resources/") and name.endswith(".py")
 
 
 def _entries(draft: Path) -> dict[str, bytes]:
@@ -329,25 +338,24 @@ def _entries(draft: Path) -> dict[str, bytes]:
         return {name: archive.read(name) for name in archive.namelist() if not name.endswith("/")}
 
 
-def _content_token(xml: str, attribute: re.Pattern, config: bytes, entries: dict[str, bytes]) -> str:
-    """A GUID-shaped hash of the model description (without its token), ``config`` and every entry:
-    the same source gives the same token, and the token changes exactly when the FMU does."""
+def _content_token(
+    xml: str, attribute: re.Pattern, config: bytes, entries: dict[str, bytes], held: dict[str, str]
+) -> str:
+    """A GUID-shaped hash of the model description (without its token), ``config``, every entry
+    and the sha256 of each entry ``held`` by the carried interpreter's archive: the same source
+    gives the same token, and the token changes exactly when the FMU does."""
     digest = hashlib.sha256(attribute.sub("", xml, count=1).encode() + config)
-    for name in sorted(entries):
-        digest.update(b"\0" + name.encode() + b"\0" + entries[name])
+    for name in sorted(entries.keys() | held.keys()):
+        content = entries[name] if name in entries else f"sha256:{held[name]}".encode()
+        digest.update(b"\0" + name.encode() + b"\0" + content)
     return "{" + str(uuid.UUID(bytes=digest.digest()[:16])) + "}"
 
 
-def _write_archive(target: Path, entries: dict[str, bytes]) -> None:
+def _write_archive(target: Path, entries: dict[str, bytes], template: Path | None = None) -> None:
     """Write the archive beside ``target`` and move it in: a process that opens ``target`` meanwhile
     (another run building the same folder) reads the old FMU or the new one, never half of one."""
-    with writing(target) as temporary, zipfile.ZipFile(temporary, "w") as archive:
-        for name in sorted(entries):
-            info = zipfile.ZipInfo(name, date_time=_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            executable = name.startswith("binaries/") or name.endswith(".so") or ".so." in name
-            info.external_attr = (0o755 if executable else 0o644) << 16
-            archive.writestr(info, entries[name], compresslevel=6)  # 9: 4x the time for 1 % less
+    with writing(target) as temporary:
+        write_archive(temporary, entries, template)
 
 
 def _forget(package: str) -> None:

@@ -40,15 +40,16 @@ def find(given: str, kind: str) -> Path:
 
 def fmu_folder(fmi: int = 2) -> Path:
     """Where the FMUs of FMI version ``fmi`` are built by default: the checkout's ``fmus/``, else
-    the per-user cache; the FMI 3.0 ones in its ``fmi3/``."""
+    the per-user cache (:func:`~wip_fmu.files.user_cache_folder`: ``~/.cache/wip-fmu/<version>-<hash>/``,
+    beside the build's own cache, ``build/``); the FMI 3.0 ones in its ``fmi3/``."""
     if CHECKOUT is not None:
         folder = CHECKOUT / "fmus"
     else:
         from . import __version__
         from .build import bundle_name
+        from .files import user_cache_folder
 
-        cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-        folder = cache / "wip-fmu" / f"{__version__}-{bundle_name().removeprefix('wipfmu_')}"
+        folder = user_cache_folder(f"{__version__}-{bundle_name().removeprefix('wipfmu_')}")
     return folder / "fmi3" if fmi == 3 else folder
 
 

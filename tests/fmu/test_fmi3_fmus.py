@@ -67,6 +67,7 @@ def test_the_fmi3_plant_gives_the_fmi2_plants_numbers(fmi3, fmus):
 def test_the_fmi3_bundle_has_its_own_wrapper_only(fmi3, fmus, name):
     """Each version's FMU bundles the models and its own wrapper (the other's imports a package it
     does not carry), under a package name of its own: both kinds can share one process."""
+    import importlib.util
     import re
     import zipfile
 
@@ -74,7 +75,11 @@ def test_the_fmi3_bundle_has_its_own_wrapper_only(fmi3, fmus, name):
 
     def files(path):
         with zipfile.ZipFile(path) as archive:
-            return {n.split("/", 2)[2] for n in archive.namelist() if bundle.match(n)}
+            names = {n.split("/", 2)[2] for n in archive.namelist() if bundle.match(n)}
+        sources = {n for n in names if "__pycache__/" not in n}
+        # each module compiled beside its source, for a host of the building Python (bytecode.py)
+        assert names - sources == {importlib.util.cache_from_source(n) for n in sources}
+        return sources
 
     three, two = files(fmi3[name]), files(fmus[name])
     assert "fmi/fmi3.py" in three and "fmi/fmi2.py" not in three

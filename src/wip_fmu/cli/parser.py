@@ -29,21 +29,42 @@ class _Version(argparse.Action):
 def version_text() -> str:
     """wip-fmu's version and those of the packages and the Python it runs on."""
     import platform
-    from importlib import metadata
 
     from .. import __version__
 
-    found = []
-    for package in ("pythonfmu", "pythonfmu3", "fmpy"):
-        try:
-            found.append(f"{package} {metadata.version(package)}")
-        except metadata.PackageNotFoundError:
-            found.append(f"{package} (not installed)")
+    found = [
+        f"{package} {installed_version(package) or '(not installed)'}"
+        for package in ("pythonfmu", "pythonfmu3", "fmpy")
+    ]
     return f"wip-fmu {__version__} ({', '.join(found)}, Python {platform.python_version()})"
 
 
+def installed_version(package: str) -> str | None:
+    """The version of the distribution ``package`` installed on ``sys.path``, read from the name
+    of its ``NAME-VERSION.dist-info`` folder (the wheel format's rule), which is what the command
+    line needs at once; else from importlib.metadata (an older install); None when there is none."""
+    import os
+    import sys
+
+    prefix = f"{package.replace('-', '_')}-"
+    for folder in sys.path:
+        try:
+            names = os.listdir(folder or ".")
+        except OSError:
+            continue
+        for name in names:
+            if name.startswith(prefix) and name.endswith(".dist-info"):
+                return name[len(prefix) : -len(".dist-info")]
+    from importlib import metadata
+
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return None
+
+
 def _fmi_option(command: argparse.ArgumentParser, text: str, default: int | None = None) -> None:
-    from ..build import VERSIONS
+    from .. import FMI_VERSIONS as VERSIONS
 
     command.add_argument("--fmi", type=int, choices=VERSIONS, default=default, help=text)
 

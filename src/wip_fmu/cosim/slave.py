@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import os
 import shutil
@@ -81,11 +82,49 @@ def _unpack(path: Path, instance: str) -> str:
     return extract(str(path), include=lambda name: not is_carried(name))
 
 
+#: each FMU file's extracted folder, by (resolved path, size, modification time), and how many
+#: instances use it: another instance of the same FMU in this process (the scenario's check, then
+#: its run) uses the same folder; one no instance uses is removed at the process's exit, or when
+#: its file changed (at most one folder per FMU file is kept)
+_UNPACKED: dict[tuple[str, int, int], list] = {}
+_UNPACKING = threading.Lock()
+
+
+def _unpacked(path: Path, instance: str) -> str:
+    """``path``'s extracted folder, shared with the other instances of the same file now open."""
+    status = path.stat()
+    key = (str(path.resolve()), status.st_size, status.st_mtime_ns)
+    with _UNPACKING:
+        held = _UNPACKED.get(key)
+        if held is not None and os.path.isdir(held[0]):
+            held[1] += 1
+            return held[0]
+        stale = [k for k, (_, users) in _UNPACKED.items() if k[0] == key[0] and users == 0]
+        for old in stale:  # the same file, rebuilt
+            shutil.rmtree(_UNPACKED.pop(old)[0], ignore_errors=True)
+    folder = _unpack(path, instance)
+    with _UNPACKING:
+        _UNPACKED[key] = [folder, 1]
+        EXTRACTED.add(folder)
+    return folder
+
+
+def _release(folder: str) -> None:
+    """One instance less uses ``folder`` (kept for the next one)."""
+    with _UNPACKING:
+        for held in _UNPACKED.values():
+            if held[0] == folder:
+                held[1] -= 1
+
+
+@atexit.register
 def remove_extracted() -> None:
-    """Remove the extracted folders of every open slave (their instances are left as they are)."""
+    """Remove every extracted folder (the instances of open slaves are left as they are): at the
+    process's exit, and before a process that must end at once goes."""
     for folder in list(EXTRACTED):
         shutil.rmtree(folder, ignore_errors=True)
         EXTRACTED.discard(folder)
+    _UNPACKED.clear()
 
 
 class FmuError(RunError):
@@ -123,8 +162,7 @@ class Slave:
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log: list[str] = []
         self.time = 0.0
-        self._unzip_dir = _unpack(self.path, name)
-        EXTRACTED.add(str(self._unzip_dir))
+        self._unzip_dir = _unpacked(self.path, name)
         # fmpy changes the process's working directory while it loads the library, and leaves it
         # there if the load fails: FMUs loaded from two threads at once (a sweep on threads) could
         # leave the process in another FMU's removed folder. One load at a time, and the folder put back.
@@ -138,16 +176,14 @@ class Slave:
                     instanceName=name,
                 )
             except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when the library does not load
-                shutil.rmtree(self._unzip_dir, ignore_errors=True)
-                EXTRACTED.discard(str(self._unzip_dir))
+                _release(self._unzip_dir)
                 raise FmuError(self.name, "load", self.time, 4, [f"its binary does not load: {error}"]) from None
             finally:
                 os.chdir(work_dir)
         try:
             self._instantiate(logging_on)
         except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
-            shutil.rmtree(self._unzip_dir, ignore_errors=True)
-            EXTRACTED.discard(str(self._unzip_dir))
+            _release(self._unzip_dir)
             raise FmuError(self.name, self.CALLS["instantiate"], self.time, 4, [*self.log, str(error)]) from None
 
     #: the names of the FMI functions behind fmpy's methods of the same name in both versions
@@ -319,7 +355,8 @@ class Slave:
         self._call(self.CALLS["terminate"], self.fmu.terminate)
 
     def free(self) -> None:
-        """Free the instance and remove its extracted files; safe to call twice."""
+        """Free the instance (its extracted files stay for the next instance of the FMU in this
+        process, removed at its exit); safe to call twice."""
         if self.fmu is not None:
             try:
                 self.fmu.freeInstance()
@@ -328,8 +365,7 @@ class Slave:
                 logs = _LOGS.get(self.name, [])
                 if any(log is self.log for log in logs):
                     logs[:] = [log for log in logs if log is not self.log]
-                shutil.rmtree(self._unzip_dir, ignore_errors=True)
-                EXTRACTED.discard(str(self._unzip_dir))
+                _release(self._unzip_dir)
 
     def __enter__(self) -> Slave:
         return self

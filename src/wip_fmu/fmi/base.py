@@ -248,6 +248,11 @@ class WipModel(SlaveInterface):
             else:
                 self._set_checked(call, vr, value, False)
         self._stale = True
+        self._inputs_set(vrs)
+
+    def _inputs_set(self, vrs: list[int]) -> None:
+        """What a model does when the variables ``vrs`` were just set, by a set call or by the
+        runtime's exchange (the observer marks its samples): nothing here."""
 
     def _set_booleans(self, call: str, vrs: list[int], values: list[bool]) -> None:
         self._count(call, vrs, values)
@@ -293,6 +298,51 @@ class WipModel(SlaveInterface):
         if len(names) == 1:
             return (lambda slave: [values(slave)]), names[0] in self.DERIVED
         return (lambda slave: list(values(slave))), not self.DERIVED.isdisjoint(names)
+
+    # --- the runtime's one-call exchange (native/exchange.c) -------------------------------------
+    # The runtime holds the Real inputs a host sets until the slave needs them, and hands out the
+    # Real outputs (but the derived ones) as the slave last gave them: a step costs one call.
+
+    def _wip_layout(self) -> tuple[list[int], list[int]]:
+        """The value references of the inputs the runtime holds and of the outputs it hands out."""
+        inputs = self._exchange_refs = [vr for vr in self._inputs if not self._declared[vr].boolean]
+        outputs = [
+            vr
+            for vr, var in self._declared.items()
+            if var.causality == "output" and not var.boolean and var.name not in self.DERIVED
+        ]
+        self._exchange_inputs = [self._inputs[vr] for vr in inputs]
+        values = attrgetter(*(self._declared[vr].name for vr in outputs)) if outputs else (lambda _slave: ())
+        self._exchange_outputs = (lambda slave: (values(slave),)) if len(outputs) == 1 else values
+        return inputs, outputs
+
+    def _wip_take(self, values: tuple[float | None, ...]) -> None:
+        """The inputs the runtime held, in :meth:`_wip_layout`'s order (None: not set since), each
+        finite (the runtime checked), as :meth:`_set_floats` takes them."""
+        taken = []
+        for vr, name, value in zip(self._exchange_refs, self._exchange_inputs, values):
+            if value is not None:
+                setattr(self, name, value)
+                taken.append(vr)
+        self._stale = True
+        self._inputs_set(taken)
+
+    def _wip_outputs(self, values: tuple[float | None, ...] | None) -> tuple[float, ...]:
+        """The held inputs taken (None: none), then the outputs as :meth:`_get_floats` gives them."""
+        if values is not None:
+            self._wip_take(values)
+        if self._stale:
+            self._update_outputs()
+            self._stale = False
+            self._derived_fresh = False
+        return self._exchange_outputs(self)
+
+    def _wip_step(self, current_time: float, step_size: float, values: tuple[float | None, ...] | None) -> bool:
+        """The held inputs taken, then :meth:`do_step` (the outputs are evaluated when read, as
+        :meth:`_get_floats` does: an input set before then counts)."""
+        if values is not None:
+            self._wip_take(values)
+        return self.do_step(current_time, step_size)
 
     # --- FMI calls ----------------------------------------------------------------------------
 

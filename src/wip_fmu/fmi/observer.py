@@ -112,8 +112,7 @@ class ObserverModel(WipModel, NominalParameters):
         super().__init__(**kwargs)
         self._measured = frozenset(vr for vr, name in self._inputs.items() if name in SAMPLE)
 
-    def _set_floats(self, call: str, vrs: list[int], values: list[float]) -> None:
-        super()._set_floats(call, vrs, values)
+    def _inputs_set(self, vrs: list[int]) -> None:
         if not self._measured.isdisjoint(vrs):
             self.end_set = True
             self._z_fresh = False  # z at the end of the step under way needs these samples

@@ -1,12 +1,13 @@
 """The FMUs' binary: wip-fmu's FMI runtimes for pythonfmu slaves (``fmi2_runtime.c``) and
 pythonfmu3 slaves (``fmi3_runtime.c``), each compiled against the FMI standard's own headers
 (those fmpy ships in its ``c-code`` folder) and linked with the translation units both share:
-the Python loader (``python_loader.c``), the calls into the slave (``python_slave.c``) and the
+the Python loader (``python_loader.c``), the calls into the slave (``python_slave.c``), the
+one-call exchange of its Real values (``exchange.c``) and the
 start of the interpreter an FMU carries (``carried_python.c``, see ``carried.py``).
 
-A runtime is compiled when the FMUs are built, once per build, with the C compiler of ``$CC``
-(else ``cc``) and the building Python's headers, and it finds its Python at run time (see the
-header of ``fmi2_runtime.c``).
+A runtime is compiled when the FMUs are built, with the C compiler of ``$CC`` (else ``cc``) and
+the building Python's headers, and kept in the user's cache for the next build (``cache.py``); it
+finds its Python at run time (see the header of ``fmi2_runtime.c``).
 """
 
 from __future__ import annotations
@@ -15,10 +16,8 @@ import importlib.util
 import os
 import shlex
 import shutil
-import subprocess
 import sys
 import sysconfig
-import tempfile
 from pathlib import Path
 
 from ..errors import SetupError
@@ -33,9 +32,9 @@ class NativeBuildError(SetupError):
 #: each FMI version's runtime
 RUNTIMES = {2: HERE / "fmi2_runtime.c", 3: HERE / "fmi3_runtime.c"}
 #: the translation units both link (carried_python.c on the building Python's headers)
-SHARED = (HERE / "python_loader.c", HERE / "python_slave.c", HERE / "carried_python.c")
+SHARED = (HERE / "python_loader.c", HERE / "python_slave.c", HERE / "exchange.c", HERE / "carried_python.c")
 #: the headers of our own that they include
-HEADERS = (HERE / "python_loader.h", HERE / "python_slave.h", HERE / "carried_python.h")
+HEADERS = (HERE / "python_loader.h", HERE / "python_slave.h", HERE / "exchange.h", HERE / "carried_python.h")
 #: the FMI standard's headers each version's runtime is compiled against (fmpy's copies)
 STANDARD = {
     2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
@@ -69,20 +68,21 @@ def compiler() -> list[str]:
 
 
 def compile_runtime(fmi: int = 2, flags: tuple[str, ...] = FLAGS) -> bytes:
-    """The shared library of FMI version ``fmi``'s runtime for this platform (x86_64 Linux)."""
+    """The shared library of FMI version ``fmi``'s runtime for this platform (x86_64 Linux),
+    compiled once per content of its sources, headers, flags, compiler and Python (the cache of
+    :mod:`.cache`: a build where only the models changed compiles nothing)."""
+    from .cache import compiled
+
     source = RUNTIMES[fmi]
-    with tempfile.TemporaryDirectory(prefix="wipfmu_runtime_") as tmp:
-        target = Path(tmp) / "runtime.so"
-        # the sources are compiled from fixed relative names, so that the binary does not depend on paths
-        for path in (source, *SHARED, *HEADERS, *(standard_headers() / name for name in STANDARD[fmi])):
-            shutil.copyfile(path, Path(tmp) / path.name)
-        units = [source.name, *(path.name for path in SHARED)]
-        command = [*compiler(), *FLAGS, *flags, "-I.", f"-I{python_headers()}", "-o", target.name, *units]
-        command += ["-ldl", "-lpthread"]
-        done = subprocess.run(command, cwd=tmp, capture_output=True, text=True)
-        if done.returncode != 0:
-            raise NativeBuildError(f"compiling {source.name} failed ({shlex.join(command)}):\n{done.stderr.strip()}")
-        return target.read_bytes()
+    # the sources are compiled from fixed relative names, so that the binary does not depend on paths
+    sources = [source, *SHARED, *HEADERS, *(standard_headers() / name for name in STANDARD[fmi])]
+    units = [source.name, *(path.name for path in SHARED)]
+    include = python_headers()
+    command = [*compiler(), *FLAGS, *flags, "-I.", f"-I{include}", "-o", "runtime.so", *units, "-ldl", "-lpthread"]
+    python = b"".join(
+        (include / name).read_bytes() for name in ("patchlevel.h", "pyconfig.h") if (include / name).is_file()
+    )
+    return compiled(f"runtime{fmi}", command, sources, "runtime.so", python).read_bytes()
 
 
 def python_headers() -> Path:

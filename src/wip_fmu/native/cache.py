@@ -2,7 +2,7 @@
 named by the sha256 of everything that makes their bytes: each source's name and content, the
 command line, and the compiler's own file (its resolved path, size and modification time). A
 library is compiled once, into a private folder beside its place, and moved in, so that runs in
-parallel that need it at once each get a whole file."""
+parallel that need it at once each get a whole file. ``WIP_FMU_CACHE`` names another folder."""
 
 from __future__ import annotations
 
@@ -18,9 +18,10 @@ from ..files import private_folder, user_cache_folder
 from . import NativeBuildError
 
 
-def key(command: Sequence[str], sources: Sequence[Path]) -> str:
-    """The sha256 that names what ``command`` (run in a folder of copies of ``sources``) builds."""
-    digest = hashlib.sha256()
+def key(command: Sequence[str], sources: Sequence[Path], extra: bytes = b"") -> str:
+    """The sha256 that names what ``command`` (run in a folder of copies of ``sources``) builds;
+    ``extra``: what else it depends on (headers found outside, by the command's -I)."""
+    digest = hashlib.sha256(extra + b"\0")
     compiler = shutil.which(command[0])
     if compiler is None:
         raise NativeBuildError(f"'{command[0]}' not found: no C compiler (install gcc, or set CC)")
@@ -33,11 +34,13 @@ def key(command: Sequence[str], sources: Sequence[Path]) -> str:
     return digest.hexdigest()
 
 
-def compiled(name: str, command: Sequence[str], sources: Sequence[Path], output: str = "library.so") -> Path:
+def compiled(
+    name: str, command: Sequence[str], sources: Sequence[Path], output: str = "library.so", extra: bytes = b""
+) -> Path:
     """The library ``command`` makes (as ``output``, in a folder of copies of ``sources`` under
-    their own names), from the cache, compiled there first if need be. NativeBuildError: no
-    compiler, or it failed."""
-    target = user_cache_folder("native") / f"{name}-{key(command, sources)[:32]}.so"
+    their own names), from the cache, compiled there first if need be (``extra`` as for :func:`key`).
+    NativeBuildError: no compiler, or it failed."""
+    target = user_cache_folder("build", "native") / f"{name}-{key(command, sources, extra)[:32]}.so"
     if target.is_file():
         return target
     with private_folder(target) as tmp:

@@ -21,6 +21,7 @@ runtime needs, checked against the machine's).
 from __future__ import annotations
 
 import ast
+import hashlib
 import importlib.util
 import io
 import json
@@ -36,6 +37,8 @@ import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..archive import DATE, add_entries
+from ..files import user_cache_folder, writing
 from . import NativeBuildError
 
 VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
@@ -44,7 +47,6 @@ FOLDER = f"python{VERSION}"
 LIBPYTHON = f"libpython{VERSION}.so.1.0"
 _CARRIED = re.compile(r"resources/python3\.\d+/")
 _GLIBC = re.compile(rb"GLIBC_(\d+)\.(\d+)(?:\.\d+)?\0")
-_DATE = (1980, 1, 1, 0, 0, 0)
 #: the lines of runtime.txt that describe the carried interpreter
 CONFIG_KEYS = ("python", "libpython", "preload", "path", "file", "glibc")
 PROBE = Path(__file__).parent / "carry_probe.py"
@@ -60,10 +62,12 @@ def is_carried(name: str) -> bool:
 
 @dataclass(frozen=True)
 class Carried:
-    """What the build adds to each FMU: ``files`` (path under resources/ -> content) and the
-    lines of runtime.txt that describe them; ``glibc`` the newest glibc they need."""
+    """What the build adds to each FMU: ``archive``, the files as the FMUs hold them (under
+    ``resources/``, compressed once), ``digests`` the sha256 of each by its name there, the lines
+    of runtime.txt that describe them, and ``glibc`` the newest glibc they need."""
 
-    files: dict[str, bytes]
+    archive: Path
+    digests: dict[str, str]
     config: tuple[str, ...]
     glibc: tuple[int, int]
 
@@ -125,7 +129,57 @@ def function_imports(resources: Path) -> list[str]:
 
 def carry(resources: Path, modules: list[str], runtime: bytes) -> Carried:
     """The interpreter that the slave script ``modules`` in ``resources`` (an FMU's resources
-    folder, bundled code in place) need, with the ``runtime`` binary they run under."""
+    folder, bundled code in place) need, with the ``runtime`` binary they run under: from the
+    user's cache when the same interpreter, the same import statements and the same runtime made
+    it before (a build where only the models changed), else found and kept there."""
+    folder = user_cache_folder("build", "carried")
+    key = _carry_key(resources, modules, runtime)
+    archive, described = folder / f"{key}.zip", folder / f"{key}.json"
+    try:
+        known = json.loads(described.read_text())
+        if archive.is_file():
+            return Carried(archive, dict(known["digests"]), tuple(known["config"]), tuple(known["glibc"]))
+    except (OSError, ValueError, KeyError, TypeError):
+        pass  # not made yet, or damaged: made again
+    files, config, glibc = _probed(resources, modules, runtime)
+    entries = {f"resources/{name}": data for name, data in files.items()}
+    with writing(archive) as partial, zipfile.ZipFile(partial, "w") as made:
+        add_entries(made, entries)
+    digests = {name: hashlib.sha256(data).hexdigest() for name, data in entries.items()}
+    with writing(described) as partial:
+        partial.write_text(json.dumps({"digests": digests, "config": config, "glibc": glibc}))
+    return Carried(archive, digests, config, glibc)
+
+
+#: what a carried interpreter is made of besides the Python that runs the build and the FMUs' code
+_MAKERS = (Path(__file__), PROBE)
+_HASH = re.compile(r"[0-9a-f]{12}")  # the bundle's content hash in its package and script names
+
+
+def _carry_key(resources: Path, modules: list[str], runtime: bytes) -> str:
+    """The sha256 of what :func:`_probed` depends on: this Python (its executable and library),
+    every line of the code under ``resources`` that names ``import`` (a superset of its import
+    statements: what the probe finds follows from them), the slave ``modules``, the ``runtime``,
+    and the code that finds and packs them."""
+    digest = hashlib.sha256(_HASH.sub("*", f"{sys.version}\0{sorted(modules)}").encode())
+    for made in (Path(sys.executable).resolve(), libpython()):
+        status = made.stat()
+        digest.update(f"{made}\0{status.st_size}\0{status.st_mtime_ns}\0".encode())
+    digest.update(hashlib.sha256(runtime).digest())
+    for maker in _MAKERS:
+        digest.update(maker.read_bytes())
+    for path in sorted(resources.rglob("*.py")):
+        digest.update(_HASH.sub("*", str(path.relative_to(resources))).encode() + b"\0")
+        lines = [line.strip() for line in path.read_bytes().splitlines() if b"import" in line]
+        digest.update(_HASH.sub("*", b"\n".join(lines).decode("utf-8", "replace")).encode() + b"\0")
+    return digest.hexdigest()[:32]
+
+
+def _probed(
+    resources: Path, modules: list[str], runtime: bytes
+) -> tuple[dict[str, bytes], tuple[str, ...], tuple[int, int]]:
+    """:func:`carry`'s interpreter, found by the probe: its files (path under resources/ ->
+    content), their lines of runtime.txt, the newest glibc they need."""
     with tempfile.TemporaryDirectory(prefix="wipfmu_carry_") as tmp:
         out = Path(tmp)
         # no site packages, and a fixed hash seed: the compiled modules are the same bytes in every build
@@ -143,7 +197,7 @@ def carry(resources: Path, modules: list[str], runtime: bytes) -> Carried:
     for library in found["libraries"]:
         files[f"{FOLDER}/lib/{Path(library).name}"] = stripped(Path(library))
     glibc = glibc_needed([runtime, *(data for name, data in files.items() if not name.endswith(".zip"))])
-    return Carried(files, tuple(config_lines(files, glibc)), glibc)
+    return files, tuple(config_lines(files, glibc)), glibc
 
 
 def stdlib_archive(modules: dict[str, bytes]) -> bytes:
@@ -153,7 +207,7 @@ def stdlib_archive(modules: dict[str, bytes]) -> bytes:
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_STORED) as archive:
         for name in sorted(modules):
-            info = zipfile.ZipInfo(name, date_time=_DATE)
+            info = zipfile.ZipInfo(name, date_time=DATE)
             info.external_attr = 0o644 << 16
             archive.writestr(info, modules[name])
     return buffer.getvalue()

@@ -267,6 +267,7 @@ static fmi3Instance instantiate(const char *fmi_call, fmi3String instanceName, f
     own(c)->environment = environment;
     own(c)->log_message = logMessage;
     own(c)->model_exchange = model_exchange;
+    c->exchange_allowed = !model_exchange; /* a Model Exchange instance's outputs follow its states */
     if (!start_slave(c, fmi_call)) return NULL;
     int gil = py.PyGILState_Ensure();
     for (int type = 0; type < N_TYPES; type++) { /* fmi3Reset makes a slave of the same class */

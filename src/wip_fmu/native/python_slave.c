@@ -117,7 +117,11 @@ int settle(Instance *c, int status) {
 
 /* The guard of every call with an instance. */
 int allowed(Instance *c, int modes, const char *call) {
-    if (c->mode & modes) return 1;
+    if (c->mode & modes) {
+        /* any call but those the exchange serves sees the inputs the host set (exchange.h) */
+        if ((c->exchange.held || c->exchange.valid) && !exchange_serves(call)) return exchange_sync(c, call);
+        return 1;
+    }
     if (c->mode == c->runtime->fatal_mode)
         logf_(c, ST_ERROR, "%s: not allowed after a fatal error: only %sFreeInstance", call, c->runtime->prefix);
     else
@@ -256,9 +260,11 @@ int step_slave(Instance *c, const char *fmi_call, double t, double h) {
         return settle(c, ST_ERROR);
     }
     int gil = py.PyGILState_Ensure();
-    PyObject *result = call_bound(c->do_step, 2, py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h));
+    PyObject *result = c->exchange.on ? NULL : call_bound(c->do_step, 2, py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h));
     int status;
-    if (!result) {
+    if (c->exchange.on) {
+        status = exchange_step(c, fmi_call, t, h);
+    } else if (!result) {
         status = failed(c, fmi_call);
     } else if (result == py.true_ || result == py.false_) { /* the per-step case: no attribute looked up */
         py.Py_DecRef(result);
@@ -304,6 +310,7 @@ static void forget_states(Instance *c) {
 }
 
 static void drop_slave(Instance *c) {
+    exchange_close(c);
     for (int i = 0; i < VR_CACHE; i++) {
         if (c->vr_lists[i].list) py.Py_DecRef(c->vr_lists[i].list);
         free(c->vr_lists[i].vr);
@@ -354,7 +361,9 @@ static int make_slave(Instance *c) {
     c->set_float = py.PyObject_GetAttrString(c->slave, c->set_float_name);
     c->get_float = py.PyObject_GetAttrString(c->slave, c->get_float_name);
     c->do_step = py.PyObject_GetAttrString(c->slave, "do_step");
-    return c->set_float && c->get_float && c->do_step;
+    if (!(c->set_float && c->get_float && c->do_step)) return 0;
+    exchange_open(c);
+    return 1;
 }
 
 static void free_instance_memory(Instance *c) {
@@ -369,6 +378,7 @@ Instance *new_instance(size_t size, const Runtime *runtime, const char *name, co
     Instance *c = calloc(1, size);
     if (!c) return NULL;
     c->runtime = runtime;
+    c->exchange_allowed = 1;
     c->name = dup(name);
     c->resources = dup(resources);
     c->module = dup(module);
@@ -494,6 +504,8 @@ int load_config(const char *fmi_call, const char *resources, const char *argumen
 /* slave.<method>(refs, values) with `nvalues` values made by `make` (`bound`: the method, bound). */
 int set_values(Instance *c, const char *fmi_call, const char *method, PyObject *bound, const ValueReference vr[],
                       size_t nvr, Maker make, const void *value, size_t nvalues) {
+    if (bound && bound == c->set_float && exchange_set(c, vr, nvr, value, nvalues)) return ST_OK;
+    if (!exchange_sync(c, fmi_call)) return settle(c, ST_ERROR);
     int gil = py.PyGILState_Ensure();
     PyObject *values = py.PyList_New((Py_ssize_t)nvalues);
     for (size_t i = 0; values && i < nvalues; i++) {
@@ -544,6 +556,10 @@ int store_result(Instance *c, const char *fmi_call, const char *method, PyObject
 /* slave.<method>(refs) (`bound`: the method, bound), its results stored with `store`. */
 int get_values(Instance *c, const char *fmi_call, const char *method, PyObject *bound, const ValueReference vr[],
                       size_t nvr, Storer store, void *value, size_t nvalues) {
+    int served = ST_OK;
+    if (bound && bound == c->get_float && exchange_get(c, fmi_call, vr, nvr, value, nvalues, &served))
+        return settle(c, served);
+    if (!exchange_sync(c, fmi_call)) return settle(c, ST_ERROR);
     int gil = py.PyGILState_Ensure();
     PyObject *refs = cached_vr_list(c, vr, nvr);
     PyObject *result = bound ? call_bound(bound, 1, refs, NULL) : call(c->slave, method, 1, refs);

@@ -19,6 +19,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "exchange.h"
 #include "python_loader.h"
 
 enum { ST_OK, ST_WARNING, ST_DISCARD, ST_ERROR, ST_FATAL };
@@ -69,6 +70,8 @@ struct Instance {
     int vr_next;
     PyObject *strings; /* the values of the last GetString, kept alive until the next */
     SavedState *states;
+    Exchange exchange;    /* the slave's Real inputs and outputs held here between calls */
+    int exchange_allowed; /* 0: this instance never uses it (FMI 3.0 Model Exchange) */
 };
 
 /* Make a Python value from values[i]; store a Python item into values[i] (1: stored; 0: a Python

@@ -92,7 +92,7 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
 
 
 def _fmi_version(table: TomlTable) -> int:
-    from ..build import VERSIONS
+    from .. import FMI_VERSIONS as VERSIONS
 
     version = table.raw("fmi", 2)
     if isinstance(version, bool) or not isinstance(version, int) or version not in VERSIONS:

@@ -8,7 +8,6 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from ..cosim.values import numeric
 from ..errors import InputError
 from ..files import read_bounded
 
@@ -71,6 +70,8 @@ class TomlTable:
         value = self.raw(name, default)
         if value is default:
             return value
+        from ..cosim.values import numeric  # not at import: `wip-fmu list` reads descriptions only
+
         if not numeric(value):
             raise self.error(name, f"must be a number, got {show(value)}")
         value = float(value)
@@ -85,6 +86,8 @@ class TomlTable:
         type judges it when the scenario is bound to the FMUs)."""
         if isinstance(self.data.get(name), bool | str):
             return self.raw(name, default)
+        from ..cosim.values import numeric
+
         if name in self.data and not numeric(self.data[name]):
             raise self.error(name, f"must be a number, true or false, or a string, got {show(self.data[name])}")
         return self.number(name, default)
