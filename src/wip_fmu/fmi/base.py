@@ -319,11 +319,15 @@ class WipModel(SlaveInterface):
     def _wip_take(self, values: tuple[float | None, ...]) -> None:
         """The inputs the runtime held, in :meth:`_wip_layout`'s order (None: not set since), each
         finite (the runtime checked), as :meth:`_set_floats` takes them."""
-        taken = []
-        for vr, name, value in zip(self._exchange_refs, self._exchange_inputs, values):
-            if value is not None:
+        if None in values:  # some inputs held, not all
+            taken = [vr for vr, value in zip(self._exchange_refs, values) if value is not None]
+            for name, value in zip(self._exchange_inputs, values):
+                if value is not None:
+                    setattr(self, name, value)
+        else:  # the usual step: every input set again
+            taken = self._exchange_refs
+            for name, value in zip(self._exchange_inputs, values):
                 setattr(self, name, value)
-                taken.append(vr)
         self._stale = True
         self._inputs_set(taken)
 
