@@ -5,9 +5,10 @@ version compiles the source, as before).
 Each is an unchecked-hash ``.pyc`` (PEP 552: used as it is, never compared with the source's
 time), in ``__pycache__/`` as the import system looks for it, compiled in a process of its own
 with a fixed hash seed (a set constant is marshalled in hash order) under the name the archive
-gives its source: the same source gives the same bytes on every machine. Compiled modules are
-kept in the user's cache by the sha256 of their name and source, so a build where only the models
-changed compiles only them.
+gives its source less the bundle's content hash (the import system puts the file's own path into
+the code it loads): the same source gives the same bytes on every machine, in every build.
+Compiled modules are kept in the user's cache by the sha256 of that name and their source, so a
+build where only a model changed compiles only it (and the slave scripts, which name the bundle).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import hashlib
 import importlib.util
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -37,13 +39,18 @@ def cached_name(name: str) -> str:
     return importlib.util.cache_from_source(name)
 
 
+#: the bundle's content hash in the names of its package, its copy of pythonfmu and its scripts
+_HASH = re.compile(r"_[0-9a-f]{12}(?=[/.])")
+
+
 def bytecode(sources: dict[str, bytes]) -> dict[str, bytes]:
     """The compiled module of each Python source (archive name -> content), by its ``__pycache__`` name."""
     folder = user_cache_folder("build", "bytecode", sys.implementation.cache_tag)
-    keys = {name: hashlib.sha256(name.encode() + b"\0" + source).hexdigest()[:32] for name, source in sources.items()}
+    names = {name: _HASH.sub("", name) for name in sources}
+    keys = {name: hashlib.sha256(names[name].encode() + b"\0" + sources[name]).hexdigest()[:32] for name in sources}
     missing = [name for name in sources if not (folder / f"{keys[name]}.pyc").is_file()]
     if missing:
-        _compile({name: sources[name] for name in missing}, {name: folder / f"{keys[name]}.pyc" for name in missing})
+        _compile({names[n]: sources[n] for n in missing}, {names[n]: folder / f"{keys[n]}.pyc" for n in missing})
     return {cached_name(name): (folder / f"{keys[name]}.pyc").read_bytes() for name in sources}
 
 
