@@ -17,6 +17,10 @@ machine's speed), and where the workers' time went:
 - metrics: the rest of each run in its worker (truth columns, metrics);
 - idle: cores x wall minus the above (waiting for the last runs, handing runs out, shutting down).
 
+Then the fixed cost of a run: a sweep of --runs runs of one step each on one local worker, the
+time each took in its worker (binding and checking the scenario, unpacking and instantiating the
+FMUs, the metrics, the row) and the sweep's wall time per run.
+
 And the machine's own ceiling: a pure-Python loop of about a second timed alone, then on every core
 at once (a virtual machine's cores may share a physical one, or its host may be busy).
 """
@@ -69,9 +73,10 @@ def machine_ceiling(cores: int) -> float:
     return alone / (sum(together) / len(together))
 
 
-def sweep_file(folder: Path, runs: int, stop: float) -> Path:
+def sweep_file(folder: Path, runs: int, stop: float, name: str = "scaling.toml") -> Path:
     tilts = ", ".join(f"{-0.2 + 0.4 * i / (runs - 1):.6f}" for i in range(runs))
-    path = folder / "scaling.toml"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
     path.write_text(
         f'scenario = "{PAPER}"\n\n[[parameter]]\nkey = "initial.theta_b"\nvalues = [{tilts}]\n\n'
         f'[[parameter]]\nkey = "simulation.stop"\nvalues = [{stop}]\n'
@@ -154,6 +159,12 @@ def main() -> int:
                 result = measure(name, cores, pool, share, sweep, Path(args.fmus), folder / f"{n}-{repeat}")
                 if name not in best or result["wall"] < best[name]["wall"]:
                     best[name] = result
+        one_step = sweep_files.load(sweep_file(folder / "fixed", args.runs, 1e-4, "fixed.toml"))
+        fixed = min(
+            (measure("fixed", 1, lambda: workers.local(1), False, one_step, Path(args.fmus), folder / f"fixed-{k}")
+             for k in range(args.repeat)),
+            key=lambda r: r["wall"],
+        )  # fmt: skip
     ceiling = machine_ceiling(args.cores)
     results = list(best.values())
     one = results[0]["wall"]
@@ -168,6 +179,11 @@ def main() -> int:
         spent = "  ".join(f"{k} {r[k]:5.1f}" for k in ("start", "simulate", "metrics", "idle"))
         rate = 60 * r["runs"] / r["wall"]
         print(f"{r['name']:34} {r['wall']:7.1f} {rate:9.1f} {efficiency:10.1%} {in_runs:8.1%}   {spent}")
+    in_worker, per_run = fixed["busy"] / fixed["runs"], fixed["wall"] / fixed["runs"]
+    print(
+        f"the fixed cost of a run ({args.runs} runs of one 0.1 ms step, 1 worker): {in_worker:.3f} s "
+        f"in the worker, {per_run:.3f} s of the sweep's wall time per run"
+    )
     print(f"the machine: a pure-Python loop on all {args.cores} cores at once runs at {ceiling:.1%} of its speed alone")
     return 0
 

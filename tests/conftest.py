@@ -1,8 +1,10 @@
 """Shared fixtures: the FMUs of each FMI version, built once per test session from the working tree;
-and each test's layer as a marker, from its folder (unit, fmu, system; see pyproject.toml)."""
+each test's layer as a marker, from its folder (unit, fmu, system; see pyproject.toml); and a check
+that the session leaves no extracted FMU in the temporary folder."""
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -14,6 +16,31 @@ TESTS = Path(__file__).parent
 LAYERS = ("unit", "fmu", "system")
 #: the fixtures that build FMUs, which unit tests do without
 FMU_FIXTURES = {"fmus", "fmus3"}
+
+
+def _extracted_fmus() -> set[Path]:
+    """The folders in the temporary folder that hold an unpacked FMU (fmpy's extract() makes them)."""
+    return {p.parent for p in Path(tempfile.gettempdir()).glob("*/modelDescription.xml")}
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    session.config.stash[_BEFORE] = _extracted_fmus()
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """Fail a session whose tests left an unpacked FMU behind (a leak of 9 MB a time filled a disk)."""
+    from wip_fmu.cosim.slave import remove_extracted
+
+    remove_extracted()  # the master's own, kept for the process's next instance
+    left = sorted(_extracted_fmus() - session.config.stash.get(_BEFORE, set()))
+    if left:
+        print(
+            f"\nthe tests left {len(left)} unpacked FMU(s) in {tempfile.gettempdir()}: {', '.join(map(str, left[:5]))}"
+        )
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+_BEFORE = pytest.StashKey[set]()
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

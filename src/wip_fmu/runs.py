@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .cosim.pacing import Pacer
 from .cosim.recording import Table
 from .cosim.result import Result
 from .results import analysis, store
@@ -45,10 +46,11 @@ class Run:
         )
 
 
-def execute(setup: Setup, progress: Callable[[float], None] | None = None) -> Run:
-    """Run ``setup`` and judge it (``progress(t)`` as it runs, every thousand steps)."""
+def execute(setup: Setup, progress: Callable[[float], None] | None = None, pacer: Pacer | None = None) -> Run:
+    """Run ``setup`` and judge it (``progress(t)`` as it runs, every thousand steps; ``pacer``: paced
+    to the wall clock)."""
     started = time.perf_counter()
-    result = setup.run(progress)
+    result = setup.run(progress, pacer)
     wall = time.perf_counter() - started
     truth = analysis.truth_columns(result, setup)
     return Run(

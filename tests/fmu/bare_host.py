@@ -65,7 +65,11 @@ def run3(root: Path, md: ET.Element, variable: str, steps: int, h: float) -> flo
 
 
 def main(fmu: str, variable: str, steps: int, h: float) -> None:
-    root = Path(tempfile.mkdtemp())
+    with tempfile.TemporaryDirectory() as folder:  # removed after the run
+        run(Path(folder), fmu, variable, steps, h)
+
+
+def run(root: Path, fmu: str, variable: str, steps: int, h: float) -> None:
     zipfile.ZipFile(fmu).extractall(root)
     md = ET.parse(root / "modelDescription.xml").getroot()
     if md.get("fmiVersion", "").startswith("3"):

@@ -365,13 +365,14 @@ def plain(tmp_path_factory: pytest.TempPathFactory) -> dict[int, Path]:
 
 @pytest.mark.parametrize("order", ["plain,ours", "ours,plain"])
 @pytest.mark.parametrize("fmi", [2, 3])
-def test_other_python_fmus_in_the_process_keep_their_pythonfmu_and_we_ours(plain, fmus, fmus3, fmi, order):
+def test_other_python_fmus_in_the_process_keep_their_pythonfmu_and_we_ours(plain, fmus, fmus3, fmi, order, tmp_path):
     """Each in a fresh fmpy process: the plain FMU computes on its own pythonfmu (it would add
     1000 on ours), ours gives the same bits as alone (it would run on theirs otherwise)."""
     ours = (fmus3 if fmi == 3 else fmus)["WipPlant"]
     steps, h = 20, 1e-3
     command = [sys.executable, "-c", HOST, str(fmi), order, str(plain[fmi]), str(ours), "theta_b", str(steps), str(h)]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=plain[fmi].parent)
+    env = {**os.environ, "TMPDIR": str(tmp_path)}  # fmpy's extract() folders go with the test's
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=plain[fmi].parent, env=env)
     assert done.returncode == 0, done.stderr[-3000:]
     theirs, own = (float(line) for line in done.stdout.split())
     assert theirs == pytest.approx(3.0 * steps * h, abs=1e-12)

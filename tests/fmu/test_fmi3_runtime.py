@@ -6,6 +6,7 @@ and reproducible builds."""
 from __future__ import annotations
 
 import ctypes
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -72,9 +73,8 @@ def test_runs_in_a_c_host_without_python(fmus3, c_host3, tmp_path, name):
 def euler_in_python(fmu: Path, output: str) -> float:
     """The C host's forward Euler, done here through fmpy on the same FMU."""
     description = read_model_description(str(fmu))
-    model = FMU3Model(
-        guid=description.guid, unzipDirectory=extract(str(fmu)), modelIdentifier=fmu.stem, instanceName="euler"
-    )
+    folder = extract(str(fmu))
+    model = FMU3Model(guid=description.guid, unzipDirectory=folder, modelIdentifier=fmu.stem, instanceName="euler")
     model.instantiate()
     model.enterInitializationMode(startTime=0.0)
     model.exitInitializationMode()
@@ -95,6 +95,7 @@ def euler_in_python(fmu: Path, output: str) -> float:
     value = model.getFloat64([ref])[0]
     model.terminate()
     model.freeInstance()
+    shutil.rmtree(folder, ignore_errors=True)
     return value
 
 

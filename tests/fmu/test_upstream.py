@@ -1,6 +1,7 @@
 """The upstream versions we are coupled to: a test here fails when a pin moves, so that the code
 that depends on it is looked at again (wip_fmu.build, wip_fmu.cosim.slave.Slave.raw)."""
 
+import os
 import re
 import shutil
 import subprocess
@@ -77,7 +78,10 @@ def test_pythonfmu3_is_pinned_and_its_binary_has_the_traps_our_runtime_replaces(
     assert libraries and not [name for name in libraries if name.startswith("libpython3")]
     assert re.search(r"\bU Py\w+", undefined)  # Python's C API, from whatever process loads it
     sink3 = FmuBuilder.build_FMU(Path(__file__).parents[1] / "system" / "typed" / "sink3.py", dest=tmp_path)
-    done = subprocess.run([sys.executable, "-c", PROBE, str(sink3)], capture_output=True, text=True, timeout=120)
+    env = {**os.environ, "TMPDIR": str(tmp_path)}  # fmpy's extract() folder goes with the test's
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE, str(sink3)], capture_output=True, text=True, timeout=120, env=env
+    )
     assert done.stdout.split()[-1] == "4", done.stderr[-2000:]  # fmi3Fatal, not fmi3Error
     fields = Fmi3UpdateDiscreteStatesResult.__dataclass_fields__
     assert "discreteStateNeedsUpdate" in fields and "discreteStatesNeedUpdate" not in fields

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
+import signal
 import sys
 import time
 from pathlib import Path
@@ -57,6 +59,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from ..results import analysis, store
     from ..runs import execute
 
+    speed = _speed(args)
     loaded = _loaded(args, args.step, args.stop, args.output_interval)
     loaded = replace(loaded, settings=replace(loaded.settings, executor=args.executor))
     with signals_noted() as noted, deadline(args.timeout):
@@ -66,9 +69,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         out = Path(args.output) if args.output else results_folder(loaded.name, loaded.path)
         store.check_folder(out)  # before the run, not after it
 
-        with Progress(setup.settings, args.quiet, noted) as progress:
-            run = execute(setup, progress)
-        if noted:  # after the last communication point the run looked at
+        pacer = _pacer(speed, noted) if speed is not None else None
+        # a real-time run stops at the point a signal is noted, its results kept (the pacer's
+        # stop): the progress bar does not end it there
+        with Progress(setup.settings, args.quiet, None if pacer else noted) as progress:
+            run = execute(setup, progress, pacer)
+        if noted and pacer is None:  # after the last communication point the run looked at
             raise Interrupted(noted[0], run.result.stop_time)
 
     result, verdicts, wall, everything = run.result, run.verdicts, run.wall_time, run.table
@@ -92,6 +98,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(f"  figure {path}")
         if args.show:
             _show(figures[0])
+    if result.status == "interrupted":
+        return Exit.TERMINATED if noted and noted[0] == signal.SIGTERM else Exit.INTERRUPTED
     if args.animate:
         from ..results.animation import geometry, sample, write
 
@@ -100,6 +108,33 @@ def cmd_run(args: argparse.Namespace) -> int:
         drawn = write(frames, out / ANIMATION, *geometry(plant), loaded.name)
         print(f"  animation {drawn}")
     return Exit.DONE if run.passed else Exit.FAILED
+
+
+def _speed(args: argparse.Namespace) -> float | None:
+    """The pacing of ``--realtime`` [simulated s per wall s], None without it; a bad --speed is a UsageError."""
+    if args.speed is not None and not args.realtime:
+        raise UsageError("--speed: paces a run to the wall clock: give --realtime too")
+    if not args.realtime:
+        return None
+    speed = 1.0 if args.speed is None else args.speed
+    if not (math.isfinite(speed) and speed > 0):
+        raise UsageError(f"--speed: must be a finite number > 0 (simulated seconds per second), got {speed:g}")
+    return speed
+
+
+def _pacer(speed: float, noted: list[int]):  # noqa: ANN202 - a cosim.pacing.Pacer
+    """The pacer of a real-time run: it says once when the run cannot keep up, and stops the run at
+    the communication point after a signal was noted."""
+    from ..cosim.pacing import Pacer
+
+    def behind(t: float, lateness: float) -> None:
+        print(
+            f"wip-fmu run: cannot keep up with the wall clock at speed {speed:g}: t = {t:g} s came "
+            f"{lateness * 1e3:.0f} ms late (summary.json's pacing says how late the points came)",
+            file=sys.stderr,
+        )
+
+    return Pacer(speed, behind, lambda: f"stopped by {signal.Signals(noted[0]).name}" if noted else None)
 
 
 def _show(figure: Path) -> None:

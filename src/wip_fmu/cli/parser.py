@@ -100,6 +100,13 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--animate", action="store_true", help="also write animation.gif: the unicycle as it ran")
     run.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
     run.add_argument(
+        "--realtime",
+        action="store_true",
+        help="pace the run to the wall clock (summary.json records how it kept time; Ctrl-C ends it with "
+        "the results so far)",
+    )
+    run.add_argument("--speed", type=float, help="with --realtime: simulated seconds per wall-clock second (default 1)")
+    run.add_argument(
         "--executor",
         choices=("compiled", "python"),
         default="compiled",

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..native import HERE, compiler
 from ..native.cache import compiled
+from .exchange import C_FUNCTION
 from .plan import Call
 from .system import Port
 
@@ -34,8 +35,6 @@ _TYPES = {
     ctypes.c_uint16: 5, ctypes.c_int32: 6, ctypes.c_uint32: 7, ctypes.c_int64: 8, ctypes.c_uint64: 9,
     ctypes.c_bool: 10,
 }  # fmt: skip
-#: the class of every C function ctypes calls (an FMU's own, a CFUNCTYPE callback)
-_C_FUNCTION = ctypes.CFUNCTYPE(ctypes.c_int).__bases__[0]
 #: what wip_run returns
 CHUNK_DONE, ROWS_FULL, DISCARDED, FAILED = 0, 1, 2, 3
 
@@ -105,7 +104,7 @@ def unsupported(wiring: Wiring, recorder: Recorder) -> str | None:
         return "a String output is recorded"
     for b in wiring.chain:
         functions = [b._do_step, *(f for c in b.channels.values() for f in (c.set, c.get))]
-        if not all(isinstance(f, _C_FUNCTION) for f in functions):
+        if not all(isinstance(f, C_FUNCTION) for f in functions):
             return f"{b.slave.name}'s FMI functions are not C functions"
         for c in b.channels.values():
             if c.kind.ctype not in _TYPES:

@@ -14,6 +14,25 @@ from .values import Kind, c_value, from_c
 
 #: An external input: a function of time [s] -> value, set before each step (e.g. a disturbance).
 Source = Callable[[float], float]
+#: the class of every C function ctypes calls (an FMU's own, a CFUNCTYPE callback)
+C_FUNCTION = ctypes.CFUNCTYPE(ctypes.c_int).__bases__[0]
+#: a C function without argument types: called with ctypes objects, it converts nothing
+_LEAN = ctypes.CDLL(None)._FuncPtr
+
+
+def lean_call(slave: Slave, function: Callable[..., int], refs: ctypes.Array, n: int, values: ctypes.Array) -> tuple:
+    """``(function, arguments)`` for a set or get of ``n`` values that the Python executor calls at
+    every step: the FMU's function without argument types and its arguments made ctypes objects
+    once, so that a call converts nothing (0.26 against 0.66 us a call through fmpy's argtypes,
+    issue 26's measurement). A function that is no C function is left as it is."""
+    arguments = slave.values_arguments(refs, n, values)
+    if not isinstance(function, C_FUNCTION):
+        return function, arguments
+    lean = _LEAN(ctypes.cast(function, ctypes.c_void_p).value or 0)  # type: ignore[arg-type]
+    lean.restype = ctypes.c_int
+    component = arguments[0] if isinstance(arguments[0], ctypes.c_void_p) else ctypes.c_void_p(arguments[0])
+    counts = (ctypes.c_size_t(n),) * (len(arguments) - 3)  # FMI 3.0 passes nValues too
+    return lean, (component, refs, counts[0], values, *counts[1:])
 
 
 class Channel:

@@ -18,6 +18,7 @@ from . import compiled
 from .algorithms import ALGORITHMS, Algorithm
 from .events import Event, EventSchedule
 from .exchange import BoundSlave, Source
+from .pacing import Pacer, StopRequested
 from .plan import Call, PythonSteps
 from .recorder import Recorder
 from .recording import Rows
@@ -38,9 +39,27 @@ def simulate(
     events: list[Event] | None = None,
     progress: Callable[[float], None] | None = None,
     opener: Opener = open_slave,
+    pacer: Pacer | None = None,
 ) -> Result:
     """Run ``system`` from ``settings.start`` to ``settings.stop``; ``sources`` maps input ports
-    (``component.variable``) to functions of time; ``opener`` instantiates each FMU."""
+    (``component.variable``) to functions of time; ``opener`` instantiates each FMU; ``pacer``
+    paces the communication points to the wall clock (:mod:`.pacing`; it may end the run at one,
+    the results so far kept, status "interrupted"; its statistics in ``Result.pacing``)."""
+    result = _simulate(system, settings, sources, events, progress, opener, pacer)
+    if pacer is not None:
+        result.pacing = pacer.statistics()
+    return result
+
+
+def _simulate(
+    system: System,
+    settings: Settings,
+    sources: dict[str, Source] | None,
+    events: list[Event] | None,
+    progress: Callable[[float], None] | None,
+    opener: Opener,
+    pacer: Pacer | None,
+) -> Result:
     problem = settings.problem()
     if problem is not None:
         raise ValueError(f"settings: {problem[0]}: {problem[1]}")
@@ -58,9 +77,14 @@ def simulate(
         wiring.initialize(settings.start, settings.stop)
         recorder(settings.start)
         steps = executor(algorithm.plan(wiring), wiring, recorder, base)
+        if pacer is not None:
+            pacer.begin(settings.start, settings.step)
         if isinstance(steps, compiled.CompiledSteps):
-            return _run_compiled(steps, wiring, algorithm, schedule, recorder, base, progress)
-        return _run_python(steps, wiring, algorithm, schedule, recorder, base, progress)
+            return _run_compiled(steps, wiring, algorithm, schedule, recorder, base, progress, pacer)
+        return _run_python(steps, wiring, algorithm, schedule, recorder, base, progress, pacer)
+    except StopRequested as stop:
+        assert recorder is not None and steps is not None
+        return _result(wiring, recorder, steps, "interrupted", stop.reason, stop.time)
     except FmuError as error:
         columns, data = (recorder.columns, recorder.rows.array()) if recorder else (["time"], Rows(1).array())
         strings = recorder.strings if recorder else {}
@@ -99,6 +123,7 @@ def _run_python(
     recorder: Recorder,
     base: TimeBase,
     progress: Callable[[float], None] | None,
+    pacer: Pacer | None = None,
 ) -> Result:
     stop_time = base.settings.start
     step, apply, begin = steps.step, schedule.apply, algorithm.begin
@@ -115,6 +140,8 @@ def _run_python(
             recorder(stop_time)
         if progress is not None and k % PROGRESS_EVERY == 0:
             progress(t)
+        if pacer is not None:
+            pacer(t_next)
     return _result(wiring, recorder, steps, "completed", "", stop_time)
 
 
@@ -126,9 +153,10 @@ def _run_compiled(
     recorder: Recorder,
     base: TimeBase,
     progress: Callable[[float], None] | None,
+    pacer: Pacer | None = None,
 ) -> Result:
     """The Python executor's run in chunks of steps that end before an event is due, after each
-    progress point, and at most ``compiled.CHUNK`` long."""
+    progress point, and at most ``compiled.CHUNK`` long (one step when paced)."""
     k, n = 0, base.steps
     while k < n:
         t = base.settings.start + k * base.settings.step
@@ -139,12 +167,16 @@ def _run_compiled(
         k_end = min(n, k + compiled.CHUNK, schedule.first_due(base, k + 1))
         if progress is not None:
             k_end = min(k_end, -(-k // PROGRESS_EVERY) * PROGRESS_EVERY + 1)
+        if pacer is not None:
+            k_end = k + 1
         outcome, k, failed = steps.run(k, k_end)
         if failed is not None:
             t = base.settings.start + k * base.settings.step
             return _discarded(wiring, recorder, steps, failed.bound, t, base.point(k))
         if progress is not None and (k - 1) % PROGRESS_EVERY == 0:
             progress(base.settings.start + (k - 1) * base.settings.step)
+        if pacer is not None:
+            pacer(base.point(k))
     return _result(wiring, recorder, steps, "completed", "", base.point(n))
 
 

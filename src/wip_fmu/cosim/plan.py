@@ -58,7 +58,7 @@ class PythonSteps:
 
     def bind(self) -> None:
         """Prepare each call (again after the origins of the inputs changed: an event)."""
-        from .exchange import view  # not at import: the scenario's settings import the algorithms, not fmpy
+        from .exchange import lean_call, view  # not at import: the scenario's settings import the algorithms
 
         prepared: list[tuple[int, tuple]] = []
         for number, call in enumerate(self.calls):
@@ -68,12 +68,12 @@ class PythonSteps:
                 continue
             refs = view(c.in_refs if call.action == "set" else c.out_refs, call.start, call.n)
             values = view(c.in_values if call.action == "set" else c.out_values, call.start, call.n)
-            arguments = b.slave.values_arguments(refs, call.n, values)
+            function, arguments = lean_call(b.slave, c.set if call.action == "set" else c.get, refs, call.n, values)
             if call.action == "get":
-                prepared.append((call.when, (2, number, c.get, arguments)))
+                prepared.append((call.when, (2, number, function, arguments)))
             else:
                 links, functions = call.links()
-                prepared.append((call.when, (1, number, c.set, arguments, values, links, functions, call.at_next)))
+                prepared.append((call.when, (1, number, function, arguments, values, links, functions, call.at_next)))
         self.unrecorded = [p for when, p in prepared if when != RECORDED]
         self.recorded = [p for when, p in prepared if when != UNRECORDED]
 

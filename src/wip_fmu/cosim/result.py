@@ -15,7 +15,8 @@ class Result:
 
     columns: list[str]
     data: np.ndarray
-    status: str  # "completed", "discarded" (a clean stop, e.g. the body on the ground), "error"
+    status: str  # "completed", "discarded" (a clean stop, e.g. the body on the ground), "error",
+    # "interrupted" (a paced run asked to stop: a signal)
     message: str = ""
     stop_time: float = 0.0
     guids: dict[str, str] = field(default_factory=dict)
@@ -29,6 +30,8 @@ class Result:
     executor: str = "python"
     #: why the Python executor ran where the compiled one was asked (empty otherwise)
     executor_reason: str = ""
+    #: a run paced to the wall clock: how its points kept time (``cosim.pacing.Pacer.statistics``)
+    pacing: dict[str, float | int] | None = None
 
     @property
     def complete(self) -> bool:

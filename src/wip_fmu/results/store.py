@@ -64,6 +64,8 @@ def summary(setup: Setup, result: Result, metrics: dict[str, Any], verdicts: lis
         "wall_time": wall_time,
         # what ran the steps (settings.executor says what was asked) and, for the Python one, why
         "executor": {"used": result.executor, "why": result.executor_reason or None},
+        # a run paced to the wall clock (--realtime): its points' lateness and slack [s]
+        "pacing": result.pacing,
         "scenario": {
             "name": scenario.name,
             "file": scenario.path.resolve(),

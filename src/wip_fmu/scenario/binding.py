@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..cosim.events import Event
 from ..cosim.master import simulate
+from ..cosim.pacing import Pacer
 from ..cosim.result import Result
 from ..cosim.settings import Settings
 from ..cosim.system import Component, Connection, Interface, Port, System, SystemConfigError, VariableInfo
@@ -32,9 +33,10 @@ class Setup:
         """The component's parameter values for this run: the FMU's start values and the scenario's."""
         return parameters(self.system, component)
 
-    def run(self, progress: Callable[[float], None] | None = None) -> Result:
-        """Simulate this setup with the master: the recorded columns and how the run ended."""
-        return simulate(self.system, self.settings, self.sources, self.events, progress)
+    def run(self, progress: Callable[[float], None] | None = None, pacer: Pacer | None = None) -> Result:
+        """Simulate this setup with the master: the recorded columns and how the run ended
+        (``pacer``: paced to the wall clock, see :mod:`wip_fmu.cosim.pacing`)."""
+        return simulate(self.system, self.settings, self.sources, self.events, progress, pacer=pacer)
 
 
 def parameters(system: System, component: str) -> dict[str, Value | None]:
