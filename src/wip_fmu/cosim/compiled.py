@@ -100,6 +100,8 @@ def library() -> Any:
 
 def unsupported(wiring: Wiring, recorder: Recorder) -> str | None:
     """Why the compiled executor cannot run ``wiring``'s system, or None."""
+    if wiring.timing.active:
+        return "the scenario's [timing] (a delay, a quantization) runs in the Python executor"
     if recorder.strings:
         return "a String output is recorded"
     for b in wiring.chain:

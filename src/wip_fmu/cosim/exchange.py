@@ -209,8 +209,15 @@ def port_runs(order: list[Port], system: System) -> list[tuple[str, str, str, li
     return runs
 
 
-def plan_sources(bound: dict[str, BoundSlave], links: dict[Port, Port], sources: dict[Port, Source], overrides) -> None:
-    """Where each driven input's value comes from: an override, a connected output, or a source."""
+def plan_sources(
+    bound: dict[str, BoundSlave],
+    links: dict[Port, Port],
+    sources: dict[Port, Source],
+    overrides,  # noqa: ANN001 - Port -> Value
+    fed: dict[Port, Source] | None = None,
+) -> None:
+    """Where each driven input's value comes from: an override, ``fed`` (a link the timing
+    transforms: quantized, delayed; :mod:`.timing`), a connected output, or a source."""
     for name, b in bound.items():
         for channel in b.channels.values():
             channel.links[:], channel.functions[:] = [], []
@@ -218,6 +225,8 @@ def plan_sources(bound: dict[str, BoundSlave], links: dict[Port, Port], sources:
                 port = Port(name, var)
                 if port in overrides:
                     channel.functions.append((i, constant(c_value(overrides[port]))))
+                elif fed and port in fed:
+                    channel.functions.append((i, fed[port]))
                 elif port in links:
                     source, j = bound[links[port].component].channel(links[port].variable)
                     channel.links.append((i, source.out_values, j))

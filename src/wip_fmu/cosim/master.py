@@ -26,6 +26,7 @@ from .result import Result
 from .settings import Settings, TimeBase
 from .slave import FmuError, open_slave
 from .system import Port, System
+from .timing import Timing
 from .wiring import Opener, Wiring
 
 #: how many steps between calls of a run's progress function
@@ -40,12 +41,14 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     opener: Opener = open_slave,
     pacer: Pacer | None = None,
+    timing: Timing | None = None,
 ) -> Result:
     """Run ``system`` from ``settings.start`` to ``settings.stop``; ``sources`` maps input ports
     (``component.variable``) to functions of time; ``opener`` instantiates each FMU; ``pacer``
     paces the communication points to the wall clock (:mod:`.pacing`; it may end the run at one,
-    the results so far kept, status "interrupted"; its statistics in ``Result.pacing``)."""
-    result = _simulate(system, settings, sources, events, progress, opener, pacer)
+    the results so far kept, status "interrupted"; its statistics in ``Result.pacing``); ``timing``:
+    a controller's computation delay and the quantization of measurements (:mod:`.timing`)."""
+    result = _simulate(system, settings, sources, events, progress, opener, pacer, timing)
     if pacer is not None:
         result.pacing = pacer.statistics()
     return result
@@ -59,6 +62,7 @@ def _simulate(
     progress: Callable[[float], None] | None,
     opener: Opener,
     pacer: Pacer | None,
+    timing: Timing | None,
 ) -> Result:
     problem = settings.problem()
     if problem is not None:
@@ -68,7 +72,7 @@ def _simulate(
         system.check_source(port)
     schedule = EventSchedule(system, events or [], settings.step)
     algorithm = ALGORITHMS[settings.algorithm]()
-    wiring = Wiring(system, algorithm.order(system), inputs, opener)
+    wiring = Wiring(system, algorithm.order(system), inputs, opener, timing, (settings.start, settings.step))
     recorder, steps = None, None
     base = TimeBase(settings)
     try:
@@ -76,7 +80,7 @@ def _simulate(
         recorder = Recorder(wiring)
         wiring.initialize(settings.start, settings.stop)
         recorder(settings.start)
-        steps = executor(algorithm.plan(wiring), wiring, recorder, base)
+        steps = executor(wiring.split(algorithm.plan(wiring), settings.step), wiring, recorder, base)
         if pacer is not None:
             pacer.begin(settings.start, settings.step)
         if isinstance(steps, compiled.CompiledSteps):
@@ -127,6 +131,7 @@ def _run_python(
 ) -> Result:
     stop_time = base.settings.start
     step, apply, begin = steps.step, schedule.apply, algorithm.begin
+    record_delays = bool(wiring.delays)
     for k, t, h, t_next, recorded in base.points():
         replanned = apply(wiring, t)
         if replanned:
@@ -135,6 +140,8 @@ def _run_python(
         failed = step(t, h, t_next, recorded)
         if failed is not None:
             return _discarded(wiring, recorder, steps, failed, t, stop_time)
+        if record_delays:
+            wiring.record(k + 1)
         stop_time = t_next
         if recorded:
             recorder(stop_time)

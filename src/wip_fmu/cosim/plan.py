@@ -28,6 +28,11 @@ class Call:
     n: int = 0
     at_next: bool = False
     when: int = ALWAYS
+    #: a step: the part of the communication step it takes, as fractions (a delay splits the
+    #: plant's step: :mod:`.timing`); a set: the fraction of the step its sources' time is at (None:
+    #: t, or t + h with ``at_next``)
+    part: tuple[float, float] = (0.0, 1.0)
+    at: float | None = None
 
     def name(self) -> str:
         """The FMI function it calls (for a failure's message)."""
@@ -37,6 +42,9 @@ class Call:
 
     def failure_time(self, t: float, t_next: float) -> float:
         """The time a failure of this call is reported at: a step's start, a get's end, a set's sources' time."""
+        fraction = self.part[0] if self.channel is None else self.at
+        if fraction:
+            return t + fraction * (t_next - t)
         return t_next if self.action == "get" or self.at_next else t
 
     def links(self) -> tuple[list, list]:
@@ -64,7 +72,10 @@ class PythonSteps:
         for number, call in enumerate(self.calls):
             b, c = call.bound, call.channel
             if c is None:
-                prepared.append((call.when, (0, number, b.step)))
+                if call.part == (0.0, 1.0):
+                    prepared.append((call.when, (0, number, b.step)))
+                else:
+                    prepared.append((call.when, (3, number, b.step, *call.part)))
                 continue
             refs = view(c.in_refs if call.action == "set" else c.out_refs, call.start, call.n)
             values = view(c.in_values if call.action == "set" else c.out_values, call.start, call.n)
@@ -73,7 +84,8 @@ class PythonSteps:
                 prepared.append((call.when, (2, number, function, arguments)))
             else:
                 links, functions = call.links()
-                prepared.append((call.when, (1, number, function, arguments, values, links, functions, call.at_next)))
+                at = 1.0 if call.at_next else call.at or 0.0
+                prepared.append((call.when, (1, number, function, arguments, values, links, functions, at)))
         self.unrecorded = [p for when, p in prepared if when != RECORDED]
         self.recorded = [p for when, p in prepared if when != UNRECORDED]
 
@@ -87,13 +99,18 @@ class PythonSteps:
                     return self.calls[entry[1]].bound
                 continue
             if code == 1:
-                _, _, function, arguments, values, links, functions, at_next = entry
+                _, _, function, arguments, values, links, functions, fraction = entry
                 for i, array, j in links:
                     values[i] = array[j]
-                at = t_next if at_next else t
+                at = t_next if fraction == 1.0 else t + fraction * h if fraction else t
                 for i, fn in functions:
                     values[i] = fn(at)
                 status = function(*arguments)
+            elif code == 3:  # a part of the step (a delay split it)
+                _, _, step, first, last = entry
+                if not step(t + first * h, (last - first) * h):
+                    return self.calls[entry[1]].bound
+                continue
             else:
                 status = entry[2](*entry[3])
             if status > 1:

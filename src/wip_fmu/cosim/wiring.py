@@ -8,8 +8,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 from .exchange import BoundSlave, Exchange, Source, exchange_order, plan_sources, port_runs
+from .plan import Call
 from .slave import FmuError, Slave, open_slave
 from .system import Port, System
+from .timing import DelayLine, Timing, quantized
 from .values import Value
 
 #: opens one component's FMU as a slave: (FMU file, instance name) -> slave (a test passes a fake)
@@ -18,12 +20,23 @@ Opener = Callable[[Path, str], Slave]
 
 class Wiring:
     """``system``'s components in ``order``, bound by :meth:`open` (through ``opener``) and
-    freed by :meth:`close`, whatever happened in between."""
+    freed by :meth:`close`, whatever happened in between; ``timing`` acts on its connections."""
 
     def __init__(
-        self, system: System, order: list[str], sources: dict[Port, Source], opener: Opener = open_slave
+        self,
+        system: System,
+        order: list[str],
+        sources: dict[Port, Source],
+        opener: Opener = open_slave,
+        timing: Timing | None = None,
+        points: tuple[float, float] = (0.0, 1.0),
     ) -> None:
+        """``points``: the run's start and step [s], by which a delay line counts (with ``timing``)."""
         self.system, self.order, self.sources, self.opener = system, order, sources, opener
+        self.timing = timing or Timing()
+        self._start, self._step = points
+        self.fed: dict[Port, Source] = {}  # the links the timing transforms: quantized, delayed
+        self.delays: list[DelayLine] = []
         self.links = {c.target: c.source for c in system.connections}
         self.overrides: dict[Port, Value] = {}
         self.bound: dict[str, BoundSlave] = {}
@@ -54,12 +67,53 @@ class Wiring:
             start = (channel.inputs if action == "set" else channel.outputs).index(variables[0])
             self.exchange.runs.append((b, channel, action, start, len(variables)))
         self.chain = [self.bound[name] for name in self.order]
+        self._bind_timing()
         self.replan()
+
+    def _bind_timing(self) -> None:
+        """The functions that feed the inputs the timing acts on: a quantized measured output, or a
+        delay line of a controller output (:mod:`.timing`)."""
+        timing = self.timing
+        for target, source in self.links.items():
+            channel, j = self.bound[source.component].channel(source.variable)
+            if target in timing.delayed and timing.delay > 0.0:
+                start = self.system.info(target).start_value()
+                given = next(c for c in self.system.components if c.name == target.component).start_values
+                initial = float(given.get(target.variable, start if start is not None else 0.0))
+                line = DelayLine(channel.out_values, j, initial, self._start, self._step, timing.delay)
+                self.delays.append(line)
+                self.fed[target] = line
+            elif source in timing.quantization:
+                self.fed[target] = quantized(channel.out_values, j, timing.quantization[source])
 
     def replan(self) -> None:
         """Bind each driven input to its value's origin as the overrides are now."""
-        plan_sources(self.bound, self.links, self.sources, self.overrides)
+        plan_sources(self.bound, self.links, self.sources, self.overrides, self.fed)
         self.exchange.plan()
+
+    def split(self, calls: list[Call], step: float) -> list[Call]:
+        """``calls`` with the step of each component that a delay of a fraction of a step feeds split
+        there, the delayed inputs set between the parts (:mod:`.timing`)."""
+        _, fraction = self.timing.steps(step)
+        delayed = {p.component for p in self.timing.delayed} if self.delays and fraction else set()
+        out: list[Call] = []
+        for call in calls:
+            name = call.bound.slave.name
+            if call.action != "step" or name not in delayed:
+                out.append(call)
+                continue
+            out.append(Call("step", call.bound, part=(0.0, fraction)))
+            for port in sorted(self.timing.delayed, key=str):
+                if port.component == name:
+                    channel, i = call.bound.channel(port.variable)
+                    out.append(Call("set", call.bound, channel, i, 1, at=fraction))
+            out.append(Call("step", call.bound, part=(fraction, 1.0)))
+        return out
+
+    def record(self, point: int) -> None:
+        """The delayed outputs' values at communication point ``point``, kept for later."""
+        for line in self.delays:
+            line.record(point)
 
     def drives(self, port: Port) -> bool:
         """Whether a connection or a source drives input ``port``."""
@@ -87,6 +141,7 @@ class Wiring:
         for b in self.chain:
             b.slave.exit_initialization()
             b.pull(start)
+        self.record(0)
 
     def guids(self) -> dict[str, str]:
         """The GUID (FMI 3.0: instantiation token) of each component bound so far."""

@@ -12,6 +12,7 @@ from ..cosim.pacing import Pacer
 from ..cosim.result import Result
 from ..cosim.settings import Settings
 from ..cosim.system import Component, Connection, Interface, Port, System, SystemConfigError, VariableInfo
+from ..cosim.timing import Timing
 from ..cosim.values import Value
 from ..model import disturbances as dist
 from ..systems import TEMPLATES
@@ -28,6 +29,7 @@ class Setup:
     settings: Settings
     sources: dict[str, Callable[[float], float]]
     events: list[Event]
+    timing: Timing | None = None  # the scenario's [timing], on this system's connections
 
     def parameters(self, component: str) -> dict[str, Value | None]:
         """The component's parameter values for this run: the FMU's start values and the scenario's."""
@@ -36,7 +38,9 @@ class Setup:
     def run(self, progress: Callable[[float], None] | None = None, pacer: Pacer | None = None) -> Result:
         """Simulate this setup with the master: the recorded columns and how the run ended
         (``pacer``: paced to the wall clock, see :mod:`wip_fmu.cosim.pacing`)."""
-        return simulate(self.system, self.settings, self.sources, self.events, progress, pacer=pacer)
+        return simulate(
+            self.system, self.settings, self.sources, self.events, progress, pacer=pacer, timing=self.timing
+        )
 
 
 def parameters(system: System, component: str) -> dict[str, Value | None]:
@@ -55,7 +59,8 @@ def bind(scenario: Scenario, fmu_dir: str | Path) -> Setup:
     sources = binding.sources(system)
     events = binding.events()
     binding.check_expectations(set(sources))
-    setup = Setup(scenario=scenario, system=system, settings=scenario.settings, sources=sources, events=events)
+    timing = binding.timing(system)
+    setup = Setup(scenario, system, scenario.settings, sources, events, timing)
     _offer_values(setup, keys)
     return setup
 
@@ -188,6 +193,37 @@ class _Binding:
             if change.duration is not None:
                 events.append(Event(change.time + change.duration, change.port, None))
         return events
+
+    def timing(self, system: System) -> Timing | None:
+        """The scenario's [timing] on ``system`` (None: none): the delay on the connections that carry
+        the controller's outputs into the plant, each quantization on an output of the plant that a
+        connection carries (a measurement), by the template's roles."""
+        spec, file = self.scenario.timing, self.scenario.path
+        if spec.delay == 0.0 and not spec.quantization:
+            return None
+        plant, controller = self.template.plant, self.template.controller
+        delayed = frozenset(
+            c.target for c in system.connections if c.source.component == controller and c.target.component == plant
+        )
+        if spec.delay > 0.0 and not delayed:
+            raise ScenarioError(
+                f"{file}: timing.delay: no connection carries the outputs of '{controller}' into '{plant}'"
+            )
+        measured = {c.source for c in system.connections if c.source.component == plant}
+        quantization = {}
+        for text, resolution, key in spec.quantization:
+            try:
+                port = Port.parse(text)
+            except SystemConfigError as error:
+                raise ScenarioError(f"{file}: {key}: {error}") from None
+            if port not in measured or system.info(port).type not in ("Real", "Float64"):
+                names = ", ".join(sorted(str(p) for p in measured))
+                raise ScenarioError(
+                    f"{file}: {key}: not a measured output: quantization acts on the outputs of '{plant}' "
+                    f"that a connection carries ({names})"
+                )
+            quantization[port] = resolution
+        return Timing(spec.delay, delayed, quantization)
 
     def check_expectations(self, disturbed: set[str]) -> None:
         """Each expectation bounds a recorded column (or asks for a fall the template can tell)."""

@@ -21,6 +21,7 @@ from .specs import (
     Expectation,
     Scenario,
     StartValue,
+    TimingSpec,
 )
 
 
@@ -37,6 +38,7 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
     top = TomlTable(path, document, "", Files(located))
     description = top.string("description", "")
     settings = _settings(top.table("simulation"))
+    timing = _timing(top.table("timing"))
 
     system = top.table("system")
     template = TEMPLATES[system.string("controller", "tsmc", tuple(TEMPLATES))]
@@ -88,6 +90,7 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
         design=design,
         files=tuple(dict.fromkeys(top.files.named)),
         fmi=fmi,
+        timing=timing,
     )
 
 
@@ -132,6 +135,18 @@ def _key_tables(top: TomlTable, template: Template) -> list[StartValue]:
             start_values += [StartValue(c, parameter, value, table.key(key)) for c in spec.components]
         table.done()
     return start_values
+
+
+def _timing(table: TomlTable) -> TimingSpec:
+    """[timing]: ``delay`` [s] >= 0, ``[timing.quantization]`` port -> resolution > 0."""
+    delay = table.number("delay", 0.0, minimum=0.0)
+    levels = table.table("quantization")
+    quantization = []
+    for port in list(levels.data):  # "component.variable" = resolution
+        quantization.append((port, levels.number(port, minimum=0.0, above=True), levels.key(port)))
+    levels.done()
+    table.done()
+    return TimingSpec(delay, tuple(quantization))
 
 
 def _settings(table: TomlTable) -> Settings:

@@ -13,7 +13,16 @@ from ..model import disturbances as dist
 from .reader import ScenarioError
 
 #: the sections of every scenario file (a template adds its own: :attr:`Template.tables`)
-SECTIONS = ("description", "simulation", "system", "disturbance", "event", "expect")
+SECTIONS = ("description", "simulation", "system", "timing", "disturbance", "event", "expect")
+
+
+@dataclass(frozen=True)
+class TimingSpec:
+    """The scenario's [timing]: the controller's computation ``delay`` [s] and, per measured plant
+    output (``component.variable``), its ``quantization`` resolution (checked: > 0, finite)."""
+
+    delay: float = 0.0
+    quantization: tuple[tuple[str, float, str], ...] = ()  # (port, resolution, the file's key)
 
 
 @dataclass(frozen=True)
@@ -97,6 +106,7 @@ class Scenario:
     design: Any = None  # the template's design table as read (the LQR's (Q diagonal, R)), or None
     files: tuple[Path, ...] = ()  # every file the scenario names (FMUs, tables), as named
     fmi: int = 2  # the FMI version of the built FMUs it runs on ([system] fmi); its own FMUs may differ
+    timing: TimingSpec = TimingSpec()  # [timing]: see wip_fmu.cosim.timing
 
     @property
     def name(self) -> str:

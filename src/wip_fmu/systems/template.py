@@ -62,6 +62,10 @@ class Template:
     gravity: tuple[str, Callable[[Mapping[str, Value | None]], float]] | None = None
     #: the output that says the system fell (1 once it did), for ``falls`` expectations
     ground_contact: str | None = None
+    #: the roles [timing] acts by (cosim/timing.py): the plant, whose connected outputs are the
+    #: measurements, and the controller, whose outputs into the plant are delayed
+    plant: str = "plant"
+    controller: str = "controller"
     tables: tuple[str, ...] = field(init=False)
 
     def __post_init__(self) -> None:

@@ -1,0 +1,68 @@
+"""[timing] on the paper's loop: the computation delay reaches the plant's torque exactly as many
+steps late, a quantized measurement reaches the controller rounded, and every mistake in the
+table is one line and exit 2 with nothing written."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wip_fmu.cli import main
+from wip_fmu.results.store import read_table
+
+RUN = "description = 'timing'\n[simulation]\nstop = 0.3\nstep = 1e-3\n"
+
+
+def run(fmus, tmp_path, text: str):  # noqa: ANN001, ANN201
+    scenario = tmp_path / "timing.toml"
+    scenario.write_text(RUN + text)
+    code = main(["run", str(scenario), "-o", str(tmp_path / "out"), "-q", "--fmus", str(fmus["WipPlant"].parent)])
+    return code, tmp_path / "out"
+
+
+def test_a_delay_of_whole_steps_shifts_the_torque_the_plant_applies(fmus, tmp_path):
+    _, out = run(fmus, tmp_path, "[timing]\ndelay = 3e-3\n")
+    table = read_table(out / "results.csv")
+    applied, computed = table["plant.u_applied"], table["controller.u"]
+    # over the step that ends at t_k the plant applies what the controller gave at t_(k-1) - 3 ms;
+    # before the first value arrives, what its input started with (0)
+    assert np.array_equal(applied[4:], computed[:-4]) and np.all(applied[:4] == 0.0)
+
+
+def test_a_fraction_of_a_step_applies_the_two_values_for_their_parts(fmus, tmp_path):
+    _, out = run(fmus, tmp_path, "[timing]\ndelay = 2.5e-3\n")
+    table = read_table(out / "results.csv")
+    applied, computed = table["plant.u_applied"], table["controller.u"]
+    # the plant's step is split half way: at the end of the step to t_k it applies what came at
+    # t_k - 1 ms - 2.5 ms, rounded down to a point: t_(k-3) (tests/unit/test_timing.py: both parts)
+    assert np.array_equal(applied[3:], computed[:-3]) and np.all(applied[:3] == 0.0)
+
+
+def test_a_quantized_measurement_reaches_the_controller_rounded(fmus, tmp_path):
+    _, out = run(fmus, tmp_path, '[timing.quantization]\n"plant.theta_b" = 1e-3\n')
+    table = read_table(out / "results.csv")
+    # the controller's error is its sample of theta_b (the set point is 0): a multiple of 1e-3
+    # as results.csv writes it (12 digits)
+    e, theta_b = table["controller.e"], table["plant.theta_b"]
+    assert np.allclose(e, 1e-3 * np.round(theta_b / 1e-3), rtol=0, atol=1e-12)
+    assert not np.allclose(e, theta_b, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[timing]\ndelay = -1e-3\n", "timing.delay: must be >= 0"),
+        ("[timing]\ndelay = 'x'\n", "timing.delay: must be a number"),
+        ("[timing]\njitter = 1e-4\n", "timing.jitter: unknown key (expected: delay, quantization)"),
+        ('[timing.quantization]\n"plant.theta_b" = 0\n', "timing.quantization.plant.theta_b: must be > 0, got 0"),
+        ('[timing.quantization]\n"plant.theta_b" = inf\n', "must be finite"),
+        ('[timing.quantization]\n"controller.u" = 1e-3\n', "not a measured output"),
+        ('[timing.quantization]\n"plant.nothing" = 1e-3\n', "not a measured output"),
+        ("[timing.quantization]\ntheta_b = 1e-3\n", "is not a port"),
+    ],
+)
+def test_a_mistake_in_timing_is_one_line_and_exit_2(fmus, tmp_path, capsys, text, message):
+    code, out = run(fmus, tmp_path, text)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and message in err[0], err
+    assert not out.exists()
