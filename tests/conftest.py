@@ -18,9 +18,27 @@ LAYERS = ("unit", "fmu", "system")
 FMU_FIXTURES = {"fmus", "fmus3"}
 
 
-def _extracted_fmus() -> set[Path]:
-    """The folders in the temporary folder that hold an unpacked FMU (fmpy's extract() makes them)."""
-    return {p.parent for p in Path(tempfile.gettempdir()).glob("*/modelDescription.xml")}
+def _extracted_fmus(folder: Path | None = None) -> set[Path]:
+    """The folders in ``folder`` (the temporary folder) that hold an unpacked FMU (fmpy's extract() makes them)."""
+    return {p.parent for p in (folder or Path(tempfile.gettempdir())).glob("*/modelDescription.xml")}
+
+
+@pytest.fixture(autouse=True)
+def own_temporary_folder(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch
+):
+    """Each test's temporary files (and its subprocesses', and the C libraries') in a folder of its
+    own, which pytest removes with its older runs; a test that leaves an unpacked FMU there fails,
+    but for one marked ``killed_workers`` (a process killed mid-run cannot clean up)."""
+    folder = tmp_path_factory.mktemp("TMPDIR")
+    monkeypatch.setenv("TMPDIR", str(folder))
+    monkeypatch.setattr(tempfile, "tempdir", None)  # tempfile reads TMPDIR again
+    yield
+    left = _extracted_fmus(folder)
+    if left and request.node.get_closest_marker("killed_workers") is None:
+        pytest.fail(
+            f"the test left {len(left)} unpacked FMU(s) in its TMPDIR: {', '.join(sorted(p.name for p in left))}"
+        )
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
@@ -29,9 +47,6 @@ def pytest_sessionstart(session: pytest.Session) -> None:
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     """Fail a session whose tests left an unpacked FMU behind (a leak of 9 MB a time filled a disk)."""
-    from wip_fmu.cosim.slave import remove_extracted
-
-    remove_extracted()  # the master's own, kept for the process's next instance
     left = sorted(_extracted_fmus() - session.config.stash.get(_BEFORE, set()))
     if left:
         print(

@@ -176,6 +176,7 @@ def _free_port() -> int:
 
 
 @pytest.mark.slow
+@pytest.mark.killed_workers  # a killed worker leaves its unpacked FMUs
 def test_a_scheduler_that_dies_mid_sweep_leaves_the_rows_done_and_one_line(fmu_dir, tmp_path):
     """kill -9 of the scheduler after the first rows: the sweep ends with one line and exit 1 (no
     asyncio tracebacks), every row written is a whole run (none 'lost'), and it can resume."""

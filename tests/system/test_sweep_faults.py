@@ -96,6 +96,7 @@ def children(pid: int) -> set[int]:
 
 
 @pytest.mark.slow
+@pytest.mark.killed_workers  # a killed worker leaves its unpacked FMUs
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the workers")
 def test_workers_end_with_a_killed_sweep(tmp_path, fmu_dir):
     path = sweep_file(tmp_path, [5.0, 5.1, 5.2, 5.3], step=1e-4)  # long enough to be killed mid-run

@@ -64,6 +64,7 @@ def test_local_workers_give_a_row_per_run_and_falls_are_rows(sweep_path, fmu_dir
             assert row["status"] == "discarded" and row["fell"] == "True"
             assert 0.0 < float(row["stop_time"]) < 1.5 and "reached the ground" in row["message"]
     assert (out / "success_map.png").is_file() and (out / "distributions.png").is_file()
+    assert (out / "sweep_lines.png").is_file()  # the first key is a number: a line per value of the other
     assert "4 of 4 runs" in capsys.readouterr().out
 
 

@@ -89,7 +89,9 @@ def test_bad_sweep_files_are_one_line(tmp_path, text, reason):
     assert reason in str(error.value) and "\n" not in str(error.value) and str(path) in str(error.value)
 
 
-@pytest.mark.parametrize("name, runs", [("sampling_rate", 16), ("lqr_vs_tsmc", 240), ("mass_mismatch_mc", 200)])
+@pytest.mark.parametrize(
+    "name, runs", [("sampling_rate", 16), ("lqr_vs_tsmc", 240), ("mass_mismatch_mc", 200), ("computation_delay", 52)]
+)
 def test_the_shipped_sweeps_load(name, runs):
     sweep = load(Path(__file__).parents[2] / "sweeps" / f"{name}.toml")
     assert len(sweep.runs()) == runs and sweep.description

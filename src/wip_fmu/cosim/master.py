@@ -11,6 +11,7 @@ mode (inputs set and outputs read in dependency order), steps, terminate, free. 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from ..files import OutputError
 from ..native import NativeBuildError
@@ -83,9 +84,10 @@ def _simulate(
         steps = executor(wiring.split(algorithm.plan(wiring), settings.step), wiring, recorder, base)
         if pacer is not None:
             pacer.begin(settings.start, settings.step)
+        loop = _Loop(wiring, algorithm, schedule, recorder, base, progress, pacer)
         if isinstance(steps, compiled.CompiledSteps):
-            return _run_compiled(steps, wiring, algorithm, schedule, recorder, base, progress, pacer)
-        return _run_python(steps, wiring, algorithm, schedule, recorder, base, progress, pacer)
+            return _run_compiled(steps, loop)
+        return _run_python(steps, loop)
     except StopRequested as stop:
         assert recorder is not None and steps is not None
         return _result(wiring, recorder, steps, "interrupted", stop.reason, stop.time)
@@ -119,18 +121,25 @@ def executor(calls: list[Call], wiring: Wiring, recorder: Recorder, base: TimeBa
     return PythonSteps(calls, reason)
 
 
-def _run_python(
-    steps: PythonSteps,
-    wiring: Wiring,
-    algorithm: Algorithm,
-    schedule: EventSchedule,
-    recorder: Recorder,
-    base: TimeBase,
-    progress: Callable[[float], None] | None,
-    pacer: Pacer | None = None,
-) -> Result:
+@dataclass(frozen=True)
+class _Loop:
+    """What a run's steps go through: the bound system, its algorithm and events, the recorder,
+    the time base, and the progress function and pacer (None: none)."""
+
+    wiring: Wiring
+    algorithm: Algorithm
+    schedule: EventSchedule
+    recorder: Recorder
+    base: TimeBase
+    progress: Callable[[float], None] | None
+    pacer: Pacer | None
+
+
+def _run_python(steps: PythonSteps, loop: _Loop) -> Result:
+    """The steps one by one through the Python executor."""
+    wiring, recorder, base, progress, pacer = loop.wiring, loop.recorder, loop.base, loop.progress, loop.pacer
     stop_time = base.settings.start
-    step, apply, begin = steps.step, schedule.apply, algorithm.begin
+    step, apply, begin = steps.step, loop.schedule.apply, loop.algorithm.begin
     record_delays = bool(wiring.delays)
     for k, t, h, t_next, recorded in base.points():
         replanned = apply(wiring, t)
@@ -152,18 +161,11 @@ def _run_python(
     return _result(wiring, recorder, steps, "completed", "", stop_time)
 
 
-def _run_compiled(
-    steps: compiled.CompiledSteps,
-    wiring: Wiring,
-    algorithm: Algorithm,
-    schedule: EventSchedule,
-    recorder: Recorder,
-    base: TimeBase,
-    progress: Callable[[float], None] | None,
-    pacer: Pacer | None = None,
-) -> Result:
-    """The Python executor's run in chunks of steps that end before an event is due, after each
+def _run_compiled(steps: compiled.CompiledSteps, loop: _Loop) -> Result:
+    """The steps through the compiled loop, in chunks that end before an event is due, after each
     progress point, and at most ``compiled.CHUNK`` long (one step when paced)."""
+    wiring, recorder, base, progress, pacer = loop.wiring, loop.recorder, loop.base, loop.progress, loop.pacer
+    schedule, algorithm = loop.schedule, loop.algorithm
     k, n = 0, base.steps
     while k < n:
         t = base.settings.start + k * base.settings.step

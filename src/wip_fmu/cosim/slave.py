@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import atexit
 import ctypes
 import os
 import shutil
@@ -83,9 +82,9 @@ def _unpack(path: Path, instance: str) -> str:
 
 
 #: each FMU file's extracted folder, by (resolved path, size, modification time), and how many
-#: instances use it: another instance of the same FMU in this process (the scenario's check, then
-#: its run) uses the same folder; one no instance uses is removed at the process's exit, or when
-#: its file changed (at most one folder per FMU file is kept)
+#: instances use it: instances of the same FMU open at once share one folder, removed when the
+#: last of them is freed (a folder kept after that would outlive a process that ends by
+#: os._exit, as a forked worker does)
 _UNPACKED: dict[tuple[str, int, int], list] = {}
 _UNPACKING = threading.Lock()
 
@@ -99,9 +98,6 @@ def _unpacked(path: Path, instance: str) -> str:
         if held is not None and os.path.isdir(held[0]):
             held[1] += 1
             return held[0]
-        stale = [k for k, (_, users) in _UNPACKED.items() if k[0] == key[0] and users == 0]
-        for old in stale:  # the same file, rebuilt
-            shutil.rmtree(_UNPACKED.pop(old)[0], ignore_errors=True)
     folder = _unpack(path, instance)
     with _UNPACKING:
         _UNPACKED[key] = [folder, 1]
@@ -110,17 +106,21 @@ def _unpacked(path: Path, instance: str) -> str:
 
 
 def _release(folder: str) -> None:
-    """One instance less uses ``folder`` (kept for the next one)."""
+    """One instance less uses ``folder``: removed after the last."""
     with _UNPACKING:
-        for held in _UNPACKED.values():
-            if held[0] == folder:
-                held[1] -= 1
+        key = next((k for k, held in _UNPACKED.items() if held[0] == folder), None)
+        if key is not None:
+            _UNPACKED[key][1] -= 1
+            if _UNPACKED[key][1] > 0:
+                return
+            del _UNPACKED[key]
+        EXTRACTED.discard(folder)
+    shutil.rmtree(folder, ignore_errors=True)
 
 
-@atexit.register
 def remove_extracted() -> None:
-    """Remove every extracted folder (the instances of open slaves are left as they are): at the
-    process's exit, and before a process that must end at once goes."""
+    """Remove the extracted folders of every open slave (their instances are left as they are):
+    before a process that must end at once goes."""
     for folder in list(EXTRACTED):
         shutil.rmtree(folder, ignore_errors=True)
         EXTRACTED.discard(folder)
@@ -355,8 +355,8 @@ class Slave:
         self._call(self.CALLS["terminate"], self.fmu.terminate)
 
     def free(self) -> None:
-        """Free the instance (its extracted files stay for the next instance of the FMU in this
-        process, removed at its exit); safe to call twice."""
+        """Free the instance and remove its extracted files (once no other open instance of the
+        same FMU uses them); safe to call twice."""
         if self.fmu is not None:
             try:
                 self.fmu.freeInstance()

@@ -176,8 +176,9 @@ class Fmusim(NativeImporter):
 
 
 def _bare_env() -> dict[str, str]:
-    """A native importer's environment: PATH only (no Python of ours preloaded or pointed at)."""
-    return {"PATH": "/usr/bin:/bin"}
+    """A native importer's environment: PATH only (no Python of ours preloaded or pointed at), and
+    the temporary folder this process uses (where an importer unpacks an FMU)."""
+    return {"PATH": "/usr/bin:/bin", "TMPDIR": tempfile.gettempdir()}
 
 
 IMPORTERS: tuple[Importer, ...] = (Fmpy(), FmuCheck(), Fmusim())

@@ -42,7 +42,13 @@ FIGURES: dict[str, tuple[str, tuple[Panel, ...]]] = {
     "figure7_disturbance": ("Figure 7: equivalent disturbance, true and estimated", (TAU_D1, TAU_D2)),
     "figure8_sliding": ("Figure 8: body pitch, sliding variable and terminal term", (THETA_B, S, W)),
 }
-OVERVIEW: tuple[tuple[Panel, ...], ...] = ((U, S), (THETA_W, THETA_B), (OMEGA_W, OMEGA_B), (TAU_D1, TAU_D2), (ABS_THETA_B, W))
+OVERVIEW: tuple[tuple[Panel, ...], ...] = (
+    (U, S),
+    (THETA_W, THETA_B),
+    (OMEGA_W, OMEGA_B),
+    (TAU_D1, TAU_D2),
+    (ABS_THETA_B, W),
+)
 
 
 #: columns of a figure's width: a longer series is drawn as its envelope, one min and one max per column
@@ -185,6 +191,8 @@ def sweep_figures(rows: list[dict[str, str]], keys: list[str], folder: Path, tit
         written = [_metrics_figure(table, metrics, folder, title)]
     else:
         written = [_success_map(table, folder, title)]
+        if keys[0] not in table.categories:
+            written.append(_lines_figure(table, folder, title))
     if metrics and len(done) > 1:
         written.append(_distributions(table, metrics, done, folder, title))
     return written
@@ -240,6 +248,41 @@ def _metrics_figure(table: _SweepRows, metrics: list[str], folder: Path, title: 
     return _save(figure, folder / "sweep_metrics.png", f"{title}: metrics against {key}")
 
 
+def _lines_figure(table: _SweepRows, folder: Path, title: str) -> Path:
+    """max |theta_b| after T_f against the first swept key, a line per value of the others; a red
+    cross, at the top, where the body fell."""
+    rows, keys = table.rows, table.keys
+    lines: dict[tuple[str, ...], list[dict[str, str]]] = {}
+    for row in rows:
+        lines.setdefault(tuple(row[k] for k in keys[1:]), []).append(row)
+    figure = Figure(figsize=(8, 4.8), layout="constrained")
+    axes = figure.subplots()
+    metric = "max_abs_theta_b_after_T_f"
+    for label, subset in lines.items():
+        x, y = table.column(keys[0], subset), table.column(metric, subset)
+        held = np.array([r["status"] == "completed" for r in subset])
+        order = np.argsort(x[held])
+        name = ", ".join(f"{k.split('.')[-1]} = {_short(v)}" for k, v in zip(keys[1:], label))
+        (line,) = axes.plot(x[held][order], y[held][order], "o-", markersize=3, label=name)
+        fell = np.array([r["fell"] == "True" for r in subset])
+        if fell.any():
+            top = np.full(fell.sum(), 1.0)
+            axes.plot(x[fell], top, "x", color=line.get_color(), transform=axes.get_xaxis_transform(), clip_on=False)
+    values = table.column(metric, [r for r in rows if r["status"] == "completed"])
+    if values.size and np.nanmin(values) > 0 and np.nanmax(values) / np.nanmin(values) > 50:
+        axes.set_yscale("log")
+    x_all = table.column(keys[0], rows)
+    positive = x_all[x_all > 0]
+    if positive.size and positive.max() / positive.min() > 50:
+        axes.set_xscale("symlog", linthresh=float(positive.min()))
+        axes.set_xlim(min(0.0, float(x_all.min())), 1.3 * float(x_all.max()))
+    axes.set_xlabel(f"{keys[0]}   (x at the top: the body fell)")
+    axes.set_ylabel("max |theta_b| after T_f [rad]")
+    axes.grid(True, alpha=0.3, which="both")
+    axes.legend(fontsize="small")
+    return _save(figure, folder / "sweep_lines.png", f"{title}: the error after T_f against {keys[0]}")
+
+
 def _success_map(table: _SweepRows, folder: Path, title: str) -> Path:
     """Held up / fell / invalid over the first two swept keys, a panel per value of the others;
     the colour is max |theta_b| after 1 s."""
@@ -258,7 +301,9 @@ def _success_map(table: _SweepRows, folder: Path, title: str) -> Path:
     for axes, (label, subset) in zip(grid, sorted(facets.items())):
         held = _success_panel(table, axes, subset, (low, high))
         points = held if held is not None else points
-        axes.set_title(", ".join(f"{k.split('.')[-1]} = {_short(v)}" for k, v in zip(keys[2:], label)), fontsize="small")
+        axes.set_title(
+            ", ".join(f"{k.split('.')[-1]} = {_short(v)}" for k, v in zip(keys[2:], label)), fontsize="small"
+        )
     for axes in grid[n:]:
         axes.set_visible(False)
     if points is not None:
@@ -280,7 +325,15 @@ def _success_panel(table: _SweepRows, axes: Any, subset: list[dict[str, str]], l
     if held.any():
         colour = np.log10(np.maximum(score[held], 1e-12))
         points = axes.scatter(
-            x[held], y[held], c=colour, cmap="viridis", vmin=limits[0], vmax=limits[1], s=60, marker="o", label="held up"
+            x[held],
+            y[held],
+            c=colour,
+            cmap="viridis",
+            vmin=limits[0],
+            vmax=limits[1],
+            s=60,
+            marker="o",
+            label="held up",
         )
     if fell.any():
         axes.scatter(x[fell], y[fell], marker="x", s=60, color="tab:red", label="fell")
@@ -294,9 +347,7 @@ def _success_panel(table: _SweepRows, axes: Any, subset: list[dict[str, str]], l
     return points
 
 
-def _distributions(
-    table: _SweepRows, metrics: list[str], done: list[dict[str, str]], folder: Path, title: str
-) -> Path:
+def _distributions(table: _SweepRows, metrics: list[str], done: list[dict[str, str]], folder: Path, title: str) -> Path:
     """The distribution of each metric over the runs that completed."""
     figure = Figure(figsize=(10, 2.6 * math.ceil(len(metrics) / 2) + 0.6), layout="constrained")
     grid = figure.subplots(math.ceil(len(metrics) / 2), 2, squeeze=False).ravel()
