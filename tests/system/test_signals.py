@@ -43,7 +43,6 @@ def test_a_signal_ends_the_run_cleanly(fmus, tmp_path, signum):
 
 
 @pytest.mark.slow
-@pytest.mark.killed_workers  # a killed worker leaves its unpacked FMUs
 def test_ctrl_c_in_a_sweep_stops_it_with_only_whole_rows(fmus, tmp_path):
     """Ctrl-C reaches the sweep's whole process group: the workers ignore it, the sweep's process
     stops them; exit 130, one line, every row written is a completed run (none an FMU error from a

@@ -64,7 +64,6 @@ def test_a_bad_timeout_is_one_line(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.killed_workers  # a killed worker leaves its unpacked FMUs
 def test_sweep_timeout_makes_a_row_of_a_hung_run(fmus, hang, tmp_path):
     """Every run hangs at t = 0.01 s: each is a timeout row, and the sweep ends."""
     sweep = tmp_path / "s.toml"

@@ -6,6 +6,8 @@ import contextlib
 import ctypes
 import logging
 import os
+import shutil
+import tempfile
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future
@@ -61,11 +63,14 @@ def local(workers: int | None = None, runs: int | None = None, timeout: float | 
         raise WorkersError(f"--workers {workers}: must be a whole number of processes, 1 or more")
     if timeout is not None and not 0 < timeout < float("inf"):
         raise WorkersError(f"--timeout {timeout:g}: must be a number of seconds > 0")
+    # the workers' temporary files (their unpacked FMUs, a long run's rows) in a folder of the
+    # sweep's, removed once they are gone: a worker stopped in the middle of a run cannot clean up
+    scratch = tempfile.mkdtemp(prefix="wipfmu_workers_")
     pool = ProcessPool(
         max_workers=min(workers or os.cpu_count() or 1, runs or 1 << 30),
         context=multiprocessing.get_context("spawn"),  # each worker loads the FMUs in a clean interpreter
-        initializer=_end_with_parent,
-        initargs=(os.getpid(),),
+        initializer=_start_worker,
+        initargs=(os.getpid(), scratch),
     )
     try:
         yield Workers(lambda fn, *args: _retried(pool, fn, args, timeout=timeout))
@@ -73,8 +78,11 @@ def local(workers: int | None = None, runs: int | None = None, timeout: float | 
         pool.stop()
         pool.join()
         raise
-    pool.close()
-    pool.join()
+    else:
+        pool.close()
+        pool.join()
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
 
 
 def _retried(pool: Any, fn: Callable, args: tuple, retries: int = RETRIES, timeout: float | None = None) -> Future:
@@ -140,6 +148,12 @@ def dask(scheduler: str) -> Iterator[Workers]:
     finally:
         for logger, level in zip(quiet, levels):
             logger.setLevel(level)
+
+
+def _start_worker(parent: int, scratch: str) -> None:
+    """In a new worker: end with the sweep's process (:func:`_end_with_parent`), temporary files in ``scratch``."""
+    os.environ["TMPDIR"] = tempfile.tempdir = scratch
+    _end_with_parent(parent)
 
 
 def _end_with_parent(parent: int) -> None:
