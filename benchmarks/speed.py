@@ -205,7 +205,7 @@ def where_time_goes(fmu_dir: Path, step: float, stop: float) -> tuple[dict[tuple
 
     def init(self, slave, *args) -> None:  # noqa: ANN001, ANN002
         original(self, slave, *args)
-        self._do_step = timed((slave.name, "doStep"), self._do_step)
+        self.do_step = timed((slave.name, "doStep"), self.do_step)
         for channel in self.channels.values():  # before the exchange is planned from them
             channel.set = timed((slave.name, "set"), channel.set)
             channel.get = timed((slave.name, "get"), channel.get)

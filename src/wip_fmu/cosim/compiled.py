@@ -105,7 +105,7 @@ def unsupported(wiring: Wiring, recorder: Recorder) -> str | None:
     if recorder.strings:
         return "a String output is recorded"
     for b in wiring.chain:
-        functions = [b._do_step, *(f for c in b.channels.values() for f in (c.set, c.get))]
+        functions = [b.do_step, *(f for c in b.channels.values() for f in (c.set, c.get))]
         if not all(isinstance(f, C_FUNCTION) for f in functions):
             return f"{b.slave.name}'s FMI functions are not C functions"
         for c in b.channels.values():
@@ -132,9 +132,9 @@ class CompiledSteps:
         self.loop = library().wip_run
         settings = base.settings
         self.sources = list(wiring.sources)
-        self.columns = (_Column * max(1, sum(len(i) for _, i in recorder._segments)))()
+        self.columns = (_Column * max(1, sum(len(i) for _, i in recorder.segments)))()
         n = 0
-        for array, indices in recorder._segments:
+        for array, indices in recorder.segments:
             size = ctypes.sizeof(array._type_)
             for i in indices:
                 self.columns[n] = _Column(ctypes.addressof(array) + i * size, _TYPES[array._type_])
@@ -156,7 +156,7 @@ class CompiledSteps:
             op.code, op.when, op.at_next = _OPS[(call.action, b.slave.fmi)], call.when, call.at_next
             op.instance = b.component.value if hasattr(b.component, "value") else b.component
             if c is None:
-                op.function = ctypes.cast(b._do_step, ctypes.c_void_p).value
+                op.function = ctypes.cast(b.do_step, ctypes.c_void_p).value
                 continue
             function = c.set if call.action == "set" else c.get
             op.function = ctypes.cast(function, ctypes.c_void_p).value

@@ -83,14 +83,15 @@ class BoundSlave:
             kind = next(kinds[v] for v in [*inputs, *outputs] if kinds[v].name == name)
             self.channels[name] = Channel(slave, kind, of(inputs), of(outputs), of(connected))
         self.component = slave.fmu.component
+        # the FMU's own fmiXDoStep (the compiled loop calls it too)
         if slave.fmi == 3:
-            self._do_step = slave.raw("fmi3DoStep")
+            self.do_step = slave.raw("fmi3DoStep")
             # eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime: outputs
             self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
             self._step_out = tuple(ctypes.byref(flag) for flag in self._flags)
             self.step: Callable[[float, float], bool] = self._step3
         else:
-            self._do_step = slave.raw("fmi2DoStep")
+            self.do_step = slave.raw("fmi2DoStep")
             self.step = self._step2
         self.prepare()
 
@@ -121,7 +122,7 @@ class BoundSlave:
 
     def _step2(self, t: float, h: float) -> bool:
         """doStep: True when done, False on discard."""
-        status = self._do_step(self.component, t, h, 1)
+        status = self.do_step(self.component, t, h, 1)
         if status < 2:
             return True
         if status == 2:
@@ -130,7 +131,7 @@ class BoundSlave:
 
     def _step3(self, t: float, h: float) -> bool:
         """fmi3DoStep, noSetFMUStatePriorToCurrentPoint true: True when done, False on discard."""
-        status = self._do_step(self.component, t, h, True, *self._step_out)
+        status = self.do_step(self.component, t, h, True, *self._step_out)
         if status < 2:
             return True
         if status == 2:

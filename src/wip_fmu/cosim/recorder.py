@@ -23,16 +23,17 @@ class Recorder:
         self.rows = Rows(len(self.columns))
         #: String outputs: ``component.variable`` -> [(time [s], value), ...] where it changed
         self.strings: dict[str, list[tuple[float, str]]] = {}
-        self._segments: list[tuple[ctypes.Array, list[int]]] = []  # (array, [indices]) in column order
+        #: the recorded outputs' places: (C array, [indices]) in column order (the compiled loop reads them too)
+        self.segments: list[tuple[ctypes.Array, list[int]]] = []
         self._texts: list[tuple[ctypes.Array, int, list[tuple[float, str]]]] = []
         for name in wiring.order:
             b, interface = wiring.bound[name], system.interfaces[name]
             for output in interface.columns:
                 channel, i = b.channel(output)
-                if self._segments and self._segments[-1][0] is channel.out_values:
-                    self._segments[-1][1].append(i)
+                if self.segments and self.segments[-1][0] is channel.out_values:
+                    self.segments[-1][1].append(i)
                 else:
-                    self._segments.append((channel.out_values, [i]))
+                    self.segments.append((channel.out_values, [i]))
             for output in interface.strings:
                 channel, i = b.channel(output)
                 self._texts.append((channel.out_values, i, self.strings.setdefault(f"{name}.{output}", [])))
@@ -40,7 +41,7 @@ class Recorder:
     def __call__(self, t: float) -> None:
         """Record the point ``t`` [s]."""
         values: list[Any] = [t]
-        for array, indices in self._segments:
+        for array, indices in self.segments:
             values.extend([array[i] for i in indices])
         overrides = self.wiring.overrides
         values.extend(overrides[port] if port in overrides else fn(t) for port, fn in self.wiring.sources.items())
