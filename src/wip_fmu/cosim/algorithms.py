@@ -51,7 +51,7 @@ class GaussSeidel(Algorithm):
 
     def plan(self, wiring: Wiring) -> list[Call]:
         calls = [Call("step", b) for b in wiring.chain]
-        calls += [Call(action, b, c, start, n, at_next=True) for b, c, action, start, n in wiring.exchange.runs]
+        calls += [Call(action, b, c, start, n, at=1.0) for b, c, action, start, n in wiring.exchange.runs]
         for b in wiring.chain:  # the outputs nothing is connected to, for the recorder
             for c in b.channels.values():
                 if c.n_out > c.n_connected:

@@ -153,7 +153,7 @@ class CompiledSteps:
         columns = {port: j for j, port in enumerate(self.sources)}
         for number, call in enumerate(self.calls):
             b, c, op = call.bound, call.channel, ops[number]
-            op.code, op.when, op.at_next = _OPS[(call.action, b.slave.fmi)], call.when, call.at_next
+            op.code, op.when, op.at_next = _OPS[(call.action, b.slave.fmi)], call.when, call.at == 1.0
             op.instance = b.component.value if hasattr(b.component, "value") else b.component
             if c is None:
                 op.function = ctypes.cast(b.do_step, ctypes.c_void_p).value
@@ -214,7 +214,6 @@ class CompiledSteps:
                 break
         if outcome == FAILED:
             call = self.calls[cursor.failed_op]
-            t = self.base.settings.start + cursor.k * self.base.settings.step
-            t_next = self.base.point(cursor.k + 1)
+            t, t_next = self.base.point(cursor.k), self.base.point(cursor.k + 1)
             raise call.bound.slave.failure(call.name(), int(cursor.status), call.failure_time(t, t_next))
         return outcome, int(cursor.k), self.calls[cursor.failed_op] if outcome == DISCARDED else None

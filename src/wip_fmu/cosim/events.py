@@ -59,7 +59,7 @@ class EventSchedule:
                 continue
             value = event.value
             if value is None:  # an input nothing drives, released: back to its start value
-                value = self.start_value(event.port)
+                value = self.system.start_value(event.port)
                 if value is None:
                     raise SystemConfigError(
                         f"event at t = {event.time:g} s: {event.port} has no start value to go back to"
@@ -86,12 +86,6 @@ class EventSchedule:
         while j < n and not due_at(j):
             j += 1
         return j
-
-    def start_value(self, port: Port) -> Value | None:
-        """The value ``port`` starts a run with: the system's start value, else the FMU's."""
-        component = next(c for c in self.system.components if c.name == port.component)
-        value = component.start_values.get(port.variable)
-        return value if value is not None else self.system.info(port).start_value()
 
 
 def checked(system: System, event: Event) -> Event:

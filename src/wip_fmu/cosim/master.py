@@ -81,7 +81,7 @@ def _simulate(
         recorder = Recorder(wiring)
         wiring.initialize(settings.start, settings.stop)
         recorder(settings.start)
-        steps = executor(wiring.split(algorithm.plan(wiring), settings.step), wiring, recorder, base)
+        steps = executor(wiring.split(algorithm.plan(wiring)), wiring, recorder, base)
         if pacer is not None:
             pacer.begin(settings.start, settings.step)
         loop = _Loop(wiring, algorithm, schedule, recorder, base, progress, pacer)
@@ -168,7 +168,7 @@ def _run_compiled(steps: compiled.CompiledSteps, loop: _Loop) -> Result:
     schedule, algorithm = loop.schedule, loop.algorithm
     k, n = 0, base.steps
     while k < n:
-        t = base.settings.start + k * base.settings.step
+        t = base.point(k)
         replanned = schedule.apply(wiring, t)
         if replanned:
             steps.bind()
@@ -180,10 +180,9 @@ def _run_compiled(steps: compiled.CompiledSteps, loop: _Loop) -> Result:
             k_end = k + 1
         outcome, k, failed = steps.run(k, k_end)
         if failed is not None:
-            t = base.settings.start + k * base.settings.step
-            return _discarded(wiring, recorder, steps, failed.bound, t, base.point(k))
+            return _discarded(wiring, recorder, steps, failed.bound, base.point(k), base.point(k))
         if progress is not None and (k - 1) % PROGRESS_EVERY == 0:
-            progress(base.settings.start + (k - 1) * base.settings.step)
+            progress(base.point(k - 1))
         if pacer is not None:
             pacer(base.point(k))
     return _result(wiring, recorder, steps, "completed", "", base.point(n))

@@ -18,21 +18,19 @@ ALWAYS, RECORDED, UNRECORDED = 0, 1, 2
 @dataclass(frozen=True)
 class Call:
     """One FMI call of a step: ``action`` "step" (doStep of ``bound``), "set" (inputs ``start`` to
-    ``start + n`` of ``channel``, filled from their origins first, the sources' at t + h when
-    ``at_next``, else at t) or "get" (outputs ``start`` to ``start + n``)."""
+    ``start + n`` of ``channel``, filled from their origins first, the sources' at the fraction
+    ``at`` of the step: 0 at t, 1 at t + h) or "get" (outputs ``start`` to ``start + n``)."""
 
     action: str
     bound: BoundSlave
     channel: Channel | None = None
     start: int = 0
     n: int = 0
-    at_next: bool = False
+    at: float = 0.0
     when: int = ALWAYS
     #: a step: the part of the communication step it takes, as fractions (a delay splits the
-    #: plant's step: :mod:`.timing`); a set: the fraction of the step its sources' time is at (None:
-    #: t, or t + h with ``at_next``)
+    #: plant's step: :mod:`.timing`)
     part: tuple[float, float] = (0.0, 1.0)
-    at: float | None = None
 
     def name(self) -> str:
         """The FMI function it calls (for a failure's message)."""
@@ -42,10 +40,8 @@ class Call:
 
     def failure_time(self, t: float, t_next: float) -> float:
         """The time a failure of this call is reported at: a step's start, a get's end, a set's sources' time."""
-        fraction = self.part[0] if self.channel is None else self.at
-        if fraction:
-            return t + fraction * (t_next - t)
-        return t_next if self.action == "get" or self.at_next else t
+        fraction = self.part[0] if self.channel is None else 1.0 if self.action == "get" else self.at
+        return t_next if fraction == 1.0 else t + fraction * (t_next - t) if fraction else t
 
     def links(self) -> tuple[list, list]:
         """A set's origins within its run: (index, output array, index there), (index, function of time)."""
@@ -84,8 +80,7 @@ class PythonSteps:
                 prepared.append((call.when, (2, number, function, arguments)))
             else:
                 links, functions = call.links()
-                at = 1.0 if call.at_next else call.at or 0.0
-                prepared.append((call.when, (1, number, function, arguments, values, links, functions, at)))
+                prepared.append((call.when, (1, number, function, arguments, values, links, functions, call.at)))
         self.unrecorded = [p for when, p in prepared if when != RECORDED]
         self.recorded = [p for when, p in prepared if when != UNRECORDED]
 

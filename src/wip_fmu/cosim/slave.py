@@ -81,41 +81,10 @@ def _unpack(path: Path, instance: str) -> str:
     return extract(str(path), include=lambda name: not is_carried(name))
 
 
-#: each FMU file's extracted folder, by (resolved path, size, modification time), and how many
-#: instances use it: instances of the same FMU open at once share one folder, removed when the
-#: last of them is freed (a folder kept after that would outlive a process that ends by
-#: os._exit, as a forked worker does)
-_UNPACKED: dict[tuple[str, int, int], list] = {}
-_UNPACKING = threading.Lock()
-
-
-def _unpacked(path: Path, instance: str) -> str:
-    """``path``'s extracted folder, shared with the other instances of the same file now open."""
-    status = path.stat()
-    key = (str(path.resolve()), status.st_size, status.st_mtime_ns)
-    with _UNPACKING:
-        held = _UNPACKED.get(key)
-        if held is not None and os.path.isdir(held[0]):
-            held[1] += 1
-            return held[0]
-    folder = _unpack(path, instance)
-    with _UNPACKING:
-        _UNPACKED[key] = [folder, 1]
-        EXTRACTED.add(folder)
-    return folder
-
-
 def _release(folder: str) -> None:
-    """One instance less uses ``folder``: removed after the last."""
-    with _UNPACKING:
-        key = next((k for k, held in _UNPACKED.items() if held[0] == folder), None)
-        if key is not None:
-            _UNPACKED[key][1] -= 1
-            if _UNPACKED[key][1] > 0:
-                return
-            del _UNPACKED[key]
-        EXTRACTED.discard(folder)
+    """Remove an instance's extracted folder."""
     shutil.rmtree(folder, ignore_errors=True)
+    EXTRACTED.discard(folder)
 
 
 def remove_extracted() -> None:
@@ -124,7 +93,6 @@ def remove_extracted() -> None:
     for folder in list(EXTRACTED):
         shutil.rmtree(folder, ignore_errors=True)
         EXTRACTED.discard(folder)
-    _UNPACKED.clear()
 
 
 class FmuError(RunError):
@@ -162,7 +130,8 @@ class Slave:
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log: list[str] = []
         self.time = 0.0
-        self._unzip_dir = _unpacked(self.path, name)
+        self._unzip_dir = _unpack(self.path, name)
+        EXTRACTED.add(self._unzip_dir)
         # fmpy changes the process's working directory while it loads the library, and leaves it
         # there if the load fails: FMUs loaded from two threads at once (a sweep on threads) could
         # leave the process in another FMU's removed folder. One load at a time, and the folder put back.
@@ -355,8 +324,7 @@ class Slave:
         self._call(self.CALLS["terminate"], self.fmu.terminate)
 
     def free(self) -> None:
-        """Free the instance and remove its extracted files (once no other open instance of the
-        same FMU uses them); safe to call twice."""
+        """Free the instance and remove its extracted files; safe to call twice."""
         if self.fmu is not None:
             try:
                 self.fmu.freeInstance()

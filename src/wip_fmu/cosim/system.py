@@ -201,6 +201,12 @@ class System:
     def info(self, port: Port) -> VariableInfo:
         return self.interfaces[port.component].variables[port.variable]
 
+    def start_value(self, port: Port) -> values.Value | None:
+        """The value ``port`` starts a run with: the system's start value, else the FMU's."""
+        component = next(c for c in self.components if c.name == port.component)
+        value = component.start_values.get(port.variable)
+        return value if value is not None else self.info(port).start_value()
+
     def check_types(self, connection: Connection) -> None:
         """A connection joins ports of one type (FMI 2.0 has no conversion, nor does this master);
         an Enumeration's source may take only values its target has."""

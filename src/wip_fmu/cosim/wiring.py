@@ -77,9 +77,8 @@ class Wiring:
         for target, source in self.links.items():
             channel, j = self.bound[source.component].channel(source.variable)
             if target in timing.delayed and timing.delay > 0.0:
-                start = self.system.info(target).start_value()
-                given = next(c for c in self.system.components if c.name == target.component).start_values
-                initial = float(given.get(target.variable, start if start is not None else 0.0))
+                start = self.system.start_value(target)
+                initial = 0.0 if start is None else float(start)
                 line = DelayLine(channel.out_values, j, initial, self._start, self._step, timing.delay)
                 self.delays.append(line)
                 self.fed[target] = line
@@ -91,10 +90,10 @@ class Wiring:
         plan_sources(self.bound, self.links, self.sources, self.overrides, self.fed)
         self.exchange.plan()
 
-    def split(self, calls: list[Call], step: float) -> list[Call]:
+    def split(self, calls: list[Call]) -> list[Call]:
         """``calls`` with the step of each component that a delay of a fraction of a step feeds split
         there, the delayed inputs set between the parts (:mod:`.timing`)."""
-        _, fraction = self.timing.steps(step)
+        _, fraction = self.timing.steps(self._step)
         delayed = {p.component for p in self.timing.delayed} if self.delays and fraction else set()
         out: list[Call] = []
         for call in calls:

@@ -277,14 +277,18 @@ class WipModel(SlaveInterface):
         if found is None:
             found = self._getters[key] = self._getter(call, key)
         getter, derived = found
-        if self._stale:
-            self._update_outputs()
-            self._stale = False
-            self._derived_fresh = False
+        self._fresh_outputs()
         if derived and not self._derived_fresh:
             self._update_derived()
             self._derived_fresh = True
         return getter(self)
+
+    def _fresh_outputs(self) -> None:
+        """The outputs evaluated again when an input, a parameter or a step changed them."""
+        if self._stale:
+            self._update_outputs()
+            self._stale = False
+            self._derived_fresh = False
 
     def _getter(self, call: str, vrs: tuple[int, ...]) -> tuple[Callable[[Any], list[float]], bool]:
         """A function of the slave giving the values of ``vrs``, and whether they need ``_update_derived``."""
@@ -319,15 +323,11 @@ class WipModel(SlaveInterface):
     def _wip_take(self, values: tuple[float | None, ...]) -> None:
         """The inputs the runtime held, in :meth:`_wip_layout`'s order (None: not set since), each
         finite (the runtime checked), as :meth:`_set_floats` takes them."""
-        if None in values:  # some inputs held, not all
-            taken = [vr for vr, value in zip(self._exchange_refs, values) if value is not None]
-            for name, value in zip(self._exchange_inputs, values):
-                if value is not None:
-                    setattr(self, name, value)
-        else:  # the usual step: every input set again
-            taken = self._exchange_refs
-            for name, value in zip(self._exchange_inputs, values):
+        taken = []
+        for vr, name, value in zip(self._exchange_refs, self._exchange_inputs, values):
+            if value is not None:
                 setattr(self, name, value)
+                taken.append(vr)
         self._stale = True
         self._inputs_set(taken)
 
@@ -335,10 +335,7 @@ class WipModel(SlaveInterface):
         """The held inputs taken (None: none), then the outputs as :meth:`_get_floats` gives them."""
         if values is not None:
             self._wip_take(values)
-        if self._stale:
-            self._update_outputs()
-            self._stale = False
-            self._derived_fresh = False
+        self._fresh_outputs()
         return self._exchange_outputs(self)
 
     def _wip_step(self, current_time: float, step_size: float, values: tuple[float | None, ...] | None) -> bool:
