@@ -17,6 +17,7 @@ nav:
   - The master: master.md
   - Speed: speed.md
   - What is checked: reliability.md
+  - Security: security.md
   - Python API: api.md
   - Layout of the code: layout.md
 markdown_extensions:

@@ -5,6 +5,8 @@
 Prints, each the best of --repeat, every command in a fresh process as a user types it (with its
 modules' compiled files written, as an installed package has them: PYTHONDONTWRITEBYTECODE unset):
 
+- the floor: Python starting with nothing imported, and importing numpy and fmpy, which every
+  command that computes needs (what the machine's speed moves, beside what wip-fmu's code costs);
 - ``wip-fmu --version`` and ``wip-fmu list``;
 - open: our master opening the plant, the observer and the controller (unpack, load, instantiate)
   and freeing them again, in this process;
@@ -58,6 +60,11 @@ def command(*args: str, environment: dict[str, str] | None = None) -> None:
         raise SystemExit(f"{' '.join(args)}: exit {done.returncode}\n{done.stderr}")
 
 
+def python(code: str) -> None:
+    """Python alone running ``code``: the part of a command that no change of wip-fmu removes."""
+    subprocess.run([sys.executable, "-c", code], check=True, env=ENVIRONMENT)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
@@ -79,6 +86,8 @@ def main() -> None:
             f'[[parameter]]\nkey = "simulation.step"\nvalues = [{values}]\n'
         )
         rows = {
+            "python, nothing imported": best(args.repeat, lambda: python("pass")),
+            "python importing numpy and fmpy, no wip-fmu": best(args.repeat, lambda: python("import numpy, fmpy")),
             "wip-fmu --version": best(args.repeat, lambda: command("--version")),
             "wip-fmu list": best(args.repeat, lambda: command("list")),
             "open the plant, observer and controller, free them": best(args.repeat, open_three),

@@ -206,7 +206,7 @@ def test_an_fmu_that_would_unpack_to_too_much_is_refused(fmus, tmp_path, monkeyp
     import tempfile
     import zipfile
 
-    from wip_fmu.cosim import slave
+    from wip_fmu.cosim import unpacked
     from wip_fmu.cosim.slave import FmuError, open_slave
 
     fmu = tmp_path / "Bomb.fmu"
@@ -214,7 +214,7 @@ def test_an_fmu_that_would_unpack_to_too_much_is_refused(fmus, tmp_path, monkeyp
         for item in original.infolist():
             copy.writestr(item, original.read(item))
         copy.writestr("resources/zeros.bin", bytes(16 << 20))
-    monkeypatch.setattr(slave, "MAX_UNPACKED", 8 << 20)
+    monkeypatch.setattr(unpacked, "MAX_UNPACKED", 8 << 20)
     temporary = tmp_path / "tmp"
     temporary.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(temporary))

@@ -53,7 +53,7 @@ def deadline(seconds: float | None, what: str = "run") -> Iterator[None]:
     import os
     import threading
 
-    from ..cosim.slave import remove_extracted
+    from ..cosim.unpacked import remove_extracted
 
     def expire() -> None:
         line = f"wip-fmu {what}: timed out after {seconds:g} s (an FMU call may hang); nothing written"

@@ -1,6 +1,7 @@
 """Model descriptions, each parsed once per process: the one place the master reads an FMU's
 modelDescription.xml. Keyed by the FMU file's resolved path, size and modification time, so that
-a rebuilt FMU is read again."""
+a rebuilt FMU is read again. Each is validated against the FMI schema once per machine: the
+validation is recorded beside the FMU's unpacked copy (:mod:`.unpacked`), which later processes read."""
 
 from __future__ import annotations
 
@@ -11,13 +12,20 @@ from pathlib import Path
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription
 
+from . import unpacked
+
 #: FMUs whose descriptions are kept (a sweep's worker sees the same few again and again)
 KEPT = 64
 
 
 @functools.lru_cache(maxsize=KEPT)
 def _parsed(path: str, _size: int, _mtime_ns: int) -> ModelDescription:
-    return read_model_description(path)
+    valid = unpacked.valid_description(Path(path))
+    if valid is not None:
+        return read_model_description(str(valid), validate=False)
+    description = read_model_description(path)
+    unpacked.record_valid(Path(path))
+    return description
 
 
 def model_description(fmu: str | Path) -> ModelDescription:

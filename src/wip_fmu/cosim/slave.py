@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import ctypes
 import os
-import shutil
 import threading
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from fmpy import extract
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -23,9 +21,9 @@ from fmpy.fmi2 import (
 from fmpy.model_description import ModelDescription
 
 from ..errors import InputError, RunError
-from ..native.carried import is_carried
 from .descriptions import model_description
 from .system import VariableInfo
+from .unpacked import UnpackError, release, unpack
 from .values import Kind, Value, c_value, from_c
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -48,51 +46,6 @@ def _dispatch_log(_env: object, instance: bytes, status: int, _category: bytes, 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)
 _LOADING = threading.Lock()
-#: the folders the open slaves were extracted into: what a process that must end at once (a run's
-#: timeout) removes before it goes (``remove_extracted``)
-EXTRACTED: set[str] = set()
-
-
-#: the most an FMU may unpack to [bytes]: more is a zip bomb, not a model
-MAX_UNPACKED = 1 << 30
-
-
-def _unpack(path: Path, instance: str) -> str:
-    """``path`` unpacked into a new temporary folder, but for the interpreter it carries (this
-    process has a Python); an archive with an entry outside the FMU's folder, or that would unpack
-    to more than ``MAX_UNPACKED``, is refused before anything is written."""
-    import zipfile
-
-    def refused(reason: str) -> FmuError:
-        return FmuError(instance, "unpack", 0.0, 4, [f"{path}: {reason}"])
-
-    try:
-        with zipfile.ZipFile(path) as archive:
-            entries = [info for info in archive.infolist() if not is_carried(info.filename)]
-    except (OSError, zipfile.BadZipFile) as error:
-        raise refused(f"not an FMU archive: {error}") from None
-    for info in entries:
-        parts = info.filename.split("/")
-        if info.filename.startswith("/") or "\\" in info.filename or ".." in parts or ":" in parts[0]:
-            raise refused(f"the entry '{info.filename}' lies outside the FMU")
-    total = sum(info.file_size for info in entries)
-    if total > MAX_UNPACKED:
-        raise refused(f"it unpacks to {total / 2**20:.0f} MiB, more than {MAX_UNPACKED >> 20} MiB")
-    return extract(str(path), include=lambda name: not is_carried(name))
-
-
-def _release(folder: str) -> None:
-    """Remove an instance's extracted folder."""
-    shutil.rmtree(folder, ignore_errors=True)
-    EXTRACTED.discard(folder)
-
-
-def remove_extracted() -> None:
-    """Remove the extracted folders of every open slave (their instances are left as they are):
-    before a process that must end at once goes."""
-    for folder in list(EXTRACTED):
-        shutil.rmtree(folder, ignore_errors=True)
-        EXTRACTED.discard(folder)
 
 
 class FmuError(RunError):
@@ -130,8 +83,10 @@ class Slave:
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log: list[str] = []
         self.time = 0.0
-        self._unzip_dir = _unpack(self.path, name)
-        EXTRACTED.add(self._unzip_dir)
+        try:
+            self._unzip_dir = unpack(self.path)[0]
+        except UnpackError as refused:
+            raise FmuError(name, "unpack", 0.0, 4, [f"{self.path}: {refused}"]) from None
         # fmpy changes the process's working directory while it loads the library, and leaves it
         # there if the load fails: FMUs loaded from two threads at once (a sweep on threads) could
         # leave the process in another FMU's removed folder. One load at a time, and the folder put back.
@@ -145,14 +100,14 @@ class Slave:
                     instanceName=name,
                 )
             except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when the library does not load
-                _release(self._unzip_dir)
+                release(self._unzip_dir)
                 raise FmuError(self.name, "load", self.time, 4, [f"its binary does not load: {error}"]) from None
             finally:
                 os.chdir(work_dir)
         try:
             self._instantiate(logging_on)
         except Exception as error:  # noqa: BLE001 - fmpy raises a plain Exception when instantiation fails
-            _release(self._unzip_dir)
+            release(self._unzip_dir)
             raise FmuError(self.name, self.CALLS["instantiate"], self.time, 4, [*self.log, str(error)]) from None
 
     #: the names of the FMI functions behind fmpy's methods of the same name in both versions
@@ -340,7 +295,7 @@ class Slave:
                 logs = _LOGS.get(self.name, [])
                 if any(log is self.log for log in logs):
                     logs[:] = [log for log in logs if log is not self.log]
-                _release(self._unzip_dir)
+                release(self._unzip_dir)
 
     def __enter__(self) -> Slave:
         return self

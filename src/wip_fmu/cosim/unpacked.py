@@ -1,0 +1,169 @@
+"""Where an FMU's files are unpacked for our master: once per machine, in this user's cache.
+
+An FMU archive is unpacked into ``unpacked/<sha256 of the archive>`` of the user's cache
+(:func:`~wip_fmu.files.user_cache_folder`), checked before anything is written, written into a
+private folder beside its place and moved in whole, so that runs in parallel that need it at once
+each find a complete copy. The folder is named by the archive's content, so a rebuilt or changed
+FMU gets its own, and a copy found there is the one that was checked. Its folders are only read
+(the bundled Python's compiled files come inside the FMU). Where the cache cannot be used (a
+folder of another user's), the FMU is unpacked into a new temporary folder, removed when it is freed.
+
+Unpacking the three FMUs of a run costs about 45 ms (192 files); hashing them about 9 ms.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import shutil
+import time
+import zipfile
+from pathlib import Path
+
+from fmpy import extract
+
+from ..errors import InputError
+from ..files import file_problem, private_folder, user_cache_folder
+from ..native.carried import is_carried
+
+#: the most an FMU may unpack to [bytes]: more is a zip bomb, not a model
+MAX_UNPACKED = 1 << 30
+#: how many unpacked FMUs the cache keeps (about 0.4 MB each for ours), and how long one that was
+#: just used is kept whatever their number [s], so that no running process loses its files
+KEEP, KEEP_USED = 32, 600.0
+#: the file in an unpacked FMU's folder that says its model description passed fmpy's validation
+VALID = ".valid-model-description"
+#: the temporary folders of open slaves unpacked outside the cache: what a process that must end
+#: at once (a run's timeout) removes before it goes (:func:`remove_extracted`)
+EXTRACTED: set[str] = set()
+
+
+class UnpackError(InputError):
+    """An archive that is no FMU, or that would write outside its folder or unpack to too much."""
+
+
+def _checked(path: Path) -> list[zipfile.ZipInfo]:
+    """The entries of ``path`` to unpack (the interpreter it carries is left: this process has a
+    Python); an entry outside the FMU's folder or more than ``MAX_UNPACKED`` in all is refused."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            entries = [info for info in archive.infolist() if not is_carried(info.filename)]
+    except (OSError, zipfile.BadZipFile) as error:
+        raise UnpackError(f"not an FMU archive: {error}") from None
+    for info in entries:
+        parts = info.filename.split("/")
+        if info.filename.startswith("/") or "\\" in info.filename or ".." in parts or ":" in parts[0]:
+            raise UnpackError(f"the entry '{info.filename}' lies outside the FMU")
+    total = sum(info.file_size for info in entries)
+    if total > MAX_UNPACKED:
+        raise UnpackError(f"it unpacks to {total / 2**20:.0f} MiB, more than {MAX_UNPACKED >> 20} MiB")
+    return entries
+
+
+def _digest(path: Path) -> str:
+    """The archive's sha256, computed once per process while the file is unchanged."""
+    try:
+        status = os.stat(path)
+        return _digest_of(str(path.resolve()), status.st_size, status.st_mtime_ns)
+    except OSError as error:
+        raise UnpackError(f"not an FMU archive: {error.strerror or error}") from None
+
+
+@functools.lru_cache(maxsize=64)
+def _digest_of(path: str, _size: int, _mtime_ns: int) -> str:
+    with open(path, "rb") as file:
+        return hashlib.file_digest(file, "sha256").hexdigest()
+
+
+def _cache() -> Path | None:
+    try:
+        return user_cache_folder("unpacked")
+    except (InputError, OSError):
+        return None
+
+
+def unpack(path: Path) -> tuple[str, bool]:
+    """The folder ``path`` is unpacked in, and whether it is the cache's (kept when the slave is
+    freed) rather than a temporary one (removed by :func:`release`). UnpackError: why not."""
+    problem = file_problem(path)
+    if problem is not None:
+        raise UnpackError(f"not an FMU archive: {problem}")
+    cache = _cache()
+    if cache is None:
+        _checked(path)
+        folder = extract(str(path), include=lambda name: not is_carried(name))
+        EXTRACTED.add(folder)
+        return folder, False
+    target = cache / _digest(path)[:32]
+    if target.is_dir():
+        os.utime(target)  # the newest used: the last that :func:`_prune` removes
+        return str(target), True
+    _checked(path)
+    with private_folder(target) as tmp:
+        extract(str(path), unzipdir=tmp / "fmu", include=lambda name: not is_carried(name))
+        try:
+            os.rename(tmp / "fmu", target)
+        except OSError:
+            if not target.is_dir():  # else another process unpacked it first: theirs is the same
+                raise
+    _prune(cache)
+    return str(target), True
+
+
+def valid_description(path: Path) -> Path | None:
+    """The cache's unpacked copy of ``path`` when its model description was found valid before
+    (:func:`record_valid`), to be read without validating it again (loading fmpy's schema costs
+    about 20 ms per process); else None."""
+    cache = _cache()
+    if cache is None or file_problem(path) is not None:
+        return None
+    try:
+        folder = cache / _digest(path)[:32]
+    except UnpackError:
+        return None
+    return folder if (folder / VALID).is_file() else None
+
+
+def record_valid(path: Path) -> None:
+    """Record that the model description of ``path`` passed fmpy's validation (unpacking it into
+    the cache if need be; an archive that cannot be unpacked is left for its opening to refuse)."""
+    try:
+        folder, kept = unpack(path)
+    except (UnpackError, OSError):
+        return
+    if kept:
+        (Path(folder) / VALID).touch()
+    else:
+        release(folder)
+
+
+def _prune(cache: Path) -> None:
+    """Remove the least recently used unpacked FMUs beyond ``KEEP`` that were not used in the
+    last ``KEEP_USED`` seconds, and what a killed process left half written (a private folder)."""
+    folders, now = [], time.time()
+    for entry in os.scandir(cache):
+        if entry.is_dir(follow_symlinks=False):
+            used = entry.stat(follow_symlinks=False).st_mtime
+            if not entry.name.startswith("."):
+                folders.append((used, entry.path))
+            elif now - used > KEEP_USED:
+                shutil.rmtree(entry.path, ignore_errors=True)
+    folders.sort(reverse=True)
+    for used, folder in folders[KEEP:]:
+        if now - used > KEEP_USED:
+            shutil.rmtree(folder, ignore_errors=True)
+
+
+def release(folder: str) -> None:
+    """Remove ``folder`` if it is a temporary one (:func:`unpack`'s ``False``)."""
+    if folder in EXTRACTED:
+        shutil.rmtree(folder, ignore_errors=True)
+        EXTRACTED.discard(folder)
+
+
+def remove_extracted() -> None:
+    """Remove the temporary folders of every open slave (their instances are left as they are):
+    before a process that must end at once goes."""
+    for folder in list(EXTRACTED):
+        release(folder)

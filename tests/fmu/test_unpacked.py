@@ -1,0 +1,173 @@
+"""The master's FMUs unpacked once per machine (cosim/unpacked.py): a folder named by the archive's
+sha256 in the user's cache, the archive's files in it but the carried interpreter, made whole by one
+of the processes that need it at once, shared by instances that run independently, pruned beyond
+its bound, and nothing written for an archive that is refused."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import threading
+import time
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from wip_fmu.cosim import unpacked
+from wip_fmu.cosim.slave import FmuError, Slave
+from wip_fmu.native.carried import is_carried
+
+from .helpers import rewritten, run
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch) -> Path:
+    folder = tmp_path / "cache"
+    monkeypatch.setenv("WIP_FMU_CACHE", str(folder))
+    return folder / "unpacked"
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_an_fmu_is_unpacked_once_into_a_folder_named_by_its_content(fmus, cache):
+    fmu = fmus["WipPlant"]
+    folder, kept = unpacked.unpack(fmu)
+    assert kept and Path(folder) == cache / sha256(fmu)[:32]
+    with zipfile.ZipFile(fmu) as archive:
+        expected = {n for n in archive.namelist() if not n.endswith("/") and not is_carried(n)}
+        assert (Path(folder) / "modelDescription.xml").read_bytes() == archive.read("modelDescription.xml")
+    written = {str(p.relative_to(folder)) for p in Path(folder).rglob("*") if p.is_file()}
+    assert written == expected and any(is_carried(n) for n in archive.namelist())
+    marker = Path(folder) / "resources" / "marker"
+    marker.write_text("not unpacked again")
+    assert unpacked.unpack(fmu) == (folder, True) and marker.is_file()
+    assert sorted(p.name for p in cache.iterdir()) == [Path(folder).name]  # no private folder left
+
+
+def test_a_changed_fmu_gets_a_folder_of_its_own(fmus, cache, tmp_path):
+    changed = tmp_path / "WipPlant.fmu"
+    rewritten(fmus["WipPlant"], changed, lambda name, data: data + b"\n" if name.endswith("plant.py") else data)
+    first, second = unpacked.unpack(fmus["WipPlant"])[0], unpacked.unpack(changed)[0]
+    assert first != second and Path(second).name == sha256(changed)[:32]
+
+
+def test_processes_that_unpack_at_once_each_get_a_whole_copy(fmus, cache):
+    fmu, start, found = fmus["WipObserver"], threading.Barrier(6), []
+
+    def open_one() -> None:
+        start.wait()
+        folder = unpacked.unpack(fmu)[0]
+        found.append(sorted(str(p.relative_to(folder)) for p in Path(folder).rglob("*")))
+
+    threads = [threading.Thread(target=open_one) for _ in range(6)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert len(found) == 6 and all(f == found[0] for f in found) and "modelDescription.xml" in found[0]
+    assert [p.name for p in cache.iterdir()] == [sha256(fmu)[:32]]
+
+
+def test_two_instances_of_one_fmu_share_its_folder_and_run_independently(fmus, cache):
+    state = ["theta_b", "omega_b"]
+    with Slave(fmus["WipPlant"], "alone") as alone:
+        alone.initialize(0.0, {"theta_b_0": 0.1, "u": 2.0})
+        expected = run(alone, 50, 1e-3, state)
+    with Slave(fmus["WipPlant"], "first") as first, Slave(fmus["WipPlant"], "second") as second:
+        assert first._unzip_dir == second._unzip_dir
+        first.initialize(0.0, {"theta_b_0": 0.1, "u": 2.0})
+        second.initialize(0.0, {"theta_b_0": -0.3})
+        rows = []
+        for k in range(50):
+            assert first.step(k * 1e-3, 1e-3) and second.step(k * 1e-3, 1e-3)
+            rows.append(first.get(state))
+    assert rows == expected
+
+
+def test_beyond_its_bound_the_least_recently_used_are_removed(fmus, cache, monkeypatch):
+    monkeypatch.setattr(unpacked, "KEEP", 2)
+    monkeypatch.setattr(unpacked, "KEEP_USED", 60.0)
+    names = ["WipPlant", "WipObserver", "WipController"]
+    folders = [Path(unpacked.unpack(fmus[name])[0]) for name in names]
+    half_written = cache / ".abandoned.xyz"
+    half_written.mkdir()
+    long_ago = time.time() - 3600
+    for folder in [folders[0], half_written]:
+        os.utime(folder, (long_ago, long_ago))
+    unpacked.unpack(fmus["WipPlant"])  # used again: now the newest
+    os.utime(folders[1], (long_ago, long_ago))
+    unpacked.unpack(fmus["WipLqr"])
+    left = {p.name for p in cache.iterdir()}
+    assert left == {folders[0].name, folders[2].name, sha256(fmus["WipLqr"])[:32]}
+
+
+def test_one_used_in_the_last_minutes_is_kept_whatever_their_number(fmus, cache, monkeypatch):
+    monkeypatch.setattr(unpacked, "KEEP", 1)
+    for name in ["WipPlant", "WipObserver", "WipController"]:
+        unpacked.unpack(fmus[name])
+    assert len(list(cache.iterdir())) == 3
+
+
+def test_a_refused_archive_writes_nothing_into_the_cache(fmus, cache, tmp_path):
+    fmu = tmp_path / "Planted.fmu"
+    rewritten(fmus["WipPlant"], fmu, lambda name, data: data)
+    with zipfile.ZipFile(fmu, "a") as archive:
+        archive.writestr(zipfile.ZipInfo("../planted.txt"), b"planted")
+    with pytest.raises(FmuError, match="lies outside the FMU"):
+        Slave(fmu, "planted")
+    assert not cache.exists() or list(cache.iterdir()) == []
+    with pytest.raises(unpacked.UnpackError, match="not an FMU archive: a folder"):
+        unpacked.unpack(tmp_path)
+
+
+def test_without_a_usable_cache_an_fmu_is_unpacked_into_a_temporary_folder(fmus, monkeypatch):
+    monkeypatch.setattr(unpacked, "_cache", lambda: None)
+    folder, kept = unpacked.unpack(fmus["WipPlant"])
+    assert not kept and folder in unpacked.EXTRACTED and Path(folder).is_dir()
+    unpacked.release(folder)
+    assert not Path(folder).exists() and folder not in unpacked.EXTRACTED
+
+
+def test_a_model_description_is_validated_once_per_machine(fmus, cache, monkeypatch):
+    from fmpy import read_model_description
+
+    from wip_fmu.cosim import descriptions
+
+    validated: list[bool] = []
+
+    def reading(path, validate=True):  # noqa: ANN001, ANN202
+        validated.append(validate)
+        return read_model_description(path, validate=validate)
+
+    monkeypatch.setattr(descriptions, "read_model_description", reading)
+    descriptions._parsed.cache_clear()
+    first = descriptions.model_description(fmus["WipController"])
+    descriptions._parsed.cache_clear()  # as a new process
+    second = descriptions.model_description(fmus["WipController"])
+    assert validated == [True, False]
+    assert (first.guid, [v.name for v in first.modelVariables]) == (second.guid, [v.name for v in second.modelVariables])
+    assert (unpacked.valid_description(fmus["WipController"]) / unpacked.VALID).is_file()
+    descriptions._parsed.cache_clear()
+
+
+def test_an_invalid_model_description_is_refused_every_time(fmus, cache, tmp_path):
+    from fmpy.model_description import ValidationError
+
+    from wip_fmu.cosim import descriptions
+
+    fmu = tmp_path / "Invalid.fmu"
+    rewritten(
+        fmus["WipPlant"],
+        fmu,
+        lambda name, data: data.replace(b'causality="output"', b'causality="outward"', 1)
+        if name == "modelDescription.xml"
+        else data,
+    )
+    for _ in range(2):
+        descriptions._parsed.cache_clear()
+        with pytest.raises(ValidationError):
+            descriptions.model_description(fmu)
+    assert unpacked.valid_description(fmu) is None
