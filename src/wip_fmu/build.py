@@ -285,6 +285,12 @@ _TOOL = re.compile(r' generationTool="[^"]*"')
 RUNTIME_CONFIG = "resources/runtime.txt"
 #: the interfaces of the model description that the runtime serves
 INTERFACES = ("CoSimulation", "ModelExchange")
+#: runtime.txt's ``state=`` lines, each written when the model description declares its capability
+#: (FMI 2.0 spells it FMUstate, FMI 3.0 FMUState): the runtime refuses the state calls of the others
+STATE_CAPABILITIES = (
+    ("get-and-set", re.compile(r'\bcanGetAndSetFMU[sS]tate="true"')),
+    ("serialize", re.compile(r'\bcanSerializeFMU[sS]tate="true"')),
+)
 
 
 def _finished_entries(draft: Path, fmi: int) -> dict[str, bytes]:
@@ -316,7 +322,8 @@ def finish_fmu(
     module = entries["resources/slavemodule.txt"].decode().strip()
     xml = entries.pop("modelDescription.xml").decode("utf-8")
     offered = [f"interface={name}" for name in INTERFACES if f"<{name} " in xml or f"<{name}>" in xml]
-    config = [f"class={identifier}", f"module={module}", *offered]
+    states = [f"state={line}" for line, capability in STATE_CAPABILITIES if capability.search(xml)]
+    config = [f"class={identifier}", f"module={module}", *offered, *states]
     if carried is not None:
         config += carried.config
     tool = f"wip-fmu {__version__} ({'PythonFMU3' if fmi == 3 else 'PythonFMU'}, wip-fmu runtime)"

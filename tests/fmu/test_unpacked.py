@@ -148,7 +148,8 @@ def test_a_model_description_is_validated_once_per_machine(fmus, cache, monkeypa
     descriptions._parsed.cache_clear()  # as a new process
     second = descriptions.model_description(fmus["WipController"])
     assert validated == [True, False]
-    assert (first.guid, [v.name for v in first.modelVariables]) == (second.guid, [v.name for v in second.modelVariables])
+    names = [[v.name for v in description.modelVariables] for description in (first, second)]
+    assert first.guid == second.guid and names[0] == names[1]
     assert (unpacked.valid_description(fmus["WipController"]) / unpacked.VALID).is_file()
     descriptions._parsed.cache_clear()
 
@@ -162,9 +163,9 @@ def test_an_invalid_model_description_is_refused_every_time(fmus, cache, tmp_pat
     rewritten(
         fmus["WipPlant"],
         fmu,
-        lambda name, data: data.replace(b'causality="output"', b'causality="outward"', 1)
-        if name == "modelDescription.xml"
-        else data,
+        lambda name, data: (
+            data.replace(b'causality="output"', b'causality="outward"', 1) if name == "modelDescription.xml" else data
+        ),
     )
     for _ in range(2):
         descriptions._parsed.cache_clear()

@@ -44,3 +44,19 @@ def test_the_citation_file_names_the_software_and_the_paper():
     assert citation["version"] == wip_fmu.__version__
     paper = citation["references"][0]
     assert paper["type"] == "article" and "Unicycle System under Bounded Disturbances" in paper["title"]
+
+
+def _fmu_table(text: str) -> list[str]:
+    return [line for line in text.splitlines() if line.startswith("| `Wip") or line.startswith("| FMU |")]
+
+
+def test_the_home_page_and_the_readme_show_the_same_fmus_and_platforms():
+    """The two front pages (the repository's and the site's) say the same of what the FMUs are and
+    where they run: one edited without the other fails here."""
+    readme, home = (ROOT / "README.md").read_text(), (ROOT / "docs" / "index.md").read_text()
+    assert len(_fmu_table(readme)) == 5 and _fmu_table(readme) == _fmu_table(home)
+
+    def platforms(text: str) -> str:
+        return " ".join(text.split("Platforms:", 1)[1].split("\n\n", 1)[0].split())
+
+    assert platforms(readme) == platforms(home)

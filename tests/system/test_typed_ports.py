@@ -356,3 +356,24 @@ def test_a_checkpoint_needs_fmus_that_can_serialize_their_state(tmp_path, typed,
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "canGetAndSetFMUstate" in err[-1], err
     assert not out.exists()
+
+
+def test_the_runtime_refuses_the_state_calls_its_model_description_does_not_declare(typed):
+    """The FMU itself, not only our master, answers the state calls of a slave that declares no
+    state capability with fmi2Error and a log line naming the call and the capability: never an
+    OK for a state that would keep only part of the slave (the stair's step count)."""
+    import zipfile
+
+    from wip_fmu.cosim.slave import FmuError, open_slave
+
+    with zipfile.ZipFile(typed["stair"]) as archive:
+        assert "state=" not in archive.read("resources/runtime.txt").decode()
+    slave = open_slave(typed["stair"], "stair")
+    try:
+        slave.initialize(0.0, {})
+        with pytest.raises(FmuError) as refused:
+            slave.get_state()
+        assert refused.value.call == "fmi2GetFMUstate" and refused.value.status == 3
+        assert "does not declare canGetAndSetFMUstate" in refused.value.log[-1], refused.value.log
+    finally:
+        slave.free()

@@ -25,7 +25,9 @@
  * fmi2FreeInstance are allowed, as the standard says; after fmi2Fatal only fmi2FreeInstance.
  *
  * resources/runtime.txt, written by the build, holds `key=value` lines: `guid` (checked against
- * fmuGUID), `module` (the slave script) and `class` (the slave class), and the `libpython` lines.
+ * fmuGUID), `module` (the slave script) and `class` (the slave class), `state` (`get-and-set`,
+ * `serialize`: the state capabilities the model description declares; the state calls of one it
+ * does not are refused), and the `libpython` lines.
  * (Not the model description: hosts need not extract it.)
  */
 #include <math.h>
@@ -194,6 +196,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                                S_INSTANTIATED, "set_real", "get_real");
     if (!c) REFUSE("%s: out of memory", __func__);
     memcpy((void *)&((Instance2 *)c)->callbacks, functions, sizeof *functions);
+    take_capabilities(c, &config);
     return start_slave(c, __func__) ? c : NULL;
 #undef REFUSE
 }

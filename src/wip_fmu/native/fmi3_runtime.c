@@ -226,14 +226,6 @@ static int count(Instance *c, const char *fmi_call, const char *method, size_t *
     return 1;
 }
 
-/* Whether the configuration declares `interface` (an `interface=` line). */
-static int offers(const Config *config, const char *interface) {
-    char line[64];
-    for (int i = 0; config_value(config, "interface", i, line, sizeof line); i++)
-        if (strcmp(line, interface) == 0) return 1;
-    return 0;
-}
-
 static fmi3Instance instantiate(const char *fmi_call, fmi3String instanceName, fmi3String instantiationToken,
                                 fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
                                 fmi3InstanceEnvironment environment, fmi3LogMessageCallback logMessage,
@@ -259,7 +251,7 @@ static fmi3Instance instantiate(const char *fmi_call, fmi3String instanceName, f
     if (!load_config(fmi_call, resources, "instantiationToken", instantiationToken, &config, module, sizeof module,
                      model, sizeof model, problem, sizeof problem))
         REFUSE("%s", problem);
-    if (!offers(&config, interface))
+    if (!config_has(&config, "interface", interface))
         REFUSE("%s: this FMU offers no %s (see its model description)", fmi_call, interface);
     Instance *c = new_instance(sizeof(Instance3), &FMI3, instanceName, resources, module, model, visible, loggingOn,
                                S_INSTANTIATED, "set_float64", "get_float64");
@@ -268,6 +260,7 @@ static fmi3Instance instantiate(const char *fmi_call, fmi3String instanceName, f
     own(c)->log_message = logMessage;
     own(c)->model_exchange = model_exchange;
     c->exchange_allowed = !model_exchange; /* a Model Exchange instance's outputs follow its states */
+    take_capabilities(c, &config);
     if (!start_slave(c, fmi_call)) return NULL;
     int gil = py.PyGILState_Ensure();
     for (int type = 0; type < N_TYPES; type++) { /* fmi3Reset makes a slave of the same class */

@@ -143,6 +143,13 @@ const char *config_value(const Config *config, const char *key, int n, char *out
     return NULL;
 }
 
+int config_has(const Config *config, const char *key, const char *value) {
+    char line[64];
+    for (int i = 0; config_value(config, key, i, line, sizeof line); i++)
+        if (strcmp(line, value) == 0) return 1;
+    return 0;
+}
+
 static const char *carried_value(const void *config, const char *key, int n, char *out, size_t size) {
     return config_value((const Config *)config, key, n, out, size);
 }

@@ -80,6 +80,8 @@ typedef struct {
 
 /* The value of the n-th line `key=value` (n from 0) copied into `out`, or NULL. */
 const char *config_value(const Config *config, const char *key, int n, char *out, size_t size);
+/* Whether one of the `key=` lines of the configuration is `value`. */
+int config_has(const Config *config, const char *key, const char *value);
 
 /* One interpreter for the whole process: the host's if there is one, else the first that can be
  * loaded (see the header of fmi2_runtime.c); 1, or 0 with py_problem set. Thread-safe. */

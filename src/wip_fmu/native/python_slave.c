@@ -686,8 +686,24 @@ static SavedState *known_state(Instance *c, const char *fmi_call, void *state) {
     return saved;
 }
 
+void take_capabilities(Instance *c, const Config *config) {
+    c->can_get_set = config_has(config, "state", "get-and-set");
+    c->can_serialize = config_has(config, "state", "serialize");
+}
+
+/* Whether the model description declares the capability a state call needs; else logged. */
+static int capable(Instance *c, const char *fmi_call, int declared, const char *capability) {
+    if (!declared) /* FMI 2.0 spells it FMUstate, FMI 3.0 FMUState */
+        logf_(c, ST_ERROR, "%s: refused: this FMU's model description does not declare %s%s", fmi_call, capability,
+              strcmp(c->runtime->prefix, "fmi3") == 0 ? "State" : "state");
+    return declared;
+}
+#define NEEDS(declared, capability)                                                                                \
+    if (!capable(c, fmi_call, declared, capability)) return settle(c, ST_ERROR)
+
 /* GetFMUState: a new state in *out, or the one *out names overwritten. */
 int state_get(Instance *c, const char *fmi_call, void **out) {
+    NEEDS(c->can_get_set, "canGetAndSetFMU");
     if (!out) {
         logf_(c, ST_ERROR, "%s: FMUState is NULL", fmi_call);
         return settle(c, ST_ERROR);
@@ -713,6 +729,7 @@ int state_get(Instance *c, const char *fmi_call, void **out) {
 /* SetFMUState: the state brings back the mode it was saved in; a deserialized one `fresh` when the
  * slave says it is not initialized, else `running`. */
 int state_set(Instance *c, const char *fmi_call, void *state, int fresh, int running) {
+    NEEDS(c->can_get_set, "canGetAndSetFMU");
     SavedState *saved = known_state(c, fmi_call, state);
     if (!saved) return settle(c, ST_ERROR);
     int gil = py.PyGILState_Ensure();
@@ -738,6 +755,7 @@ int state_set(Instance *c, const char *fmi_call, void *state, int fresh, int run
 }
 
 int state_free(Instance *c, const char *fmi_call, void **state) {
+    NEEDS(c->can_get_set, "canGetAndSetFMU");
     if (!state || !*state) return ST_OK; /* freeing nothing is allowed */
     SavedState *saved = known_state(c, fmi_call, *state);
     if (!saved) return settle(c, ST_ERROR);
@@ -763,6 +781,7 @@ static int state_bytes(Instance *c, SavedState *s, const char *fmi_call, char **
 }
 
 int state_size(Instance *c, const char *fmi_call, void *state, size_t *size) {
+    NEEDS(c->can_serialize, "canSerializeFMU");
     SavedState *saved = known_state(c, fmi_call, state);
     if (!saved) return settle(c, ST_ERROR);
     if (!size) {
@@ -780,6 +799,7 @@ int state_size(Instance *c, const char *fmi_call, void *state, size_t *size) {
 }
 
 int state_serialize(Instance *c, const char *fmi_call, void *state, void *out, size_t size) {
+    NEEDS(c->can_serialize, "canSerializeFMU");
     SavedState *saved = known_state(c, fmi_call, state);
     if (!saved) return settle(c, ST_ERROR);
     if (!out && size > 0) {
@@ -800,6 +820,7 @@ int state_serialize(Instance *c, const char *fmi_call, void *state, void *out, s
 }
 
 int state_deserialize(Instance *c, const char *fmi_call, const void *data, size_t size, void **out) {
+    NEEDS(c->can_serialize, "canSerializeFMU");
     if (!out || (!data && size > 0)) {
         logf_(c, ST_ERROR, "%s: serializedState or FMUState is NULL", fmi_call);
         return settle(c, ST_ERROR);

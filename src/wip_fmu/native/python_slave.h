@@ -72,6 +72,7 @@ struct Instance {
     SavedState *states;
     Exchange exchange;    /* the slave's Real inputs and outputs held here between calls */
     int exchange_allowed; /* 0: this instance never uses it (FMI 3.0 Model Exchange) */
+    int can_get_set, can_serialize; /* the state capabilities its model description declares */
 };
 
 /* Make a Python value from values[i]; store a Python item into values[i] (1: stored; 0: a Python
@@ -129,6 +130,8 @@ int store_c_bool(Instance *c, PyObject *item, void *v, size_t i);
 int store_string(Instance *c, PyObject *item, void *v, size_t i);
 
 /* --- FMU states */
+/* The state capabilities of the configuration's `state=` lines, into the instance. */
+void take_capabilities(Instance *c, const Config *config);
 int state_get(Instance *c, const char *fmi_call, void **out);
 int state_set(Instance *c, const char *fmi_call, void *state, int fresh, int running);
 int state_free(Instance *c, const char *fmi_call, void **state);
