@@ -190,5 +190,5 @@ def test_export_container_without_the_toolbox_says_what_to_install(fmus, tmp_pat
     out = tmp_path / "loop.fmu"
     code = main(["export-container", str(paper), "-o", str(out), "--fmus", str(fmus["WipPlant"].parent)])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "pip install 'fmu-manipulation-toolbox>=2.0'" in err[0], err
+    assert code == 2 and len(err) == 1 and "extra 'container'" in err[0], err
     assert not out.exists()

@@ -212,8 +212,8 @@ def export_container(setup: Setup, target: Path) -> Path:
         from fmu_manipulation_toolbox.assembly import Assembly
     except ImportError as error:
         raise SetupError(
-            f"export-container needs fmu-manipulation-toolbox, which is not installed ({error}): "
-            "pip install 'fmu-manipulation-toolbox>=2.0'"
+            f"export-container needs fmu-manipulation-toolbox, which is not installed ({error}): install "
+            "wip-fmu's extra 'container' (pip install -e '.[container]' in a checkout, 'wip-fmu[container]' else)"
         ) from None
     with tempfile.TemporaryDirectory(prefix="wipfmu_container_") as tmp:
         work = Path(tmp)
