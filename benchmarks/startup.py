@@ -37,7 +37,9 @@ from wip_fmu.build import build_fmus
 from wip_fmu.cosim.slave import open_slave
 
 ROOT = Path(__file__).parents[1]
-CLI = [sys.executable, "-m", "wip_fmu.cli"]
+#: the command as a user types it: the console script pip installed beside this Python
+SCRIPT = Path(sys.executable).with_name("wip-fmu")
+CLI = [str(SCRIPT)] if SCRIPT.is_file() else [sys.executable, "-m", "wip_fmu.cli"]
 
 
 def best(repeat: int, action) -> float:

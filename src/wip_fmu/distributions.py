@@ -4,6 +4,7 @@ a command line 15-40 ms; importlib.metadata where no such folder is found (an ol
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 from pathlib import Path
@@ -13,14 +14,20 @@ def _dist_info(package: str) -> tuple[str, str] | None:
     """(the site folder, the version) of the first ``package`` installed on ``sys.path``."""
     prefix = f"{package.replace('-', '_')}-"
     for folder in sys.path:
-        try:
-            names = os.listdir(folder or ".")
-        except OSError:
-            continue
-        for name in names:
+        for name in _names(folder or "."):
             if name.startswith(prefix) and name.endswith(".dist-info"):
                 return folder or ".", name[len(prefix) : -len(".dist-info")]
     return None
+
+
+@functools.cache
+def _names(folder: str) -> tuple[str, ...]:
+    """The names in ``folder`` (none where it cannot be listed), listed once per process: a run
+    asks for seven packages' versions."""
+    try:
+        return tuple(os.listdir(folder))
+    except OSError:
+        return ()
 
 
 def installed_version(package: str) -> str | None:
