@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wip_fmu.cosim import descriptions
+from wip_fmu.cosim import descriptions, unpacked
 from wip_fmu.runs import execute
 from wip_fmu.scenario import ScenarioError, bind, load
 from wip_fmu.systems import TEMPLATES, KeyTable, owner_of, register
@@ -98,9 +98,17 @@ def test_an_unknown_template_lists_the_registered_ones(tmp_path):
 def test_a_run_reads_each_model_description_once(fmu_dir, monkeypatch):
     read: list[str] = []
     real = descriptions.read_model_description
-    monkeypatch.setattr(descriptions, "read_model_description", lambda path: read.append(Path(path).name) or real(path))
+    monkeypatch.setattr(
+        descriptions,
+        "read_model_description",
+        lambda path, validate=True: read.append(Path(path).name) or real(path, validate=validate),
+    )
     descriptions._parsed.cache_clear()
     paper = load(Path(__file__).parents[2] / "scenarios" / "paper.toml").with_settings(step=1e-3, stop=0.05)
     run = execute(bind(paper, fmu_dir))
     assert run.result.complete
-    assert sorted(read) == ["WipController.fmu", "WipObserver.fmu", "WipPlant.fmu"]
+    # each read from the FMU, or from its unpacked copy once its validation is on record
+    names = ("WipController.fmu", "WipObserver.fmu", "WipPlant.fmu")
+    assert len(read) == 3 and all(
+        sum(r in (name, unpacked._digest(fmu_dir / name)[:32]) for r in read) == 1 for name in names
+    )

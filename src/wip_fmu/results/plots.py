@@ -275,9 +275,25 @@ def _metrics_figure(table: _SweepRows, metrics: list[str], folder: Path, title: 
     return _save(figure, folder / "sweep_metrics.png", f"{title}: metrics against {key}")
 
 
+def _scatter(axes, figure: Figure, table: _SweepRows, metric: str) -> None:  # noqa: ANN001 - matplotlib Axes
+    """The completed runs as points (x: the first key, colour: the second), the falls as crosses at the top."""
+    rows, keys = table.rows, table.keys
+    done = [r for r in rows if r["status"] == "completed"]
+    points = axes.scatter(
+        table.column(keys[0], done), table.column(metric, done), c=table.positions(keys[1], done), s=12
+    )
+    figure.colorbar(points, ax=axes, label=keys[1])
+    fell = [r for r in rows if r["fell"] == "True"]
+    if fell:
+        top = np.full(len(fell), 1.0)
+        x = table.column(keys[0], fell)
+        axes.plot(x, top, "x", color="tab:red", transform=axes.get_xaxis_transform(), clip_on=False)
+
+
 def _lines_figure(table: _SweepRows, folder: Path, title: str) -> Path:
-    """max |theta_b| after T_f against the first swept key, a line per value of the others; a red
-    cross, at the top, where the body fell."""
+    """max |theta_b| after T_f against the first swept key, a line per value of the others (a
+    scatter coloured by the second key where they do not group the runs: a Monte Carlo); a cross,
+    at the top, where the body fell."""
     rows, keys = table.rows, table.keys
     lines: dict[tuple[str, ...], list[dict[str, str]]] = {}
     for row in rows:
@@ -285,18 +301,24 @@ def _lines_figure(table: _SweepRows, folder: Path, title: str) -> Path:
     figure = Figure(figsize=(8, 4.8), layout="constrained")
     axes = figure.subplots()
     metric = "max_abs_theta_b_after_T_f"
-    for label, subset in lines.items():
-        x, y = table.column(keys[0], subset), table.column(metric, subset)
-        held = np.array([r["status"] == "completed" for r in subset])
-        order = np.argsort(x[held])
-        name = ", ".join(f"{k.split('.')[-1]} = {_short(v)}" for k, v in zip(keys[1:], label))
-        (line,) = axes.plot(x[held][order], y[held][order], "o-", markersize=3, label=name)
-        fell = np.array([r["fell"] == "True" for r in subset])
-        if fell.any():
-            top = np.full(fell.sum(), 1.0)
-            axes.plot(x[fell], top, "x", color=line.get_color(), transform=axes.get_xaxis_transform(), clip_on=False)
+    if len(lines) > MAX_LINES:
+        _scatter(axes, figure, table, metric)
+    else:
+        for label, subset in lines.items():
+            x, y = table.column(keys[0], subset), table.column(metric, subset)
+            held = np.array([r["status"] == "completed" for r in subset])
+            order = np.argsort(x[held])
+            name = ", ".join(f"{k.split('.')[-1]} = {_short(v)}" for k, v in zip(keys[1:], label))
+            (line,) = axes.plot(x[held][order], y[held][order], "o-", markersize=3, label=name)
+            fell = np.array([r["fell"] == "True" for r in subset])
+            if fell.any():
+                top = np.full(fell.sum(), 1.0)
+                transform = axes.get_xaxis_transform()
+                axes.plot(x[fell], top, "x", color=line.get_color(), transform=transform, clip_on=False)
+        axes.legend(fontsize="small")
     values = table.column(metric, [r for r in rows if r["status"] == "completed"])
-    if values.size and np.nanmin(values) > 0 and np.nanmax(values) / np.nanmin(values) > 50:
+    values = values[np.isfinite(values)]
+    if values.size and values.min() > 0 and values.max() / values.min() > 50:
         axes.set_yscale("log")
     x_all = table.column(keys[0], rows)
     positive = x_all[x_all > 0]
@@ -304,12 +326,14 @@ def _lines_figure(table: _SweepRows, folder: Path, title: str) -> Path:
         axes.set_xscale("symlog", linthresh=float(positive.min()))
         axes.set_xlim(min(0.0, float(x_all.min())), 1.3 * float(x_all.max()))
     axes.set_xlabel(f"{keys[0]}   (x at the top: the body fell)")
-    axes.set_ylabel("max |theta_b| after T_f [rad]")
+    axes.set_ylabel(r"max $|\theta_b|$ after $T_f$ [rad]")
     axes.grid(True, alpha=0.3, which="both")
-    axes.legend(fontsize="small")
     return _save(figure, folder / "sweep_lines.png", f"{title}: the error after T_f against {keys[0]}")
 
 
+#: the most lines the error-after-T_f figure draws (one per combination of the other keys); more,
+#: as a Monte Carlo's samples give, and the runs are a scatter coloured by the second key
+MAX_LINES = 12
 #: the most panels a success map draws (one per combination of the other keys); more, as a Monte
 #: Carlo's samples give (each its own), and every run goes on one panel
 MAX_PANELS = 6
