@@ -94,20 +94,28 @@ def writing(target: Path) -> Iterator[Path]:
         os.replace(partial, target)
 
 
-def open_lock(path: Path, mode: str = "a+") -> IO[str]:
-    """A lock file opened for ``fcntl.flock``, created if need be (mode 0600), never through a
-    symbolic link (a link planted at its name is refused, not followed) and only as a regular file."""
+def open_appending(
+    path: Path, mode: str = "a", permissions: int = 0o666, what: str = "a file to append to", newline: str | None = None
+) -> IO:
+    """``path`` opened to append to (or, ``mode`` "rb+", to read and cut), created if need be
+    (``permissions`` less the umask), never through a symbolic link (one planted at its name is
+    refused, not followed) and only as a regular file: the one rule for a file written in place."""
     try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC, permissions)
     except OSError as error:
         if error.errno == errno.ELOOP:
-            raise OutputError(f"{path}: a symbolic link, not a lock file: remove it") from None
+            raise OutputError(f"{path}: a symbolic link, not {what}: remove it") from None
         raise
     kind = _kind(os.fstat(fd).st_mode)
     if kind is not None:
         os.close(fd)
-        raise OutputError(f"{path}: {kind}, not a lock file")
-    return os.fdopen(fd, mode)
+        raise OutputError(f"{path}: {kind}, not {what}")
+    return os.fdopen(fd, mode, newline=newline)
+
+
+def open_lock(path: Path, mode: str = "a+") -> IO[str]:
+    """A lock file opened for ``fcntl.flock`` (mode 0600), by :func:`open_appending`'s rule."""
+    return open_appending(path, mode, 0o600, "a lock file")
 
 
 def private_user_folder(*parts: str) -> Path:

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ..cosim.values import numeric
-from ..files import open_lock, writing
+from ..files import open_appending, open_lock, writing
 from ..locations import folder_problem
 from ..results.analysis import METRICS, SWEEP_METRICS
 from ..scenario import ScenarioError, from_document
@@ -161,13 +161,10 @@ def _completed(
 
 def _drop_torn_row(path: Path) -> None:
     """Cut a last row that a kill left without its line end: that run is run again."""
-    try:
-        with open(path, "rb+") as file:
-            data = file.read()
-            if data and not data.endswith(b"\n"):
-                file.truncate(data.rfind(b"\n") + 1)
-    except FileNotFoundError:
-        pass
+    with open_appending(path, "rb+", what="a sweep's runs.csv") as file:
+        data = file.read()
+        if data and not data.endswith(b"\n"):
+            file.truncate(data.rfind(b"\n") + 1)
 
 
 def _drop_lost_rows(path: Path) -> None:
@@ -310,7 +307,7 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, shared, gone, branc
         document = with_values(sweep.document, runs[i], sweep.path)
         return (document, str(sweep.scenario), str(fmu_dir), sweep.reference, shared, branch)
 
-    with open(folder / RUNS, "a", newline="") as file:
+    with open_appending(folder / RUNS, "a", what="a sweep's runs.csv", newline="") as file:
         writer = csv.DictWriter(file, fieldnames=columns)  # a value without a column is an error
         if new_file:
             writer.writeheader()
