@@ -55,11 +55,15 @@ def test_a_changed_fmu_gets_a_folder_of_its_own(fmus, cache, tmp_path):
 
 
 def test_processes_that_unpack_at_once_each_get_a_whole_copy(fmus, cache):
-    fmu, start, found = fmus["WipObserver"], threading.Barrier(6), []
+    fmu, start, found, failed = fmus["WipObserver"], threading.Barrier(6), [], []
 
     def open_one() -> None:
         start.wait()
-        folder = unpacked.unpack(fmu)[0]
+        try:
+            folder = unpacked.unpack(fmu)[0]
+        except Exception as error:  # noqa: BLE001 - reported below
+            failed.append(repr(error))
+            return
         found.append(sorted(str(p.relative_to(folder)) for p in Path(folder).rglob("*")))
 
     threads = [threading.Thread(target=open_one) for _ in range(6)]
@@ -67,6 +71,7 @@ def test_processes_that_unpack_at_once_each_get_a_whole_copy(fmus, cache):
         thread.start()
     for thread in threads:
         thread.join()
+    assert not failed, failed
     assert len(found) == 6 and all(f == found[0] for f in found) and "modelDescription.xml" in found[0]
     assert [p.name for p in cache.iterdir()] == [sha256(fmu)[:32]]
 
@@ -172,3 +177,36 @@ def test_an_invalid_model_description_is_refused_every_time(fmus, cache, tmp_pat
         with pytest.raises(ValidationError):
             descriptions.model_description(fmu)
     assert unpacked.valid_description(fmu) is None
+
+
+def test_a_full_disk_is_an_unpack_error_and_leaves_no_half_copy(fmus, cache, monkeypatch):
+    import errno
+
+    def full(*_args, **_kwargs):  # noqa: ANN002, ANN003, ANN202
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(unpacked, "extract", full)
+    with pytest.raises(unpacked.UnpackError, match="cannot unpack it: No space left on device"):
+        unpacked.unpack(fmus["WipPlant"])
+    assert list(cache.iterdir()) == []
+
+
+def test_pruning_skips_a_folder_that_vanishes_while_it_looks(fmus, cache, monkeypatch):
+    """Another process moves its private folder in (or removes it) between the listing and the
+    look at it: the pruning goes on (found by the test of six unpacking at once, 1 run in 5)."""
+    unpacked.unpack(fmus["WipPlant"])
+    (cache / ".vanishing.abc").mkdir()
+    real_scandir = os.scandir
+
+    def scandir(path):  # noqa: ANN001, ANN202
+        entries = list(real_scandir(path))
+        if Path(path) == cache and (cache / ".vanishing.abc").exists():
+            (cache / ".vanishing.abc").rmdir()
+        return iter(entries)
+
+    monkeypatch.setattr(unpacked.os, "scandir", scandir)
+    try:
+        unpacked._prune(cache)
+    finally:
+        monkeypatch.undo()  # before pytest's own clean-up lists folders
+    assert [p.name for p in cache.iterdir()] == [unpacked._digest(fmus["WipPlant"])[:32]]

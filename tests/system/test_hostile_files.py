@@ -201,6 +201,34 @@ def test_an_fmu_with_an_entry_outside_it_is_refused_before_anything_is_written(f
     assert list(temporary.iterdir()) == [] and not Path("/tmp/planted.txt").exists()
 
 
+@pytest.mark.parametrize("member", ["resources/runtime.txt", "modelDescription.xml"])
+def test_an_fmu_with_a_damaged_member_is_one_line_and_leaves_nothing(fmus, tmp_path, member, monkeypatch):
+    """A member whose compressed bytes are damaged (a torn download): one line naming the
+    component, the file and the reason, exit 2; nothing in the cache, the temporary folder or out/."""
+    import zipfile
+
+    fmu = tmp_path / "My.fmu"
+    fmu.write_bytes(fmus["WipController"].read_bytes())
+    with zipfile.ZipFile(fmu) as archive:
+        info = archive.getinfo(member)
+    data = bytearray(fmu.read_bytes())
+    at = info.header_offset  # the local header: 30 bytes, then the name and the extra field
+    name, extra = (int.from_bytes(data[at + i : at + i + 2], "little") for i in (26, 28))
+    start = at + 30 + name + extra
+    data[start + 2 : start + 8] = bytes(b ^ 0xFF for b in data[start + 2 : start + 8])
+    fmu.write_bytes(bytes(data))
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("WIP_FMU_CACHE", str(cache))
+    done, temporary = run_with_controller(fmus, tmp_path)
+    one_line(done, "My.fmu")
+    assert "damaged" in done.stderr or "model description" in done.stderr, done.stderr
+    assert list(temporary.iterdir()) == [] and not (tmp_path / "out").exists()
+    from wip_fmu.cosim.unpacked import _digest
+
+    kept = {p.name for p in (cache / "unpacked").iterdir()} if (cache / "unpacked").exists() else set()
+    assert _digest(fmu)[:32] not in kept and not any(name.startswith(".") for name in kept), kept
+
+
 def test_an_fmu_that_would_unpack_to_too_much_is_refused(fmus, tmp_path, monkeypatch):
     """The bound is MAX_UNPACKED (1 GiB); here lowered to 8 MiB, with 16 MiB of zeros in the FMU."""
     import tempfile

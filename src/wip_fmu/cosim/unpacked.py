@@ -19,6 +19,7 @@ import os
 import shutil
 import time
 import zipfile
+import zlib
 from pathlib import Path
 
 from fmpy import extract
@@ -61,6 +62,18 @@ def _checked(path: Path) -> list[zipfile.ZipInfo]:
     return entries
 
 
+def _extract(path: Path, folder: Path | None = None) -> str:
+    """``path``'s entries but the carried interpreter, into ``folder`` (None: a new temporary one).
+    UnpackError: a member that does not decompress or match its CRC, or a folder that cannot be
+    written (a full disk)."""
+    try:
+        return str(extract(str(path), unzipdir=folder, include=lambda name: not is_carried(name)))
+    except (zipfile.BadZipFile, zlib.error, EOFError) as error:
+        raise UnpackError(f"a damaged FMU archive: {error}") from None
+    except OSError as error:
+        raise UnpackError(f"cannot unpack it: {error.strerror or error}") from None
+
+
 def _digest(path: Path) -> str:
     """The archive's sha256, computed once per process while the file is unchanged."""
     try:
@@ -92,7 +105,7 @@ def unpack(path: Path) -> tuple[str, bool]:
     cache = _cache()
     if cache is None:
         _checked(path)
-        folder = extract(str(path), include=lambda name: not is_carried(name))
+        folder = _extract(path)
         EXTRACTED.add(folder)
         return folder, False
     target = cache / _digest(path)[:32]
@@ -101,7 +114,7 @@ def unpack(path: Path) -> tuple[str, bool]:
         return str(target), True
     _checked(path)
     with private_folder(target) as tmp:
-        extract(str(path), unzipdir=tmp / "fmu", include=lambda name: not is_carried(name))
+        _extract(path, tmp / "fmu")
         try:
             os.rename(tmp / "fmu", target)
         except OSError:
@@ -143,12 +156,16 @@ def _prune(cache: Path) -> None:
     last ``KEEP_USED`` seconds, and what a killed process left half written (a private folder)."""
     folders, now = [], time.time()
     for entry in os.scandir(cache):
-        if entry.is_dir(follow_symlinks=False):
+        try:
+            if not entry.is_dir(follow_symlinks=False):
+                continue
             used = entry.stat(follow_symlinks=False).st_mtime
-            if not entry.name.startswith("."):
-                folders.append((used, entry.path))
-            elif now - used > KEEP_USED:
-                shutil.rmtree(entry.path, ignore_errors=True)
+        except FileNotFoundError:  # another process's private folder, moved in or removed meanwhile
+            continue
+        if not entry.name.startswith("."):
+            folders.append((used, entry.path))
+        elif now - used > KEEP_USED:
+            shutil.rmtree(entry.path, ignore_errors=True)
     folders.sort(reverse=True)
     for used, folder in folders[KEEP:]:
         if now - used > KEEP_USED:

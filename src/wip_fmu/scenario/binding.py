@@ -120,10 +120,14 @@ class _Binding:
         for name, fmu in self.fmus.items():
             if not fmu.is_file():
                 raise ScenarioError(f"{self.file}: system: FMU of '{name}' not found: {fmu} (run `wip-fmu build`)")
-        try:
-            self.interfaces = {name: Interface.read(fmu) for name, fmu in self.fmus.items()}
-        except Exception as error:  # fmpy raises several kinds on a broken FMU
-            raise ScenarioError(f"{self.file}: system: cannot read a model description: {error}") from None
+        self.interfaces = {}
+        for name, fmu in self.fmus.items():
+            try:
+                self.interfaces[name] = Interface.read(fmu)
+            except Exception as error:  # fmpy raises several kinds on a broken FMU
+                raise ScenarioError(
+                    f"{self.file}: system: {name}: cannot read the model description of {fmu}: {error}"
+                ) from None
         for name, interface in self.interfaces.items():
             if name not in scenario.fmus and interface.fmi != scenario.fmi:
                 raise ScenarioError(
