@@ -56,11 +56,11 @@ def test_the_results_pair_follows_no_planted_temporary(tmp_path):
     assert store.read(folder / "results.csv")["plant.theta_b"][-1] == pytest.approx(np.sin(1.0))
 
 
-@pytest.mark.parametrize("lock", ["results", "sweep"])
+@pytest.mark.parametrize("lock", ["results", "sweep", "runs.csv"])  # runs.csv: the one file written in place
 def test_a_link_at_a_lock_is_refused_in_one_line(tmp_path, lock, capsys, fmus):
     target = victim(tmp_path)
     folder = tmp_path / "out"
-    name = store.LOCK if lock == "results" else sweep.LOCK
+    name = {"results": store.LOCK, "sweep": sweep.LOCK, "runs.csv": sweep.RUNS}[lock]
     plant_links(folder, [name], target)
     if lock == "results":
         with pytest.raises(Exception) as error:
@@ -97,21 +97,3 @@ def test_a_resumed_sweep_follows_no_planted_temporary(tmp_path, fmus):
     runs.write_text("\n".join([rows[0], rows[1], rows[2].replace("completed", "lost")]) + "\n")
     assert main(["sweep", str(path), "-o", str(folder), "-q", "--workers", "1", "--fmus", fmu_dir]) == 0
     assert target.read_text() == "untouched" and len(runs.read_text().splitlines()) == 3
-
-
-def test_a_link_at_a_sweeps_runs_csv_is_refused_in_one_line(tmp_path, capsys, fmus):
-    """runs.csv is written in place (a row appended as each run ends): a link planted at its name is
-    refused, not followed, and the file it points to stays as it was."""
-    target = victim(tmp_path)
-    folder = tmp_path / "out"
-    plant_links(folder, [sweep.RUNS], target)
-    path = tmp_path / "s.toml"
-    path.write_text(
-        f'scenario = "{ROOT / "scenarios" / "paper.toml"}"\nmode = "grid"\n'
-        '[[parameter]]\nkey = "simulation.stop"\nvalues = [0.01]\n'
-    )
-    fmu_dir = str(next(iter(fmus.values())).parent)
-    assert main(["sweep", str(path), "-o", str(folder), "-q", "--workers", "1", "--fmus", fmu_dir]) == 2
-    message = capsys.readouterr().err
-    assert message.count("\n") == 1 and "runs.csv: a symbolic link" in message, message
-    assert target.read_text() == "untouched" and os.readlink(folder / sweep.RUNS) == str(target)
