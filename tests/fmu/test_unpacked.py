@@ -40,7 +40,9 @@ def test_an_fmu_is_unpacked_once_into_a_folder_named_by_its_content(fmus, cache)
         expected = {n for n in archive.namelist() if not n.endswith("/") and not is_carried(n)}
         assert (Path(folder) / "modelDescription.xml").read_bytes() == archive.read("modelDescription.xml")
     written = {str(p.relative_to(folder)) for p in Path(folder).rglob("*") if p.is_file()}
-    assert written == expected and any(is_carried(n) for n in archive.namelist())
+    assert written == expected | {unpacked.SIZE} and any(is_carried(n) for n in archive.namelist())
+    unpacked_bytes = sum(info.file_size for info in archive.infolist() if not is_carried(info.filename))
+    assert int((Path(folder) / unpacked.SIZE).read_text()) == unpacked_bytes
     marker = Path(folder) / "resources" / "marker"
     marker.write_text("not unpacked again")
     assert unpacked.unpack(fmu) == (folder, True) and marker.is_file()
@@ -107,6 +109,20 @@ def test_beyond_its_bound_the_least_recently_used_are_removed(fmus, cache, monke
     unpacked.unpack(fmus["WipLqr"])
     left = {p.name for p in cache.iterdir()}
     assert left == {folders[0].name, folders[2].name, sha256(fmus["WipLqr"])[:32]}
+
+
+def test_beyond_its_bytes_the_least_recently_used_are_removed(fmus, cache, monkeypatch):
+    """Another tool's FMUs may be large: the cache also keeps at most KEEP_BYTES (here about two of ours)."""
+    first = Path(unpacked.unpack(fmus["WipPlant"])[0])
+    monkeypatch.setattr(unpacked, "KEEP_BYTES", int(1.5 * int((first / unpacked.SIZE).read_text())))
+    monkeypatch.setattr(unpacked, "KEEP_USED", 60.0)
+    second = Path(unpacked.unpack(fmus["WipObserver"])[0])
+    long_ago = time.time() - 3600
+    for folder in (first, second):
+        os.utime(folder, (long_ago, long_ago))
+    os.utime(second)  # the observer used again now
+    third = Path(unpacked.unpack(fmus["WipController"])[0])
+    assert {p.name for p in cache.iterdir()} == {second.name, third.name}  # both used in the last minute
 
 
 def test_one_used_in_the_last_minutes_is_kept_whatever_their_number(fmus, cache, monkeypatch):

@@ -30,9 +30,12 @@ from ..native.carried import is_carried
 
 #: the most an FMU may unpack to [bytes]: more is a zip bomb, not a model
 MAX_UNPACKED = 1 << 30
-#: how many unpacked FMUs the cache keeps (about 0.4 MB each for ours), and how long one that was
-#: just used is kept whatever their number [s], so that no running process loses its files
-KEEP, KEEP_USED = 32, 600.0
+#: how many unpacked FMUs the cache keeps (about 0.4 MB each for ours), and how many bytes at most
+#: (another tool's FMUs may be large); one used in the last KEEP_USED seconds is kept whatever
+#: their number and size, so that no running process loses its files
+KEEP, KEEP_BYTES, KEEP_USED = 32, 2 << 30, 600.0
+#: the file in an unpacked FMU's folder that holds the bytes it unpacked to, for the pruning
+SIZE = ".size"
 #: the file in an unpacked FMU's folder that says its model description passed fmpy's validation
 VALID = ".valid-model-description"
 #: the temporary folders of open slaves unpacked outside the cache: what a process that must end
@@ -112,9 +115,10 @@ def unpack(path: Path) -> tuple[str, bool]:
     if target.is_dir():
         os.utime(target)  # the newest used: the last that :func:`_prune` removes
         return str(target), True
-    _checked(path)
+    entries = _checked(path)
     with private_folder(target) as tmp:
         _extract(path, tmp / "fmu")
+        (tmp / "fmu" / SIZE).write_text(f"{sum(info.file_size for info in entries)}\n")
         try:
             os.rename(tmp / "fmu", target)
         except OSError:
@@ -152,8 +156,9 @@ def record_valid(path: Path) -> None:
 
 
 def _prune(cache: Path) -> None:
-    """Remove the least recently used unpacked FMUs beyond ``KEEP`` that were not used in the
-    last ``KEEP_USED`` seconds, and what a killed process left half written (a private folder)."""
+    """Remove the least recently used unpacked FMUs beyond ``KEEP`` of them or ``KEEP_BYTES`` in
+    all that were not used in the last ``KEEP_USED`` seconds, and what a killed process left half
+    written (a private folder)."""
     folders, now = [], time.time()
     for entry in os.scandir(cache):
         try:
@@ -167,9 +172,23 @@ def _prune(cache: Path) -> None:
         elif now - used > KEEP_USED:
             shutil.rmtree(entry.path, ignore_errors=True)
     folders.sort(reverse=True)
-    for used, folder in folders[KEEP:]:
-        if now - used > KEEP_USED:
+    total = 0
+    for count, (used, folder) in enumerate(folders, 1):
+        total += _size(Path(folder))
+        if (count > KEEP or total > KEEP_BYTES) and now - used > KEEP_USED:
             shutil.rmtree(folder, ignore_errors=True)
+
+
+def _size(folder: Path) -> int:
+    """The bytes an unpacked FMU holds: from its SIZE file, else counted (0 for one removed meanwhile)."""
+    try:
+        return int((folder / SIZE).read_text())
+    except (OSError, ValueError):
+        pass
+    try:
+        return sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
+    except OSError:
+        return 0
 
 
 def release(folder: str) -> None:
