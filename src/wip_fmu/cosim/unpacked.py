@@ -4,9 +4,10 @@ An FMU archive is unpacked into ``unpacked/<sha256 of the archive>`` of the user
 (:func:`~wip_fmu.files.user_cache_folder`), checked before anything is written, written into a
 private folder beside its place and moved in whole, so that runs in parallel that need it at once
 each find a complete copy. The folder is named by the archive's content, so a rebuilt or changed
-FMU gets its own, and a copy found there is the one that was checked. Its folders are only read
-(the bundled Python's compiled files come inside the FMU). Where the cache cannot be used (a
-folder of another user's), the FMU is unpacked into a new temporary folder, removed when it is freed.
+FMU gets its own, and a copy found there is the one that was checked. The master only reads them
+but for two small files of its own (SIZE, VALID); ours hold their bundled modules compiled, and the
+interpreter may add the bytecode of another Python FMU's. Where the cache cannot be used (a folder
+of another user's), the FMU is unpacked into a new temporary folder, removed when it is freed.
 
 Unpacking the three FMUs of a run costs about 45 ms (192 files); hashing them about 9 ms.
 """
