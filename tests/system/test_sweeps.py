@@ -199,3 +199,25 @@ def test_a_boolean_parameter_is_swept_by_true_and_false(tmp_path, fmu_dir):
     rows = rows_of(tmp_path / "out")
     assert [r["controller.authors_v"] for r in rows] == ["True", "False"]
     assert [r["status"] for r in rows] == ["completed"] * 2 and rows[0]["max_abs_u"] != rows[1]["max_abs_u"]
+
+
+def test_the_time_a_sweep_prints_counts_its_figures(sweep_path, fmu_dir, tmp_path, capsys, monkeypatch):
+    """The figures of a large sweep take seconds (a Monte Carlo's took 28 s once): the time printed
+    is the whole command's, the figures' share beside it. Drawing is made to take 1.5 s here."""
+    import re
+    import time
+
+    from wip_fmu.results import plots
+
+    drawn = plots.sweep_figures
+
+    def slow(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        time.sleep(1.5)
+        return drawn(*args, **kwargs)
+
+    monkeypatch.setattr(plots, "sweep_figures", slow)
+    out = tmp_path / "out"
+    assert main(["sweep", str(sweep_path), "-o", str(out), "--fmus", str(fmu_dir), "--workers", "1", "-q"]) == 0
+    line = next(line for line in capsys.readouterr().out.splitlines() if "of 4 runs" in line)
+    total, figures = map(float, re.search(r"; ([\d.]+) s \(the figures ([\d.]+) s\)", line).groups())
+    assert figures >= 1.5 and total >= figures, line

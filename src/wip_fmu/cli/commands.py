@@ -251,11 +251,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         key = "fell" if row["fell"] == "True" else row["status"]
         counts[key] = counts.get(key, 0) + 1
     summary = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
-    wall = time.perf_counter() - started
-    print(f"{loaded.path.stem}: {len(rows)} of {total} runs in {out} ({summary}); {wall:.1f} s")
-    print(f"  wrote {table}")
     varied = [p.key for p in loaded.parameters if len({r[p.key] for r in rows}) > 1] or [loaded.parameters[0].key]
-    for path in sweep_figures(rows, varied, out, loaded.path.stem):
+    drawing = time.perf_counter()
+    figures = sweep_figures(rows, varied, out, loaded.path.stem)
+    ended = time.perf_counter()
+    # the time printed is the whole command's: the figures of a large sweep take seconds too
+    print(
+        f"{loaded.path.stem}: {len(rows)} of {total} runs in {out} ({summary}); {ended - started:.1f} s"
+        f" (the figures {ended - drawing:.1f} s)"
+    )
+    print(f"  wrote {table}")
+    for path in figures:
         print(f"  figure {path}")
     return Exit.DONE
 
