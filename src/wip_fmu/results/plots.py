@@ -366,7 +366,7 @@ def _success_map(table: _SweepRows, folder: Path, title: str) -> Path:
     for axes in grid[n:]:
         axes.set_visible(False)
     if points is not None:
-        figure.colorbar(points, ax=list(grid[:n]), label="log10 max |theta_b| after 1 s [rad]")
+        figure.colorbar(points, ax=list(grid[:n]), label=r"$\log_{10}$ max $|\theta_b|$ after 1 s [rad]")
     return _save(figure, folder / "success_map.png", f"{title}: where the controller holds")
 
 
