@@ -14,6 +14,7 @@ from .cosim.pacing import Pacer
 from .cosim.recording import Table
 from .cosim.result import Result
 from .cosim.snapshot import Checkpoints, Snapshot
+from .cosim.values import numeric
 from .results import analysis, store
 from .results.marks import Marks, event_mark
 from .scenario import Setup
@@ -42,7 +43,7 @@ class Run:
         phi = self.setup.parameters("controller").get("phi") if "controller" in self.setup.system.interfaces else None
         events = tuple(event_mark(e.time, str(e.port), e.value) for e in self.setup.events)
         fell_at = self.result.stop_time if analysis.fell(self.result) else None
-        return Marks(float(phi) if isinstance(phi, (int, float)) else None, events, fell_at)
+        return Marks(float(phi) if numeric(phi) else None, events, fell_at)
 
     @property
     def passed(self) -> bool:

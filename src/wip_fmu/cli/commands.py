@@ -289,16 +289,14 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from ..results.marks import Marks
     from ..results.plots import plot
     from ..results.store import read_table, summary_beside
 
     table = Path(args.results)
     columns = read_table(table)
-    title = summary_beside(table).name or table.parent.name
     beside = summary_beside(table)
-    marks = Marks(beside.phi, beside.events, beside.stop_time if beside.fell else None)
-    for path in plot(columns, Path(args.output) if args.output else table.parent, title, marks):
+    title = beside.name or table.parent.name
+    for path in plot(columns, Path(args.output) if args.output else table.parent, title, beside.marks):
         print(path)
     return Exit.DONE
 

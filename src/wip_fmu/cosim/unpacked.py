@@ -122,9 +122,9 @@ def unpack(path: Path) -> tuple[str, bool]:
         (tmp / "fmu" / SIZE).write_text(f"{sum(info.file_size for info in entries)}\n")
         try:
             os.rename(tmp / "fmu", target)
-        except OSError:
+        except OSError as error:
             if not target.is_dir():  # else another process unpacked it first: theirs is the same
-                raise
+                raise UnpackError(f"cannot unpack it: {error.strerror or error}") from None
     _prune(cache)
     return str(target), True
 

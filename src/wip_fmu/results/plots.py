@@ -263,7 +263,7 @@ def _metrics_figure(table: _SweepRows, metrics: list[str], folder: Path, title: 
         if fell.any():
             for xf in x[fell]:
                 axes.axvline(xf, color="tab:red", alpha=0.3)
-        axes.set_ylabel(f"{metric} [{UNITS[metric]}]" if metric in UNITS else metric)
+        axes.set_ylabel(_metric_label(metric))
         axes.grid(True, alpha=0.3)
         positive = values[np.isfinite(values)]
         if positive.size and np.all(positive > 0) and positive.max() / positive.min() > 50:
@@ -285,9 +285,16 @@ def _scatter(axes, figure: Figure, table: _SweepRows, metric: str) -> None:  # n
     figure.colorbar(points, ax=axes, label=keys[1])
     fell = [r for r in rows if r["fell"] == "True"]
     if fell:
-        top = np.full(len(fell), 1.0)
-        x = table.column(keys[0], fell)
-        axes.plot(x, top, "x", color="tab:red", transform=axes.get_xaxis_transform(), clip_on=False)
+        _falls_at_top(axes, table.column(keys[0], fell), "tab:red")
+
+
+def _falls_at_top(axes, x: np.ndarray, color: Any) -> None:  # noqa: ANN001 - matplotlib Axes and colour
+    """A cross at the top of ``axes`` at each ``x`` where the body fell (no metric to draw there)."""
+    axes.plot(x, np.full(len(x), 1.0), "x", color=color, transform=axes.get_xaxis_transform(), clip_on=False)
+
+
+def _metric_label(metric: str) -> str:
+    return f"{metric} [{UNITS[metric]}]" if metric in UNITS else metric
 
 
 def _lines_figure(table: _SweepRows, folder: Path, title: str) -> Path:
@@ -312,9 +319,7 @@ def _lines_figure(table: _SweepRows, folder: Path, title: str) -> Path:
             (line,) = axes.plot(x[held][order], y[held][order], "o-", markersize=3, label=name)
             fell = np.array([r["fell"] == "True" for r in subset])
             if fell.any():
-                top = np.full(fell.sum(), 1.0)
-                transform = axes.get_xaxis_transform()
-                axes.plot(x[fell], top, "x", color=line.get_color(), transform=transform, clip_on=False)
+                _falls_at_top(axes, x[fell], line.get_color())
         axes.legend(fontsize="small")
     values = table.column(metric, [r for r in rows if r["status"] == "completed"])
     values = values[np.isfinite(values)]
@@ -413,7 +418,7 @@ def _distributions(table: _SweepRows, metrics: list[str], done: list[dict[str, s
     for axes, metric in zip(grid, metrics):
         values = table.column(metric, done)
         axes.hist(values[np.isfinite(values)], bins=min(30, max(5, len(done) // 3)))
-        axes.set_xlabel(f"{metric} [{UNITS[metric]}]" if metric in UNITS else metric)
+        axes.set_xlabel(_metric_label(metric))
         axes.grid(True, alpha=0.3)
     for axes in grid[len(metrics) :]:
         axes.set_visible(False)

@@ -29,7 +29,7 @@ from ..files import file_problem, open_lock, private_folder, read_bounded
 from ..locations import folder_problem
 from ..scenario import Scenario, Setup
 from .analysis import Verdict
-from .marks import event_mark
+from .marks import Marks, event_mark
 
 RESULTS = "results.csv"
 SUMMARY = "summary.json"
@@ -239,6 +239,11 @@ class Beside:
     stop_time: float | None = None  # [s]
     phi: float | None = None  # the controller's boundary layer [rad/s], when it has one
     events: tuple[tuple[float, str], ...] = ()  # (time [s], what) of the scenario's [[event]]s
+
+    @property
+    def marks(self) -> Marks:
+        """What the run's figures marked: its boundary layer, its events, its fall."""
+        return Marks(self.phi, self.events, self.stop_time if self.fell else None)
 
 
 def summary_beside(results_csv: Path) -> Beside:

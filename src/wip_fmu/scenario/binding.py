@@ -117,11 +117,10 @@ class _Binding:
         defaults = self.template.fmus
         self.names = [*defaults, *scenario.added]
         self.fmus = {name: scenario.fmus.get(name, fmu_dir / defaults.get(name, "")) for name in self.names}
+        self.interfaces = {}
         for name, fmu in self.fmus.items():
             if not fmu.is_file():
                 raise ScenarioError(f"{self.file}: system: FMU of '{name}' not found: {fmu} (run `wip-fmu build`)")
-        self.interfaces = {}
-        for name, fmu in self.fmus.items():
             try:
                 self.interfaces[name] = Interface.read(fmu)
             except Exception as error:  # fmpy raises several kinds on a broken FMU
