@@ -152,7 +152,8 @@ def test_without_a_usable_cache_an_fmu_is_unpacked_into_a_temporary_folder(fmus,
     assert not Path(folder).exists() and folder not in unpacked.EXTRACTED
 
 
-def test_a_model_description_is_validated_once_per_machine(fmus, cache, monkeypatch):
+def _counting_reads(monkeypatch) -> list[bool]:  # noqa: ANN001
+    """The ``validate`` argument of each XML read of the master's descriptions from now on."""
     from fmpy import read_model_description
 
     from wip_fmu.cosim import descriptions
@@ -165,13 +166,57 @@ def test_a_model_description_is_validated_once_per_machine(fmus, cache, monkeypa
 
     monkeypatch.setattr(descriptions, "read_model_description", reading)
     descriptions._parsed.cache_clear()
+    return validated
+
+
+def test_a_model_description_is_parsed_and_validated_once_per_machine(fmus, cache, monkeypatch):
+    from fmpy import read_model_description
+
+    from wip_fmu.cosim import descriptions
+
+    validated = _counting_reads(monkeypatch)
     first = descriptions.model_description(fmus["WipController"])
     descriptions._parsed.cache_clear()  # as a new process
     second = descriptions.model_description(fmus["WipController"])
-    assert validated == [True, False]
-    names = [[v.name for v in description.modelVariables] for description in (first, second)]
-    assert first.guid == second.guid and names[0] == names[1]
-    assert (unpacked.valid_description(fmus["WipController"]) / unpacked.VALID).is_file()
+    assert validated == [True]  # the second process loads what the first kept
+    assert first is not second
+    independent = read_model_description(str(fmus["WipController"]))
+    for description in (first, second):
+        assert description.guid == independent.guid
+        assert [(v.name, v.valueReference, v.causality, v.type, v.start) for v in description.modelVariables] == [
+            (v.name, v.valueReference, v.causality, v.type, v.start) for v in independent.modelVariables
+        ]
+        assert description.coSimulation.modelIdentifier == independent.coSimulation.modelIdentifier
+    kept = list(cache.glob(f"*/{unpacked.DESCRIPTION}"))
+    assert len(kept) == 1 and kept[0].parent.name == hashlib.sha256(fmus["WipController"].read_bytes()).hexdigest()[:32]
+    descriptions._parsed.cache_clear()
+
+
+def test_a_torn_kept_description_is_read_and_validated_again(fmus, cache, monkeypatch):
+    from wip_fmu.cosim import descriptions
+
+    validated = _counting_reads(monkeypatch)
+    first = descriptions.model_description(fmus["WipPlant"])
+    (kept,) = cache.glob(f"*/{unpacked.DESCRIPTION}")
+    kept.write_bytes(kept.read_bytes()[:100])  # a process killed while writing it, or a full disk
+    descriptions._parsed.cache_clear()
+    again = descriptions.model_description(fmus["WipPlant"])
+    assert validated == [True, True] and again.guid == first.guid
+    descriptions._parsed.cache_clear()
+    assert unpacked.parsed_description(fmus["WipPlant"]).guid == first.guid  # kept anew, whole
+
+
+def test_a_kept_file_of_something_else_is_no_description(fmus, cache):
+    """What another fmpy's pickle may load as: an object of other fields is not taken."""
+    import pickle
+
+    from wip_fmu.cosim import descriptions
+
+    descriptions._parsed.cache_clear()
+    descriptions.model_description(fmus["WipObserver"])
+    (kept,) = cache.glob(f"*/{unpacked.DESCRIPTION}")
+    kept.write_bytes(pickle.dumps({"guid": "{not-a-description}"}))
+    assert unpacked.parsed_description(fmus["WipObserver"]) is None
     descriptions._parsed.cache_clear()
 
 
@@ -192,7 +237,7 @@ def test_an_invalid_model_description_is_refused_every_time(fmus, cache, tmp_pat
         descriptions._parsed.cache_clear()
         with pytest.raises(ValidationError):
             descriptions.model_description(fmu)
-    assert unpacked.valid_description(fmu) is None
+    assert unpacked.parsed_description(fmu) is None and not list(cache.glob(f"*/{unpacked.DESCRIPTION}"))
 
 
 def test_a_full_disk_is_an_unpack_error_and_leaves_no_half_copy(fmus, cache, monkeypatch):

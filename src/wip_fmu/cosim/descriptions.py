@@ -1,7 +1,7 @@
 """Model descriptions, each parsed once per process: the one place the master reads an FMU's
 modelDescription.xml. Keyed by the FMU file's resolved path, size and modification time, so that
-a rebuilt FMU is read again. Each is validated against the FMI schema once per machine: the
-validation is recorded beside the FMU's unpacked copy (:mod:`.unpacked`), which later processes read."""
+a rebuilt FMU is read again. Each is parsed and validated against the FMI schema once per machine:
+the result is kept beside the FMU's unpacked copy (:mod:`.unpacked`), which later processes load."""
 
 from __future__ import annotations
 
@@ -20,11 +20,10 @@ KEPT = 64
 
 @functools.lru_cache(maxsize=KEPT)
 def _parsed(path: str, _size: int, _mtime_ns: int) -> ModelDescription:
-    valid = unpacked.valid_description(Path(path))
-    if valid is not None:
-        return read_model_description(str(valid), validate=False)
-    description = read_model_description(path)
-    unpacked.record_valid(Path(path))
+    description = unpacked.parsed_description(Path(path))
+    if description is None:
+        description = read_model_description(path)
+        unpacked.record_description(Path(path), description)
     return description
 
 

@@ -5,8 +5,8 @@ An FMU archive is unpacked into ``unpacked/<sha256 of the archive>`` of the user
 private folder beside its place and moved in whole, so that runs in parallel that need it at once
 each find a complete copy. The folder is named by the archive's content, so a rebuilt or changed
 FMU gets its own, and a copy found there is the one that was checked. The master only reads them
-but for two small files of its own (SIZE, VALID); ours hold their bundled modules compiled, and the
-interpreter may add the bytecode of another Python FMU's. Where the cache cannot be used (a folder
+but for two small files of its own (SIZE, DESCRIPTION); ours hold their bundled modules compiled,
+and the interpreter may add the bytecode of another Python FMU's. Where the cache cannot be used (a folder
 of another user's), the FMU is unpacked into a new temporary folder, removed when it is freed.
 
 Unpacking the three FMUs of a run costs about 45 ms (192 files); hashing them about 9 ms.
@@ -17,16 +17,20 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import pickle
 import shutil
+import sys
 import time
 import zipfile
 import zlib
 from pathlib import Path
 
+import fmpy
 from fmpy import extract
+from fmpy.model_description import ModelDescription
 
 from ..errors import InputError
-from ..files import file_problem, private_folder, user_cache_folder
+from ..files import file_problem, private_folder, user_cache_folder, writing
 from ..native.carried import is_carried
 
 #: the most an FMU may unpack to [bytes]: more is a zip bomb, not a model
@@ -37,8 +41,10 @@ MAX_UNPACKED = 1 << 30
 KEEP, KEEP_BYTES, KEEP_USED = 32, 2 << 30, 600.0
 #: the file in an unpacked FMU's folder that holds the bytes it unpacked to, for the pruning
 SIZE = ".size"
-#: the file in an unpacked FMU's folder that says its model description passed fmpy's validation
-VALID = ".valid-model-description"
+#: the file in an unpacked FMU's folder that holds its model description as fmpy parsed and validated
+#: it, pickled for this fmpy and Python: loaded in about 1 ms, where parsing the XML again costs
+#: lxml's import and 3 ms an FMU, and validating it fmpy's schema (20 ms)
+DESCRIPTION = f".model-description-fmpy{fmpy.__version__}-py{sys.version_info[0]}{sys.version_info[1]}.pickle"
 #: the temporary folders of open slaves unpacked outside the cache: what a process that must end
 #: at once (a run's timeout) removes before it goes (:func:`remove_extracted`)
 EXTRACTED: set[str] = set()
@@ -129,31 +135,39 @@ def unpack(path: Path) -> tuple[str, bool]:
     return str(target), True
 
 
-def valid_description(path: Path) -> Path | None:
-    """The cache's unpacked copy of ``path`` when its model description was found valid before
-    (:func:`record_valid`), to be read without validating it again (loading fmpy's schema costs
-    about 20 ms per process); else None."""
+def parsed_description(path: Path) -> ModelDescription | None:
+    """The model description of ``path`` as :func:`record_description` kept it in the cache's
+    unpacked copy (it passed fmpy's validation then); None where there is none to be read."""
     cache = _cache()
     if cache is None or file_problem(path) is not None:
         return None
     try:
-        folder = cache / _digest(path)[:32]
-    except UnpackError:
+        kept = cache / _digest(path)[:32] / DESCRIPTION
+        with open(kept, "rb") as file:
+            # as trusted as the binaries beside it: a folder of this user's alone (files.py)
+            description = pickle.load(file)
+    except Exception:  # none yet, or a torn or foreign file: the XML is read again and kept anew
         return None
-    return folder if (folder / VALID).is_file() else None
+    return description if isinstance(description, ModelDescription) else None
 
 
-def record_valid(path: Path) -> None:
-    """Record that the model description of ``path`` passed fmpy's validation (unpacking it into
-    the cache if need be; an archive that cannot be unpacked is left for its opening to refuse)."""
+def record_description(path: Path, description: ModelDescription) -> None:
+    """Keep ``description``, which passed fmpy's validation, in the unpacked copy of ``path``
+    (unpacking it into the cache if need be): what later processes read in its place. An archive
+    that cannot be unpacked is left for its opening to refuse, a cache that cannot be written
+    for the description to be read again."""
     try:
         folder, kept = unpack(path)
     except (UnpackError, OSError):
         return
-    if kept:
-        (Path(folder) / VALID).touch()
-    else:
+    if not kept:
         release(folder)
+        return
+    try:
+        with writing(Path(folder) / DESCRIPTION) as partial:
+            partial.write_bytes(pickle.dumps(description, protocol=pickle.HIGHEST_PROTOCOL))
+    except OSError:
+        pass
 
 
 def _prune(cache: Path) -> None:
