@@ -3,15 +3,22 @@
 
 from __future__ import annotations
 
+import atexit
+import os
 import signal
 import sys
+import threading
+from typing import NoReturn
 
 from ..errors import WipFmuError
 from .exits import ENDINGS, Exit, ending
 from .parser import parser
 from .stopping import Interrupted, Terminated, terminate
 
-__all__ = ["ENDINGS", "Exit", "ending", "main"]
+__all__ = ["ENDINGS", "Exit", "console", "ending", "main"]
+
+#: the exit status of a process whose standard output cannot be flushed at its end (Python's own)
+UNFLUSHED = 120
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -38,3 +45,37 @@ def main(argv: list[str] | None = None) -> int:
         terminated = isinstance(interrupt, Terminated)
         print(f"wip-fmu {args.command}: {'terminated (SIGTERM)' if terminated else 'interrupted'}", file=sys.stderr)
         return Exit.TERMINATED if terminated else Exit.INTERRUPTED
+
+
+def console() -> NoReturn:
+    """The ``wip-fmu`` command as installed (and ``python -m wip_fmu``): :func:`main`, then the
+    process ends at once. Python's teardown of a finished command's modules (numpy's, fmpy's, the
+    FMUs') takes 30-50 ms, a sixth of a short run, and does nothing a command needs: its files are
+    closed when it returns. The exit handlers still run and the output is flushed; with a thread of
+    its own still running, or an exit handler Python does not let us run, the process ends as usual."""
+    try:
+        status = main()
+    except SystemExit as stop:  # argparse's --help, --version and usage errors
+        status = _status(stop.code)
+    run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)  # CPython's and PyPy's
+    busy = any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.main_thread())
+    if run_exit_handlers is None or busy:
+        sys.exit(status)
+    run_exit_handlers()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            if stream is not None:
+                stream.flush()
+        except (OSError, ValueError):  # a closed pipe (``wip-fmu list | head``) or a closed stream
+            status = UNFLUSHED
+    os._exit(int(status))
+
+
+def _status(code: object) -> int:
+    """The exit status of ``sys.exit(code)``, as Python gives it (a text is printed, status 1)."""
+    if code is None:
+        return 0
+    if isinstance(code, int):
+        return code
+    print(code, file=sys.stderr)
+    return 1

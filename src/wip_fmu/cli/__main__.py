@@ -1,7 +1,5 @@
 """python -m wip_fmu.cli"""
 
-import sys
+from . import console
 
-from . import main
-
-sys.exit(main())
+console()
