@@ -1,11 +1,10 @@
-"""The master's FMUs unpacked once per machine (cosim/unpacked.py): a folder named by the archive's
-sha256 in the user's cache, the archive's files in it but the carried interpreter, made whole by one
+"""The master's FMUs unpacked once per machine (cosim/unpacked.py): a folder named by the sha256
+of what it unpacks in the user's cache, the archive's files in it but the carried interpreter, made whole by one
 of the processes that need it at once, shared by instances that run independently, pruned beyond
 its bound, and nothing written for an archive that is refused."""
 
 from __future__ import annotations
 
-import hashlib
 import os
 import threading
 import time
@@ -28,14 +27,14 @@ def cache(tmp_path, monkeypatch) -> Path:
     return folder / "unpacked"
 
 
-def sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+def named(path: Path) -> str:
+    return unpacked._digest(path)[:32]
 
 
 def test_an_fmu_is_unpacked_once_into_a_folder_named_by_its_content(fmus, cache):
     fmu = fmus["WipPlant"]
     folder, kept = unpacked.unpack(fmu)
-    assert kept and Path(folder) == cache / sha256(fmu)[:32]
+    assert kept and Path(folder) == cache / named(fmu)
     with zipfile.ZipFile(fmu) as archive:
         expected = {n for n in archive.namelist() if not n.endswith("/") and not is_carried(n)}
         assert (Path(folder) / "modelDescription.xml").read_bytes() == archive.read("modelDescription.xml")
@@ -53,7 +52,54 @@ def test_a_changed_fmu_gets_a_folder_of_its_own(fmus, cache, tmp_path):
     changed = tmp_path / "WipPlant.fmu"
     rewritten(fmus["WipPlant"], changed, lambda name, data: data + b"\n" if name.endswith("plant.py") else data)
     first, second = unpacked.unpack(fmus["WipPlant"])[0], unpacked.unpack(changed)[0]
-    assert first != second and Path(second).name == sha256(changed)[:32]
+    assert first != second and Path(second).name == named(changed)
+
+
+@pytest.mark.parametrize(
+    ("change", "same"),
+    [
+        ("nothing", True),  # another file, the same bytes
+        ("the carried interpreter", True),  # never unpacked: the same folder serves
+        ("one byte of an unpacked file", False),
+        ("a file's name", False),
+        ("the compression", False),  # the same content stored otherwise: counted as other bytes
+    ],
+)
+def test_the_folder_is_named_by_what_is_unpacked(fmus, cache, tmp_path, change, same):
+    """The sha256 of the entries unpacked (name, sizes, bytes), not of the whole archive: a copy, or
+    an archive that differs only in what is never unpacked, shares the folder; any other change
+    gets its own, and the folder then holds that content."""
+    original, other = fmus["WipController"], tmp_path / "WipController.fmu"
+    with zipfile.ZipFile(original) as archive:
+        entries = [(info, archive.read(info)) for info in archive.infolist()]
+    carried = next(info.filename for info, _ in entries if is_carried(info.filename) and not info.is_dir())
+    with zipfile.ZipFile(other, "w") as archive:
+        for info, data in entries:
+            if change == "the carried interpreter" and info.filename == carried:
+                data += b"# changed\n"
+            elif change == "one byte of an unpacked file" and info.filename == "modelDescription.xml":
+                data = data.replace(b"<?xml", b"<?xml ", 1)
+            elif change == "a file's name" and info.filename.endswith("controller.py"):
+                info.filename = info.filename.replace("controller.py", "controller2.py")
+            elif change == "the compression" and info.filename == "modelDescription.xml":
+                info.compress_type = zipfile.ZIP_STORED if info.compress_type else zipfile.ZIP_DEFLATED
+            archive.writestr(info, data)
+    folders = [Path(unpacked.unpack(path)[0]) for path in (original, other)]
+    assert (folders[0] == folders[1]) is same and len(folders[0].name) == 32
+    with zipfile.ZipFile(other) as archive:
+        description = archive.read("modelDescription.xml")
+    assert (folders[1] / "modelDescription.xml").read_bytes() == description
+
+
+def test_an_archive_cut_short_is_refused_before_anything_is_written(fmus, cache, tmp_path):
+    cut = tmp_path / "Cut.fmu"
+    data = fmus["WipPlant"].read_bytes()
+    with zipfile.ZipFile(fmus["WipPlant"]) as archive:
+        start = next(i.header_offset for i in archive.infolist() if i.filename == "modelDescription.xml")
+    cut.write_bytes(data[:start] + b"\0" * 30 + data[start + 30 :])  # its local header overwritten
+    with pytest.raises(unpacked.UnpackError, match="not an FMU archive: no entry where 'modelDescription.xml'"):
+        unpacked.unpack(cut)
+    assert not cache.exists() or list(cache.iterdir()) == []
 
 
 def test_processes_that_unpack_at_once_each_get_a_whole_copy(fmus, cache):
@@ -75,7 +121,7 @@ def test_processes_that_unpack_at_once_each_get_a_whole_copy(fmus, cache):
         thread.join()
     assert not failed, failed
     assert len(found) == 6 and all(f == found[0] for f in found) and "modelDescription.xml" in found[0]
-    assert [p.name for p in cache.iterdir()] == [sha256(fmu)[:32]]
+    assert [p.name for p in cache.iterdir()] == [named(fmu)]
 
 
 def test_two_instances_of_one_fmu_share_its_folder_and_run_independently(fmus, cache):
@@ -108,7 +154,7 @@ def test_beyond_its_bound_the_least_recently_used_are_removed(fmus, cache, monke
     os.utime(folders[1], (long_ago, long_ago))
     unpacked.unpack(fmus["WipLqr"])
     left = {p.name for p in cache.iterdir()}
-    assert left == {folders[0].name, folders[2].name, sha256(fmus["WipLqr"])[:32]}
+    assert left == {folders[0].name, folders[2].name, named(fmus["WipLqr"])}
 
 
 def test_beyond_its_bytes_the_least_recently_used_are_removed(fmus, cache, monkeypatch):
@@ -188,7 +234,7 @@ def test_a_model_description_is_parsed_and_validated_once_per_machine(fmus, cach
         ]
         assert description.coSimulation.modelIdentifier == independent.coSimulation.modelIdentifier
     kept = list(cache.glob(f"*/{unpacked.DESCRIPTION}"))
-    assert len(kept) == 1 and kept[0].parent.name == hashlib.sha256(fmus["WipController"].read_bytes()).hexdigest()[:32]
+    assert len(kept) == 1 and kept[0].parent.name == named(fmus["WipController"])
     descriptions._parsed.cache_clear()
 
 

@@ -1,15 +1,17 @@
 """Where an FMU's files are unpacked for our master: once per machine, in this user's cache.
 
-An FMU archive is unpacked into ``unpacked/<sha256 of the archive>`` of the user's cache
+An FMU archive is unpacked into ``unpacked/<sha256 of what it unpacks to>`` of the user's cache
 (:func:`~wip_fmu.files.user_cache_folder`), checked before anything is written, written into a
 private folder beside its place and moved in whole, so that runs in parallel that need it at once
-each find a complete copy. The folder is named by the archive's content, so a rebuilt or changed
-FMU gets its own, and a copy found there is the one that was checked. The master only reads them
-but for two small files of its own (SIZE, DESCRIPTION); ours hold their bundled modules compiled,
-and the interpreter may add the bytecode of another Python FMU's. Where the cache cannot be used (a folder
-of another user's), the FMU is unpacked into a new temporary folder, removed when it is freed.
+each find a complete copy. The folder is named by the content it holds (every entry's name, sizes
+and stored bytes but the carried interpreter's, which is not unpacked), so a rebuilt or changed FMU
+gets its own, and a copy found there is the one that was checked. The master only reads them but
+for two small files of its own (SIZE, DESCRIPTION); ours hold their bundled modules compiled, and
+the interpreter may add the bytecode of another Python FMU's. Where the cache cannot be used (a
+folder of another user's), the FMU is unpacked into a new temporary folder, removed when it is freed.
 
-Unpacking the three FMUs of a run costs about 45 ms (192 files); hashing them about 9 ms.
+Unpacking the three FMUs of a run costs about 45 ms (192 files); naming them about 2 ms (hashing
+the whole archives took 7-13 ms).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import hashlib
 import os
 import pickle
 import shutil
+import struct
 import sys
 import time
 import zipfile
@@ -85,7 +88,8 @@ def _extract(path: Path, folder: Path | None = None) -> str:
 
 
 def _digest(path: Path) -> str:
-    """The archive's sha256, computed once per process while the file is unchanged."""
+    """The sha256 of what the archive unpacks to (:func:`_digest_of`), computed once per process
+    while the file is unchanged."""
     try:
         status = os.stat(path)
         return _digest_of(str(path.resolve()), status.st_size, status.st_mtime_ns)
@@ -93,10 +97,37 @@ def _digest(path: Path) -> str:
         raise UnpackError(f"not an FMU archive: {error.strerror or error}") from None
 
 
+#: the fixed part of a zip entry's local header: its signature, then (at byte 26) the lengths of
+#: the name and the extra field that lie between it and the entry's stored bytes (APPNOTE 4.3.7)
+_LOCAL_HEADER = struct.Struct("<4s22xHH")
+_LOCAL_SIGNATURE = b"PK\x03\x04"
+
+
 @functools.lru_cache(maxsize=64)
 def _digest_of(path: str, _size: int, _mtime_ns: int) -> str:
-    with open(path, "rb") as file:
-        return hashlib.file_digest(file, "sha256").hexdigest()
+    """The sha256 of what ``path`` unpacks to: each entry's name, method, CRC and sizes and its
+    bytes as stored, in the archive's order, all but the carried interpreter's (never unpacked
+    here: 2.9 of an FMU's 3.1 MB, which hashing the whole archive read each time)."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as file, zipfile.ZipFile(file) as archive:
+            for info in archive.infolist():
+                if is_carried(info.filename):
+                    continue
+                file.seek(info.header_offset)
+                signature, name_length, extra_length = _LOCAL_HEADER.unpack(file.read(_LOCAL_HEADER.size))
+                if signature != _LOCAL_SIGNATURE:
+                    raise zipfile.BadZipFile(f"no entry where '{info.filename}' should begin")
+                file.seek(name_length + extra_length, os.SEEK_CUR)
+                stored = file.read(info.compress_size)
+                if len(stored) != info.compress_size:
+                    raise zipfile.BadZipFile(f"'{info.filename}' is cut short")
+                meta = f"{info.filename}\0{info.compress_type} {info.CRC} {info.compress_size} {info.file_size}\0"
+                digest.update(meta.encode())
+                digest.update(stored)
+    except (OSError, zipfile.BadZipFile, struct.error) as error:
+        raise UnpackError(f"not an FMU archive: {error}") from None
+    return digest.hexdigest()
 
 
 def _cache() -> Path | None:
