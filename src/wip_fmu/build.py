@@ -27,7 +27,7 @@ import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from . import FMI_VERSIONS, __version__
 from .archive import write as write_archive
@@ -37,7 +37,9 @@ from .files import writing
 from .model.disturbances import Sum, to_data
 from .native import SOURCES as RUNTIME_SOURCES
 from .native import compile_runtime
-from .native.carried import Carried, carry
+
+if TYPE_CHECKING:
+    from .native.carried import Carried
 
 PACKAGE_DIR = Path(__file__).parent
 #: the packages and the modules bundled into the FMUs
@@ -264,6 +266,8 @@ def build_fmus(
 
 def _carry(drafts: list[Path], folder: Path, runtime: bytes, fmi: int) -> Carried:
     """The interpreter that the slaves of ``drafts`` need, found with their resources as finished."""
+    from .native.carried import carry  # what only a build needs: not imported by a run's check of its FMUs
+
     modules = []
     for draft in drafts:
         for name, data in _finished_entries(draft, fmi).items():

@@ -11,7 +11,8 @@ import pytest
 
 from wip_fmu.build import RUNTIME_CONFIG
 from wip_fmu.cosim.slave import Slave
-from wip_fmu.native.carried import CONFIG_KEYS, is_carried
+from wip_fmu.native.carried import CONFIG_KEYS
+from wip_fmu.native.carried_entries import is_carried
 
 
 def run(slave: Slave, steps: int, h: float, outputs: list[str], inputs=None, t0: float = 0.0) -> list[list[float]]:

@@ -15,7 +15,7 @@ import pytest
 
 from wip_fmu.cosim import unpacked
 from wip_fmu.cosim.slave import FmuError, Slave
-from wip_fmu.native.carried import is_carried
+from wip_fmu.native.carried_entries import is_carried
 
 from .helpers import rewritten, run
 

@@ -79,6 +79,22 @@ def test_a_closed_pipe_is_status_120(tmp_path):
     assert done.returncode == 120
 
 
+@pytest.mark.parametrize(("given", "seen"), [(None, "1"), ("3", "3")])
+def test_openblas_starts_one_thread_unless_the_user_says_otherwise(tmp_path, given, seen):
+    environment = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if given is not None:
+        environment["OPENBLAS_NUM_THREADS"] = given
+    script = tmp_path / "threads.py"
+    script.write_text(
+        "import os, sys\n"
+        "import wip_fmu.cli as cli\n"
+        "cli.main = lambda: print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules) or 0\n"
+        "cli.console()\n"
+    )
+    done = subprocess.run([sys.executable, str(script)], env=environment, capture_output=True, text=True)
+    assert done.stdout == f"{seen} False\n"  # set before numpy is imported: it reads it then
+
+
 def test_the_installed_command_and_python_m_end_through_it():
     for entry in ("src/wip_fmu/__main__.py", "src/wip_fmu/cli/__main__.py"):
         assert "console()" in (ROOT / entry).read_text()

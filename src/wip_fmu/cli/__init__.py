@@ -52,7 +52,12 @@ def console() -> NoReturn:
     process ends at once. Python's teardown of a finished command's modules (numpy's, fmpy's, the
     FMUs') takes 30-50 ms, a sixth of a short run, and does nothing a command needs: its files are
     closed when it returns. The exit handlers still run and the output is flushed; with a thread of
-    its own still running, or an exit handler Python does not let us run, the process ends as usual."""
+    its own still running, or an exit handler Python does not let us run, the process ends as usual.
+
+    OpenBLAS, which numpy loads, starts a thread per core at the import (a user's own setting is
+    kept): wip-fmu's arrays are small, and those threads only cost start-up (0.27 s of CPU for
+    numpy's import on 2 cores, 0.17 s with one) and compete with a sweep's worker processes."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     try:
         status = main()
     except SystemExit as stop:  # argparse's --help, --version and usage errors

@@ -34,7 +34,7 @@ from fmpy.model_description import ModelDescription
 
 from ..errors import InputError
 from ..files import file_problem, private_folder, user_cache_folder, writing
-from ..native.carried import is_carried
+from ..native.carried_entries import is_carried
 
 #: the most an FMU may unpack to [bytes]: more is a zip bomb, not a model
 MAX_UNPACKED = 1 << 30

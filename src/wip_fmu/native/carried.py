@@ -11,11 +11,11 @@ Under ``resources/pythonX.Y/`` (X.Y the building Python's version) an FMU holds:
 
 The runtime starts that interpreter only in a process that has no Python (carried_python.c); in
 one that has, it uses the host's, and our own master does not even extract the folder
-(:func:`is_carried`). The lines it reads are written into ``resources/runtime.txt``: ``python``
-(the home), ``libpython``, ``preload`` (the libraries, loaded first), ``path`` (the module
-search path, nothing else), ``file`` (path, size and CRC-32 of every carried file, checked
-before anything is loaded), ``glibc`` (the newest glibc symbol version any carried file or the
-runtime needs, checked against the machine's).
+(:func:`~wip_fmu.native.carried_entries.is_carried`). The lines it reads are written into
+``resources/runtime.txt``: ``python`` (the home), ``libpython``, ``preload`` (the libraries,
+loaded first), ``path`` (the module search path, nothing else), ``file`` (path, size and CRC-32
+of every carried file, checked before anything is loaded), ``glibc`` (the newest glibc symbol
+version any carried file or the runtime needs, checked against the machine's).
 """
 
 from __future__ import annotations
@@ -45,19 +45,12 @@ VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
 #: the carried interpreter's folder, under resources/
 FOLDER = f"python{VERSION}"
 LIBPYTHON = f"libpython{VERSION}.so.1.0"
-_CARRIED = re.compile(r"resources/python3\.\d+/")
 _GLIBC = re.compile(rb"GLIBC_(\d+)\.(\d+)(?:\.\d+)?\0")
 #: the lines of runtime.txt that describe the carried interpreter
 CONFIG_KEYS = ("python", "libpython", "preload", "path", "file", "glibc")
 PROBE = Path(__file__).parent / "carry_probe.py"
 #: codecs a slave may meet without importing them itself (file names, log text)
 CODECS = ("encodings.ascii", "encodings.latin_1", "encodings.utf_8")
-
-
-def is_carried(name: str) -> bool:
-    """Whether an FMU's archive entry ``name`` is part of the carried interpreter, which a host
-    that has a Python never uses (``fmpy.extract``'s ``include`` takes ``not is_carried``)."""
-    return _CARRIED.match(name) is not None
 
 
 @dataclass(frozen=True)
