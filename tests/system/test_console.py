@@ -95,6 +95,23 @@ def test_openblas_starts_one_thread_unless_the_user_says_otherwise(tmp_path, giv
     assert done.stdout == f"{seen} False\n"  # set before numpy is imported: it reads it then
 
 
+def test_a_run_through_it_writes_what_a_run_in_process_writes(fmus, tmp_path):
+    """The files of a run are whole when the process ends at once: the table byte for byte, the
+    summary but for what differs between any two runs (the wall time, the results folder)."""
+    import json
+
+    from wip_fmu.cli import main
+
+    folder = str(next(iter(fmus.values())).parent)
+    args = ["run", str(ROOT / "scenarios" / "paper.toml"), "--stop", "0.05", "--fmus", folder, "-q"]
+    done = subprocess.run([sys.executable, "-m", "wip_fmu", *args, "-o", str(tmp_path / "ended")], capture_output=True)
+    assert done.returncode == main([*args, "-o", str(tmp_path / "in_process")]) == 1  # the 10 s windows fail
+    ended, in_process = tmp_path / "ended", tmp_path / "in_process"
+    assert (ended / "results.csv").read_bytes() == (in_process / "results.csv").read_bytes()
+    summaries = [json.loads((folder / "summary.json").read_text()) for folder in (ended, in_process)]
+    assert summaries[0]["results"] == summaries[1]["results"] and summaries[0].keys() == summaries[1].keys()
+
+
 def test_the_installed_command_and_python_m_end_through_it():
     for entry in ("src/wip_fmu/__main__.py", "src/wip_fmu/cli/__main__.py"):
         assert "console()" in (ROOT / entry).read_text()
