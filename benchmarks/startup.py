@@ -6,7 +6,8 @@ Prints, each the best of --repeat, every command in a fresh process as a user ty
 modules' compiled files written, as an installed package has them: PYTHONDONTWRITEBYTECODE unset):
 
 - the floor: Python starting with nothing imported, and importing numpy and fmpy, which every
-  command that computes needs (what the machine's speed moves, beside what wip-fmu's code costs);
+  command that computes needs (what the machine's speed moves, beside what wip-fmu's code costs),
+  with OpenBLAS on one thread as the command starts it;
 - ``wip-fmu --version`` and ``wip-fmu list``;
 - open: our master opening the plant, the observer and the controller (unpack, load, instantiate)
   and freeing them again, in this process;
@@ -62,9 +63,14 @@ def command(*args: str, environment: dict[str, str] | None = None) -> None:
         raise SystemExit(f"{' '.join(args)}: exit {done.returncode}\n{done.stderr}")
 
 
+#: the floor's environment: numpy's OpenBLAS on one thread unless the user says otherwise, as
+#: ``wip_fmu.cli.console`` starts it
+FLOOR = {**ENVIRONMENT, "OPENBLAS_NUM_THREADS": ENVIRONMENT.get("OPENBLAS_NUM_THREADS", "1")}
+
+
 def python(code: str) -> None:
     """Python alone running ``code``: the part of a command that no change of wip-fmu removes."""
-    subprocess.run([sys.executable, "-c", code], check=True, env=ENVIRONMENT)
+    subprocess.run([sys.executable, "-c", code], check=True, env=FLOOR)
 
 
 def main() -> None:
