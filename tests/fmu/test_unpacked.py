@@ -266,6 +266,25 @@ def test_a_kept_file_of_something_else_is_no_description(fmus, cache):
     descriptions._parsed.cache_clear()
 
 
+def test_a_description_that_does_not_pickle_is_read_from_its_xml_each_time(fmus, cache, monkeypatch):
+    import pickle
+
+    from wip_fmu.cosim import descriptions
+
+    def refuse(*_args, **_kwargs):  # noqa: ANN002, ANN003, ANN202
+        raise pickle.PicklingError("cannot pickle 'lxml.etree._Element' object")
+
+    validated = _counting_reads(monkeypatch)
+    monkeypatch.setattr(unpacked.pickle, "dumps", refuse)
+    guids = []
+    for _ in range(2):
+        descriptions._parsed.cache_clear()
+        guids.append(descriptions.model_description(fmus["WipLqr"]).guid)
+    assert validated == [True, True] and guids[0] == guids[1]
+    assert not list(cache.glob(f"*/{unpacked.DESCRIPTION}"))
+    descriptions._parsed.cache_clear()
+
+
 def test_an_invalid_model_description_is_refused_every_time(fmus, cache, tmp_path):
     from fmpy.model_description import ValidationError
 

@@ -195,8 +195,12 @@ def record_description(path: Path, description: ModelDescription) -> None:
         release(folder)
         return
     try:
+        kept_bytes = pickle.dumps(description, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:  # another fmpy's objects that do not pickle: the XML is read in each process
+        return
+    try:
         with writing(Path(folder) / DESCRIPTION) as partial:
-            partial.write_bytes(pickle.dumps(description, protocol=pickle.HIGHEST_PROTOCOL))
+            partial.write_bytes(kept_bytes)
     except OSError:
         pass
 
