@@ -96,19 +96,13 @@ def test_an_unknown_template_lists_the_registered_ones(tmp_path):
 
 
 def test_a_run_reads_each_model_description_once(fmu_dir, monkeypatch):
-    read: list[str] = []
-    real = descriptions.read_model_description
-    monkeypatch.setattr(
-        descriptions,
-        "read_model_description",
-        lambda path, validate=True: read.append(Path(path).name) or real(path, validate=validate),
-    )
+    looked: list[str] = []
+    real = unpacked.parsed_description
+    monkeypatch.setattr(unpacked, "parsed_description", lambda path: looked.append(Path(path).name) or real(path))
     descriptions._parsed.cache_clear()
     paper = load(Path(__file__).parents[2] / "scenarios" / "paper.toml").with_settings(step=1e-3, stop=0.05)
     run = execute(bind(paper, fmu_dir))
     assert run.result.complete
-    # each read from the FMU, or from its unpacked copy once its validation is on record
-    names = ("WipController.fmu", "WipObserver.fmu", "WipPlant.fmu")
-    assert len(read) == 3 and all(
-        sum(r in (name, unpacked._digest(fmu_dir / name)[:32]) for r in read) == 1 for name in names
-    )
+    # each made once in the process: loaded as the cache keeps it, or read from its XML (then kept)
+    assert sorted(looked) == ["WipController.fmu", "WipObserver.fmu", "WipPlant.fmu"]
+    assert descriptions._parsed.cache_info().misses == 3
