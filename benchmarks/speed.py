@@ -6,7 +6,8 @@ Prints a table (times are the best of --repeat runs; ratios are what carry acros
 
 - floor: three trivial pythonfmu FMUs on pythonfmu 0.7.0's own binary, one fmi2SetReal +
   fmi2DoStep + fmi2GetReal each per step through ctypes with arguments prepared once
-  (benchmarks/floor.py), 100,000 steps: the ratios' base; and the same on our runtime;
+  (benchmarks/floor.py), 100,000 steps: the ratios' base, the best of its measurements before
+  and in each round of the runs below; and the same on our runtime;
 - our master stepping those three trivial FMUs: its own overhead;
 - our master on scenarios/paper.toml at 0.1 ms and 1 ms: wall time, us per step, ratio to the
   floor, peak memory (RSS of a process that does only that run); and at 0.1 ms on the FMI 3.0
@@ -286,15 +287,11 @@ def main() -> None:
         print(json.dumps(child_master(fmu_dir, step, stop, args.repeat, fmi, args.child[3])))
         return
 
-    # the floor the issue of speed measures against: pythonfmu 0.7.0's own binary; and on our runtime
+    # the floor the issue of speed measures against: pythonfmu 0.7.0's own binary, measured again in
+    # each round below, between the runs it is the base of; and on our runtime
     floor_us = best(args.repeat, lambda: floor.floor(100_000, runtime=False))
     ours_us = best(args.repeat, lambda: floor.floor(100_000))
-    rows = [("floor: 3 trivial pythonfmu FMUs on pythonfmu's binary, ctypes", "", f"{floor_us:.1f}", "1.00", "")]
-    rows.append(
-        ("the same 3 trivial FMUs on our runtime, ctypes", "", f"{ours_us:.1f}", f"{ours_us / floor_us:.2f}", "")
-    )
     on_floor = master_on_floor(100_000, args.repeat)
-    rows.append(("our master, the 3 trivial FMUs", "", f"{on_floor:.1f}", f"{on_floor / floor_us:.2f}", ""))
     fmi3 = tempfile.TemporaryDirectory(prefix="wipfmu_speed_fmi3_")
     # the same models as FMI 3.0 FMUs, built in a process of their own: a child's peak RSS counts the
     # memory of the process it was forked from (Linux keeps ru_maxrss across exec)
@@ -306,6 +303,7 @@ def main() -> None:
     # minute, and the FMI 2.0 and 3.0 rows are compared
     measured: dict[tuple, dict] = {}
     for _ in range(ROUNDS):
+        floor_us = min(floor_us, best(args.repeat, lambda: floor.floor(100_000, runtime=False)))
         for step, folder, fmi, executor in runs:
             child = [sys.executable, __file__, "--child", str(step), str(args.stop), str(fmi), executor, "--repeat"]
             out = subprocess.run(
@@ -315,6 +313,11 @@ def main() -> None:
             best_so_far = measured.get((step, fmi, executor))
             if best_so_far is None or this["wall"] < best_so_far["wall"]:
                 measured[(step, fmi, executor)] = this
+    rows = [("floor: 3 trivial pythonfmu FMUs on pythonfmu's binary, ctypes", "", f"{floor_us:.1f}", "1.00", "")]
+    rows.append(
+        ("the same 3 trivial FMUs on our runtime, ctypes", "", f"{ours_us:.1f}", f"{ours_us / floor_us:.2f}", "")
+    )
+    rows.append(("our master, the 3 trivial FMUs", "", f"{on_floor:.1f}", f"{on_floor / floor_us:.2f}", ""))
     for step, _folder, fmi, executor in runs:
         this = measured[(step, fmi, executor)]
         us = this["wall"] / round(args.stop / step) * 1e6
