@@ -6,8 +6,8 @@ Prints a table (times are the best of --repeat runs; ratios are what carry acros
 
 - floor: three trivial pythonfmu FMUs on pythonfmu 0.7.0's own binary, one fmi2SetReal +
   fmi2DoStep + fmi2GetReal each per step through ctypes with arguments prepared once
-  (benchmarks/floor.py), 100,000 steps: the ratios' base, the best of its measurements before
-  and in each round of the runs below; and the same on our runtime;
+  (benchmarks/floor.py), 100,000 steps: the ratios' base, measured in each round of the runs
+  below as often as each of them; and the same on our runtime;
 - our master stepping those three trivial FMUs: its own overhead;
 - our master on scenarios/paper.toml at 0.1 ms and 1 ms: wall time, us per step, ratio to the
   floor, peak memory (RSS of a process that does only that run); and at 0.1 ms on the FMI 3.0
@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import resource
 import subprocess
@@ -287,9 +288,9 @@ def main() -> None:
         print(json.dumps(child_master(fmu_dir, step, stop, args.repeat, fmi, args.child[3])))
         return
 
-    # the floor the issue of speed measures against: pythonfmu 0.7.0's own binary, measured again in
-    # each round below, between the runs it is the base of; and on our runtime
-    floor_us = best(args.repeat, lambda: floor.floor(100_000, runtime=False))
+    # the floor the issue of speed measures against: pythonfmu 0.7.0's own binary, measured in each
+    # round below, beside the runs it is the base of (as many times as each of them); and on our runtime
+    floor_us = math.inf
     ours_us = best(args.repeat, lambda: floor.floor(100_000))
     on_floor = master_on_floor(100_000, args.repeat)
     fmi3 = tempfile.TemporaryDirectory(prefix="wipfmu_speed_fmi3_")
