@@ -140,9 +140,10 @@ class ObserverModel(WipModel, NominalParameters):
         """The plant's time from the sample the step under way started from to the one present now
         [s]: by the samples' times when they are connected, else the observer's own step."""
         if self.sample_time >= 0.0 and self.sample_time_from >= 0.0:
-            span = max(0.0, self.sample_time - self.sample_time_from)
+            span = self.sample_time - self.sample_time_from
+            span = span if span > 0.0 else 0.0  # max(0.0, span) without a call, twice per step
             # one step of the observer's own, but for the rounding of the times' difference
-            if abs(span - self.h_from) > 1e-9 * max(1.0, abs(self.sample_time)):
+            if abs(span - self.h_from) > 1e-9 * (self.sample_time if self.sample_time > 1.0 else 1.0):
                 return span
         return self.h_from
 

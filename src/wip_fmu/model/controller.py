@@ -68,7 +68,11 @@ def terminal_function(
 
 def limit(torque: float, u_max: float) -> float:
     """The actuator limit: ``torque`` [N.m] clamped to |u| <= ``u_max`` (0: no limit)."""
-    return max(-u_max, min(u_max, torque)) if u_max > 0.0 else torque
+    if not u_max > 0.0:
+        return torque
+    # max(-u_max, min(u_max, torque)) to the bit (a NaN gives u_max), without two calls per step
+    below = torque if torque < u_max else u_max
+    return below if below > -u_max else -u_max
 
 
 def sat(s: float, phi: float) -> float:

@@ -18,7 +18,8 @@ def substep_count(interval: float, max_step: float) -> int:
     The small slack keeps an interval that is a whole multiple of ``max_step`` (up to rounding)
     from getting one substep more.
     """
-    return max(1, math.ceil(interval / max_step * (1.0 - 1e-12)))
+    count = math.ceil(interval / max_step * (1.0 - 1e-12))
+    return count if count > 1 else 1  # max(1, count) without a call: twice per communication step
 
 
 def rk4_step(f: Derivative, t: float, x: tuple[float, ...], h: float) -> tuple[float, ...]:
