@@ -76,3 +76,16 @@ def test_actuator_limit():
     free = controller.control_law(NOMINAL_BODY, GAINS, -0.1745, 0.0, 0.0, 0.0, -0.1745, v, dv, ddv)
     limited = controller.control_law(NOMINAL_BODY, GAINS, -0.1745, 0.0, 0.0, 0.0, -0.1745, v, dv, ddv, u_max=50.0)
     assert abs(free.u) > 50.0 and limited.u == math.copysign(50.0, free.u) and limited.u_demand == free.u
+
+
+@pytest.mark.parametrize("u_max", [50.0, 0.0, -1.0, math.inf])
+@pytest.mark.parametrize("torque", [-80.0, -50.0, -0.0, 0.0, 12.5, 50.0, 80.0, math.inf, -math.inf])
+def test_the_limit_clamps_to_plus_minus_u_max_and_zero_means_none(torque, u_max):
+    """|u| <= u_max for u_max > 0 (the clamp: the torque itself inside, the bound beyond it),
+    the torque unchanged for u_max <= 0; the same float, signed zeros included."""
+    limited = controller.limit(torque, u_max)
+    if u_max > 0.0 and abs(torque) > u_max:
+        expected = math.copysign(u_max, torque)
+    else:
+        expected = torque
+    assert limited == expected and math.copysign(1.0, limited) == math.copysign(1.0, expected)
