@@ -56,7 +56,8 @@ def test_an_installed_wheel_works_from_an_empty_folder(tmp_path):
     again = run(command, "run", "rough_road", "--stop", "1.0", "--step", "1e-3", "-o", "out2", "-q", cwd=empty)
     assert "building" not in again.stderr  # the cached FMUs are reused (rough_road also reads a CSV table)
     three = run(command, "run", "paper", "--fmi", "3", "--stop", "1.0", "-o", "out3", "-q", cwd=empty)
-    folder = next(p for p in cache.iterdir() if p.name != "build") / "fmi3"  # build/: the build's own cache
+    # the installed version's folder: the one the FMI 2.0 run built into (beside build/ and unpacked/)
+    folder = next(p for p in cache.iterdir() if (p / "WipPlant.fmu").is_file()) / "fmi3"
     assert f"building the FMI 3.0 FMUs into {folder}" in three.stderr and (folder / "WipPlant.fmu").is_file()
     assert (empty / "out" / "results.csv").read_text() == (empty / "out3" / "results.csv").read_text()
 
