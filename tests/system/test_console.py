@@ -13,18 +13,25 @@ import pytest
 ROOT = Path(__file__).parents[2]
 
 
-def console(body: str, tmp_path: Path, **options) -> subprocess.CompletedProcess:  # noqa: ANN003
+def console(
+    body: str, tmp_path: Path, variables: dict[str, str | None] | None = None, **options
+) -> subprocess.CompletedProcess:  # noqa: ANN003
     """``console()`` in a new Python, its ``main`` replaced by ``body`` (a function's statements),
-    its output buffered as a user's (a pipe's or a file's: flushed by the end, not by each write)."""
+    its output buffered as a user's (a pipe's or a file's: flushed by the end, not by each write);
+    ``variables``: environment variables set for it (None: unset)."""
     script = tmp_path / "script.py"
     script.write_text(
-        "import atexit, sys, threading, time\n"
+        "import atexit, os, sys, threading, time\n"
         "import wip_fmu.cli as cli\n\n"
         "def main():\n" + textwrap.indent(textwrap.dedent(body), "    ") + "\n\n"
         "cli.main = main\n"
         "cli.console()\n"
     )
     environment = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    for name, value in (variables or {}).items():
+        environment.pop(name, None)
+        if value is not None:
+            environment[name] = value
     return subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=environment, **options)
 
 
@@ -81,17 +88,8 @@ def test_a_closed_pipe_is_status_120(tmp_path):
 
 @pytest.mark.parametrize(("given", "seen"), [(None, "1"), ("3", "3")])
 def test_openblas_starts_one_thread_unless_the_user_says_otherwise(tmp_path, given, seen):
-    environment = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
-    if given is not None:
-        environment["OPENBLAS_NUM_THREADS"] = given
-    script = tmp_path / "threads.py"
-    script.write_text(
-        "import os, sys\n"
-        "import wip_fmu.cli as cli\n"
-        "cli.main = lambda: print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules) or 0\n"
-        "cli.console()\n"
-    )
-    done = subprocess.run([sys.executable, str(script)], env=environment, capture_output=True, text=True)
+    body = "print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules)\nreturn 0"
+    done = console(body, tmp_path, {"OPENBLAS_NUM_THREADS": given}, capture_output=True, text=True)
     assert done.stdout == f"{seen} False\n"  # set before numpy is imported: it reads it then
 
 

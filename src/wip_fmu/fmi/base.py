@@ -366,7 +366,7 @@ class WipModel(SlaveInterface):
         self._stale = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        scale = abs(self.time)  # max(1.0, |t|) written out here and below: a call less per step
+        scale = abs(self.time)  # max(1.0, |t|) below without the call: each doStep of every step
         if abs(current_time - self.time) > 1e-9 * (scale if scale > 1.0 else 1.0) + 1e-6 * step_size:
             raise RefusedCallError(
                 f"{self._who()}: {self.CALLS['do_step']}: currentCommunicationPoint = {current_time:.17g} s refused: "
