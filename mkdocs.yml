@@ -12,6 +12,7 @@ nav:
   - Studies: studies.md
   - The model: model.md
   - The FMUs: fmus.md
+  - Platforms: platforms.md
   - Other tools: tools.md
   - Compatibility matrix: compatibility.md
   - The master: master.md

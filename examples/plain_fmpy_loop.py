@@ -2,18 +2,22 @@
 host does with the three FMUs (the connections are those of docs/tools.md, "Connecting the FMUs
 by hand"), the rider's torque eq. (32) computed here as a source of the host's own.
 
-    .venv/bin/python examples/plain_fmpy_loop.py [--fmus DIR] [--step 1e-3] [--stop 10]
+    .venv/bin/python examples/plain_fmpy_loop.py [--fmus DIR] [--step 1e-3] [--stop 10] [--csv FILE]
 
 Each step: every FMU steps from t to t + h on its inputs at t, then the values at t + h move in
 the order plant -> observer -> controller -> plant (the dependency order). Prints theta_b every
-second and the final state.
+second and the final state; --csv writes t and theta_b at every step. It needs only fmpy and runs
+on each platform the FMUs hold (on 64-bit Arm, FMI 2.0 names no binaries folder: fmpy is given the
+library in binaries/aarch64-linux).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import platform
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 from fmpy import extract, read_model_description
@@ -42,11 +46,16 @@ class Instance:
         description = read_model_description(fmu)
         self.refs = {v.name: v.valueReference for v in description.modelVariables}
         self.folder = extract(fmu)
+        identifier = description.coSimulation.modelIdentifier
+        # fmpy looks in binaries/linux64 on every 64-bit Linux, Arm too; the FMUs' Arm binary is elsewhere
+        arm = platform.system() == "Linux" and platform.machine().lower() in ("aarch64", "arm64")
+        library = str(Path(self.folder) / "binaries" / "aarch64-linux" / f"{identifier}.so") if arm else None
         self.fmu = FMU2Slave(
             guid=description.guid,
             unzipDirectory=self.folder,
-            modelIdentifier=description.coSimulation.modelIdentifier,
+            modelIdentifier=identifier,
             instanceName=name,
+            libraryPath=library,
         )
         self.fmu.instantiate()
 
@@ -69,22 +78,29 @@ def main() -> None:
     parser.add_argument("--fmus", help="the folder of the FMUs (default: where wip-fmu builds them)")
     parser.add_argument("--step", type=float, default=1e-3, help="the communication step [s]")
     parser.add_argument("--stop", type=float, default=10.0, help="the stop time [s]")
+    parser.add_argument("--csv", help="write t [s] and theta_b [rad] at every step to this file")
     args = parser.parse_args()
     if args.fmus is None:
         import wip_fmu  # only to find (or build) the FMUs
 
         args.fmus = wip_fmu.current_fmus()
     instances = {name: Instance(Path(args.fmus) / file, name) for name, file in FILES.items()}
+    rows: list[str] = ["t,theta_b"]
     try:
-        run(instances, args.step, args.stop)
+        run(instances, args.step, args.stop, lambda t, theta_b: rows.append(f"{t!r},{theta_b!r}"))
+        if args.csv:
+            Path(args.csv).write_text("\n".join(rows) + "\n")
     finally:
         for instance in instances.values():
             instance.fmu.freeInstance()
             shutil.rmtree(instance.folder, ignore_errors=True)
 
 
-def run(instances: dict[str, Instance], step: float, stop: float) -> None:
-    """The FMI 2.0 calling sequence: initialization mode, the initial exchange, then the steps."""
+def run(
+    instances: dict[str, Instance], step: float, stop: float, record: Callable[[float, float], None] | None = None
+) -> None:
+    """The FMI 2.0 calling sequence: initialization mode, the initial exchange, then the steps;
+    ``record(t, theta_b)`` is told the plant's body angle [rad] after each step."""
     plant = instances["plant"]
     for instance in instances.values():
         instance.fmu.setupExperiment(startTime=0.0)
@@ -107,6 +123,8 @@ def run(instances: dict[str, Instance], step: float, stop: float) -> None:
         for instance in instances.values():
             instance.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
         exchange(instances)
+        if record is not None:
+            record((k + 1) * step, plant.get("theta_b"))
         if (k + 1) % round(1.0 / step) == 0:
             print(f"t = {(k + 1) * step:5.2f} s  theta_b = {plant.get('theta_b'):+.3e} rad")
     state = {name: plant.get(name) for name in ("theta_w", "theta_b", "omega_w", "omega_b")}

@@ -24,7 +24,7 @@ import sys
 import tempfile
 import uuid
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
@@ -36,7 +36,7 @@ from .distributions import package_folder
 from .files import writing
 from .model.disturbances import Sum, to_data
 from .native import SOURCES as RUNTIME_SOURCES
-from .native import compile_runtime
+from .native import NativeBuildError, compile_runtime
 
 if TYPE_CHECKING:
     from .native.carried import Carried
@@ -85,16 +85,15 @@ class {name}({model}, {bases}):
 class Wrapper(NamedTuple):
     """One FMI version's wrapper: its module (the other version's is not bundled), its imports in
     the slave script, the bases after the model, those of a model that also offers Model
-    Exchange (None: co-simulation only); and how its FMU is finished: the path of the runtime in
-    the archive, the pythonfmu distribution whose Python side is bundled, and the model
-    description's attribute that holds the token the runtime checks."""
+    Exchange (None: co-simulation only); and how its FMU is finished: the pythonfmu distribution
+    whose Python side is bundled, and the model description's attribute that holds the token the
+    runtime checks (the runtimes' paths are the platforms': ``native/platforms.py``)."""
 
     module: str
     imports: str
     bases: str
     version: str
     exchange_bases: str | None
-    binary: str
     package: str
     token: str
 
@@ -108,7 +107,6 @@ WRAPPERS = {
         "WipSlave",
         "2.0",
         None,
-        "binaries/linux64/{identifier}.so",
         "pythonfmu",
         "guid",
     ),
@@ -119,7 +117,6 @@ WRAPPERS = {
         "WipSlave3, Fmi3Slave",
         "3.0",
         "WipSlave3, WipExchange3, Fmi3Slave, ModelExchange",
-        "binaries/x86_64-linux/{identifier}.so",
         "pythonfmu3",
         "instantiationToken",
     ),
@@ -194,20 +191,28 @@ def _point_at_vendored(source: bytes, package: str, vendored: str) -> bytes:
 
 
 def build_fmus(
-    dest: Path, specs: tuple[FmuSpec, ...] = FMUS, resources: dict[str, bytes] | None = None, fmi: int = 2
+    dest: Path,
+    specs: tuple[FmuSpec, ...] = FMUS,
+    resources: dict[str, bytes] | None = None,
+    fmi: int = 2,
+    platforms: Sequence[str] | None = None,
+    report: Callable[[str], None] | None = None,
 ) -> list[Path]:
     """Write one ``<name>.fmu`` per spec of ``specs`` (the plant, observer, controller and LQR
     by default) into ``dest``, of FMI version ``fmi`` (2 or 3: the same models, another wrapper);
-    ``resources`` are extra files (name -> content) for the FMUs' resources folder."""
+    ``resources`` are extra files (name -> content) for the FMUs' resources folder. The FMUs hold
+    binaries for ``platforms`` (names of ``native/platforms.py``; None: every one that can be built
+    here, ``report`` told in one line which were left out and why; PlatformUnavailableError when one
+    asked for cannot be built, before anything is written)."""
     if fmi not in VERSIONS:
         raise ValueError(f"FMI version {fmi}: the build writes {' or '.join(map(str, VERSIONS))}")
+    runtimes = build_runtimes(fmi, platforms, report)
     if fmi == 3:
         from pythonfmu3.builder import FmuBuilder
     else:
         from pythonfmu.builder import FmuBuilder
 
     dest.mkdir(parents=True, exist_ok=True)
-    runtime = compile_runtime(fmi)
     files = bundle_sources(fmi)
     package = bundle_name(files, fmi)
     wrapper = WRAPPERS[fmi]
@@ -253,19 +258,47 @@ def build_fmus(
                 )
             drafts.append((spec, draft))
         _forget(package)  # pythonfmu imported it from this temporary folder to write the model descriptions
-        carried = _carry([draft for _, draft in drafts], root / "probe", runtime, fmi)
+        carried = _carry([draft for _, draft in drafts], root / "probe", runtimes, fmi)
         # every module of every FMU compiled in one go: finish_fmu then finds them in the cache
         bytecode({n: d for _, draft in drafts for n, d in _finished_entries(draft, fmi).items() if _is_module(n)})
         built = []
         for spec, draft in drafts:
             target = dest / f"{spec.name}.fmu"
-            finish_fmu(draft, target, spec.name, runtime, fmi, carried)
+            finish_fmu(draft, target, spec.name, runtimes, fmi, carried)
             built.append(target)
     return built
 
 
-def _carry(drafts: list[Path], folder: Path, runtime: bytes, fmi: int) -> Carried:
-    """The interpreter that the slaves of ``drafts`` need, found with their resources as finished."""
+def build_runtimes(
+    fmi: int, platforms: Sequence[str] | None = None, report: Callable[[str], None] | None = None
+) -> dict[str, bytes]:
+    """Platform name -> FMI version ``fmi``'s runtime for it, and each platform's interpreter made
+    ready (fetched into the cache): for ``platforms`` (each one must be had: PlatformUnavailableError),
+    or None: this machine's and every other that can be had, ``report`` told of those left out."""
+    from .native.interpreters import interpreter
+    from .native.platforms import PLATFORMS, PlatformUnavailableError, host_platform, is_host, parse
+
+    host = host_platform()
+    chosen = parse(list(platforms)) if platforms else [p for p in PLATFORMS.values()]
+    runtimes: dict[str, bytes] = {}
+    left_out = []
+    for platform in chosen:
+        try:
+            runtime = compile_runtime(fmi, platform=platform.name)
+            if not is_host(platform):
+                interpreter(platform.name)
+            runtimes[platform.name] = runtime
+        except PlatformUnavailableError as why:
+            if platforms or (host is not None and platform == host):
+                raise PlatformUnavailableError(f"platform {platform.name}: {why}") from None
+            left_out.append(f"{platform.name} ({why})")
+    if left_out and report is not None:
+        report(f"the FMUs hold no binaries for {'; '.join(left_out)}")
+    return runtimes
+
+
+def _carry(drafts: list[Path], folder: Path, runtimes: dict[str, bytes], fmi: int) -> Carried:
+    """The interpreters that the slaves of ``drafts`` need, found with their resources as finished."""
     from .native.carried import carry  # what only a build needs: not imported by a run's check of its FMUs
 
     modules = []
@@ -275,11 +308,11 @@ def _carry(drafts: list[Path], folder: Path, runtime: bytes, fmi: int) -> Carrie
                 (folder / name).parent.mkdir(parents=True, exist_ok=True)
                 (folder / name).write_bytes(data)
         modules.append((folder / "resources/slavemodule.txt").read_text().strip())
-    return carry(folder / "resources", modules, runtime)
+    return carry(folder / "resources", modules, runtimes)
 
 
 #: what pythonfmu and pythonfmu3 write and the finished FMU does not hold: their binaries (replaced
-#: by the runtime for x86_64 Linux; Windows is not built yet), their Python side as it was found in
+#: by the runtime, for each platform built), their Python side as it was found in
 #: this process (bundled again from the installed distribution, under a name of our own), and
 #: pythonfmu3's C++ sources
 _NOT_KEPT = re.compile(r"binaries/|sources/|resources/pythonfmu3?/")
@@ -311,10 +344,16 @@ def _finished_entries(draft: Path, fmi: int) -> dict[str, bytes]:
 
 
 def finish_fmu(
-    draft: Path, target: Path, identifier: str, runtime: bytes, fmi: int = 2, carried: Carried | None = None
+    draft: Path,
+    target: Path,
+    identifier: str,
+    runtime: bytes | dict[str, bytes],
+    fmi: int = 2,
+    carried: Carried | None = None,
 ) -> None:
-    """Write ``target`` from pythonfmu's (``fmi`` 2) or pythonfmu3's (3) ``draft``: the runtime as
-    the binary of the model ``identifier`` with its configuration, the Python side of pythonfmu(3)
+    """Write ``target`` from pythonfmu's (``fmi`` 2) or pythonfmu3's (3) ``draft``: the runtime (one
+    per platform name, or bytes: this machine's) as the binary of the model ``identifier`` with its
+    configuration, the Python side of pythonfmu(3)
     bundled (a host needs none installed), the ``carried`` interpreter (None: the FMU runs only in
     a process that has a Python), no time stamp, a token (GUID) from the content, a reproducible
     archive."""
@@ -322,7 +361,14 @@ def finish_fmu(
     token = re.compile(f' {wrapper.token}="[^"]*"')
     entries = _finished_entries(draft, fmi)
     entries.update(bytecode({name: data for name, data in entries.items() if _is_module(name)}))
-    entries[wrapper.binary.format(identifier=identifier)] = runtime
+    from .native.platforms import PLATFORMS, host_platform
+
+    host = host_platform()
+    if not isinstance(runtime, dict) and host is None:
+        raise NativeBuildError("this machine is none of the FMUs' platforms: give the runtime of each by its name")
+    runtimes = runtime if isinstance(runtime, dict) else {host.name: runtime}  # type: ignore[union-attr]
+    for platform, binary in runtimes.items():
+        entries[PLATFORMS[platform].binary(fmi, identifier)] = binary
     module = entries["resources/slavemodule.txt"].decode().strip()
     xml = entries.pop("modelDescription.xml").decode("utf-8")
     offered = [f"interface={name}" for name in INTERFACES if f"<{name} " in xml or f"<{name}>" in xml]
@@ -401,12 +447,13 @@ def is_current(dest: Path, fmi: int = 2) -> bool:
 def current_fmus(fmi: int = 2, report: Callable[[str], None] | None = None) -> Path:
     """The folder of the FMUs of FMI version ``fmi`` wherever wip-fmu is installed (the
     checkout's ``fmus/``, else a per-user cache: :func:`wip_fmu.locations.fmu_folder`), built
-    there first when missing or built from other code; ``report`` is told when it builds."""
+    there first when missing or built from other code; ``report`` is told when it builds, and
+    which platforms it leaves out."""
     from .locations import fmu_folder
 
     folder = fmu_folder(fmi)
     if not is_current(folder, fmi):
         if report is not None:
             report(f"building the FMI {fmi}.0 FMUs into {folder}/")
-        build_fmus(folder, fmi=fmi)
+        build_fmus(folder, fmi=fmi, report=report)
     return folder

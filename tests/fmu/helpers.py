@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import glob
 import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -11,7 +13,7 @@ import pytest
 
 from wip_fmu.build import RUNTIME_CONFIG
 from wip_fmu.cosim.slave import Slave
-from wip_fmu.native.carried import CONFIG_KEYS
+from wip_fmu.native.carried import config_key
 from wip_fmu.native.carried_entries import is_carried
 
 
@@ -44,7 +46,7 @@ def without_carried(source: Path, target: Path) -> None:
         if is_carried(name):
             return None
         if name == RUNTIME_CONFIG:
-            lines = [line for line in data.decode().splitlines() if line.split("=", 1)[0] not in CONFIG_KEYS]
+            lines = [line for line in data.decode().splitlines() if config_key(line) is None]
             return "\n".join([*lines, ""]).encode()
         return data
 
@@ -60,3 +62,20 @@ def compile_c_host(name: str, folder: Path) -> Path:
     source = Path(__file__).parent / "native" / f"{name}.c"
     subprocess.run([compiler, "-O1", "-o", str(target), str(source), "-ldl", "-lpthread"], check=True)
     return target
+
+
+def python_places() -> tuple[list[Path], list[Path]]:
+    """The folders and files of every Python installed here: prefixes, standard libraries,
+    libpython files, interpreters."""
+    folders = {Path(sys.prefix), Path(sys.base_prefix), Path.home() / ".pyenv"}
+    for pattern in ("/usr/lib/python3*", "/usr/local/lib/python3*", "/usr/lib/*-linux-gnu/python3*", "/opt/python*"):
+        folders.update(Path(p) for p in glob.glob(pattern))
+    files = set()
+    for folder in ("/usr/lib", "/usr/local/lib", "/lib", "/usr/lib/x86_64-linux-gnu", "/lib/x86_64-linux-gnu"):
+        files.update(Path(p).resolve() for p in glob.glob(f"{folder}/libpython*"))
+    for folder in ("/usr/bin", "/usr/local/bin", "/bin"):
+        files.update(Path(p).resolve() for p in glob.glob(f"{folder}/python*"))
+    folders = {p.resolve() for p in folders if p.is_dir()}
+    folders = {p for p in folders if not any(p != f and p.is_relative_to(f) for f in folders)}  # the outermost
+    files = {p for p in files if p.is_file() and not any(p.is_relative_to(f) for f in folders)}
+    return sorted(folders), sorted(files)

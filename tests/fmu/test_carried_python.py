@@ -4,7 +4,6 @@ process, and builds from venvs at other paths."""
 
 from __future__ import annotations
 
-import glob
 import os
 import re
 import shutil
@@ -18,50 +17,20 @@ from pathlib import Path
 import pytest
 
 from wip_fmu.build import RUNTIME_CONFIG
-from wip_fmu.native.carried import FOLDER, LIBPYTHON
+from wip_fmu.native.carried import LIBPYTHON
+from wip_fmu.native.carried import folder as carried_folder
+from wip_fmu.native.platforms import host_platform
 
-from .helpers import compile_c_host, rewritten
+from .helpers import compile_c_host, python_places, rewritten
 from .test_fmi3_runtime import in_c_host3
 from .test_hosts import OUTPUTS, in_c_host, reference_value
 
 pytestmark = pytest.mark.interop
 
 ROOT = Path(__file__).parents[2]
-LIMIT = 10 * 2**20  # the FMI cross-check's limit of an FMU's size
-
-
-def python_places() -> tuple[list[Path], list[Path]]:
-    """The folders and files of every Python installed here: prefixes, standard libraries,
-    libpython files, interpreters."""
-    folders = {Path(sys.prefix), Path(sys.base_prefix), Path.home() / ".pyenv"}
-    for pattern in ("/usr/lib/python3*", "/usr/local/lib/python3*", "/usr/lib/*-linux-gnu/python3*", "/opt/python*"):
-        folders.update(Path(p) for p in glob.glob(pattern))
-    files = set()
-    for folder in ("/usr/lib", "/usr/local/lib", "/lib", "/usr/lib/x86_64-linux-gnu", "/lib/x86_64-linux-gnu"):
-        files.update(Path(p).resolve() for p in glob.glob(f"{folder}/libpython*"))
-    for folder in ("/usr/bin", "/usr/local/bin", "/bin"):
-        files.update(Path(p).resolve() for p in glob.glob(f"{folder}/python*"))
-    folders = {p.resolve() for p in folders if p.is_dir()}
-    folders = {p for p in folders if not any(p != f and p.is_relative_to(f) for f in folders)}  # the outermost
-    files = {p for p in files if p.is_file() and not any(p.is_relative_to(f) for f in folders)}
-    return sorted(folders), sorted(files)
-
-
-@pytest.fixture(scope="module")
-def hidden() -> tuple[str, ...]:
-    """A command prefix that runs a command in a private mount namespace where every Python
-    place is covered (folders by an empty tmpfs, files by /dev/null)."""
-    if shutil.which("unshare") is None:
-        pytest.skip("no unshare(1) to make a mount namespace")
-    folders, files = python_places()
-    mounts = [f"mount -t tmpfs -o ro,size=64k none '{folder}'" for folder in folders]
-    mounts += [f"mount --bind /dev/null '{file}'" for file in files]
-    script = " && ".join([*mounts, 'exec "$@"'])
-    prefix = ("unshare", "--mount", "--propagation", "private", "/bin/sh", "-c", script, "sh")
-    probe = subprocess.run([*prefix, "/bin/true"], capture_output=True, text=True)
-    if probe.returncode != 0:
-        pytest.skip(f"cannot make the mount namespace here: {probe.stderr.strip()}")
-    return prefix
+LIMIT = 25 * 2**20  # an FMU's size with three platforms' interpreters (issue 39)
+PLATFORM = host_platform().name  # type: ignore[union-attr]
+FOLDER = carried_folder(PLATFORM)
 
 
 @pytest.fixture(scope="module")
@@ -194,7 +163,8 @@ def _damaged(source: Path, target: Path, what: str) -> None:
         if what == "libpython for AArch64" and name == libpython:
             return data[:18] + (183).to_bytes(2, "little") + data[20:]  # e_machine: EM_AARCH64
         if what == "a newer glibc" and name == RUNTIME_CONFIG:
-            return b"\n".join(b"glibc=9.99" if line.startswith(b"glibc=") else line for line in data.split(b"\n"))
+            glibc = f"{PLATFORM}:glibc=".encode()
+            return b"\n".join(glibc + b"9.99" if line.startswith(glibc) else line for line in data.split(b"\n"))
         return data
 
     rewritten(source, target, change)

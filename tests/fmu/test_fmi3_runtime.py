@@ -18,6 +18,7 @@ from fmpy.fmi3 import FMU3Model
 
 from wip_fmu.build import RUNTIME_CONFIG, build_fmus
 from wip_fmu.cosim.slave import open_slave
+from wip_fmu.native.platforms import PLATFORMS, host_platform, platforms_in
 
 from .helpers import compile_c_host, run, without_carried
 from .misuse_host import CASES, CASES3, EXCHANGE, in_fresh_process
@@ -151,7 +152,9 @@ def test_the_runtime_serves_the_interfaces_of_the_model_description(fmus3, name)
     description = read_model_description(str(fmus3[name]))
     declared = ["CoSimulation"] + (["ModelExchange"] if description.modelExchange else [])
     assert [line.split("=", 1)[1] for line in config if line.startswith("interface=")] == declared
-    assert binaries == [f"binaries/x86_64-linux/{name}.so"]  # ours, not pythonfmu3's
+    # ours, one per platform, not pythonfmu3's
+    assert sorted(binaries) == sorted(PLATFORMS[p].binary(3, name) for p in platforms_in(binaries))
+    assert host_platform().name in platforms_in(binaries)  # type: ignore[union-attr]
     assert sources == []  # pythonfmu3's C++ sources, which build its binary, are left out
 
 

@@ -22,7 +22,8 @@ def tree(request, tmp_path_factory):
     fmi = request.param
     fmus = request.getfixturevalue("fmus3" if fmi == 3 else "fmus")
     root = tmp_path_factory.mktemp(f"crosscheck{fmi}")
-    assert main(["crosscheck", "-o", str(root), "--fmi", str(fmi), "--fmus", str(fmus["WipPlant"].parent)]) == 0
+    # its FMUs built for the tree's platform alone: with the three platforms' interpreters they pass 10 MB
+    assert main(["crosscheck", "-o", str(root), "--fmi", str(fmi)]) == 0
     return fmi, root, fmus["WipPlant"].parent
 
 

@@ -108,8 +108,8 @@ def _broken_fmu(source: Path, target: Path, how: str) -> None:
             name, data = item.filename, original.read(item)
             if how == "garbage binary" and name.startswith("binaries/"):
                 data = b"garbage"
-            elif how == "another platform" and name.startswith("binaries/"):
-                name = name.replace("linux64", "win64").replace(".so", ".dll")
+            elif how == "another platform" and name.startswith(("binaries/linux64/", "binaries/x86_64-linux/")):
+                continue  # the FMU's other platforms' binaries only
             elif how == "another GUID" and name == "modelDescription.xml":
                 data = re.sub(rb'guid="[^"]*"', b'guid="{00000000-0000-0000-0000-000000000000}"', data)
             copy.writestr(name, data)

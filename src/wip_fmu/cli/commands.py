@@ -22,7 +22,10 @@ def cmd_build(args: argparse.Namespace) -> int:
     from ..build import build_fmus
     from ..locations import fmu_folder
 
-    for path in build_fmus(Path(args.output) if args.output else fmu_folder(args.fmi), fmi=args.fmi):
+    dest = Path(args.output) if args.output else fmu_folder(args.fmi)
+    for path in build_fmus(
+        dest, fmi=args.fmi, platforms=args.platform, report=lambda text: print(text, file=sys.stderr)
+    ):
         print(path)
     return Exit.DONE
 
@@ -195,13 +198,20 @@ def cmd_export_container(args: argparse.Namespace) -> int:
 
 
 def cmd_crosscheck(args: argparse.Namespace) -> int:
-    from ..build import FMUS
-    from ..interop.crosscheck import write_tree
+    import tempfile
 
-    folder = _fmu_dir(args.fmus, args.fmi)
-    fmus = {spec.name: folder / f"{spec.name}.fmu" for spec in FMUS}
-    for written in write_tree(Path(args.output), fmus, args.fmi):
-        print(written)
+    from ..build import FMUS, build_fmus
+    from ..interop.crosscheck import PLATFORM, write_tree
+
+    with tempfile.TemporaryDirectory(prefix="wipfmu_crosscheck_") as tmp:
+        # a cross-check tree is one platform's, and its FMUs at most 10 MB: by default they are
+        # built for that platform alone (the build's FMUs carry every platform's interpreter)
+        folder = Path(args.fmus) if args.fmus else Path(tmp)
+        if not args.fmus:
+            build_fmus(folder, fmi=args.fmi, platforms=[PLATFORM])
+        fmus = {spec.name: folder / f"{spec.name}.fmu" for spec in FMUS}
+        for written in write_tree(Path(args.output), fmus, args.fmi):
+            print(written)
     return Exit.DONE
 
 

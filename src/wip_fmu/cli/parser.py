@@ -62,6 +62,13 @@ def parser() -> argparse.ArgumentParser:
         help="folder for the FMUs (default: the checkout's fmus/, or fmus/fmi3/ with --fmi 3; else a per-user cache)",
     )
     _fmi_option(build, "the FMI version of the FMUs: 2 (default) or 3", 2)
+    build.add_argument(
+        "--platform",
+        action="append",
+        metavar="NAME",
+        help="a platform the FMUs must hold binaries for: x86_64-linux, x86_64-windows, aarch64-linux or all "
+        "(repeatable; default: every platform that can be built here, the others named in one line)",
+    )
     build.set_defaults(func=commands.cmd_build)
 
     run = sub.add_parser("run", help="run a scenario: results.csv, summary.json and, with --plot, the figures")
@@ -135,7 +142,10 @@ def parser() -> argparse.ArgumentParser:
         "crosscheck", help="the FMUs in the FMI Cross-Check's exporter layout, with input and reference files"
     )
     crosscheck.add_argument("-o", "--output", required=True, help="the folder of the tree (DIR/fmus/...)")
-    crosscheck.add_argument("--fmus", help="folder of the FMUs (default: fmus/, built when missing or out of date)")
+    crosscheck.add_argument(
+        "--fmus",
+        help="folder of the FMUs (default: built for x86_64 Linux alone, as a cross-check tree is one platform's)",
+    )
     _fmi_option(crosscheck, "the FMI version of the FMUs: 2 (default) or 3", 2)
     crosscheck.set_defaults(func=commands.cmd_crosscheck)
 

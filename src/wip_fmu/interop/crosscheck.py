@@ -38,7 +38,8 @@ STOP, STEP = 2.0, 1e-3
 #: fmpy's CVode does not get through the loop's torque, a new value every millisecond
 STOP_ME = 0.5
 REL_TOL = 1e-4
-PLATFORMS = {2: "linux64", 3: "x86_64-linux"}
+#: the one platform of the tree (``native/platforms.py``), by its folders of each FMI version
+PLATFORM = "x86_64-linux"
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,14 @@ DESCRIPTIONS = {
 
 def model_folder(root: Path, fmi: int, kind: str, name: str) -> Path:
     """Where the cross-check layout puts model ``name`` of FMI version ``fmi`` and type ``kind``."""
-    return root / "fmus" / f"{fmi}.0" / kind / PLATFORMS[fmi] / "wip-fmu" / __version__ / name
+    return root / "fmus" / f"{fmi}.0" / kind / platform_folder(fmi) / "wip-fmu" / __version__ / name
+
+
+def platform_folder(fmi: int) -> str:
+    """The tree's platform folder for FMI version ``fmi`` (linux64, x86_64-linux)."""
+    from ..native.platforms import PLATFORMS
+
+    return PLATFORMS[PLATFORM].fmi2 if fmi == 2 else PLATFORM
 
 
 def loop_inputs(setup: Setup) -> dict[str, dict[str, np.ndarray]]:

@@ -22,16 +22,16 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from .crosscheck import PLATFORMS
+from .crosscheck import platform_folder
 from .importers import IMPORTERS, Case, Importer, Outcome
 
 
 def cases(root: Path) -> list[Case]:
     """Every FMU of the cross-check tree under ``root``."""
     found = []
-    for fmi, platform in PLATFORMS.items():
+    for fmi in (2, 3):
         for kind in ("cs", "me"):
-            base = root / "fmus" / f"{fmi}.0" / kind / platform / "wip-fmu" / __version__
+            base = root / "fmus" / f"{fmi}.0" / kind / platform_folder(fmi) / "wip-fmu" / __version__
             for folder in sorted(p for p in base.glob("*") if p.is_dir()):
                 found.append(Case(folder.name, fmi, kind, folder))
     return found
@@ -74,7 +74,7 @@ def run_all(root: Path, importers: tuple[Importer, ...] = IMPORTERS) -> dict[tup
                 / "results"
                 / f"{case.fmi}.0"
                 / case.kind
-                / PLATFORMS[case.fmi]
+                / platform_folder(case.fmi)
                 / importer.name
                 / version
                 / "wip-fmu"

@@ -5,9 +5,12 @@ the Python loader (``python_loader.c``), the calls into the slave (``python_slav
 one-call exchange of its Real values (``exchange.c``) and the
 start of the interpreter an FMU carries (``carried_python.c``, see ``carried.py``).
 
-A runtime is compiled when the FMUs are built, with the C compiler of ``$CC`` (else ``cc``) and
-the building Python's headers, and kept in the user's cache for the next build (``cache.py``); it
-finds its Python at run time (see the header of ``fmi2_runtime.c``).
+What differs between the operating systems is behind ``platform.h``, defined by
+``platform_posix.c`` (Linux) and ``platform_windows.c`` (Windows); ``platforms.py`` is the table of
+the platforms, their folders and compilers. A runtime is compiled when the FMUs are built, for the
+building machine with the C compiler of ``$CC`` (else ``cc``), for the others with zig, on the
+building Python's headers, and kept in the user's cache for the next build (``cache.py``); it finds
+its Python at run time (see the header of ``fmi2_runtime.c``).
 """
 
 from __future__ import annotations
@@ -34,7 +37,17 @@ RUNTIMES = {2: HERE / "fmi2_runtime.c", 3: HERE / "fmi3_runtime.c"}
 #: the translation units both link (carried_python.c on the building Python's headers)
 SHARED = (HERE / "python_loader.c", HERE / "python_slave.c", HERE / "exchange.c", HERE / "carried_python.c")
 #: the headers of our own that they include
-HEADERS = (HERE / "python_loader.h", HERE / "python_slave.h", HERE / "exchange.h", HERE / "carried_python.h")
+HEADERS = (
+    HERE / "python_loader.h",
+    HERE / "python_slave.h",
+    HERE / "exchange.h",
+    HERE / "carried_python.h",
+    HERE / "platform.h",
+)
+#: each operating system's unit of platform.h
+LAYERS = (HERE / "platform_posix.c", HERE / "platform_windows.c")
+#: the pyconfig.h that carried_python.c is compiled with for Windows (whose CPython has no headers)
+WINDOWS_PYCONFIG = HERE / "windows" / "pyconfig.h"
 #: the FMI standard's headers each version's runtime is compiled against (fmpy's copies)
 STANDARD = {
     2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
@@ -51,7 +64,14 @@ def standard_headers() -> Path:
 
 
 #: every source of the runtimes (a change of any makes the built FMUs stale)
-SOURCES = (*RUNTIMES.values(), *SHARED, *HEADERS, *(standard_headers() / n for v in (2, 3) for n in STANDARD[v]))
+SOURCES = (
+    *RUNTIMES.values(),
+    *SHARED,
+    *HEADERS,
+    *LAYERS,
+    WINDOWS_PYCONFIG,
+    *(standard_headers() / n for v in (2, 3) for n in STANDARD[v]),
+)
 FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-std=c11", "-Wall")
 #: what a test compiles the runtimes with: every warning of these an error
 STRICT_FLAGS = ("-Wall", "-Wextra", "-Werror", "-pedantic", "-Wmissing-prototypes", "-O2")
@@ -67,22 +87,72 @@ def compiler() -> list[str]:
     return command
 
 
-def compile_runtime(fmi: int = 2, flags: tuple[str, ...] = FLAGS) -> bytes:
-    """The shared library of FMI version ``fmi``'s runtime for this platform (x86_64 Linux),
-    compiled once per content of its sources, headers, flags, compiler and Python (the cache of
-    :mod:`.cache`: a build where only the models changed compiles nothing)."""
+def compile_runtime(fmi: int = 2, flags: tuple[str, ...] = FLAGS, platform: str | None = None) -> bytes:
+    """The shared library of FMI version ``fmi``'s runtime for ``platform`` (a name of
+    :data:`~.platforms.PLATFORMS`; None: this machine's), compiled once per content of its sources,
+    headers, flags, compiler and Python (the cache of :mod:`.cache`: a build where only the models
+    changed compiles nothing). PlatformUnavailableError when its compiler cannot be had."""
     from .cache import compiled
+    from .platforms import PLATFORMS, compiler_command, host_platform, is_host, zig_environment
 
+    target = PLATFORMS[platform] if platform else host_platform()
+    if target is None:
+        raise NativeBuildError("the FMUs' runtime is built for x86_64 and aarch64 Linux and x86_64 Windows only")
     source = RUNTIMES[fmi]
+    layer = HERE / target.layer
     # the sources are compiled from fixed relative names, so that the binary does not depend on paths
-    sources = [source, *SHARED, *HEADERS, *(standard_headers() / name for name in STANDARD[fmi])]
-    units = [source.name, *(path.name for path in SHARED)]
+    sources = [source, *SHARED, layer, *HEADERS, *(standard_headers() / name for name in STANDARD[fmi])]
+    units = [source.name, *(path.name for path in SHARED), layer.name]
     include = python_headers()
-    command = [*compiler(), *FLAGS, *flags, "-I.", f"-I{include}", "-o", "runtime.so", *units, "-ldl", "-lpthread"]
     python = b"".join(
         (include / name).read_bytes() for name in ("patchlevel.h", "pyconfig.h") if (include / name).is_file()
     )
-    return compiled(f"runtime{fmi}", command, sources, "runtime.so", python).read_bytes()
+    own = [f'-DWIP_PLATFORM="{target.name}"']
+    output = f"runtime{target.suffix}"
+    if is_host(target):
+        command = [*compiler_command(target), *FLAGS, *flags, *own, "-I.", f"-I{include}", "-o", output]
+        return compiled(f"runtime{fmi}", [*command, *units, *target.libraries], sources, output, python).read_bytes()
+    # zig: no -fPIC for Windows (its DLLs are position-independent anyway), stripped (no path of this
+    # machine inside), Python's headers with Windows' pyconfig.h where the target is Windows; clang's
+    # -pedantic also warns of the `()` callbacks in the FMI 3.0 standard's fmi3FunctionTypes.h,
+    # which gcc's does not: -Wno-strict-prototypes keeps gcc's set of warnings
+    base = [f for f in (*FLAGS, *flags) if not (f == "-fPIC" and target.suffix == ".dll")]
+    base.append("-Wno-strict-prototypes")
+    headers = windows_python_headers() if target.suffix == ".dll" else include
+    if target.suffix == ".dll":
+        python += WINDOWS_PYCONFIG.read_bytes()
+    command = [*compiler_command(target), *base, "-s", *own, "-I.", f"-I{headers}", "-o", output]
+    name = f"runtime{fmi}-{target.name}"
+    library = compiled(name, [*command, *units, *target.libraries], sources, output, python, env=zig_environment())
+    return library.read_bytes()
+
+
+def windows_python_headers() -> Path:
+    """The building Python's headers with :data:`WINDOWS_PYCONFIG` as their pyconfig.h, in the
+    user's cache (Python.h includes "pyconfig.h" from its own folder, so the folder is a copy)."""
+    import hashlib
+
+    from ..files import private_folder, user_cache_folder
+
+    include = python_headers()
+    digest = hashlib.sha256(WINDOWS_PYCONFIG.read_bytes())
+    headers = sorted(p for p in include.rglob("*.h") if p.name != "pyconfig.h" or p.parent != include)
+    for path in headers:
+        digest.update(str(path.relative_to(include)).encode() + b"\0" + path.read_bytes() + b"\0")
+    target = user_cache_folder("build", "native") / f"python-headers-windows-{digest.hexdigest()[:32]}"
+    if target.is_dir():
+        return target
+    with private_folder(target) as tmp:
+        for path in headers:
+            (tmp / path.relative_to(include)).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, tmp / path.relative_to(include))
+        shutil.copyfile(WINDOWS_PYCONFIG, tmp / "pyconfig.h")
+        try:
+            os.replace(tmp, target)
+        except OSError:
+            if not target.is_dir():  # another build moved its copy in first
+                raise
+    return target
 
 
 def python_headers() -> Path:

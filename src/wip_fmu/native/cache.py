@@ -11,7 +11,7 @@ import os
 import shlex
 import shutil
 import subprocess
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from ..files import private_folder, user_cache_folder
@@ -35,18 +35,24 @@ def key(command: Sequence[str], sources: Sequence[Path], extra: bytes = b"") -> 
 
 
 def compiled(
-    name: str, command: Sequence[str], sources: Sequence[Path], output: str = "library.so", extra: bytes = b""
+    name: str,
+    command: Sequence[str],
+    sources: Sequence[Path],
+    output: str = "library.so",
+    extra: bytes = b"",
+    env: Mapping[str, str] | None = None,
 ) -> Path:
     """The library ``command`` makes (as ``output``, in a folder of copies of ``sources`` under
-    their own names), from the cache, compiled there first if need be (``extra`` as for :func:`key`).
-    NativeBuildError: no compiler, or it failed."""
-    target = user_cache_folder("build", "native") / f"{name}-{key(command, sources, extra)[:32]}.so"
+    their own names), from the cache, compiled there first if need be (``extra`` as for :func:`key`;
+    ``env`` the compiler's environment, None: this process's). NativeBuildError: no compiler, or it failed."""
+    suffix = Path(output).suffix or ".so"
+    target = user_cache_folder("build", "native") / f"{name}-{key(command, sources, extra)[:32]}{suffix}"
     if target.is_file():
         return target
     with private_folder(target) as tmp:
         for source in sources:
             shutil.copyfile(source, tmp / source.name)
-        done = subprocess.run(list(command), cwd=tmp, capture_output=True, text=True)
+        done = subprocess.run(list(command), cwd=tmp, capture_output=True, text=True, env=env)
         if done.returncode != 0:
             raise NativeBuildError(f"compiling {name} failed ({shlex.join(command)}):\n{done.stderr.strip()}")
         os.replace(tmp / output, target)

@@ -1,21 +1,29 @@
-"""The Python interpreter each FMU carries, so that it runs where no Python is installed.
+"""The Python interpreter each FMU carries, once per platform it has binaries for, so that it runs
+where no Python is installed.
 
-Under ``resources/pythonX.Y/`` (X.Y the building Python's version) an FMU holds:
+Under ``resources/pythonX.Y-<platform>/`` (X.Y the building Python's version, the platform as FMI
+3.0 names it: :func:`folder`) an FMU holds, for Linux:
 
-- ``libpythonX.Y.so.1.0``: the building Python's own library, stripped;
+- ``libpythonX.Y.so.1.0``: the building Python's own library, stripped (x86_64), or Debian's
+  (aarch64: ``interpreters.py``);
 - ``stdlib.zip``: the standard-library modules its slaves import, compiled (``carry_probe.py``
-  says how they are found);
-- ``lib-dynload/``: the extension modules among them, stripped;
+  says how they are found; another platform's are the same modules, compiled from its sources);
+- ``lib-dynload/``: the extension modules among them;
 - ``lib/``: the shared libraries those need that glibc does not provide (``libffi`` for
-  ``ctypes``, ``libuuid`` for ``uuid``), stripped.
+  ``ctypes``, ``libuuid`` for ``uuid``; ``libz`` and ``libexpat`` for Debian's libpython);
+
+and for Windows the embeddable distribution's ``pythonXY.dll`` with the C runtime beside it, its
+whole ``pythonXY.zip`` (the standard library, compiled) and the ``.pyd`` extension modules the
+slaves import with the DLLs those need.
 
 The runtime starts that interpreter only in a process that has no Python (carried_python.c); in
 one that has, it uses the host's, and our own master does not even extract the folder
 (:func:`~wip_fmu.native.carried_entries.is_carried`). The lines it reads are written into
-``resources/runtime.txt``: ``python`` (the home), ``libpython``, ``preload`` (the libraries,
-loaded first), ``path`` (the module search path, nothing else), ``file`` (path, size and CRC-32
-of every carried file, checked before anything is loaded), ``glibc`` (the newest glibc symbol
-version any carried file or the runtime needs, checked against the machine's).
+``resources/runtime.txt``, each as ``<platform>:key=value`` (the runtime reads its own platform's):
+``python`` (the home), ``libpython``, ``preload`` (the libraries, loaded first), ``path`` (the
+module search path, nothing else), ``file`` (path, size and CRC-32 of every carried file, checked
+before anything is loaded), ``glibc`` (Linux: the newest glibc symbol version any carried file or
+the runtime needs, checked against the machine's).
 """
 
 from __future__ import annotations
@@ -40,29 +48,44 @@ from pathlib import Path
 from ..archive import DATE, add_entries
 from ..files import user_cache_folder, writing
 from . import NativeBuildError
+from .carry_probe import GLIBC as GLIBC_LIBRARIES
 
 VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
-#: the carried interpreter's folder, under resources/
-FOLDER = f"python{VERSION}"
 LIBPYTHON = f"libpython{VERSION}.so.1.0"
 _GLIBC = re.compile(rb"GLIBC_(\d+)\.(\d+)(?:\.\d+)?\0")
-#: the lines of runtime.txt that describe the carried interpreter
+#: the lines of runtime.txt that describe a carried interpreter (each as ``<platform>:key=value``)
 CONFIG_KEYS = ("python", "libpython", "preload", "path", "file", "glibc")
 PROBE = Path(__file__).parent / "carry_probe.py"
 #: codecs a slave may meet without importing them itself (file names, log text)
 CODECS = ("encodings.ascii", "encodings.latin_1", "encodings.utf_8")
+#: a shared library's file name (ELF soname, Windows DLL) as it stands in another binary's imports
+_SONAME = re.compile(rb"(lib[A-Za-z0-9_+.-]*?\.so\.\d+)\0")
+_DLL = re.compile(rb"([A-Za-z0-9_.+-]+\.dll)\0", re.IGNORECASE)
+
+
+def folder(platform: str) -> str:
+    """The folder of ``platform``'s carried interpreter, under resources/."""
+    return f"python{VERSION}-{platform}"
+
+
+def config_key(line: str) -> tuple[str, str] | None:
+    """(platform, key) of a runtime.txt line that describes a carried interpreter, else None."""
+    head = line.split("=", 1)[0]
+    platform, _, key = head.rpartition(":")
+    return (platform, key) if platform and key in CONFIG_KEYS else None
 
 
 @dataclass(frozen=True)
 class Carried:
     """What the build adds to each FMU: ``archive``, the files as the FMUs hold them (under
     ``resources/``, compressed once), ``digests`` the sha256 of each by its name there, the lines
-    of runtime.txt that describe them, and ``glibc`` the newest glibc they need."""
+    of runtime.txt that describe them (every platform's), and ``glibc`` the newest glibc each Linux
+    platform's files need."""
 
     archive: Path
     digests: dict[str, str]
     config: tuple[str, ...]
-    glibc: tuple[int, int]
+    glibc: dict[str, tuple[int, int]]
 
 
 def libpython() -> Path:
@@ -120,45 +143,56 @@ def function_imports(resources: Path) -> list[str]:
     return sorted(names)
 
 
-def carry(resources: Path, modules: list[str], runtime: bytes) -> Carried:
-    """The interpreter that the slave script ``modules`` in ``resources`` (an FMU's resources
-    folder, bundled code in place) need, with the ``runtime`` binary they run under: from the
-    user's cache when the same interpreter, the same import statements and the same runtime made
-    it before (a build where only the models changed), else found and kept there."""
-    folder = user_cache_folder("build", "carried")
-    key = _carry_key(resources, modules, runtime)
-    archive, described = folder / f"{key}.zip", folder / f"{key}.json"
+def carry(resources: Path, modules: list[str], runtimes: dict[str, bytes]) -> Carried:
+    """The interpreters that the slave script ``modules`` in ``resources`` (an FMU's resources
+    folder, bundled code in place) need, one per platform of ``runtimes`` (platform name -> the
+    runtime binary they run under): from the user's cache when the same interpreters, the same
+    import statements and the same runtimes made them before (a build where only the models
+    changed), else found and kept there."""
+    cache = user_cache_folder("build", "carried")
+    key = _carry_key(resources, modules, runtimes)
+    archive, described = cache / f"{key}.zip", cache / f"{key}.json"
     try:
         known = json.loads(described.read_text())
         if archive.is_file():
-            return Carried(archive, dict(known["digests"]), tuple(known["config"]), tuple(known["glibc"]))
-    except (OSError, ValueError, KeyError, TypeError):
+            needs = {name: (int(v[0]), int(v[1])) for name, v in known["glibc"].items()}
+            return Carried(archive, dict(known["digests"]), tuple(known["config"]), needs)
+    except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError):
         pass  # not made yet, or damaged: made again
-    files, config, glibc = _probed(resources, modules, runtime)
-    entries = {f"resources/{name}": data for name, data in files.items()}
+    probe = _probe(resources, modules)
+    entries: dict[str, bytes] = {}
+    config: list[str] = []
+    glibc: dict[str, tuple[int, int]] = {}
+    for platform, runtime in sorted(runtimes.items()):
+        files, libc = _platform_files(platform, probe, runtime)
+        entries.update({f"resources/{name}": data for name, data in files.items()})
+        config += config_lines(platform, files, libc)
+        if libc is not None:
+            glibc[platform] = libc
     with writing(archive) as partial, zipfile.ZipFile(partial, "w") as made:
         add_entries(made, entries)
     digests = {name: hashlib.sha256(data).hexdigest() for name, data in entries.items()}
     with writing(described) as partial:
         partial.write_text(json.dumps({"digests": digests, "config": config, "glibc": glibc}))
-    return Carried(archive, digests, config, glibc)
+    return Carried(archive, digests, tuple(config), glibc)
 
 
 #: what a carried interpreter is made of besides the Python that runs the build and the FMUs' code
-_MAKERS = (Path(__file__), PROBE)
+_MAKERS = (Path(__file__), PROBE, Path(__file__).with_name("pins.toml"), Path(__file__).with_name("interpreters.py"))
 _HASH = re.compile(r"[0-9a-f]{12}")  # the bundle's content hash in its package and script names
 
 
-def _carry_key(resources: Path, modules: list[str], runtime: bytes) -> str:
-    """The sha256 of what :func:`_probed` depends on: this Python (its executable and library),
+def _carry_key(resources: Path, modules: list[str], runtimes: dict[str, bytes]) -> str:
+    """The sha256 of what :func:`carry` depends on: this Python (its executable and library),
     every line of the code under ``resources`` that names ``import`` (a superset of its import
-    statements: what the probe finds follows from them), the slave ``modules``, the ``runtime``,
-    and the code that finds and packs them."""
+    statements: what the probe finds follows from them), the slave ``modules``, the ``runtimes``,
+    and the code and pins that find and pack them."""
     digest = hashlib.sha256(_HASH.sub("*", f"{sys.version}\0{sorted(modules)}").encode())
     for made in (Path(sys.executable).resolve(), libpython()):
         status = made.stat()
         digest.update(f"{made}\0{status.st_size}\0{status.st_mtime_ns}\0".encode())
-    digest.update(hashlib.sha256(runtime).digest())
+    for platform, runtime in sorted(runtimes.items()):
+        digest.update(platform.encode() + b"\0" + hashlib.sha256(runtime).digest())
     for maker in _MAKERS:
         digest.update(maker.read_bytes())
     for path in sorted(resources.rglob("*.py")):
@@ -168,29 +202,150 @@ def _carry_key(resources: Path, modules: list[str], runtime: bytes) -> str:
     return digest.hexdigest()[:32]
 
 
-def _probed(
-    resources: Path, modules: list[str], runtime: bytes
-) -> tuple[dict[str, bytes], tuple[str, ...], tuple[int, int]]:
-    """:func:`carry`'s interpreter, found by the probe: its files (path under resources/ ->
-    content), their lines of runtime.txt, the newest glibc they need."""
+@dataclass(frozen=True)
+class Probe:
+    """What the slaves import of the building Python: ``stdlib`` its standard-library modules
+    compiled (path in the standard library, ``os.pyc`` -> content), ``extensions`` its extension
+    modules' files, ``libraries`` the other shared libraries those mapped."""
+
+    stdlib: dict[str, bytes]
+    extensions: tuple[Path, ...]
+    libraries: tuple[Path, ...]
+
+    def extension_names(self) -> list[str]:
+        """The extension modules' names (``_ctypes`` of ``_ctypes.cpython-311-x86_64-linux-gnu.so``)."""
+        return sorted(path.name.split(".", 1)[0] for path in self.extensions)
+
+
+def _isolated(arguments: list[str], what: str) -> None:
+    """The probe script run by this Python with no site packages and a fixed hash seed (so that its
+    compiled modules are the same bytes in every build)."""
+    env = {"PYTHONHASHSEED": "0", "PATH": os.environ.get("PATH", "/usr/bin:/bin")}
+    with tempfile.TemporaryDirectory(prefix="wipfmu_probe_") as cwd:
+        done = subprocess.run(
+            [sys.executable, "-S", "-s", str(PROBE), *arguments], capture_output=True, text=True, env=env, cwd=cwd
+        )
+    if done.returncode != 0:
+        raise NativeBuildError(f"{what} failed:\n{done.stderr.strip()}")
+
+
+def _compiled_tree(out: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*.pyc"))}
+
+
+def _probe(resources: Path, modules: list[str]) -> Probe:
+    """The building Python's part that the slave script ``modules`` in ``resources`` import."""
     with tempfile.TemporaryDirectory(prefix="wipfmu_carry_") as tmp:
         out = Path(tmp)
-        # no site packages, and a fixed hash seed: the compiled modules are the same bytes in every build
-        env = {"PYTHONHASHSEED": "0", "PATH": os.environ.get("PATH", "/usr/bin:/bin")}
         optional = [*function_imports(resources), *CODECS]
-        command = [sys.executable, "-S", "-s", str(PROBE), str(resources), str(out), *modules, "--", *optional]
-        done = subprocess.run(command, capture_output=True, text=True, env=env, cwd=tmp)
-        if done.returncode != 0:
-            raise NativeBuildError(f"finding what the slaves import failed:\n{done.stderr.strip()}")
+        _isolated([str(resources), str(out), *modules, "--", *optional], "finding what the slaves import")
         found = json.loads((out / "carried.json").read_text())
-        compiled = {str(p.relative_to(out / "stdlib")): p.read_bytes() for p in (out / "stdlib").rglob("*.pyc")}
-    files = {f"{FOLDER}/stdlib.zip": stdlib_archive(compiled), f"{FOLDER}/{LIBPYTHON}": stripped(libpython())}
-    for extension in found["extensions"]:
-        files[f"{FOLDER}/lib-dynload/{Path(extension).name}"] = stripped(Path(extension))
-    for library in found["libraries"]:
-        files[f"{FOLDER}/lib/{Path(library).name}"] = stripped(Path(library))
-    glibc = glibc_needed([runtime, *(data for name, data in files.items() if not name.endswith(".zip"))])
-    return files, tuple(config_lines(files, glibc)), glibc
+        compiled = _compiled_tree(out / "stdlib")
+    return Probe(compiled, tuple(map(Path, found["extensions"])), tuple(map(Path, found["libraries"])))
+
+
+def _platform_files(platform: str, probe: Probe, runtime: bytes) -> tuple[dict[str, bytes], tuple[int, int] | None]:
+    """``platform``'s carried files (path under resources/ -> content) and the glibc they and
+    ``runtime`` need (None: not a glibc platform)."""
+    from .platforms import PLATFORMS, is_host
+
+    if is_host(PLATFORMS[platform]):
+        files = _host_files(platform, probe)
+    elif platform.endswith("-windows"):
+        return _windows_files(platform, probe), None
+    else:
+        files = _debian_files(platform, probe)
+    elf = [runtime, *(data for name, data in files.items() if not name.endswith(".zip"))]
+    return files, glibc_needed(elf)
+
+
+def _host_files(platform: str, probe: Probe) -> dict[str, bytes]:
+    """The building Python's own libpython, the probed modules and libraries, stripped."""
+    home = folder(platform)
+    files = {f"{home}/stdlib.zip": stdlib_archive(probe.stdlib), f"{home}/{LIBPYTHON}": stripped(libpython())}
+    for extension in probe.extensions:
+        files[f"{home}/lib-dynload/{extension.name}"] = stripped(extension)
+    for library in probe.libraries:
+        files[f"{home}/lib/{library.name}"] = stripped(library)
+    return files
+
+
+def _debian_files(platform: str, probe: Probe) -> dict[str, bytes]:
+    """Debian's libpython of ``platform`` (already stripped), the probed modules compiled from its
+    standard library's sources, its extension modules of the probed names (those not built into its
+    libpython) and the libraries they all need that glibc does not provide."""
+    from .interpreters import interpreter
+
+    root = interpreter(platform)
+    triplet = {"aarch64-linux": "aarch64-linux-gnu"}[platform]
+    stdlib = root / "usr" / "lib" / f"python{VERSION}"
+    library = (root / "usr" / "lib" / triplet / LIBPYTHON).resolve()
+    home = folder(platform)
+    files = {f"{home}/{LIBPYTHON}": library.read_bytes()}
+    # the modules of sysconfig's data are named by the platform: the target's own stands in for the host's
+    sources = []
+    for name in sorted(probe.stdlib):
+        source = name[: -len("c")]
+        if source.startswith("_sysconfigdata_"):
+            source = next((p.name for p in sorted(stdlib.glob(f"_sysconfigdata_*{triplet}*.py"))), source)
+        if not (stdlib / source).is_file():
+            raise NativeBuildError(f"{platform}'s standard library ({stdlib}) has no {source}, which the slaves import")
+        sources.append(source)
+    with tempfile.TemporaryDirectory(prefix="wipfmu_compile_") as tmp:
+        _isolated(["--compile", str(stdlib), tmp, *sources], f"compiling {platform}'s standard library")
+        files[f"{home}/stdlib.zip"] = stdlib_archive(_compiled_tree(Path(tmp)))
+    dynload = stdlib / "lib-dynload"
+    for name in probe.extension_names():
+        found = sorted(dynload.glob(f"{name}.cpython-*-{triplet}.so"))
+        if found:
+            files[f"{home}/lib-dynload/{found[0].name}"] = found[0].read_bytes()
+        elif f"PyInit_{name}\0".encode() not in files[f"{home}/{LIBPYTHON}"]:
+            raise NativeBuildError(f"{platform}'s Python has no extension module {name}, which the slaves import")
+    folders = [root / "lib" / triplet, root / "usr" / "lib" / triplet]
+    needed = _needed_libraries(list(files.values()), folders, _SONAME, GLIBC_LIBRARIES + ("libpython",))
+    files.update({f"{home}/lib/{name}": data for name, data in needed.items()})
+    return files
+
+
+def _windows_files(platform: str, probe: Probe) -> dict[str, bytes]:
+    """The embeddable distribution's DLL and C runtime, its whole standard library (pythonXY.zip),
+    the .pyd modules of the probed extension modules' names (the others are built into the DLL) and
+    the distribution's DLLs that those need."""
+    from .interpreters import interpreter
+
+    root = interpreter(platform)
+    home, tag = folder(platform), VERSION.replace(".", "")
+    files = {f"{home}/python{tag}.dll": (root / f"python{tag}.dll").read_bytes()}
+    files[f"{home}/python{tag}.zip"] = (root / f"python{tag}.zip").read_bytes()
+    for name in probe.extension_names():
+        if (root / f"{name}.pyd").is_file():
+            files[f"{home}/{name}.pyd"] = (root / f"{name}.pyd").read_bytes()
+    needed = _needed_libraries(list(files.values()), [root], _DLL, ())
+    files.update({f"{home}/{name}": data for name, data in needed.items()})
+    return files
+
+
+def _needed_libraries(
+    binaries: list[bytes], folders: list[Path], pattern: re.Pattern, provided: tuple[str, ...]
+) -> dict[str, bytes]:
+    """File name -> content of every library in ``folders`` that ``binaries`` name in their
+    imports (``pattern``: an ELF soname or a DLL's name, as it stands in the binary), and those that
+    these name in turn; names starting with ``provided`` are the system's (never carried)."""
+    found: dict[str, bytes] = {}
+    pending = list(binaries)
+    while pending:
+        data = pending.pop()
+        for match in pattern.finditer(data):
+            name = match[1].decode()
+            if name.startswith(provided) or name.lower() in {n.lower() for n in found}:
+                continue
+            path = next(
+                (f / n.name for f in folders if f.is_dir() for n in f.iterdir() if n.name.lower() == name.lower()), None
+            )
+            if path is not None and path.is_file():
+                found[path.name] = path.resolve().read_bytes()
+                pending.append(found[path.name])
+    return found
 
 
 def stdlib_archive(modules: dict[str, bytes]) -> bytes:
@@ -206,47 +361,68 @@ def stdlib_archive(modules: dict[str, bytes]) -> bytes:
     return buffer.getvalue()
 
 
-def config_lines(files: dict[str, bytes], glibc: tuple[int, int], prefix: str = "") -> list[str]:
-    """The lines of runtime.txt for the carried ``files`` (path from the carried folder's parent ->
-    content), each path under ``prefix`` (relative to the FMU's resources)."""
-    lines = [f"python={prefix}{FOLDER}", f"libpython={prefix}{FOLDER}/{LIBPYTHON}"]
-    lines += [f"preload={prefix}{name}" for name in sorted(files) if name.startswith(f"{FOLDER}/lib/")]
-    lines += [f"path={prefix}{FOLDER}/stdlib.zip", f"path={prefix}{FOLDER}/lib-dynload"]
-    lines += [f"file={prefix}{name} {len(data)} {zlib.crc32(data):08x}" for name, data in sorted(files.items())]
-    return [*lines, f"glibc={glibc[0]}.{glibc[1]}"]
+def config_lines(platform: str, files: dict[str, bytes], glibc: tuple[int, int] | None, prefix: str = "") -> list[str]:
+    """The lines of runtime.txt for ``platform``'s carried ``files`` (path from the carried folder's
+    parent -> content), each path under ``prefix`` (relative to the FMU's resources)."""
+    home = folder(platform)
+    names = sorted(name for name in files if name.startswith(f"{home}/"))
+    if platform.endswith("-windows"):
+        tag = VERSION.replace(".", "")
+        lines = [f"python={prefix}{home}", f"libpython={prefix}{home}/python{tag}.dll"]
+        lines += [f"path={prefix}{home}/python{tag}.zip", f"path={prefix}{home}"]
+    else:
+        lines = [f"python={prefix}{home}", f"libpython={prefix}{home}/{LIBPYTHON}"]
+        lines += [f"preload={prefix}{name}" for name in names if name.startswith(f"{home}/lib/")]
+        lines += [f"path={prefix}{home}/stdlib.zip", f"path={prefix}{home}/lib-dynload"]
+    lines += [f"file={prefix}{name} {len(files[name])} {zlib.crc32(files[name]):08x}" for name in names]
+    if glibc is not None:
+        lines.append(f"glibc={glibc[0]}.{glibc[1]}")
+    return [f"{platform}:{line}" for line in lines]
 
 
 def share(entries: dict[str, bytes]) -> dict[str, bytes]:
     """A container FMU's ``entries`` (archive name -> content) with the interpreters that its
-    embedded FMUs (``resources/<n>/``) carry held once, at ``resources/<FOLDER>/``: the union of
-    their files and of their standard-library modules, each embedded runtime.txt pointed there.
-    All of them are loaded in the container's process, where one interpreter serves them all."""
+    embedded FMUs (``resources/<n>/``) carry held once per platform, at ``resources/<folder>/``:
+    the union of their files and of their ``stdlib.zip`` modules, each embedded runtime.txt pointed
+    there. All of them are loaded in the container's process, where one interpreter serves them all."""
+    from .platforms import PLATFORMS
+
     configs = sorted(n for n in entries if re.fullmatch(r"resources/[^/]+/resources/runtime\.txt", n))
-    files: dict[str, bytes] = {}
-    modules: dict[str, bytes] = {}
-    glibc = (2, 17)
+    shared: dict[str, dict[str, bytes]] = {}
+    glibc: dict[str, tuple[int, int]] = {}
     for config in configs:
         root = config.rsplit("/", 1)[0]
-        lines = entries[config].decode().splitlines()
-        if not any(line.startswith("python=") for line in lines):
-            continue
-        for name in [n for n in entries if n.startswith(f"{root}/{FOLDER}/")]:
-            inner, data = name[len(root) + 1 :], entries.pop(name)
-            if inner == f"{FOLDER}/stdlib.zip":
-                with zipfile.ZipFile(io.BytesIO(data)) as archive:
-                    modules.update({item: archive.read(item) for item in archive.namelist()})
-            else:
-                files[inner] = data
-        needed = [line.split("=", 1)[1] for line in lines if line.startswith("glibc=")]
-        glibc = max([glibc, *((int(v.split(".")[0]), int(v.split(".")[1])) for v in needed)])
-    if not modules:
+        for line in entries[config].decode().splitlines():
+            described = config_key(line)
+            if described is None or described[0] not in PLATFORMS:
+                continue
+            platform, key = described
+            home = folder(platform)
+            files, modules = shared.setdefault(platform, {}), shared.setdefault(f"{platform} stdlib", {})
+            for name in [n for n in entries if n.startswith(f"{root}/{home}/")]:
+                inner, data = name[len(root) + 1 :], entries.pop(name)
+                if inner == f"{home}/stdlib.zip":
+                    with zipfile.ZipFile(io.BytesIO(data)) as archive:
+                        modules.update({item: archive.read(item) for item in archive.namelist()})
+                else:
+                    files[inner] = data
+            if key == "glibc":
+                major, minor = line.split("=", 1)[1].split(".")[:2]
+                glibc[platform] = max(glibc.get(platform, (2, 17)), (int(major), int(minor)))
+    platforms = sorted(p for p in shared if p in PLATFORMS)
+    if not platforms:
         return entries
-    files[f"{FOLDER}/stdlib.zip"] = stdlib_archive(modules)
-    entries.update({f"resources/{name}": data for name, data in files.items()})
+    for platform in platforms:
+        files = shared[platform]
+        if shared[f"{platform} stdlib"]:
+            files[f"{folder(platform)}/stdlib.zip"] = stdlib_archive(shared[f"{platform} stdlib"])
+        entries.update({f"resources/{name}": data for name, data in files.items()})
     for config in configs:
         lines = entries[config].decode().splitlines()
-        if any(line.startswith("python=") for line in lines):
-            kept = [line for line in lines if line.split("=", 1)[0] not in CONFIG_KEYS]
-            shared = config_lines(files, glibc, prefix="../../")  # from resources/<n>/resources/
-            entries[config] = "".join(f"{line}\n" for line in [*kept, *shared]).encode()
+        kept = [line for line in lines if config_key(line) is None]
+        if len(kept) == len(lines):
+            continue
+        for platform in platforms:  # from resources/<n>/resources/
+            kept += config_lines(platform, shared[platform], glibc.get(platform), prefix="../../")
+        entries[config] = "".join(f"{line}\n" for line in kept).encode()
     return entries

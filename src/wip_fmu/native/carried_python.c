@@ -9,19 +9,18 @@
  */
 #include <Python.h>
 
-#include <dlfcn.h>
-#include <gnu/libc-version.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #include "carried_python.h"
+#include "platform.h"
 
 #define LINE 4096
-/* PyStatus_Exception is a function of libpython, which this file does not link */
-#define FAILED(status) ((status)._type != 0)
+/* PyStatus_Exception is a function of libpython, which this file does not link (and Windows'
+ * headers have a FAILED macro of their own) */
+#define START_FAILED(status) ((status)._type != 0)
 
 int carried_present(const void *config, CarriedConfigValue value) {
     char home[LINE];
@@ -40,7 +39,7 @@ static int file_crc32(const char *path, uint32_t *crc_out) {
             table[n] = c;
         }
     }
-    FILE *file = fopen(path, "rb");
+    FILE *file = platform_open(path, "rb");
     if (!file) return 0;
     unsigned char buffer[65536];
     uint32_t crc = 0xFFFFFFFFu;
@@ -51,30 +50,6 @@ static int file_crc32(const char *path, uint32_t *crc_out) {
     fclose(file);
     *crc_out = crc ^ 0xFFFFFFFFu;
     return ok;
-}
-
-/* What an ELF file's header says it is for, when that is not x86-64 Linux; NULL when it is. */
-static const char *foreign_elf(const char *path, char *what, size_t size) {
-    unsigned char header[20];
-    FILE *file = fopen(path, "rb");
-    size_t n = file ? fread(header, 1, sizeof header, file) : 0;
-    if (file) fclose(file);
-    if (n < sizeof header || memcmp(header, "\177ELF", 4) != 0) {
-        snprintf(what, size, "not an ELF shared library");
-        return what;
-    }
-    unsigned machine = header[5] == 1 ? (unsigned)(header[18] | header[19] << 8) : (unsigned)(header[18] << 8 | header[19]);
-    if (header[4] == 2 && header[5] == 1 && machine == 62) return NULL;
-    const char *names[][2] = {{"3", "x86 (32-bit)"}, {"40", "ARM (32-bit)"}, {"183", "AArch64"}, {"243", "RISC-V"},
-                              {"21", "PowerPC64"}, {"22", "S/390"}, {"62", "x86-64"}};
-    const char *name = "an unknown machine";
-    char number[16];
-    snprintf(number, sizeof number, "%u", machine);
-    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
-        if (strcmp(names[i][0], number) == 0) name = names[i][1];
-    snprintf(what, size, "an ELF file for %s (%s-bit, machine %u), not for x86-64", name, header[4] == 2 ? "64" : "32",
-             machine);
-    return what;
 }
 
 /* Each `file=PATH SIZE CRC32` line: the file there, of that size and checksum. */
@@ -90,18 +65,18 @@ static int check_files(const char *resources, const void *config, CarriedConfigV
             return 0;
         }
         snprintf(path, sizeof path, "%s/%s", resources, relative);
-        struct stat info;
-        if (stat(path, &info) != 0 || !S_ISREG(info.st_mode)) {
+        long long found_size = -1;
+        if (!platform_regular_file(path, &found_size)) {
             snprintf(problem, size, "the carried interpreter is incomplete: %s is missing", path);
             return 0;
         }
-        if (strcmp(relative, libpython) == 0 && foreign_elf(path, what, sizeof what)) {
+        if (strcmp(relative, libpython) == 0 && platform_foreign_library(path, what, sizeof what)) {
             snprintf(problem, size, "the carried interpreter's %s is %s", path, what);
             return 0;
         }
-        if ((long long)info.st_size != expected_size) {
+        if (found_size != expected_size) {
             snprintf(problem, size, "the carried interpreter is damaged: %s has %lld bytes, the FMU was built with %lld",
-                     path, (long long)info.st_size, expected_size);
+                     path, found_size, expected_size);
             return 0;
         }
         uint32_t crc = 0;
@@ -118,44 +93,32 @@ static int check_files(const char *resources, const void *config, CarriedConfigV
     return 1;
 }
 
-/* The machine's glibc against the `glibc=MAJOR.MINOR` the carried files need. */
-static int check_glibc(const void *config, CarriedConfigValue value, char *problem, size_t size) {
+/* The machine's C library against the `glibc=MAJOR.MINOR` line (Linux) the carried files need. */
+static int check_libc(const void *config, CarriedConfigValue value, char *problem, size_t size) {
     char needed[64];
-    int major = 0, minor = 0, have_major = 0, have_minor = 0;
-    if (!value(config, "glibc", 0, needed, sizeof needed) || sscanf(needed, "%d.%d", &major, &minor) != 2) return 1;
-    const char *have = gnu_get_libc_version();
-    if (sscanf(have, "%d.%d", &have_major, &have_minor) == 2 &&
-        (have_major > major || (have_major == major && have_minor >= minor)))
-        return 1;
-    snprintf(problem, size, "the carried interpreter needs glibc %d.%d or newer; this machine has glibc %s", major, minor,
-             have);
-    return 0;
+    return platform_check_libc(value(config, "glibc", 0, needed, sizeof needed), problem, size);
 }
 
 void *carried_load(const char *resources, const void *config, CarriedConfigValue value, char *problem, size_t size) {
-    char libpython[LINE], line[LINE], path[2 * LINE + 2];
+    char libpython[LINE], line[LINE], path[2 * LINE + 2], reason[1024];
     if (!value(config, "libpython", 0, libpython, sizeof libpython)) {
         snprintf(problem, size, "the carried interpreter has no libpython line in runtime.txt");
         return NULL;
     }
-    if (!check_files(resources, config, value, libpython, problem, size) || !check_glibc(config, value, problem, size))
+    if (!check_files(resources, config, value, libpython, problem, size) || !check_libc(config, value, problem, size))
         return NULL;
     /* loaded first, so that the extension modules that need them find them by their soname */
     for (int i = 0; value(config, "preload", i, line, sizeof line); i++) {
         snprintf(path, sizeof path, "%s/%s", resources, line);
-        if (!dlopen(path, RTLD_NOW | RTLD_LOCAL)) {
-            const char *reason = dlerror();
-            snprintf(problem, size, "the carried interpreter's %s cannot be loaded: %s", path, reason ? reason : "?");
+        if (!platform_load(path, 0, reason, sizeof reason)) {
+            snprintf(problem, size, "the carried interpreter's %s cannot be loaded: %s", path, reason);
             return NULL;
         }
     }
     snprintf(path, sizeof path, "%s/%s", resources, libpython);
-    /* RTLD_GLOBAL: Python's extension modules resolve their symbols from it */
-    void *handle = dlopen(path, RTLD_NOW | RTLD_GLOBAL);
-    if (!handle) {
-        const char *reason = dlerror();
-        snprintf(problem, size, "the carried interpreter's libpython cannot be loaded: %s", reason ? reason : path);
-    }
+    /* global: Python's extension modules resolve their symbols from it */
+    void *handle = platform_load(path, 1, reason, sizeof reason);
+    if (!handle) snprintf(problem, size, "the carried interpreter's libpython cannot be loaded: %s (%s)", reason, path);
     return handle;
 }
 
@@ -192,7 +155,7 @@ int carried_initialize(void *handle, const char *resources, const void *config, 
                            "PyConfig_Clear",                 "Py_DecodeLocale",  "PyMem_RawFree",
                            "Py_GetVersion"};
     for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
-        *slots[i] = dlsym(handle, names[i]);
+        *slots[i] = platform_symbol(handle, names[i]);
         if (!*slots[i]) {
             snprintf(problem, size, "the carried libpython has no %s", names[i]);
             return 0;
@@ -209,7 +172,7 @@ int carried_initialize(void *handle, const char *resources, const void *config, 
     api.pre_init_isolated(&pre);
     pre.utf8_mode = 1; /* the same encodings whatever the host's locale, which is left alone */
     PyStatus status = api.pre_initialize(&pre);
-    if (FAILED(status)) return failed(status, "pre-initialization", problem, size);
+    if (START_FAILED(status)) return failed(status, "pre-initialization", problem, size);
 
     PyConfig config_;
     api.init_isolated(&config_);
@@ -227,7 +190,7 @@ int carried_initialize(void *handle, const char *resources, const void *config, 
     if (value(config, "python", 0, line, sizeof line)) {
         snprintf(path, sizeof path, "%s/%s", resources, line);
         status = api.set_bytes_string(&config_, &config_.home, path);
-        if (FAILED(status)) ok = failed(status, "its home", problem, size);
+        if (START_FAILED(status)) ok = failed(status, "its home", problem, size);
     }
     for (int i = 0; ok && value(config, "path", i, line, sizeof line); i++) {
         snprintf(path, sizeof path, "%s/%s", resources, line);
@@ -239,11 +202,11 @@ int carried_initialize(void *handle, const char *resources, const void *config, 
         }
         status = api.append(&config_.module_search_paths, wide);
         api.raw_free(wide);
-        if (FAILED(status)) ok = failed(status, "its module search path", problem, size);
+        if (START_FAILED(status)) ok = failed(status, "its module search path", problem, size);
     }
     if (ok) {
         status = api.initialize(&config_);
-        if (FAILED(status)) ok = failed(status, "initialization", problem, size);
+        if (START_FAILED(status)) ok = failed(status, "initialization", problem, size);
     }
     api.clear(&config_);
     return ok;

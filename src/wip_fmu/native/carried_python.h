@@ -1,8 +1,7 @@
 /*
  * The Python interpreter that an FMU carries under resources/ (carried_python.c): its files are
  * checked, the machine is checked against what they need, and it is loaded and started isolated
- * when the process has no Python of its own. The platform-specific part of the runtimes (ELF,
- * glibc, dlopen) lives here and in python_loader.h only.
+ * when the process has no Python of its own. What differs between the platforms is platform.h's.
  */
 #ifndef WIP_FMU_CARRIED_PYTHON_H
 #define WIP_FMU_CARRIED_PYTHON_H
@@ -17,7 +16,7 @@ typedef const char *(*CarriedConfigValue)(const void *config, const char *key, i
 int carried_present(const void *config, CarriedConfigValue value);
 
 /* Check the carried files (`file=PATH SIZE CRC32` lines: each present, whole and unchanged; the
- * libpython an x86-64 ELF) and the machine's glibc (`glibc=` line), preload the carried shared
+ * libpython a library of this platform) and the machine's glibc (`glibc=` line, Linux), preload the carried shared
  * libraries (`preload=`) and load the carried libpython (`libpython=`) RTLD_GLOBAL: its handle,
  * or NULL with `problem` set. Paths are relative to `resources`. */
 void *carried_load(const char *resources, const void *config, CarriedConfigValue value, char *problem, size_t size);

@@ -1,6 +1,7 @@
 """What an FMU's slaves need of the building Python, found by importing them (run by ``carried.py``).
 
     python -S -s carry_probe.py RESOURCES OUT MODULE... [-- OPTIONAL...]
+    python -S -s carry_probe.py --compile STDLIB OUT SOURCE...
 
 Run by the building interpreter with no site packages and ``PYTHONHASHSEED=0``. It puts RESOURCES
 (an FMU's resources folder as the build lays it out, the bundled code and slave scripts in it)
@@ -14,6 +15,9 @@ only then takes note of what is loaded, before it imports anything for itself. I
 - ``carried.json``: the extension modules then loaded (their files, for ``lib-dynload/``) and the
   other shared libraries then mapped that neither glibc nor Python is (``libffi`` for ``ctypes``,
   ``libuuid`` for ``uuid``...).
+
+With ``--compile`` it compiles each SOURCE (a path under STDLIB, another platform's standard
+library) into OUT the same way, for that platform's ``stdlib.zip``.
 """
 
 import sys
@@ -51,16 +55,13 @@ def main(resources: str, out: str, modules: list[str], optional: list[str]) -> N
 
 
 def write(found: dict[str, tuple[str, bool]], mapped: list[str], out: str) -> None:
-    import importlib.util
     import json
     import sysconfig
-
-    # the format the import system reads: CPython's own writer (private, in every 3.x since 3.7)
-    from importlib._bootstrap_external import _code_to_hash_pyc  # type: ignore[attr-defined]
     from pathlib import Path
 
     roots = [Path(sysconfig.get_paths()[key]).resolve() for key in ("stdlib", "platstdlib")]
     extensions = set()
+    sources = {}
     for name in sorted(found):
         origin, package = found[name]
         path = Path(origin).resolve()
@@ -68,14 +69,10 @@ def write(found: dict[str, tuple[str, bool]], mapped: list[str], out: str) -> No
             continue
         if path.suffix == ".so":
             extensions.add(str(path))
-        if path.suffix != ".py":
-            continue
-        inside = "/".join(name.split(".")) + ("/__init__" if package else "") + ".py"
-        source = path.read_bytes()
-        code = compile(source, inside, "exec", dont_inherit=True, optimize=0)
-        target = Path(out) / "stdlib" / (inside + "c")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_bytes(bytes(_code_to_hash_pyc(code, importlib.util.source_hash(source), checked=False)))
+        if path.suffix != ".py" or (not package and path.stem != name.rpartition(".")[2]):
+            continue  # not source, or an alias (os.path is posixpath, _frozen_importlib importlib._bootstrap)
+        sources["/".join(name.split(".")) + ("/__init__" if package else "") + ".py"] = path.read_bytes()
+    compile_modules(sources, Path(out) / "stdlib")
     libraries = set()
     for library in mapped:
         path = Path(library)
@@ -86,7 +83,28 @@ def write(found: dict[str, tuple[str, bool]], mapped: list[str], out: str) -> No
     (Path(out) / "carried.json").write_text(json.dumps(carried))
 
 
+def compile_modules(sources: dict, out) -> None:
+    """Each source (its path in the standard library -> content) compiled into ``out`` as an
+    unchecked-hash ``.pyc`` file of the same path (the file name inside is that path too)."""
+    import importlib.util
+
+    # the format the import system reads: CPython's own writer (private, in every 3.x since 3.7)
+    from importlib._bootstrap_external import _code_to_hash_pyc  # type: ignore[attr-defined]
+
+    for inside, source in sorted(sources.items()):
+        code = compile(source, inside, "exec", dont_inherit=True, optimize=0)
+        target = out / (inside + "c")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(bytes(_code_to_hash_pyc(code, importlib.util.source_hash(source), checked=False)))
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
+    if args[0] == "--compile":
+        from pathlib import Path
+
+        root = Path(args[1])
+        compile_modules({name: (root / name).read_bytes() for name in args[3:]}, Path(args[2]))
+        sys.exit(0)
     split = args.index("--") if "--" in args else len(args)
     main(args[0], args[1], args[2:split], args[split + 1 :])

@@ -36,6 +36,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h" /* the standard's own: every definition below is checked against it */
+#include "platform.h"
 #include "python_slave.h"
 
 /* --- the instance ------------------------------------------------------------------------------ */
@@ -129,7 +130,8 @@ static const Runtime FMI2 = {"fmi2", S_ERROR, S_FATAL, emit, mode_name};
 
 /* --- resources --------------------------------------------------------------------------------- */
 
-/* file:///a%20b/resources -> /a b/resources (also file:/..., file://localhost/..., or a path). */
+/* file:///a%20b/resources -> /a b/resources (also file:/..., file://localhost/..., or a path), in
+ * the platform's form (file:///C:/x -> C:/x on Windows). */
 static int uri_to_path(const char *uri, char *out, size_t size) {
     const char *p = uri;
     if (strncmp(p, "file://localhost/", 17) == 0) p += 16;
@@ -150,6 +152,8 @@ static int uri_to_path(const char *uri, char *out, size_t size) {
         }
     }
     out[n] = '\0';
+    platform_local_path(out);
+    n = strlen(out);
     while (n > 1 && out[n - 1] == '/') out[--n] = '\0';
     return n > 0 && *p == '\0';
 }

@@ -39,6 +39,7 @@
 #include <string.h>
 
 #include "fmi3Functions.h" /* the standard's own: every definition below is checked against it */
+#include "platform.h"
 #include "python_slave.h"
 
 /* --- the instance ------------------------------------------------------------------------------ */
@@ -244,6 +245,7 @@ static fmi3Instance instantiate(const char *fmi_call, fmi3String instanceName, f
         REFUSE("%s: resourcePath '%s' is a URI: FMI 3.0 gives the folder's path", fmi_call, resourcePath);
     char resources[4096];
     snprintf(resources, sizeof resources, "%s", resourcePath);
+    platform_local_path(resources);
     size_t length = strlen(resources);
     while (length > 1 && resources[length - 1] == '/') resources[--length] = '\0';
     Config config;

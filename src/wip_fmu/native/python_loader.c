@@ -2,9 +2,6 @@
  * The Python loader of wip-fmu's FMI runtimes: Python's C API resolved at run time, and one
  * interpreter per process (python_loader.h says what each function does).
  */
-#define _GNU_SOURCE
-#include <dlfcn.h>
-#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -12,6 +9,7 @@
 #include <wchar.h>
 
 #include "carried_python.h"
+#include "platform.h"
 #include "python_loader.h"
 
 PythonApi py;
@@ -19,10 +17,15 @@ char py_problem[4096];
 static int py_ready = 0; /* the table is filled and the interpreter initialized */
 
 
-/* Fill the table from `handle` (RTLD_DEFAULT: the process); 0 when a function is missing. */
+/* A symbol of `handle`, or of the process's Python when `handle` is NULL. */
+static void *lookup(void *handle, const char *name) {
+    return handle ? platform_symbol(handle, name) : platform_process_symbol("Py_IsInitialized", name);
+}
+
+/* Fill the table from `handle` (NULL: the process); 0 when a function is missing. */
 static int resolve(void *handle, char *missing, size_t size) {
 #define RESOLVE(ret, name, args)                                                                  \
-    *(void **)(&py.name) = dlsym(handle, #name);                                                 \
+    *(void **)(&py.name) = lookup(handle, #name);                                                \
     if (!py.name) {                                                                               \
         snprintf(missing, size, "%s", #name);                                                     \
         return 0;                                                                                 \
@@ -32,7 +35,7 @@ static int resolve(void *handle, char *missing, size_t size) {
     const char *objects[] = {"_Py_NoneStruct", "_Py_TrueStruct", "_Py_FalseStruct"};
     PyObject **found[] = {&py.none, &py.true_, &py.false_};
     for (int i = 0; i < 3; i++) {
-        *found[i] = (PyObject *)dlsym(handle, objects[i]);
+        *found[i] = (PyObject *)lookup(handle, objects[i]);
         if (!*found[i]) {
             snprintf(missing, size, "%s", objects[i]);
             return 0;
@@ -42,9 +45,8 @@ static int resolve(void *handle, char *missing, size_t size) {
 }
 
 /* Before a libpython we loaded starts: its home, the prefix it was installed with, found from where
- * the library lies (<home>/lib/libpython3.x.so or <home>/lib/<multiarch>/libpython3.x.so), so that
- * the interpreter does not take the standard library of whatever `python3` the host's PATH holds.
- * An explicit PYTHONHOME wins. */
+ * the library lies (platform_python_home), so that the interpreter does not take the standard
+ * library of whatever `python3` the host's PATH holds. An explicit PYTHONHOME wins. */
 static void set_home(void *handle) {
     static char home[4096];
     static wchar_t *wide_home;
@@ -53,34 +55,19 @@ static void set_home(void *handle) {
     void (*set_python_home)(const wchar_t *);
     wchar_t *(*decode)(const char *, size_t *);
     const char *(*version)(void);
-    /* POSIX's way to a function's address from dlsym (ISO C has no object-to-function cast) */
-    *(void **)(&set_python_home) = dlsym(handle, "Py_SetPythonHome");
-    *(void **)(&decode) = dlsym(handle, "Py_DecodeLocale");
-    *(void **)(&version) = dlsym(handle, "Py_GetVersion");
-    void *inside = dlsym(handle, "Py_IsInitialized"); /* an address in the library, for dladdr */
-    Dl_info info;
-    if (!set_python_home || !decode || !version || !inside || !dladdr(inside, &info) || !info.dli_fname) return;
+    /* a function's address copied out of the data pointer the loader returns (ISO C has no cast) */
+    *(void **)(&set_python_home) = platform_symbol(handle, "Py_SetPythonHome");
+    *(void **)(&decode) = platform_symbol(handle, "Py_DecodeLocale");
+    *(void **)(&version) = platform_symbol(handle, "Py_GetVersion");
+    void *inside = platform_symbol(handle, "Py_IsInitialized"); /* an address in the library */
+    char library[4096];
+    if (!set_python_home || !decode || !version || !inside || !platform_module_file(inside, library, sizeof library))
+        return;
     int major = 0, minor = 0;
     if (sscanf(version(), "%d.%d", &major, &minor) != 2) return;
-    char dir[4096];
-    snprintf(dir, sizeof dir, "%s", info.dli_fname);
-    char *slash = strrchr(dir, '/');
-    if (!slash) return;
-    *slash = '\0';
-    const char *ups[] = {"/..", "/../.."};
-    for (int i = 0; i < 2; i++) {
-        char landmark[8400], up[8200];
-        snprintf(up, sizeof up, "%s%s", dir, ups[i]);
-        if (!realpath(up, home)) continue;
-        snprintf(landmark, sizeof landmark, "%s/lib/python%d.%d/os.py", home, major, minor);
-        FILE *f = fopen(landmark, "r");
-        if (f) {
-            fclose(f);
-            wide_home = decode(home, NULL); /* kept: Python keeps the pointer */
-            if (wide_home) set_python_home(wide_home);
-            return;
-        }
-    }
+    if (!platform_python_home(library, major, minor, home, sizeof home)) return;
+    wide_home = decode(home, NULL); /* kept: Python keeps the pointer */
+    if (wide_home) set_python_home(wide_home);
 }
 
 static void start_interpreter(void) {
@@ -108,10 +95,10 @@ static void note(size_t *used, const char *format, ...) {
 
 /* Try one libpython; 1 when it loaded and exports the API. */
 static int try_library(const char *path, size_t *used) {
-    void *handle = dlopen(path, RTLD_NOW | RTLD_GLOBAL);
+    char reason[1024];
+    void *handle = platform_load(path, 1, reason, sizeof reason);
     if (!handle) {
-        const char *reason = dlerror();
-        note(used, " %s (%s)", path, reason ? reason : "cannot load");
+        note(used, " %s (%s)", path, reason);
         return 0;
     }
     char missing[128];
@@ -150,18 +137,19 @@ int config_has(const Config *config, const char *key, const char *value) {
     return 0;
 }
 
+/* The carried interpreter's lines are this platform's: `<platform>:key=value`. */
 static const char *carried_value(const void *config, const char *key, int n, char *out, size_t size) {
-    return config_value((const Config *)config, key, n, out, size);
+    char own[128];
+    snprintf(own, sizeof own, "%s:%s", platform_name, key);
+    return config_value((const Config *)config, own, n, out, size);
 }
-
-static pthread_mutex_t py_lock = PTHREAD_MUTEX_INITIALIZER; /* two first instantiations at once */
 
 static int find_python(const char *resources, const Config *config);
 
 int ensure_python(const char *resources, const Config *config) {
-    pthread_mutex_lock(&py_lock);
+    platform_lock();
     int ok = py_ready || find_python(resources, config);
-    pthread_mutex_unlock(&py_lock);
+    platform_unlock();
     return ok;
 }
 
@@ -179,7 +167,7 @@ static char carried_failure[4096];
 
 static int find_python(const char *resources, const Config *config) {
     char missing[128];
-    if (resolve(RTLD_DEFAULT, missing, sizeof missing)) {
+    if (resolve(NULL, missing, sizeof missing)) {
         start_interpreter(); /* the host's, or the one an FMU loaded before this one started */
         return 1;
     }
@@ -220,7 +208,7 @@ static int find_python(const char *resources, const Config *config) {
         }
         /* which carried interpreter this is, for the FMUs that come after (lend_carried_path) */
         char home[4096];
-        const char *folder = config_value(config, "python", 0, home, sizeof home) ? last_part(home) : "";
+        const char *folder = carried_value(config, "python", 0, home, sizeof home) ? last_part(home) : "";
         PyObject *name = py.PyUnicode_FromString(folder);
         if (!name || py.PySys_SetObject(CARRIED_MARK, name) != 0) py.PyErr_Clear();
         if (name) py.Py_DecRef(name);
@@ -237,12 +225,12 @@ static int find_python(const char *resources, const Config *config) {
  * interpreter is left alone: its standard library is whole. */
 void lend_carried_path(const char *resources, const Config *config) {
     char home[4096], line[4096], entry[8200];
-    if (!config_value(config, "python", 0, home, sizeof home)) return;
+    if (!carried_value(config, "python", 0, home, sizeof home)) return;
     int gil = py.PyGILState_Ensure();
     PyObject *started = py.PySys_GetObject(CARRIED_MARK); /* borrowed */
     PyObject *path = py.PySys_GetObject("path");         /* borrowed */
     const char *version = started ? py.PyUnicode_AsUTF8AndSize(started, NULL) : NULL;
-    for (int i = 0; version && path && strcmp(version, last_part(home)) == 0 && config_value(config, "path", i, line, sizeof line);
+    for (int i = 0; version && path && strcmp(version, last_part(home)) == 0 && carried_value(config, "path", i, line, sizeof line);
          i++) {
         snprintf(entry, sizeof entry, "%s/%s", resources, line);
         PyObject *item = py.PyUnicode_FromString(entry);

@@ -9,12 +9,12 @@
 #define WIP_FMU_PYTHON_LOADER_H
 
 #include <stddef.h>
-#include <sys/types.h>
+#include <stdint.h>
 
 /* --- Python's C API, resolved at run time ------------------------------------------------------ */
 
 typedef struct _object PyObject;
-typedef ssize_t Py_ssize_t;
+typedef intptr_t Py_ssize_t; /* Python's own definition on every platform it has a 64-bit build for */
 
 #define PY_FUNCTIONS(X)                                                                           \
     X(int, Py_IsInitialized, (void))                                                              \

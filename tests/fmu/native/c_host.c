@@ -4,11 +4,13 @@
  * with THREADS, that many instances run at once, each in its own thread, from a library loaded once
  * (the first instantiations race to find and start the interpreter). With C_HOST_FIRST set to
  * "BINARY RESOURCES_URI GUID", that other FMU is instantiated first, in the same process, and kept. */
-#include <dlfcn.h>
-#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+
+#include <string.h>
+
+#include "portable.h"
 
 typedef void (*Logger)(void *, const char *, int, const char *, const char *, ...);
 typedef struct {

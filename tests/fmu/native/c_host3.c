@@ -3,12 +3,13 @@
  * Usage: c_host3 BINARY RESOURCES_PATH TOKEN VALUE_REFERENCE STEPS STEP_SIZE [me]:
  * co-simulation with fmi3DoStep, or with `me` Model Exchange integrated by forward Euler (the host's
  * own solver: fmi3SetTime, fmi3GetContinuousStateDerivatives, fmi3SetContinuousStates). */
-#include <dlfcn.h>
 #include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "portable.h"
 
 typedef void (*Logger)(void *, int, const char *, const char *);
 
