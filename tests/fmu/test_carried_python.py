@@ -374,7 +374,7 @@ def test_two_venvs_at_two_paths_build_the_same_bytes(tmp_path):
         assert (outputs[0] / name).read_bytes() == (outputs[1] / name).read_bytes(), name
 
 
-def test_each_fmu_is_at_most_10_mb_and_says_it_needs_no_tool(fmus, fmus3):
+def test_each_fmu_is_at_most_25_mb_and_says_it_needs_no_tool(fmus, fmus3):
     from fmpy import read_model_description
 
     for fmu in [*fmus.values(), *fmus3.values()]:

@@ -69,45 +69,63 @@ def _compare(there: list[float], here: list[float]) -> None:
     assert max(abs(a) for a in there) < math.pi / 2 and abs(there[-1]) < 1e-2
 
 
-def test_the_loop_in_fmpy_in_a_windows_cpython_under_wine(fmus, here, tmp_path):
+@pytest.fixture(scope="module")
+def windows_python(tmp_path_factory) -> tuple[list[str], dict[str, str], object]:
+    """The Windows CPython with FMPy under wine: (command, environment, how a path is written there)."""
     if not WINE.is_file():
         pytest.skip("no wine64 (apt-get install wine64)")
-    python = tmp_path / "python"
+    folder = tmp_path_factory.mktemp("windows")
+    python = folder / "python"
     shutil.copytree(interpreter("x86_64-windows"), python)
     _wheels("win_amd64", python)
     # the embeddable distribution's own way to its module search path: its ._pth file
     (python / "python311._pth").write_text("python311.zip\n.\nsite-packages\n")
-    out = tmp_path / "theta_b.csv"
-    env = {"PATH": "/usr/bin:/bin", "WINEPREFIX": str(tmp_path / "prefix"), "WINEDEBUG": "-all"}
-    command = [str(WINE), str(python / "python.exe"), f"Z:{LOOP}", "--fmus", f"Z:{fmus['WipPlant'].parent}"]
-    command += ["--step", str(STEP), "--stop", str(STOP), "--csv", f"Z:{out}"]
-    # wine's CPython wants pipes for its standard streams (capture_output gives them)
-    done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600)
-    assert done.returncode == 0, (done.stdout, done.stderr)
-    _compare(_trace(out), here)
+    env = {"PATH": "/usr/bin:/bin", "WINEPREFIX": str(folder / "prefix"), "WINEDEBUG": "-all"}
+    return [str(WINE), str(python / "python.exe")], env, lambda path: f"Z:{path}"
 
 
-def test_the_loop_in_fmpy_in_an_aarch64_cpython_under_qemu(fmus, here, tmp_path):
+@pytest.fixture(scope="module")
+def arm_python(tmp_path_factory) -> tuple[list[str], dict[str, str], object]:
+    """Debian's arm64 CPython with FMPy under qemu-user, the same."""
     if QEMU is None:
         pytest.skip("no qemu-user-static")
-    root = tmp_path / "sysroot"
-    for deb in apt_download(list(ARM_PACKAGES), "arm64", tmp_path, "the arm64 CPython's packages"):
+    folder = tmp_path_factory.mktemp("arm")
+    root = folder / "sysroot"
+    for deb in apt_download(list(ARM_PACKAGES), "arm64", folder, "the arm64 CPython's packages"):
         unpack_deb(deb.read_bytes(), root)
     site = _wheels("manylinux2014_aarch64", root)
-    out = tmp_path / "theta_b.csv"
     # qemu-user looks up every absolute path in the sysroot first: the arm64 python3.11 finds its
     # standard library there, and nothing of this machine's Pythons
-    command = [
-        QEMU,
-        "-L",
-        str(root),
-        str(root / "usr/bin/python3.11"),
-        str(LOOP),
-        "--fmus",
-        str(fmus["WipPlant"].parent),
-    ]
-    command += ["--step", str(STEP), "--stop", str(STOP), "--csv", str(out)]
     env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": f"/{site.relative_to(root)}"}
-    done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600)
+    return [QEMU, "-L", str(root), str(root / "usr/bin/python3.11")], env, str
+
+
+PYTHONS = ["windows_python", "arm_python"]
+
+
+@pytest.mark.parametrize("python", PYTHONS)
+def test_the_loop_in_fmpy_in_that_platforms_cpython(fmus, here, tmp_path, request, python):
+    command, env, local = request.getfixturevalue(python)
+    out = tmp_path / "theta_b.csv"
+    command = [*command, local(LOOP), "--fmus", local(fmus["WipPlant"].parent), "--step", str(STEP)]
+    # wine's CPython wants pipes for its standard streams (capture_output gives them)
+    done = subprocess.run([*command, "--stop", str(STOP), "--csv", local(out)], capture_output=True, text=True,
+                          env=env, timeout=600)  # fmt: skip
     assert done.returncode == 0, (done.stdout, done.stderr)
     _compare(_trace(out), here)
+
+
+@pytest.mark.parametrize("python", PYTHONS)
+def test_there_the_fmu_runs_on_the_hosts_interpreter(fmus3, request, python):
+    """The runtime finds the host's Python in the process (on Windows among its modules), and the
+    slave's bundled code is imported into it: the carried interpreter is not started. (The FMI 3.0
+    plant, which FMPy finds in binaries/aarch64-linux by itself.)"""
+    command, env, local = request.getfixturevalue(python)
+    code = (
+        "import sys; from fmpy import simulate_fmu; "
+        f"simulate_fmu({local(fmus3['WipPlant'])!r}, stop_time=0.01, output_interval=1e-3); "
+        "print(sorted({m.split('.')[0] for m in sys.modules if m.startswith('wipfmu')}))"
+    )
+    done = subprocess.run([*command, "-c", code], capture_output=True, text=True, env=env, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "wipfmu_pythonfmu3_" in done.stdout.splitlines()[-1], done.stdout
