@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+from pathlib import Path
 
 import pytest
 
-from .helpers import python_places
+from .helpers import compile_c_host, python_places
 
 
 @pytest.fixture(scope="module")
@@ -25,3 +26,15 @@ def hidden() -> tuple[str, ...]:
     if probe.returncode != 0:
         pytest.skip(f"cannot make the mount namespace here: {probe.stderr.strip()}")
     return prefix
+
+
+@pytest.fixture(scope="session")
+def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """tests/fmu/native/c_host.c, the FMI 2.0 C host, built for this machine."""
+    return compile_c_host("c_host", tmp_path_factory.mktemp("c_host"))
+
+
+@pytest.fixture(scope="session")
+def c_host3(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """tests/fmu/native/c_host3.c, the FMI 3.0 C host, built for this machine."""
+    return compile_c_host("c_host3", tmp_path_factory.mktemp("c_host3"))

@@ -21,7 +21,7 @@ from wip_fmu.native.carried import LIBPYTHON
 from wip_fmu.native.carried import folder as carried_folder
 from wip_fmu.native.platforms import host_platform
 
-from .helpers import compile_c_host, python_places, rewritten
+from .helpers import python_places, rewritten
 from .test_fmi3_runtime import in_c_host3
 from .test_hosts import OUTPUTS, in_c_host, reference_value
 
@@ -31,16 +31,6 @@ ROOT = Path(__file__).parents[2]
 LIMIT = 25 * 2**20  # an FMU's size with three platforms' interpreters (issue 39)
 PLATFORM = host_platform().name  # type: ignore[union-attr]
 FOLDER = carried_folder(PLATFORM)
-
-
-@pytest.fixture(scope="module")
-def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return compile_c_host("c_host", tmp_path_factory.mktemp("c_host"))
-
-
-@pytest.fixture(scope="module")
-def c_host3(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return compile_c_host("c_host3", tmp_path_factory.mktemp("c_host3"))
 
 
 def test_the_namespace_hides_every_python(hidden, c_host, fmus, tmp_path):

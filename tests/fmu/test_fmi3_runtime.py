@@ -20,19 +20,14 @@ from wip_fmu.build import RUNTIME_CONFIG, build_fmus
 from wip_fmu.cosim.slave import open_slave
 from wip_fmu.native.platforms import PLATFORMS, host_platform, platforms_in
 
-from .helpers import compile_c_host, run, without_carried
+from .helpers import run, without_carried
 from .misuse_host import CASES, CASES3, EXCHANGE, in_fresh_process
-from .test_hosts import OUTPUTS
+from .test_hosts import OUTPUTS, in_c_host, reference_value
 
 pytestmark = pytest.mark.interop
 
 HERE = Path(__file__).parent
 STEPS, H = 20, 1e-3
-
-
-@pytest.fixture(scope="module")
-def c_host3(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return compile_c_host("c_host3", tmp_path_factory.mktemp("c_host3"))
 
 
 def in_c_host3(
@@ -172,3 +167,18 @@ def test_misuse_is_refused_and_never_crashes_the_host(fmus3, case):
 def test_two_builds_are_byte_identical(fmus3, tmp_path):
     again = {path.stem: path.read_bytes() for path in build_fmus(tmp_path, fmi=3)}
     assert again == {name: path.read_bytes() for name, path in fmus3.items()}
+
+
+@pytest.mark.parametrize("threads", [1, 4])
+def test_a_host_that_calls_a_freed_instance_gets_an_error_and_lives(fmus, fmus3, c_host, c_host3, tmp_path, threads):
+    """FMI++ calls fmi2Terminate on an instance it already freed (issue 40): after fmiXFreeInstance,
+    Terminate, DoStep and GetReal / GetFloat64 on the same pointer answer an error, a second free is
+    left alone, and the host lives to print the value it read before (FMI 2.0 with 1 and 4 threads)."""
+    after = {"C_HOST_AFTER_FREE": "1"}
+    done = in_c_host(c_host, fmus["WipObserver"], tmp_path / "2", after, threads=threads)
+    assert done.returncode == 0, (done.returncode, done.stderr)
+    assert [float(v) for v in done.stdout.split()] == [reference_value(fmus["WipObserver"])] * threads
+    if threads == 1:
+        done = in_c_host3(c_host3, fmus3["WipObserver"], tmp_path / "3", OUTPUTS["WipObserver"], env=after)
+        assert done.returncode == 0, (done.returncode, done.stderr)
+        assert float(done.stdout) == reference_value(fmus["WipObserver"])

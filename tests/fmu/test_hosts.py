@@ -17,7 +17,7 @@ from wip_fmu.cosim.slave import open_slave
 from wip_fmu.model import disturbances
 from wip_fmu.native import SOURCES as RUNTIME_SOURCES
 
-from .helpers import compile_c_host, run, without_carried
+from .helpers import run, without_carried
 from .misuse_host import CASES, in_fresh_process
 
 pytestmark = pytest.mark.interop
@@ -25,11 +25,6 @@ pytestmark = pytest.mark.interop
 HERE = Path(__file__).parent
 OUTPUTS = {"WipPlant": "theta_b", "WipObserver": "tau_d2_hat", "WipController": "u", "WipLqr": "u"}
 STEPS, H = 20, 1e-3
-
-
-@pytest.fixture(scope="module")
-def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return compile_c_host("c_host", tmp_path_factory.mktemp("c_host"))
 
 
 def extract(fmu: Path, folder: Path) -> tuple[Path, str, str]:

@@ -1,13 +1,16 @@
 """The same closed loop whatever a host's call order: the paper's loop at 1 ms over 2 s in our
 master (Gauss-Seidel, Jacobi), in a host of our own that steps the FMUs in each of the 6 orders
 and in a random order at every step, in pathsim (its blocks in the 6 orders), in sofirpy (its
-connections in the 6 orders of their targets) and in cofmupy (no initial exchange: its connected
-inputs start at 0). Each run completes and stays within 2e-3 rad of the continuous reference
-(our Gauss-Seidel within 3e-4): a host's order costs at most what a one-step delay costs."""
+connections in the 6 orders of their targets), in cofmupy (no initial exchange: its connected
+inputs start at 0) and in mosaik with mosaik-fmi on FMI++ (the controller's u time-shifted). Each
+run completes and stays within 2e-3 rad of the continuous reference (our Gauss-Seidel within
+3e-4): a host's order costs at most what a one-step delay costs."""
 
 from __future__ import annotations
 
 import itertools
+import math
+import subprocess
 from dataclasses import replace
 from pathlib import Path
 
@@ -110,3 +113,26 @@ def test_cofmupy_without_initial_values(setup, package, reference, tmp_path):
             "no venv with cofmupy: python3 -m venv .venv-cofmupy && .venv-cofmupy/bin/pip install cofmupy==1.0.0"
         )
     assert error(hosts.cofmupy(package, tmp_path, setup), reference, first=1) <= BOUND
+
+
+def test_mosaik_with_mosaik_fmi_runs_the_loop_to_the_end(setup, package, reference, tmp_path):
+    """mosaik steps the four FMUs through FMI++, the controller's u time-shifted (its cycle's one
+    way through), and ends every run by freeing each instance and then calling fmi2Terminate on it
+    (FMI++'s destructor): the whole run, within the bound, and the process ends with status 0."""
+    if hosts.mosaik_python(ROOT) is None:
+        pytest.skip(hosts.MOSAIK_VENV)
+    assert error(hosts.mosaik(package, tmp_path, setup), reference, first=1) <= BOUND
+
+
+@pytest.mark.parametrize("name", ["WipPlant", "WipObserver", "WipController", "WipLqr"])
+def test_fmipp_frees_then_terminates_and_the_host_lives(fmus, tmp_path, name):
+    """FMI++ alone, as mosaik-fmi drives it: terminate() frees the instance, the object's
+    deletion calls fmi2Terminate on it; the runtime refuses that call and the host ends with 0."""
+    python = hosts.mosaik_python(ROOT)
+    if python is None:
+        pytest.skip(hosts.MOSAIK_VENV)
+    output = {"WipPlant": "theta_b", "WipObserver": "tau_d2_hat", "WipController": "u", "WipLqr": "u"}[name]
+    command = [str(python), str(hosts.MOSAIK_RUNNER), "alone", str(fmus[name]), str(tmp_path), name, output, "20"]
+    done = subprocess.run([*command, "1e-3"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, (done.returncode, done.stderr[-2000:])
+    assert math.isfinite(float(done.stdout.split()[-1]))

@@ -125,7 +125,7 @@ static const Runtime FMI2 = {"fmi2", S_ERROR, S_FATAL, emit, mode_name};
 /* The guard of every function with an instance: its row of FMI2_CALLS. */
 #define BEGIN(name)                                                                               \
     Instance *c = (Instance *)component;                                                          \
-    if (!c) return fmi2Error;                                                                     \
+    if (!is_live(c)) return fmi2Error; /* NULL, freed or not ours: never read through */          \
     if (!allowed(c, ALLOWED[CALL_##name], __func__)) return c->mode == S_FATAL ? fmi2Error : settle(c, fmi2Error);
 
 /* --- resources --------------------------------------------------------------------------------- */

@@ -186,7 +186,7 @@ static const Runtime FMI3 = {"fmi3", S_ERROR, S_FATAL, emit, mode_name};
 /* The guard of every function with an instance: its row of FMI3_CALLS. */
 #define BEGIN(name)                                                                               \
     Instance *c = (Instance *)instance;                                                           \
-    if (!c) return fmi3Error;                                                                     \
+    if (!is_live(c)) return fmi3Error; /* NULL, freed or not ours: never read through */          \
     if (!allowed(c, ALLOWED[CALL_##name], __func__)) return c->mode == S_FATAL ? fmi3Error : settle(c, fmi3Error);
 
 /* The guard of the calls of one interface: `model_exchange` 1 for Model Exchange's, 0 for Co-Simulation's. */

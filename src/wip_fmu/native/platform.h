@@ -42,9 +42,11 @@ FILE *platform_open(const char *path, const char *mode);
 /* Whether `path` is a regular file, and its size in bytes. */
 int platform_regular_file(const char *path, long long *size);
 
-/* The one lock of the process's interpreter start (two first instantiations at once). */
-void platform_lock(void);
-void platform_unlock(void);
+/* The runtime's process-wide locks: the interpreter's start (two first instantiations at once),
+ * and the table of live instances (python_slave.c). */
+typedef enum { LOCK_INTERPRETER, LOCK_INSTANCES, LOCKS } PlatformLock;
+void platform_lock(PlatformLock which);
+void platform_unlock(PlatformLock which);
 
 /* What is wrong with `path` as a shared library of this platform (another format, another
  * machine), copied into `what`; NULL when it is one. */

@@ -69,9 +69,9 @@ int platform_regular_file(const char *path, long long *size) {
     return 1;
 }
 
-static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
-void platform_lock(void) { pthread_mutex_lock(&lock); }
-void platform_unlock(void) { pthread_mutex_unlock(&lock); }
+static pthread_mutex_t locks[LOCKS] = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_MUTEX_INITIALIZER};
+void platform_lock(PlatformLock which) { pthread_mutex_lock(&locks[which]); }
+void platform_unlock(PlatformLock which) { pthread_mutex_unlock(&locks[which]); }
 
 const char *platform_foreign_library(const char *path, char *what, size_t size) {
     unsigned char header[20];

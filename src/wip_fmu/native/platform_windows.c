@@ -116,9 +116,9 @@ int platform_regular_file(const char *path, long long *size) {
     return 1;
 }
 
-static SRWLOCK lock = SRWLOCK_INIT;
-void platform_lock(void) { AcquireSRWLockExclusive(&lock); }
-void platform_unlock(void) { ReleaseSRWLockExclusive(&lock); }
+static SRWLOCK locks[LOCKS] = {SRWLOCK_INIT, SRWLOCK_INIT};
+void platform_lock(PlatformLock which) { AcquireSRWLockExclusive(&locks[which]); }
+void platform_unlock(PlatformLock which) { ReleaseSRWLockExclusive(&locks[which]); }
 
 /* A PE file: "MZ", the PE header's offset at 0x3c, "PE\0\0" and the machine there. */
 const char *platform_foreign_library(const char *path, char *what, size_t size) {

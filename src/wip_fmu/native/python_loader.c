@@ -147,9 +147,9 @@ static const char *carried_value(const void *config, const char *key, int n, cha
 static int find_python(const char *resources, const Config *config);
 
 int ensure_python(const char *resources, const Config *config) {
-    platform_lock();
+    platform_lock(LOCK_INTERPRETER);
     int ok = py_ready || find_python(resources, config);
-    platform_unlock();
+    platform_unlock(LOCK_INTERPRETER);
     return ok;
 }
 

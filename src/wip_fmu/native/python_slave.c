@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "platform.h"
 #include "python_slave.h"
 
 /* --- the log ------------------------------------------------------------------------------------ */
@@ -366,9 +367,57 @@ static int make_slave(Instance *c) {
     return 1;
 }
 
+/* --- the live instances: a table of pointers, compared, never read through ---------------------- */
+
+static const Instance **live;
+static size_t n_live, live_capacity;
+
+static int enlist(const Instance *c) {
+    platform_lock(LOCK_INSTANCES);
+    int ok = 1;
+    if (n_live == live_capacity) {
+        size_t capacity = live_capacity ? 2 * live_capacity : 16;
+        const Instance **grown = realloc(live, capacity * sizeof *grown);
+        if (grown) live = grown, live_capacity = capacity;
+        else ok = 0;
+    }
+    if (ok) live[n_live++] = c;
+    platform_unlock(LOCK_INSTANCES);
+    return ok;
+}
+
+/* `c` taken off the table: 1 when it was on it. */
+static int delist(const Instance *c) {
+    platform_lock(LOCK_INSTANCES);
+    int found = 0;
+    for (size_t i = n_live; i-- > 0;)
+        if (live[i] == c) {
+            live[i] = live[--n_live];
+            found = 1;
+            break;
+        }
+    platform_unlock(LOCK_INSTANCES);
+    return found;
+}
+
+int is_live(const void *pointer) {
+    if (!pointer) return 0;
+    platform_lock(LOCK_INSTANCES);
+    int found = 0;
+    for (size_t i = n_live; !found && i-- > 0;) found = live[i] == pointer;
+    platform_unlock(LOCK_INSTANCES);
+    return found;
+}
+
 static void free_instance_memory(Instance *c) {
     free(c->name), free(c->resources), free(c->module), free(c->class_name);
     free(c);
+}
+
+/* An instance that never reached the host: off the table and freed. */
+static void discard_instance(Instance *c) {
+    delist(c);
+    free_instance_memory(c);
 }
 
 /* A new instance in state `mode`, its slave not made yet; NULL when out of memory. */
@@ -388,7 +437,7 @@ Instance *new_instance(size_t size, const Runtime *runtime, const char *name, co
     c->mode = mode;
     c->set_float_name = set_float;
     c->get_float_name = get_float;
-    if (!c->name || !c->resources || !c->module || !c->class_name) {
+    if (!c->name || !c->resources || !c->module || !c->class_name || !enlist(c)) {
         free_instance_memory(c);
         return NULL;
     }
@@ -403,7 +452,7 @@ int start_slave(Instance *c, const char *fmi_call) {
         drop_slave(c);
         if (c->cls) py.Py_DecRef(c->cls);
         py.PyGILState_Release(gil);
-        free_instance_memory(c);
+        discard_instance(c);
         return 0;
     }
     drain_log(c);
@@ -412,6 +461,7 @@ int start_slave(Instance *c, const char *fmi_call) {
 }
 
 void free_instance(Instance *c) {
+    if (!delist(c)) return;
     int gil = py.PyGILState_Ensure();
     forget_states(c);
     drop_slave(c);

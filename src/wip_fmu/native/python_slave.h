@@ -100,6 +100,10 @@ Instance *new_instance(size_t size, const Runtime *runtime, const char *name, co
     const char *module, const char *class_name, int visible, int logging_on, int mode, const char *set_float,
     const char *get_float);
 int start_slave(Instance *c, const char *fmi_call);
+/* Whether `pointer` is an instance this runtime made and has not freed: a host's call on any other
+ * pointer (freed, another FMU's, garbage) is refused without reading through it. */
+int is_live(const void *pointer);
+/* The instance freed; a pointer that is not live is left alone (a second free, another FMU's). */
 void free_instance(Instance *c);
 int reset_slave(Instance *c, const char *fmi_call, int mode);
 int set_logging(Instance *c, const char *fmi_call, int logging_on, size_t n, const char *const categories[]);

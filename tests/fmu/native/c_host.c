@@ -3,7 +3,9 @@
  * interpreter is. Usage: c_host BINARY RESOURCES_URI GUID VALUE_REFERENCE STEPS STEP_SIZE [THREADS]:
  * with THREADS, that many instances run at once, each in its own thread, from a library loaded once
  * (the first instantiations race to find and start the interpreter). With C_HOST_FIRST set to
- * "BINARY RESOURCES_URI GUID", that other FMU is instantiated first, in the same process, and kept. */
+ * "BINARY RESOURCES_URI GUID", that other FMU is instantiated first, in the same process, and kept.
+ * With C_HOST_AFTER_FREE set, each freed instance is then called again and freed again (exit 8
+ * when a call on it answers OK). */
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -68,6 +70,12 @@ static void *run(void *arg) {
     r->status = 7;
     if (terminate(c)) return NULL;
     release(c);
+    r->status = 8;
+    if (getenv("C_HOST_AFTER_FREE")) { /* the freed instance called again, as FMI++ does: refused, and no crash */
+        double again;
+        if (!terminate(c) || !step(c, 0.0, h, 1) || !get(c, &vr, 1, &again)) return NULL;
+        release(c); /* a second free: left alone */
+    }
     r->status = 0;
     return NULL;
 }

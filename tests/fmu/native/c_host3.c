@@ -2,7 +2,9 @@
  * runs it and prints one Float64 output, to check that the FMU runs where no interpreter is.
  * Usage: c_host3 BINARY RESOURCES_PATH TOKEN VALUE_REFERENCE STEPS STEP_SIZE [me]:
  * co-simulation with fmi3DoStep, or with `me` Model Exchange integrated by forward Euler (the host's
- * own solver: fmi3SetTime, fmi3GetContinuousStateDerivatives, fmi3SetContinuousStates). */
+ * own solver: fmi3SetTime, fmi3GetContinuousStateDerivatives, fmi3SetContinuousStates). With
+ * C_HOST_AFTER_FREE set, the freed instance is then called again and freed again (exit 8 when a
+ * call on it answers OK). */
 #include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -91,6 +93,14 @@ int main(int argc, char **argv) {
     if (fmi3GetFloat64(c, &vr, 1, &value, 1)) return 6;
     if (fmi3Terminate(c)) return 7;
     release(c);
+    if (getenv("C_HOST_AFTER_FREE")) { /* the freed instance called again, as FMI++ does: refused, and no crash */
+        bool event, end, early;
+        double last, again;
+        if (!fmi3Terminate(c) || !fmi3DoStep(c, 0.0, h, true, &event, &end, &early, &last) ||
+            !fmi3GetFloat64(c, &vr, 1, &again, 1))
+            return 8;
+        release(c); /* a second free: left alone */
+    }
     printf("%.17g\n", value);
     return 0;
 }
