@@ -124,20 +124,29 @@ def hosts(tmp_path_factory: pytest.TempPathFactory):
 
 
 def run_there(
-    runner, hosts, platform: str, fmi: int, fmu: Path, folder: Path, hidden: tuple[str, ...] = ()
+    runner,
+    hosts,
+    platform: str,
+    fmi: int,
+    fmu: Path,
+    folder: Path,
+    hidden: tuple[str, ...] = (),
+    output: str | None = None,
+    steps: int = STEPS,
 ) -> subprocess.CompletedProcess:
-    """``fmu`` alone, unpacked into ``folder``, stepped STEPS times by the C host of ``platform``,
-    under the command ``hidden`` (the namespace where every Python of this machine is covered)."""
+    """``fmu`` alone, unpacked into ``folder``, stepped ``steps`` times by the C host of
+    ``platform``, which prints ``output`` (default: OUTPUTS'), under the command ``hidden`` (the
+    namespace where every Python of this machine is covered)."""
     prefix, env, local = runner(platform)
     prefix = [*hidden, *prefix]
     zipfile.ZipFile(fmu).extractall(folder)
     description = read_model_description(str(fmu))
     binary = folder / PLATFORMS[platform].binary(fmi, description.coSimulation.modelIdentifier)
-    ref = next(v.valueReference for v in description.modelVariables if v.name == OUTPUTS[fmu.stem])
+    ref = next(v.valueReference for v in description.modelVariables if v.name == (output or OUTPUTS[fmu.stem]))
     resources = f"file:///{local(folder / 'resources').lstrip('/')}" if fmi == 2 else f"{local(folder / 'resources')}/"
     command = [*prefix, str(hosts(platform, fmi)), local(binary), resources, description.guid, str(ref)]
     # wine wants pipes for the standard streams (capture_output gives them)
-    return subprocess.run([*command, str(STEPS), str(H)], capture_output=True, text=True, timeout=300, env=env)
+    return subprocess.run([*command, str(steps), str(H)], capture_output=True, text=True, timeout=300, env=env)
 
 
 @pytest.mark.slow
@@ -183,6 +192,48 @@ def test_a_damaged_carried_interpreter_there_is_null_and_one_line(fmus, runner, 
     assert carried_folder(platform) in lines[0] and (
         "not for x86-64" in lines[0] or "not for AArch64" in lines[0] or "not a Windows DLL" in lines[0]
     ), done.stderr
+
+
+@pytest.fixture(scope="module")
+def container(fmus, tmp_path_factory) -> Path:
+    """The container FMU of the paper's loop at 1 ms (export-container)."""
+    from wip_fmu.interop.export import export_container
+    from wip_fmu.scenario import bind, load
+
+    paper = Path(__file__).parents[2] / "scenarios" / "paper.toml"
+    setup = bind(load(paper).with_settings(step=1e-3, stop=2.0), fmus["WipPlant"].parent)
+    return export_container(setup, tmp_path_factory.mktemp("container") / "loop.fmu")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("platform", CROSS)
+def test_the_container_runs_the_loop_there(container, c_host, runner, hosts, hidden, tmp_path, platform):
+    """The container FMU holds each platform's container library (AArch64's compiled from the
+    toolbox's sources) and each interpreter once; its loop of four FMUs, 2000 steps at 1 ms, in
+    the C host of the platform where no Python is: this machine's theta_b, to 1e-9."""
+    with zipfile.ZipFile(container) as archive:
+        names = archive.namelist()
+    assert sorted(platforms_in(names)) == sorted(PLATFORMS)
+    for platform_name in PLATFORMS:
+        assert sum(n.startswith(f"resources/{carried_folder(platform_name)}/") and "libpython" in n or
+                   n == f"resources/{carried_folder(platform_name)}/python311.dll" for n in names) == 1  # fmt: skip
+    here = subprocess.run(
+        [*hidden, *run_there_command(container, tmp_path / "here", c_host, "plant.theta_b")],
+        capture_output=True, text=True, timeout=300, env={"PATH": "/usr/bin:/bin"},
+    )  # fmt: skip
+    assert here.returncode == 0, here.stderr[-2000:]
+    done = run_there(runner, hosts, platform, 2, container, tmp_path / "there", hidden, "plant.theta_b", 2000)
+    assert done.returncode == 0, (done.returncode, done.stderr[-2000:])
+    assert abs(float(done.stdout.split()[-1]) - float(here.stdout.split()[-1])) <= 1e-9
+
+
+def run_there_command(fmu: Path, folder: Path, host: Path, output: str) -> list[str]:
+    """The command of this machine's FMI 2.0 C host on ``fmu`` unpacked into ``folder``: 2000 steps at 1 ms."""
+    zipfile.ZipFile(fmu).extractall(folder)
+    description = read_model_description(str(fmu))
+    binary = folder / PLATFORMS[host_platform().name].binary(2, description.coSimulation.modelIdentifier)  # type: ignore[union-attr]
+    ref = next(v.valueReference for v in description.modelVariables if v.name == output)
+    return [str(host), str(binary), (folder / "resources").as_uri(), description.guid, str(ref), "2000", str(H)]
 
 
 # --- building -----------------------------------------------------------------------------------

@@ -258,14 +258,39 @@ def export_container(setup: Setup, target: Path) -> Path:
     return target
 
 
+def _missing_container_libraries(entries: dict[str, bytes]) -> dict[str, bytes]:
+    """``binaries/<folder>/<identifier>.so`` for each Linux platform that every embedded FMU
+    (``resources/<n>/``) holds a binary for and the container does not (the toolbox's wheel ships
+    linux64, win64 and darwin64: AArch64's is compiled from its sources, ``container_binary.py``)."""
+    from ..native.platforms import PLATFORMS, platforms_in
+    from .container_binary import container_library
+
+    embedded = sorted(
+        {name.split("/")[1] for name in entries if re.match(r"resources/[^/]+/modelDescription\.xml$", name)}
+    )
+    held = [
+        set(platforms_in([n[len(f"resources/{e}/") :] for n in entries if n.startswith(f"resources/{e}/")]))
+        for e in embedded
+    ]
+    own = set(platforms_in(list(entries)))
+    missing = set.intersection(*held) - own if held else set()
+    identifier = re.search(rb'modelIdentifier="([^"]+)"', entries["modelDescription.xml"])
+    if identifier is None:
+        raise ExportError("fmucontainer wrote a model description with no modelIdentifier")
+    name = identifier[1].decode()
+    return {PLATFORMS[p].binary(2, name): container_library(p) for p in sorted(missing) if PLATFORMS[p].suffix == ".so"}
+
+
 def _with_experiment(source: Path, target: Path, start: float, stop: float) -> None:
     """Copy the container FMU with the scenario's start and stop time in its DefaultExperiment
-    (fmucontainer takes the largest of the embedded FMUs' stop times), and the interpreter its
-    FMUs carry held once (``carried.share``: one copy instead of four, 3 MB instead of 12)."""
+    (fmucontainer takes the largest of the embedded FMUs' stop times), the interpreters its
+    FMUs carry held once (``carried.share``: one copy of each instead of four), and the container's
+    library for each platform that all its FMUs hold and the toolbox's wheel has none for."""
     with zipfile.ZipFile(source) as archive:
         infos = {info.filename: info for info in archive.infolist() if not info.is_dir()}
         entries = {name: archive.read(info) for name, info in infos.items()}
     entries = carried.share(entries)
+    entries.update(_missing_container_libraries(entries))
     with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
         for name, data in entries.items():
             if name == "modelDescription.xml":
