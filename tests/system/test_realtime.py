@@ -58,6 +58,8 @@ def test_pacing_changes_no_number(fmus, tmp_path):
         (["--realtime", "--speed", "-2"], "--speed: must be a finite number > 0"),
         (["--realtime", "--speed", "nan"], "--speed: must be a finite number > 0"),
         (["--speed", "2"], "--speed: paces a run to the wall clock: give --realtime too"),
+        # a wall time the clock cannot hold (sleep overflowed)
+        (["--realtime", "--speed", "1e-300"], "--speed: 1e-300 makes the run's 10 s last 1e+301 s of wall time"),
     ],
 )
 def test_a_bad_speed_is_one_line_and_nothing_runs(fmus, tmp_path, capsys, options, message):
@@ -84,3 +86,20 @@ def test_ctrl_c_ends_a_realtime_run_with_the_results_so_far(fmus, tmp_path):
     rows = (out / "results.csv").read_text().splitlines()
     assert float(rows[-1].split(",")[0]) == pytest.approx(summary["stop_time"])
     assert "interrupted at t = " in stdout
+
+
+@pytest.mark.slow
+def test_ctrl_c_ends_a_run_paced_so_slowly_its_next_point_is_hours_away(fmus, tmp_path):
+    """At --speed 1e-6 the first 1 ms step is due 17 minutes after the start: SIGINT noted while
+    the pacer waits for it ends the run there (the wait sleeps WAKE at most between two looks)."""
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "wip_fmu.cli", "run", str(PAPER), "-o", str(out), "-q", "--realtime"]
+    command += ["--speed", "1e-6", "--stop", "1", "--step", "1e-3", "--fmus", str(fmus["WipPlant"].parent)]
+    env = {**os.environ, "TMPDIR": str(tmp_path)}
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    time.sleep(3.0)  # the run bound and waiting for its first point
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)  # within a WAKE of the signal, on any machine; not 17 minutes
+    assert process.returncode == 130, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["message"] == "stopped by SIGINT"

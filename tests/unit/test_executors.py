@@ -89,9 +89,10 @@ EVENTS = [
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-@pytest.mark.parametrize("interval", [None, 0.03])
+@pytest.mark.parametrize("interval", [None, 0.03, 1e300])
 def test_both_executors_make_the_same_calls_and_record_the_same_bits(algorithm, interval):
-    # 0.01 s steps to 1.005 s: a last step of half a step; events between points
+    # 0.01 s steps to 1.005 s: a last step of half a step; events between points; an interval longer
+    # than the run records its start and end (1e300 s wrapped to 0 in the compiled loop: SIGFPE)
     settings = Settings(stop=1.005, step=0.01, output_interval=interval, algorithm=algorithm)
     assert_same(*both(settings, events=EVENTS))
 

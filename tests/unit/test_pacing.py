@@ -3,7 +3,7 @@ statistics are what the steps' durations make them, exactly."""
 
 import pytest
 
-from wip_fmu.cosim.pacing import Pacer, StopRequested
+from wip_fmu.cosim.pacing import WAKE, Pacer, StopRequested
 
 
 class Clock:
@@ -56,7 +56,33 @@ def test_steps_slower_than_the_clock_are_late_by_what_they_overran_and_it_says_s
 
 
 def test_a_stop_request_ends_the_run_at_the_point_it_is_seen():
-    requests = iter([None, None, "stopped by SIGINT"])
+    clock = Clock()
+    pacer = Pacer(1.0, clock=clock, sleep=clock.sleep, stop=lambda: "stopped by SIGINT" if clock.now >= 0.25 else None)
+    pacer.begin(0.0, 0.1)
     with pytest.raises(StopRequested) as stop:
-        paced([0.01] * 10, stop=lambda: next(requests))
+        for k in range(10):
+            clock.now += 0.01
+            pacer((k + 1) * 0.1)
+    # asked at 0.25 s of wall time, while the point 0.3 was awaited: that wait ends at once
     assert stop.value.reason == "stopped by SIGINT" and stop.value.time == pytest.approx(0.3)
+    assert clock.now < 0.25 + WAKE + 1e-9
+
+
+def test_a_long_wait_ends_within_a_wake_of_a_stop_request():
+    """At speed 1e-6 a 0.1 s step is due 27 hours later: a Ctrl-C noted meanwhile ends the wait
+    within WAKE of wall time, not at the due time."""
+    clock = Clock()
+    pacer = Pacer(1e-6, clock=clock, sleep=clock.sleep, stop=lambda: "stopped by SIGINT" if clock.now >= 7.0 else None)
+    pacer.begin(0.0, 0.1)
+    with pytest.raises(StopRequested):
+        pacer(0.1)
+    assert 7.0 <= clock.now <= 7.0 + WAKE + 1e-9
+
+
+def test_the_lateness_statistics_keep_the_tail_past_the_histogram():
+    """Points 3 s and 5 s late: the largest and the 99th percentile are those, not the histogram's
+    last bin (1 s)."""
+    pacer, _ = paced([3.1, 2.1], step=0.1)
+    stats = pacer.statistics()
+    assert stats["late"] == 2 and stats["max_lateness"] == pytest.approx(5.0)
+    assert stats["p99_lateness"] == pytest.approx(5.0) and pacer.quantile(0.5) == pytest.approx(3.0)

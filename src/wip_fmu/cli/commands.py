@@ -72,6 +72,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     speed = _speed(args)
     loaded = _loaded(args, args.step, args.stop, args.output_interval)
     loaded = replace(loaded, settings=replace(loaded.settings, executor=args.executor))
+    if speed is not None:
+        _check_pacing(speed, loaded.settings.stop - loaded.settings.start)
     with signals_noted() as noted, deadline(args.timeout):
         # the instances the check opens stay for the run (freed on leaving if it never takes them)
         with scenario.bind(loaded, _fmu_dir(args.fmus, loaded.fmi), keep=True) as setup:
@@ -133,6 +135,19 @@ def _speed(args: argparse.Namespace) -> float | None:
     if not (math.isfinite(speed) and speed > 0):
         raise UsageError(f"--speed: must be a finite number > 0 (simulated seconds per second), got {speed:g}")
     return speed
+
+
+def _check_pacing(speed: float, span: float) -> None:
+    """A run of ``span`` simulated seconds at ``speed`` must last a wall time the clock holds (a
+    speed of 1e-300 makes it infinite: Python's sleep overflows)."""
+    from ..cosim.pacing import MAX_WALL
+
+    wall = span / speed
+    if not wall <= MAX_WALL:
+        raise UsageError(
+            f"--speed: {speed:g} makes the run's {span:g} s last {wall:.3g} s of wall time; the clock paces at most "
+            f"{MAX_WALL:.0e} s (give a speed of at least {span / MAX_WALL:.3g})"
+        )
 
 
 def _checkpointing(args: argparse.Namespace, setup, out: Path):  # noqa: ANN001, ANN202

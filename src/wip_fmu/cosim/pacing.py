@@ -19,8 +19,12 @@ from ..errors import RunError
 
 #: how long before a point's due time the wait stops sleeping and spins [s]
 SPIN = 5e-4
-#: the lateness histogram's bin [s] and its last bin (later points count there)
+#: the longest single sleep of a wait [s]: between two, a stop asked for ends the wait
+WAKE = 0.05
+#: the lateness histogram's bin [s] and its number of bins (1 s; later points are kept exactly)
 BIN, BINS = 1e-5, 100_000
+#: the longest run a pacer paces, in wall time [s] (about 32 years: the clock's and sleep's range)
+MAX_WALL = 1e9
 
 
 class StopRequested(RunError):  # noqa: N818 - a request, not an error
@@ -48,7 +52,8 @@ class Pacer:
     late: int = 0
     max_lateness: float = 0.0
     slack: float = 0.0  # summed over the points that came early [s]
-    _histogram: list[int] = field(default_factory=lambda: [0] * (BINS + 1))
+    _histogram: list[int] = field(default_factory=lambda: [0] * BINS)
+    _tail: list[float] = field(default_factory=list)  # the lateness of points BINS * BIN or later [s]
     _start: tuple[float, float] | None = None  # (simulated start [s], wall clock then [s])
     _told: bool = False
 
@@ -68,7 +73,10 @@ class Pacer:
         if lateness > 0.0:
             self.late += 1
             self.max_lateness = max(self.max_lateness, lateness)
-            self._histogram[min(BINS, int(lateness / BIN))] += 1
+            if lateness < BINS * BIN:
+                self._histogram[int(lateness / BIN)] += 1
+            else:
+                self._tail.append(lateness)
             if not self._told and self.behind is not None and lateness > max(0.01, self._step_wall):
                 self._told = True
                 self.behind(t, lateness)
@@ -76,24 +84,30 @@ class Pacer:
             self._histogram[0] += 1
             self.slack -= lateness
             while due - now > SPIN:
-                self.sleep(due - now - SPIN)
+                self.sleep(min(due - now - SPIN, WAKE))
+                self._stop_if_asked(t)
                 now = self.clock()
             while now < due:  # spin, yielding the processor at each turn
                 self.sleep(0.0)
                 now = self.clock()
+        self._stop_if_asked(t)
+
+    def _stop_if_asked(self, t: float) -> None:
         if self.stop is not None:
             reason = self.stop()
             if reason is not None:
                 raise StopRequested(reason, t)
 
     def quantile(self, q: float) -> float:
-        """The ``q`` quantile of the points' lateness [s] (0 for those on time), to a bin's width."""
+        """The ``q`` quantile of the points' lateness [s] (0 for those on time), to a bin's width
+        below BINS * BIN and exactly above it."""
         rank, seen = math.ceil(q * self.points), 0
         for index, count in enumerate(self._histogram):
             seen += count
             if seen >= rank and count:
                 return 0.0 if index == 0 else (index + 1) * BIN
-        return self.max_lateness
+        tail = sorted(self._tail)
+        return tail[min(len(tail) - 1, max(0, rank - seen - 1))] if tail else self.max_lateness
 
     def statistics(self) -> dict[str, float | int]:
         """What summary.json records: the points paced, how many came late, the largest and the

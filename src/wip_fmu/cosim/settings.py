@@ -58,8 +58,12 @@ class Settings:
 
     @property
     def every(self) -> int:
-        """Steps between recorded points."""
-        return 1 if self.output_interval is None else max(1, round(self.output_interval / self.step))
+        """Steps between recorded points: at least 1, at most one more than a run can have (an
+        interval longer than the run records its start and end only; the count stays one that the
+        compiled loop's 64-bit integers hold: 1e300 s wrapped to 0 there, a division by zero)."""
+        if self.output_interval is None:
+            return 1
+        return max(1, min(round(self.output_interval / self.step), MAX_STEPS + 1))
 
 
 def communication_steps(settings: Settings) -> tuple[int, float]:
