@@ -193,3 +193,85 @@ def test_a_kill_leaves_the_last_whole_checkpoint_usable(fmus, tmp_path):
     (killed / "checkpoints" / ".checkpoint-0000000050.wipckpt.left").mkdir(exist_ok=True)
     assert run(PAPER, "-o", killed, "--checkpoint-every", "1", *args) in RAN
     assert not list((killed / "checkpoints").glob(".*"))
+
+
+def _forged(source: Path, target: Path, how: str) -> Path:
+    """``source`` changed as a forger would, its digests made to match: the states of plant and
+    observer exchanged, its point moved, plant's state under another component's name, or rows
+    far more than its point has."""
+    import hashlib
+    import io
+
+    with zipfile.ZipFile(source) as old:
+        members = {name: old.read(name) for name in old.namelist()}
+    content = json.loads(members.pop("checkpoint.json"))
+    if how == "exchanged":
+        members["states/plant"], members["states/observer"] = members["states/observer"], members["states/plant"]
+    elif how == "point":
+        content["point"] -= 100
+    elif how == "unknown":
+        members["states/rider"] = members.pop("states/plant")
+    elif how == "rows":
+        big = io.BytesIO()
+        np.save(big, np.zeros((20_000, 128)), allow_pickle=False)  # 20 MB of rows for 300 points
+        members["rows.npy"] = big.getvalue()
+    content["sha256"] = {name: hashlib.sha256(data).hexdigest() for name, data in members.items()}
+    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as new:
+        new.writestr("checkpoint.json", json.dumps(content))
+        for name, data in members.items():
+            new.writestr(name, data)
+    return target
+
+
+@pytest.mark.parametrize(
+    "how, message",
+    [
+        ("exchanged", "the state it holds for plant is not one plant's FMU takes"),
+        ("point", "its point 200 is not its time 0.3 s at steps of 0.001 s"),
+        ("unknown", "holds a state of component 'rider', which this system does not have"),
+        ("rows", "rows.npy unpacks to more than"),
+    ],
+)
+def test_a_forged_checkpoint_is_refused_and_the_complete_pair_stays(
+    fmus, tmp_path, capsys, one_checkpoint, how, message
+):
+    """A checkpoint whose digests match what it holds but whose states, point, components or rows
+    are not the run's: one line, exit 2, before any state is set; the complete pair already in the
+    results folder is left as it was."""
+    folder = fmus["WipPlant"].parent
+    out = tmp_path / "out"
+    assert run(PAPER, "-o", out, *SHORT, "--fmus", folder) in RAN
+    before = {name: (out / name).read_bytes() for name in ("results.csv", "summary.json")}
+    forged = _forged(one_checkpoint, tmp_path / "forged.wipckpt", how)
+    capsys.readouterr()
+    code = run(PAPER, "-o", out, "--resume", forged, *SHORT, "--fmus", folder)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and message in err[0], err
+    assert {name: (out / name).read_bytes() for name in before} == before
+
+
+def test_a_run_that_fails_from_a_resumed_state_keeps_the_complete_pair(
+    fmus, tmp_path, capsys, one_checkpoint, monkeypatch
+):
+    """A resumed run that ends in an error (here the run's result made one) says so in one line,
+    exit 1, and does not write its pair over the complete one in the folder."""
+    from dataclasses import replace
+
+    from wip_fmu import runs
+
+    folder = fmus["WipPlant"].parent
+    out = tmp_path / "out"
+    assert run(PAPER, "-o", out, *SHORT, "--fmus", folder) in RAN
+    before = {name: (out / name).read_bytes() for name in ("results.csv", "summary.json")}
+    real = runs.execute
+
+    def failing(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        done = real(*args, **kwargs)
+        return replace(done, result=replace(done.result, status="error", message="observer: fmi2DoStep returned Error"))
+
+    monkeypatch.setattr(runs, "execute", failing)
+    capsys.readouterr()
+    code = run(PAPER, "-o", out, "--resume", one_checkpoint, *SHORT, "--fmus", folder)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1 and "the complete results in" in err[0] and "are kept" in err[0], err
+    assert {name: (out / name).read_bytes() for name in before} == before

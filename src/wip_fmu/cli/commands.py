@@ -92,6 +92,14 @@ def cmd_run(args: argparse.Namespace) -> int:
                 raise Interrupted(noted[0], run.result.stop_time)
 
     result, verdicts, wall, everything = run.result, run.verdicts, run.wall_time, run.table
+    if resume is not None and not result.complete and store.holds_complete(out):
+        # a run that failed from a resumed state never takes the place of a complete pair
+        print(
+            f"wip-fmu run: the run resumed from {args.resume} ended {result.status} at t = {result.stop_time:g} s "
+            f"({result.message}); the complete results in {out}/ are kept",
+            file=sys.stderr,
+        )
+        return Exit.FAILED
     table, summary_file = run.write(out)
 
     steps = round((result.stop_time - setup.settings.start) / setup.settings.step)

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import InputError
 from .recorder import Recorder
+from .slave import FmuError
 from .system import Port
 from .values import Value, c_value, from_c
 from .wiring import Wiring
@@ -112,13 +113,25 @@ def restore(snapshot: Snapshot, wiring: Wiring, recorder: Recorder) -> None:
         raise SnapshotError("its [timing] is not this run's")
     if snapshot.rows.ndim != 2 or snapshot.rows.shape[1] != len(recorder.columns):
         raise SnapshotError(f"its rows have other columns than this run's {len(recorder.columns)}")
+    if set(snapshot.states) != set(wiring.bound):
+        raise SnapshotError(
+            f"its states are of {sorted(snapshot.states)}, this system's components {sorted(wiring.bound)}"
+        )
+    # every state taken by its FMU before any is set: a state one refuses (another component's) leaves
+    # the system as it was
+    states: dict[str, object] = {}
+    try:
+        for name, bound in wiring.bound.items():
+            try:
+                states[name] = bound.slave.deserialize_state(snapshot.states[name])
+            except FmuError as error:
+                raise SnapshotError(f"the state it holds for {name} is not one {name}'s FMU takes ({error})") from None
+        for name, bound in wiring.bound.items():
+            bound.slave.set_state(states[name])
+    finally:
+        for name, state in states.items():
+            wiring.bound[name].slave.free_state(state)
     for name, bound in wiring.bound.items():
-        slave = bound.slave
-        state = slave.deserialize_state(snapshot.states[name])
-        try:
-            slave.set_state(state)
-        finally:
-            slave.free_state(state)
         for kind, channel in bound.channels.items():
             inputs, outputs = snapshot.values[name][kind]
             for array, given in ((channel.in_values, inputs), (channel.out_values, outputs)):

@@ -37,6 +37,10 @@ SUFFIX = ".wipckpt"
 FOLDER = "checkpoints"
 #: the most a checkpoint may unpack to [bytes]: more is no checkpoint of ours
 MAX_UNPACKED = 1 << 34
+#: the most its checkpoint.json and each FMU's state may unpack to [bytes] (ours: kilobytes)
+MAX_MEMBER = 1 << 28
+#: the most columns a run's rows have, for the bound of rows.npy (its points are the checkpoint's)
+MAX_COLUMNS = 1 << 12
 
 
 class CheckpointError(InputError):
@@ -100,21 +104,27 @@ def read(path: Path, expected: dict[str, Any]) -> Snapshot:
         with zipfile.ZipFile(path) as archive:
             if sum(info.file_size for info in archive.infolist()) > MAX_UNPACKED:
                 raise refused(f"it unpacks to more than {MAX_UNPACKED >> 30} GiB: no checkpoint of wip-fmu")
-            content = json.loads(archive.read("checkpoint.json"))
+            content = json.loads(_bounded(archive, "checkpoint.json", MAX_MEMBER, None, refused))
             if not isinstance(content, dict) or content.get("format") != FORMAT:
                 raise refused(f"not a wip-fmu checkpoint of format {FORMAT}")
             digests = content["sha256"]
-            members = {member: archive.read(member) for member in digests}
+            _check_identity(content, expected, refused)
+            point, every = int(content["point"]), _every(expected["settings"])
+            # the rows recorded up to the point, at most MAX_COLUMNS wide: a bound before a byte is read
+            rows_bound = (point // every + 1) * MAX_COLUMNS * 8 + (1 << 16)
+            members = {
+                member: _bounded(
+                    archive, member, rows_bound if member == "rows.npy" else MAX_MEMBER, digests[member], refused
+                )
+                for member in digests
+            }
     except CheckpointError:
         raise
     except FileNotFoundError:
         raise refused("no such checkpoint file") from None
     except (OSError, zipfile.BadZipFile, KeyError, ValueError, TypeError) as error:
         raise refused(f"damaged or no checkpoint ({type(error).__name__}: {error})") from None
-    for member, data in members.items():
-        if hashlib.sha256(data).hexdigest() != digests[member]:
-            raise refused(f"damaged: {member} is not what was written")
-    _check_identity(content, expected, refused)
+    _check_components(content, members, expected, refused)
     try:
         offsets = content["offsets"]
         return Snapshot(
@@ -135,6 +145,59 @@ def read(path: Path, expected: dict[str, Any]) -> Snapshot:
         )
     except (KeyError, ValueError, TypeError) as error:
         raise refused(f"damaged: {type(error).__name__}: {error}") from None
+
+
+def _bounded(archive: zipfile.ZipFile, member: str, limit: int, sha256: str | None, refused: Any) -> bytes:  # noqa: ANN401
+    """``member`` read in chunks, refused as soon as it passes ``limit`` bytes or, at its end,
+    when its sha256 is not ``sha256`` (None: not checked)."""
+    digest, chunks, size = hashlib.sha256(), [], 0
+    with archive.open(member) as stream:
+        while chunk := stream.read(1 << 20):
+            size += len(chunk)
+            if size > limit:
+                raise refused(f"{member} unpacks to more than {limit} bytes: more than a run of these settings writes")
+            digest.update(chunk)
+            chunks.append(chunk)
+    if sha256 is not None and digest.hexdigest() != sha256:
+        raise refused(f"damaged: {member} is not what was written")
+    return b"".join(chunks)
+
+
+def _every(settings: dict[str, Any]) -> int:
+    """Steps between recorded points, of a checkpoint's settings (as Settings.every)."""
+    from ..cosim.settings import Settings
+
+    return Settings(**{k: v for k, v in settings.items() if k in Settings.__dataclass_fields__}).every
+
+
+def _check_components(
+    content: dict[str, Any], members: dict[str, bytes], expected: dict[str, Any], refused: Any
+) -> None:  # noqa: ANN401
+    """The checkpoint's components are the system's, each with its state, and its point is that of
+    its rows and its time (what its digests cannot tell: they are the file's own)."""
+    components = set(expected["guids"])
+    for what, names in (
+        ("a state", {m.removeprefix("states/") for m in members if m.startswith("states/")}),
+        ("values", set(content.get("values") or {})),
+        ("a GUID", set(content.get("snapshot_guids") or {})),
+    ):
+        unknown, missing = sorted(names - components), sorted(components - names)
+        if unknown:
+            raise refused(f"holds {what} of component {unknown[0]!r}, which this system does not have")
+        if missing:
+            raise refused(f"holds no {what} of component {missing[0]!r}")
+    for component, guid in (content.get("snapshot_guids") or {}).items():
+        if guid != expected["guids"][component]:
+            raise refused(
+                f"the state of {component!r} is of another FMU (GUID {guid}, this one {expected['guids'][component]})"
+            )
+    settings = expected["settings"]
+    point, time = int(content["point"]), float(content["time"])
+    if not 0 < point or abs(settings["start"] + point * settings["step"] - time) > 1e-9 * max(1.0, abs(time)):
+        raise refused(f"its point {point} is not its time {time:g} s at steps of {settings['step']:g} s")
+    rows = np.load(io.BytesIO(members["rows.npy"]), allow_pickle=False)
+    if rows.ndim != 2 or rows.shape[0] != point // _every(settings) + 1 or rows[-1, 0] > time + 1e-12:
+        raise refused(f"its rows ({len(rows)}) are not those of its point {point}")
 
 
 def _check_identity(content: dict[str, Any], expected: dict[str, Any], refused: Any) -> None:  # noqa: ANN401

@@ -130,6 +130,16 @@ def check_folder(folder: Path) -> None:
         raise ResultsError(problem)
 
 
+def holds_complete(folder: Path) -> bool:
+    """Whether ``folder`` holds the pair of a run that completed (its summary says so, and the
+    table it names is there)."""
+    try:
+        summary = json.loads((folder / SUMMARY).read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(summary, dict) and summary.get("complete") is True and (folder / RESULTS).is_file()
+
+
 def write(folder: Path, table: Table, summary: dict[str, Any]) -> tuple[Path, Path]:
     """Write ``results.csv`` and ``summary.json`` into ``folder``; the summary records the table's sha256."""
     check_folder(folder)
