@@ -33,7 +33,7 @@ from . import FMI_VERSIONS, __version__
 from .archive import write as write_archive
 from .bytecode import bytecode
 from .distributions import package_folder
-from .files import writing
+from .files import naming_machine_errors, writing
 from .model.disturbances import Sum, to_data
 from .native import SOURCES as RUNTIME_SOURCES
 from .native import NativeBuildError, compile_runtime
@@ -206,6 +206,18 @@ def build_fmus(
     asked for cannot be built, before anything is written)."""
     if fmi not in VERSIONS:
         raise ValueError(f"FMI version {fmi}: the build writes {' or '.join(map(str, VERSIONS))}")
+    with naming_machine_errors(dest, "building the FMUs there"):
+        return _build_fmus(dest, specs, resources, fmi, platforms, report)
+
+
+def _build_fmus(
+    dest: Path,
+    specs: tuple[FmuSpec, ...],
+    resources: dict[str, bytes] | None,
+    fmi: int,
+    platforms: Sequence[str] | None,
+    report: Callable[[str], None] | None,
+) -> list[Path]:
     runtimes = build_runtimes(fmi, platforms, report)
     if fmi == 3:
         from pythonfmu3.builder import FmuBuilder

@@ -22,3 +22,8 @@ class SetupError(WipFmuError):
 
 class RunError(WipFmuError):
     """A co-simulation, an FMU call or another tool's run that failed: which one, when and why."""
+
+
+class MachineError(WipFmuError):
+    """The machine ran out of something while wip-fmu wrote or worked: the disk, the file-size
+    limit, a quota, memory; the message names the file or the work, and nothing partial is kept."""

@@ -15,7 +15,23 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
 
-from .errors import InputError
+from .errors import InputError, MachineError
+
+#: the errno of an OSError that says the machine ran out of something: the disk, the file-size
+#: limit, a quota, memory (an error of the machine, not of the user's input)
+MACHINE_ERRNOS = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.ENOMEM})
+
+
+@contextmanager
+def naming_machine_errors(target: Path, what: str = "writing it") -> Iterator[None]:
+    """An OSError of the machine (:data:`MACHINE_ERRNOS`) inside the block becomes a MachineError
+    that names ``target`` and ``what`` was being done (a write to an open file names no file)."""
+    try:
+        yield
+    except OSError as error:
+        if error.errno not in MACHINE_ERRNOS:
+            raise
+        raise MachineError(f"{target}: {error.strerror or error} while {what}; nothing of it was kept") from None
 
 
 class OutputError(InputError):
@@ -88,7 +104,7 @@ def writing(target: Path) -> Iterator[Path]:
     ``target`` when the block ends without an error, removed otherwise. A target that exists and is
     no regular file is refused first."""
     check_output(target)
-    with private_folder(target) as private:
+    with naming_machine_errors(target), private_folder(target) as private:
         partial = private / target.name
         yield partial
         os.replace(partial, target)

@@ -49,6 +49,28 @@ def test_the_table_ends_with_the_root_and_holds_each_status_once_per_kind():
     assert Exit.INTERRUPTED == 130 and Exit.TERMINATED == 143  # 128 + SIGINT, SIGTERM
 
 
+def test_what_the_machine_runs_out_of_has_a_status_of_its_own():
+    """Disk, file size, quota, memory: exit 74 (sysexits' EX_IOERR), not 2, the user's mistake."""
+    import errno
+
+    for code in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.ENOMEM):
+        assert ending(OSError(code, "x")) == Exit.MACHINE == 74
+    assert ending(MemoryError()) == ending(errors.MachineError("x")) == Exit.MACHINE
+    assert ending(PermissionError(errno.EACCES, "x")) == Exit.INPUT
+
+
+def test_running_out_of_memory_is_one_line_and_exit_74(monkeypatch, capsys):
+    from wip_fmu.cli import commands
+
+    def exhausted(args):  # noqa: ANN001, ANN202
+        raise MemoryError
+
+    monkeypatch.setattr(commands, "cmd_list", exhausted)
+    assert main(["list"]) == Exit.MACHINE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["wip-fmu list: out of memory (the machine's, or the process's limit)"]
+
+
 def test_no_c_compiler_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     assert main(["build", "-o", str(tmp_path / "fmus")]) == Exit.INPUT

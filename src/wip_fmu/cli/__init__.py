@@ -30,11 +30,10 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, terminate)
     try:
         return args.func(args)
-    except (WipFmuError, OSError) as error:
+    except (WipFmuError, OSError, MemoryError) as error:
         status = ending(error)
         if status != Exit.DONE:
-            text = f"{error.filename or ''}: {error.strerror or error}" if isinstance(error, OSError) else error
-            print(f"wip-fmu {args.command}: {text}", file=sys.stderr)
+            print(f"wip-fmu {args.command}: {_one_line(error)}", file=sys.stderr)
         return status
     except Interrupted as interrupt:
         when = "before the run began" if interrupt.time is None else f"at t = {interrupt.time:g} s"
@@ -45,6 +44,16 @@ def main(argv: list[str] | None = None) -> int:
         terminated = isinstance(interrupt, Terminated)
         print(f"wip-fmu {args.command}: {'terminated (SIGTERM)' if terminated else 'interrupted'}", file=sys.stderr)
         return Exit.TERMINATED if terminated else Exit.INTERRUPTED
+
+
+def _one_line(error: BaseException) -> str:
+    """What the command line says of ``error``: a file's error with the file's name where it has
+    one, running out of memory as what it is."""
+    if isinstance(error, MemoryError):
+        return "out of memory (the machine's, or the process's limit)"
+    if isinstance(error, OSError):
+        return f"{error.filename}: {error.strerror or error}" if error.filename else str(error.strerror or error)
+    return str(error)
 
 
 def console() -> NoReturn:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import signal
 from enum import IntEnum
 
-from ..errors import InputError, SetupError, WipFmuError
+from ..errors import InputError, MachineError, SetupError, WipFmuError
 
 
 class Exit(IntEnum):
@@ -14,6 +14,7 @@ class Exit(IntEnum):
     DONE = 0
     FAILED = 1  # a run that did not complete or missed an expectation; another tool's run failed
     INPUT = 2  # a mistake in the input
+    MACHINE = 74  # the machine ran out of disk, file size, quota or memory (sysexits' EX_IOERR)
     TIMED_OUT = 124  # as timeout(1)'s
     INTERRUPTED = 128 + signal.SIGINT  # as a shell reports a process a signal ended
     TERMINATED = 128 + signal.SIGTERM
@@ -23,6 +24,8 @@ class Exit(IntEnum):
 ENDINGS: tuple[tuple[type[BaseException], Exit], ...] = (
     (BrokenPipeError, Exit.DONE),  # the reader of our output went away (`| head`): nothing to report
     (InputError, Exit.INPUT),
+    (MachineError, Exit.MACHINE),
+    (MemoryError, Exit.MACHINE),
     (OSError, Exit.INPUT),  # a file named on the command line that cannot be read or written
     (SetupError, Exit.INPUT),  # the machine lacks what the command needs: the user's to fix, as input
     (WipFmuError, Exit.FAILED),
@@ -30,7 +33,12 @@ ENDINGS: tuple[tuple[type[BaseException], Exit], ...] = (
 
 
 def ending(error: BaseException) -> Exit:
-    """The exit status for ``error`` (:data:`ENDINGS`)."""
+    """The exit status for ``error`` (:data:`ENDINGS`; an OSError of the machine, as
+    ``files.MACHINE_ERRNOS`` has them, is the machine's even where no file was named)."""
+    from ..files import MACHINE_ERRNOS
+
+    if isinstance(error, OSError) and error.errno in MACHINE_ERRNOS:
+        return Exit.MACHINE
     return next(status for kind, status in ENDINGS if isinstance(error, kind))
 
 

@@ -25,7 +25,7 @@ from ..cosim.result import Result
 from ..cosim.values import numeric
 from ..distributions import installed_version
 from ..errors import InputError
-from ..files import file_problem, open_lock, private_folder, read_bounded
+from ..files import file_problem, naming_machine_errors, open_lock, private_folder, read_bounded
 from ..locations import folder_problem
 from ..scenario import Scenario, Setup
 from .analysis import Verdict
@@ -145,7 +145,11 @@ def write(folder: Path, table: Table, summary: dict[str, Any]) -> tuple[Path, Pa
     check_folder(folder)
     folder.mkdir(parents=True, exist_ok=True)
     targets = (folder / RESULTS, folder / SUMMARY)
-    with open_lock(folder / LOCK) as lock, private_folder(targets[0]) as private:
+    with (
+        naming_machine_errors(targets[0], "writing the result pair"),
+        open_lock(folder / LOCK) as lock,
+        private_folder(targets[0]) as private,
+    ):
         # two runs into one folder: one pair moves in after the other
         fcntl.flock(lock, fcntl.LOCK_EX)
         _move_in(targets, table, summary, private)
