@@ -1,10 +1,12 @@
 """An FMU that hangs in doStep: `run --timeout` ends the process with one line and exit 124, its
-FMUs' extracted copies removed and the earlier results pair untouched; `sweep --timeout` stops the
+FMUs' extracted copies removed and the earlier results pair untouched, and so does Ctrl-C (130)
+or SIGTERM (143) a second after it; `sweep --timeout` stops the
 run's worker and writes a row with status timeout, the other runs go on."""
 
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -95,3 +97,31 @@ def test_sweep_timeout_ends_a_hang_in_the_check_of_its_base(fmus, hang, tmp_path
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("wip-fmu sweep: timed out after 4 s"), done.stderr
     assert not (tmp_path / "out" / "runs.csv").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_ctrl_c_ends_a_run_whose_fmu_hangs_within_a_second(fmus, hang, tmp_path, signum, status):
+    """No --timeout: the signal is noted, the run never reaches its next point (the FMU's doStep
+    hangs), and the process ends GRACE after it: one line, the earlier pair untouched, the FMUs'
+    extracted copies removed."""
+    out, temporary = tmp_path / "out", tmp_path / "tmp"
+    temporary.mkdir()
+    out.mkdir()
+    (out / "results.csv").write_text("earlier\n")
+    command = [sys.executable, "-m", "wip_fmu.cli", "run", str(_scenario(tmp_path, hang)), "-o", str(out), "-q"]
+    command += ["--fmus", str(fmus["WipPlant"].parent)]
+    process = subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "TMPDIR": str(temporary)}
+    )
+    time.sleep(4.0)  # bound and hung at t = 0.01 s
+    process.send_signal(signum)
+    _, err = process.communicate(timeout=60)  # on a quiet machine GRACE later; never the hang's hours
+    assert process.returncode == status, err
+    lines = err.strip().splitlines()
+    assert (
+        len(lines) == 1
+        and "no communication point came within 1 s (an FMU's call may hang); nothing written" in lines[0]
+    ), err
+    assert (out / "results.csv").read_text() == "earlier\n"
+    assert list(temporary.iterdir()) == []

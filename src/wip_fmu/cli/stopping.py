@@ -21,22 +21,59 @@ class Interrupted(KeyboardInterrupt):
         self.signum, self.time = signum, time
 
 
+#: how long a noted signal waits for the run to reach a communication point [s]: an FMU whose
+#: call hangs never hands control back, and a run's point comes every few milliseconds
+GRACE = 1.0
+
+
 @contextlib.contextmanager
-def signals_noted() -> Iterator[list[int]]:
+def signals_noted(what: str = "run") -> Iterator[list[int]]:
     """SIGINT and SIGTERM only noted while a run's FMUs execute Python in this process: raised
     there, the exception would end the FMU's call (an FMU error) instead of the run. The run looks
-    at the list at its communication points (``Progress``)."""
+    at the list at its communication points (``Progress``); when it has not reached one GRACE
+    seconds after the first signal (an FMU's call hangs), the process ends there (exit 130 or 143,
+    one line, nothing written). ``what``: the command, for the line."""
+    import threading
+
     noted: list[int] = []
-    handlers = {number: signal.signal(number, lambda n, _frame: noted.append(n)) for number in STOPPING}
+    waiting: list[threading.Timer] = []
+
+    def note(number: int, _frame: object) -> None:
+        noted.append(number)
+        if not waiting:
+            name = signal.Signals(number).name
+            status = Exit.TERMINATED if number == signal.SIGTERM else Exit.INTERRUPTED
+            line = f"wip-fmu {what}: interrupted ({name}): no communication point came within {GRACE:g} s"
+            line += " (an FMU's call may hang); nothing written"
+            waiting.append(threading.Timer(GRACE, end_now, (line, status)))
+            waiting[0].daemon = True
+            waiting[0].start()
+
+    handlers = {number: signal.signal(number, note) for number in STOPPING}
     try:
         yield noted
     finally:
+        for timer in waiting:
+            timer.cancel()
         for number, handler in handlers.items():
             signal.signal(number, handler)
 
 
 #: the signals that end a run cleanly
 STOPPING = (signal.SIGINT, signal.SIGTERM)
+
+
+def end_now(line: str, status: int) -> None:
+    """End the process at once with ``line`` on stderr and ``status``, the open FMUs' extracted
+    folders removed first (what a run that cannot wait for a hung FMU does)."""
+    import os
+
+    from ..cosim.unpacked import remove_extracted
+
+    print(line, file=sys.stderr)
+    remove_extracted()
+    sys.stderr.flush()
+    os._exit(status)
 
 
 @contextlib.contextmanager
@@ -50,19 +87,10 @@ def deadline(seconds: float | None, what: str = "run") -> Iterator[None]:
         return
     if not seconds > 0 or seconds == float("inf"):
         raise UsageError(f"--timeout {seconds:g}: must be a number of seconds > 0")
-    import os
     import threading
 
-    from ..cosim.unpacked import remove_extracted
-
-    def expire() -> None:
-        line = f"wip-fmu {what}: timed out after {seconds:g} s (an FMU call may hang); nothing written"
-        print(line, file=sys.stderr)
-        remove_extracted()
-        sys.stderr.flush()
-        os._exit(Exit.TIMED_OUT)
-
-    timer = threading.Timer(seconds, expire)
+    line = f"wip-fmu {what}: timed out after {seconds:g} s (an FMU call may hang); nothing written"
+    timer = threading.Timer(seconds, end_now, (line, Exit.TIMED_OUT))
     timer.daemon = True
     timer.start()
     try:
