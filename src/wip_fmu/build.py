@@ -390,11 +390,88 @@ def finish_fmu(
         config += carried.config
     tool = f"wip-fmu {__version__} ({'PythonFMU3' if fmi == 3 else 'PythonFMU'}, wip-fmu runtime)"
     xml = _TOOL.sub(f' generationTool="{tool}"', _STAMP.sub("", xml, count=1))
+    entries.update(documentation(identifier, wrapper.package, carried))
     held = carried.digests if carried is not None else {}
     guid = _content_token(xml, token, "\n".join(config).encode(), entries, held)
     entries["modelDescription.xml"] = token.sub(f' {wrapper.token}="{guid}"', xml, count=1).encode("utf-8")
     entries[RUNTIME_CONFIG] = "".join(f"{line}\n" for line in [f"guid={guid}", *config]).encode()
     _write_archive(target, entries, carried.archive if carried is not None else None)
+
+
+def license_text(distribution: str) -> bytes:
+    """The license file of the installed ``distribution`` (its dist-info's ``licenses/``)."""
+    from importlib import metadata
+
+    files = metadata.files(distribution) or []
+    found = next((f for f in files if "licenses/" in str(f) or Path(str(f)).name.upper().startswith("LICEN")), None)
+    if found is None:
+        raise NativeBuildError(f"{distribution} is installed without its license file: the FMUs must hold it")
+    return Path(str(found.locate())).read_bytes()
+
+
+def documentation(identifier: str, package: str, carried: Carried | None) -> dict[str, bytes]:
+    """The FMU's ``documentation/``: the license notices of what it holds under
+    ``documentation/licenses/`` (its index ``license.txt``, wip-fmu's and pythonfmu's own; the carried
+    software's come in the carried archive) and the bill of materials ``documentation/sbom.cdx.json``
+    (CycloneDX 1.5: each component, its version, license, notice and the sha256 of its files)."""
+    from .native.carried import LICENSES
+
+    versions = {"wip-fmu": __version__, package: _distribution_version(package)}
+    own: list[dict] = [
+        {"name": "wip-fmu", "version": __version__, "license": "MIT", "notice": f"{LICENSES}/wip-fmu.txt", "files": []},
+        {
+            "name": package,
+            "version": versions[package],
+            "license": "MIT",
+            "notice": f"{LICENSES}/{package}.txt",
+            "files": [],
+        },
+    ]
+    texts: dict[str, bytes] = {f"{LICENSES}/wip-fmu.txt": license_text("wip-fmu")}
+    texts[f"{LICENSES}/{package}.txt"] = license_text(package)
+    listed = [*own, *(carried.components if carried is not None else ())]
+    index = [f"{identifier}: the software this FMU holds and the notice of each (SPDX identifiers).", ""]
+    for c in listed:
+        where = f" for {c['platform']}" if "platform" in c else ""
+        index.append(f"{c['name']} {c['version']} ({c['license']}){where}: {c['notice']}")
+    texts[f"{LICENSES}/license.txt"] = ("\n".join(index) + "\n").encode()
+    digests = carried.digests if carried is not None else {}
+
+    def component(c: dict) -> dict[str, object]:
+        entry: dict[str, object] = {"type": "library", "name": c["name"], "version": c["version"]}
+        entry["licenses"] = [{"license": {"id": c["license"]}}] if c["license"] != "NOASSERTION" else []
+        if c["name"] in ("wip-fmu", package):
+            entry["purl"] = f"pkg:pypi/{c['name']}@{c['version']}"
+        properties = [{"name": "wip-fmu:notice", "value": c["notice"]}]
+        properties += [{"name": "wip-fmu:platform", "value": c["platform"]}] if "platform" in c else []
+        properties += [
+            {"name": "wip-fmu:file", "value": f"{f} sha256:{digests[f]}"} for f in c["files"] if f in digests
+        ]
+        return {**entry, "properties": properties}
+
+    bom = {
+        "bomFormat": "CycloneDX",
+        "specVersion": "1.5",
+        "version": 1,
+        "metadata": {
+            "component": {
+                "type": "library",
+                "name": identifier,
+                "version": __version__,
+                "licenses": [{"license": {"id": "MIT"}}],
+            },
+            "tools": [{"name": "wip-fmu", "version": __version__}],
+        },
+        "components": [component(c) for c in listed],
+    }
+    texts["documentation/sbom.cdx.json"] = (json.dumps(bom, indent=1) + "\n").encode()
+    return texts
+
+
+def _distribution_version(distribution: str) -> str:
+    from importlib import metadata
+
+    return metadata.version(distribution)
 
 
 def _is_module(name: str) -> bool:

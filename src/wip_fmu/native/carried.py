@@ -47,10 +47,12 @@ from pathlib import Path
 
 from ..archive import DATE, add_entries
 from ..files import user_cache_folder, writing
-from . import NativeBuildError
+from . import NativeBuildError, notices
 from .carry_probe import GLIBC as GLIBC_LIBRARIES
 
 VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
+#: where an FMU holds the license notices (FMI 3.0's documentation/licenses/; FMI 2.0 FMUs alike)
+LICENSES = "documentation/licenses"
 LIBPYTHON = f"libpython{VERSION}.so.1.0"
 _GLIBC = re.compile(rb"GLIBC_(\d+)\.(\d+)(?:\.\d+)?\0")
 #: the lines of runtime.txt that describe a carried interpreter (each as ``<platform>:key=value``)
@@ -86,6 +88,9 @@ class Carried:
     digests: dict[str, str]
     config: tuple[str, ...]
     glibc: dict[str, tuple[int, int]]
+    #: each platform's carried software, for the FMU's bill of materials (``notices.Component``
+    #: without its text, plus ``platform``; the texts are in the archive, under LICENSES)
+    components: tuple[dict, ...] = ()
 
 
 def libpython() -> Path:
@@ -156,29 +161,42 @@ def carry(resources: Path, modules: list[str], runtimes: dict[str, bytes]) -> Ca
         known = json.loads(described.read_text())
         if archive.is_file():
             needs = {name: (int(v[0]), int(v[1])) for name, v in known["glibc"].items()}
-            return Carried(archive, dict(known["digests"]), tuple(known["config"]), needs)
+            return Carried(archive, dict(known["digests"]), tuple(known["config"]), needs, tuple(known["components"]))
     except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError):
         pass  # not made yet, or damaged: made again
     probe = _probe(resources, modules)
     entries: dict[str, bytes] = {}
     config: list[str] = []
     glibc: dict[str, tuple[int, int]] = {}
+    components: list[dict] = []
     for platform, runtime in sorted(runtimes.items()):
         files, libc = _platform_files(platform, probe, runtime)
         entries.update({f"resources/{name}": data for name, data in files.items()})
         config += config_lines(platform, files, libc)
         if libc is not None:
             glibc[platform] = libc
+        carried_files = {f"resources/{n}": d for n, d in files.items()}
+        for component in notices.components(platform, carried_files, f"resources/{folder(platform)}"):
+            notice = f"{LICENSES}/{platform}/{component.name}.txt"
+            entries[notice] = component.notice
+            fields = {"name": component.name, "version": component.version, "license": component.license}
+            components.append({**fields, "platform": platform, "notice": notice, "files": list(component.files)})
     with writing(archive) as partial, zipfile.ZipFile(partial, "w") as made:
         add_entries(made, entries)
     digests = {name: hashlib.sha256(data).hexdigest() for name, data in entries.items()}
     with writing(described) as partial:
-        partial.write_text(json.dumps({"digests": digests, "config": config, "glibc": glibc}))
-    return Carried(archive, digests, tuple(config), glibc)
+        partial.write_text(json.dumps({"digests": digests, "config": config, "glibc": glibc, "components": components}))
+    return Carried(archive, digests, tuple(config), glibc, tuple(components))
 
 
 #: what a carried interpreter is made of besides the Python that runs the build and the FMUs' code
-_MAKERS = (Path(__file__), PROBE, Path(__file__).with_name("pins.toml"), Path(__file__).with_name("interpreters.py"))
+_MAKERS = (
+    Path(__file__),
+    PROBE,
+    Path(__file__).with_name("pins.toml"),
+    Path(__file__).with_name("interpreters.py"),
+    Path(__file__).with_name("notices.py"),
+)
 _HASH = re.compile(r"[0-9a-f]{12}")  # the bundle's content hash in its package and script names
 
 

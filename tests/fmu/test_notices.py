@@ -1,0 +1,55 @@
+"""What an FMU holds for a legal and a tool review: the license notice of every piece of software
+it carries (documentation/licenses/, its index license.txt) and a bill of materials
+(documentation/sbom.cdx.json, CycloneDX 1.5) that accounts for every carried file by its sha256."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import zipfile
+
+from wip_fmu.native.carried_entries import is_carried
+from wip_fmu.native.platforms import PLATFORMS
+
+#: a line each notice of these must hold (the texts' own words)
+EXPECTED = {
+    "CPython": "PYTHON SOFTWARE FOUNDATION LICENSE",
+    "libpython3.11": "PYTHON SOFTWARE FOUNDATION LICENSE",
+    "libffi8": "libffi",
+    "libuuid1": "util-linux",
+    "libexpat1": "expat",
+    "zlib1g": "Jean-loup Gailly",
+    "wip-fmu": "MIT License",
+    "pythonfmu": "MIT License",
+    "pythonfmu3": "MIT License",
+}
+
+
+def test_every_carried_file_is_in_the_bill_of_materials_with_its_notice(fmus, fmus3):
+    for fmu in [*fmus.values(), *fmus3.values()]:
+        with zipfile.ZipFile(fmu) as archive:
+            names = set(archive.namelist())
+            bom = json.loads(archive.read("documentation/sbom.cdx.json"))
+            index = archive.read("documentation/licenses/license.txt").decode()
+            assert bom["bomFormat"] == "CycloneDX" and bom["metadata"]["component"]["name"] == fmu.stem
+            covered: dict[str, str] = {}
+            platforms = set()
+            for component in bom["components"]:
+                properties = {}
+                for p in component["properties"]:
+                    properties.setdefault(p["name"], []).append(p["value"])
+                notice = properties["wip-fmu:notice"][0]
+                text = archive.read(notice).decode("utf-8", "replace")
+                assert notice in index and EXPECTED.get(component["name"], "") in text, (fmu, component["name"])
+                platforms.update(properties.get("wip-fmu:platform", []))
+                for entry in properties.get("wip-fmu:file", []):
+                    name, digest = entry.rsplit(" sha256:", 1)
+                    assert hashlib.sha256(archive.read(name)).hexdigest() == digest, (fmu, name)
+                    covered[name] = component["name"]
+            carried = {n for n in names if is_carried(n) and not n.endswith("/")}
+            assert carried == set(covered), (fmu, sorted(carried ^ set(covered))[:5])
+            assert platforms == set(PLATFORMS)
+            windows = next(c for c in bom["components"] if c["name"] == "CPython" and
+                           {"name": "wip-fmu:platform", "value": "x86_64-windows"} in c["properties"])  # fmt: skip
+            windows_notice = next(p["value"] for p in windows["properties"] if p["name"] == "wip-fmu:notice")
+            assert "Microsoft Distributable Code" in archive.read(windows_notice).decode()  # vcruntime's terms
