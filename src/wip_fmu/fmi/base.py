@@ -163,7 +163,8 @@ class WipModel(SlaveInterface):
     #: whose time derivatives ``_derivatives()`` gives (empty: co-simulation only)
     CONTINUOUS_STATES: tuple[str, ...] = ()
     author = "wip-fmu"
-    license = "MIT"
+    #: the model description's: ours, and where the terms of the software the FMU carries are
+    license = "MIT (wip-fmu); the software this FMU carries: documentation/licenses/license.txt"
     #: the wrapper's names of the calls that messages name
     CALLS: dict[str, str] = {}
 
