@@ -373,7 +373,7 @@ def finish_fmu(
     token = re.compile(f' {wrapper.token}="[^"]*"')
     entries = _finished_entries(draft, fmi)
     entries.update(bytecode({name: data for name, data in entries.items() if _is_module(name)}))
-    from .native.platforms import PLATFORMS, host_platform
+    from .native.platforms import PLATFORMS, host_platform, platforms_in
 
     host = host_platform()
     if not isinstance(runtime, dict) and host is None:
@@ -391,6 +391,7 @@ def finish_fmu(
     tool = f"wip-fmu {__version__} ({'PythonFMU3' if fmi == 3 else 'PythonFMU'}, wip-fmu runtime)"
     xml = _TOOL.sub(f' generationTool="{tool}"', _STAMP.sub("", xml, count=1))
     entries.update(documentation(identifier, wrapper.package, carried))
+    entries["documentation/index.html"] = documentation_page(xml, sorted(platforms_in(list(entries))))
     held = carried.digests if carried is not None else {}
     guid = _content_token(xml, token, "\n".join(config).encode(), entries, held)
     entries["modelDescription.xml"] = token.sub(f' {wrapper.token}="{guid}"', xml, count=1).encode("utf-8")
@@ -466,6 +467,47 @@ def documentation(identifier: str, package: str, carried: Carried | None) -> dic
     }
     texts["documentation/sbom.cdx.json"] = (json.dumps(bom, indent=1) + "\n").encode()
     return texts
+
+
+def documentation_page(xml: str, platforms: list[str]) -> bytes:
+    """The FMU's documentation entry point (``documentation/index.html``, FMI 2.0 and 3.0), from its
+    model description: what the model is, its variables with their causality, unit, start value
+    and description, the platforms it runs on, and where its licenses and bill of materials are."""
+    import html
+    import xml.etree.ElementTree as ElementTree
+
+    root = ElementTree.fromstring(xml.encode("utf-8"))
+    rows = []
+    variables = root.find("ModelVariables")
+    for variable in variables if variables is not None else []:
+        # FMI 2.0: a ScalarVariable with its type as its child; FMI 3.0: the type is the element
+        typed = next(iter(variable), variable) if variable.tag == "ScalarVariable" else variable
+        cells = [variable.get("name", ""), variable.get("causality", "local"), typed.tag]
+        cells += [typed.get("unit", ""), typed.get("start", ""), variable.get("description", "")]
+        rows.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+    model = html.escape(root.get("modelName", ""))
+    head = (
+        "<tr>"
+        + "".join(f"<th>{h}</th>" for h in ("name", "causality", "type", "unit", "start", "description"))
+        + "</tr>"
+    )
+    page = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{model}</title></head>
+<body>
+<h1>{model}</h1>
+<p>{html.escape(root.get("description", ""))}</p>
+<p>FMI {html.escape(root.get("fmiVersion", ""))}, made by {html.escape(root.get("generationTool", ""))}.
+It carries the Python interpreter it needs for each platform it has binaries for:
+{html.escape(", ".join(platforms))}; no Python need be installed.</p>
+<p>Licenses: <a href="licenses/license.txt">licenses/license.txt</a> names the software this FMU holds
+and the notice of each; <a href="sbom.cdx.json">sbom.cdx.json</a> is its bill of materials (CycloneDX).</p>
+<table>
+{head}
+{chr(10).join(rows)}
+</table>
+</body></html>
+"""
+    return page.encode("utf-8")
 
 
 def _distribution_version(distribution: str) -> str:

@@ -53,3 +53,21 @@ def test_every_carried_file_is_in_the_bill_of_materials_with_its_notice(fmus, fm
                            {"name": "wip-fmu:platform", "value": "x86_64-windows"} in c["properties"])  # fmt: skip
             windows_notice = next(p["value"] for p in windows["properties"] if p["name"] == "wip-fmu:notice")
             assert "Microsoft Distributable Code" in archive.read(windows_notice).decode()  # vcruntime's terms
+
+
+def test_the_documentation_page_lists_every_variable_and_links_what_the_fmu_holds(fmus, fmus3):
+    """documentation/index.html, the entry point tools show beside an FMU (FMI 2.0 and 3.0): one row
+    per variable of the model description, and each of its links names an entry of the FMU."""
+    import re
+
+    from fmpy import read_model_description
+
+    for fmu in [*fmus.values(), *fmus3.values()]:
+        with zipfile.ZipFile(fmu) as archive:
+            page = archive.read("documentation/index.html").decode()
+            names = set(archive.namelist())
+        variables = read_model_description(str(fmu)).modelVariables
+        rows = re.findall(r"<tr><td>([^<]*)</td>", page)
+        assert rows == [v.name for v in variables], fmu
+        for link in re.findall(r'href="([^"]+)"', page):
+            assert f"documentation/{link}" in names, (fmu, link)
