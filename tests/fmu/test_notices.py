@@ -22,6 +22,7 @@ EXPECTED = {
     "wip-fmu": "MIT License",
     "pythonfmu": "MIT License",
     "pythonfmu3": "MIT License",
+    "expat (in pyexpat)": "Thai Open Source Software Center",
 }
 
 
@@ -45,6 +46,7 @@ def test_every_carried_file_is_in_the_bill_of_materials_with_its_notice(fmus, fm
                 for entry in properties.get("wip-fmu:file", []):
                     name, digest = entry.rsplit(" sha256:", 1)
                     assert hashlib.sha256(archive.read(name)).hexdigest() == digest, (fmu, name)
+                    assert name not in covered, (fmu, name, "listed twice")
                     covered[name] = component["name"]
             carried = {n for n in names if is_carried(n) and not n.endswith("/")}
             assert carried == set(covered), (fmu, sorted(carried ^ set(covered))[:5])
@@ -71,3 +73,15 @@ def test_the_documentation_page_lists_every_variable_and_links_what_the_fmu_hold
         assert rows == [v.name for v in variables], fmu
         for link in re.findall(r'href="([^"]+)"', page):
             assert f"documentation/{link}" in names, (fmu, link)
+
+
+def test_the_bill_of_materials_is_valid_cyclonedx(fmus, fmus3):
+    """By CycloneDX's own validator (cyclonedx-python-lib, its 1.5 JSON schema, strict)."""
+    from cyclonedx.schema import SchemaVersion
+    from cyclonedx.validation.json import JsonStrictValidator
+
+    validator = JsonStrictValidator(SchemaVersion.V1_5)
+    for fmu in [*fmus.values(), *fmus3.values()]:
+        with zipfile.ZipFile(fmu) as archive:
+            error = validator.validate_str(archive.read("documentation/sbom.cdx.json").decode())
+        assert error is None, (fmu, error)

@@ -65,12 +65,30 @@ def _host(files: dict[str, bytes], home: str) -> list[Component]:
     if not license_file.is_file():
         raise NativeBuildError(f"the carried CPython's license text is not at {license_file}: the FMUs must hold it")
     libraries = sorted(name for name in files if name.startswith(f"{home}/lib/"))
-    python = tuple(sorted(name for name in files if name not in libraries))
-    found = [Component("CPython", _platform.python_version(), "PSF-2.0", license_file.read_bytes(), python)]
+    expat = _expat(files, f"pyexpat.EXPAT_VERSION {_expat_version()}")
+    inside = {f for c in expat for f in c.files}
+    python = tuple(sorted(name for name in files if name not in libraries and name not in inside))
+    found = [Component("CPython", _platform.python_version(), "PSF-2.0", license_file.read_bytes(), python), *expat]
     for name in libraries:
         package, version, notice = _system_notice(Path(name).name)
         found.append(Component(package, version, _library(Path(name).name)[0], notice, (name,)))
     return found
+
+
+def _expat(files: dict[str, bytes], version: str) -> list[Component]:
+    """Expat, built into CPython's pyexpat extension module (its license, MIT, asks for its notice):
+    the text of the build machine's libexpat package, the same terms."""
+    carried = tuple(sorted(name for name in files if Path(name).name.startswith("pyexpat")))
+    if not carried:
+        return []
+    _, _, notice = _system_notice("libexpat.so.1")
+    return [Component("expat (in pyexpat)", version, "MIT", notice, carried)]
+
+
+def _expat_version() -> str:
+    import pyexpat
+
+    return pyexpat.EXPAT_VERSION
 
 
 def _windows(platform: str, files: dict[str, bytes], home: str) -> list[Component]:
@@ -78,13 +96,16 @@ def _windows(platform: str, files: dict[str, bytes], home: str) -> list[Componen
 
     pin = pins()["interpreter"][platform]
     text = (interpreter(platform) / "LICENSE.txt").read_bytes()
-    # one text for the build and what it bundles: CPython, libffi, expat, the Microsoft Distributable Code
-    return [Component("CPython", pin["python"], "PSF-2.0", text, tuple(sorted(files)))]
+    # the build's text holds what it bundles (libffi, the Microsoft Distributable Code), not expat's
+    expat = _expat(files, f"bundled with CPython {pin['python']}")
+    inside = {f for c in expat for f in c.files}
+    return [Component("CPython", pin["python"], "PSF-2.0", text, tuple(sorted(set(files) - inside))), *expat]
 
 
 def _debian(platform: str, files: dict[str, bytes], home: str) -> list[Component]:
-    """Each pinned Debian package: libpython3.11 the carried libpython, its -minimal and -stdlib the
-    compiled standard library and extension modules, the others the libraries they hold."""
+    """Each pinned Debian package: libpython3.11 the carried libpython, -stdlib (with -minimal's
+    modules) the compiled standard library and extension modules, the others the libraries they
+    hold; each file listed once."""
     from .interpreters import interpreter
 
     root = interpreter(platform)
@@ -97,7 +118,9 @@ def _debian(platform: str, files: dict[str, bytes], home: str) -> list[Component
             raise NativeBuildError(f"{platform}: Debian's {name} holds no copyright file at {notice}")
         if name.startswith("libpython"):
             license_id = "PSF-2.0"
-            if name.endswith("-stdlib") or name.endswith("-minimal"):
+            if name.endswith("-minimal"):
+                carried = []  # its modules are in stdlib.zip with -stdlib's, listed there once
+            elif name.endswith("-stdlib"):
                 carried = [n for n in files if n not in libraries and not n.endswith(".so.1.0")]
             else:
                 carried = [n for n in files if n.endswith(".so.1.0")]
