@@ -12,7 +12,7 @@ from typing import NoReturn
 
 from ..errors import WipFmuError
 from .exits import ENDINGS, Exit, ending
-from .parser import parser
+from .parser import parse
 from .stopping import Interrupted, Terminated, terminate
 
 __all__ = ["ENDINGS", "Exit", "console", "ending", "main"]
@@ -24,7 +24,7 @@ UNFLUSHED = 120
 def main(argv: list[str] | None = None) -> int:
     from ..cosim.heap import give_back_large_buffers
 
-    args = parser().parse_args(argv)
+    args = parse(argv)
     give_back_large_buffers()  # a long run's memory stays bounded
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:  # a caller's own handler is kept
         signal.signal(signal.SIGTERM, terminate)

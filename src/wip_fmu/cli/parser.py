@@ -185,3 +185,19 @@ def parser() -> argparse.ArgumentParser:
     )
     animating.set_defaults(func=commands.cmd_animate)
     return main
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    """The command line's arguments; an option its command does not know is refused by that
+    command's parser (its usage, not the top level's), with the closest option it has."""
+    from ..suggest import did_you_mean
+
+    top = parser()
+    args, unknown = top.parse_known_args(argv)
+    if unknown:
+        commands = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction)).choices
+        command = commands[args.command]
+        options = [o for action in command._actions for o in action.option_strings]
+        hint = did_you_mean(unknown[0].split("=", 1)[0], options)
+        command.error(f"unrecognized arguments: {' '.join(unknown)}{hint}")
+    return args

@@ -17,6 +17,7 @@ from ..cosim.system import Component, Connection, Interface, Port, System, Syste
 from ..cosim.timing import Timing
 from ..cosim.values import Value
 from ..model import disturbances as dist
+from ..suggest import did_you_mean
 from ..systems import TEMPLATES
 from .reader import ScenarioError
 from .specs import Scenario
@@ -139,11 +140,15 @@ class _Binding:
         """The variable ``port``, if it is what ``need`` asks: settable, changeable or an input."""
         file = self.file
         if port.component not in self.interfaces:
-            raise ScenarioError(f"{file}: {key}: unknown component '{port.component}' (have: {', '.join(self.names)})")
+            hint = did_you_mean(port.component, self.names)
+            raise ScenarioError(
+                f"{file}: {key}: unknown component '{port.component}'{hint} (have: {', '.join(self.names)})"
+            )
         info = self.interfaces[port.component].variables.get(port.variable)
         model = self.interfaces[port.component].model_name
         if info is None:
-            raise ScenarioError(f"{file}: {key}: {model} ('{port.component}') has no variable '{port.variable}'")
+            hint = did_you_mean(port.variable, self.interfaces[port.component].variables)
+            raise ScenarioError(f"{file}: {key}: {model} ('{port.component}') has no variable '{port.variable}'{hint}")
         if need == "settable" and not info.settable:
             raise ScenarioError(f"{file}: {key}: {port} is an {info.causality}, not a parameter or an input")
         if need == "changeable" and not info.changeable:
@@ -290,8 +295,9 @@ class _Binding:
                 )
             if expectation.variable is not None and expectation.variable not in recorded:
                 raise ScenarioError(
-                    f"{file}: {expectation.key}.variable: '{expectation.variable}' is not recorded "
-                    "(outputs of the components and the disturbed inputs are)"
+                    f"{file}: {expectation.key}.variable: '{expectation.variable}' is not recorded"
+                    f"{did_you_mean(expectation.variable, recorded)} (outputs of the components and the disturbed "
+                    "inputs are)"
                 )
 
 

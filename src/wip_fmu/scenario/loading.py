@@ -12,6 +12,7 @@ from ..cosim.settings import ALGORITHMS, Settings
 from ..cosim.system import Connection, Port, SystemConfigError
 from ..files import file_problem, read_bounded
 from ..model import disturbances as dist
+from ..suggest import did_you_mean
 from ..systems import TEMPLATES, Template, owner_of
 from .reader import MISSING, Files, ScenarioError, TomlTable, is_number, read_toml, show
 from .specs import (
@@ -71,8 +72,8 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
         for variable in list(section.data):
             start_values.append(StartValue(name, variable, section.value(variable), section.key(variable)))
     for name in top.data:
-        expected = ", ".join([*SECTIONS, *template.tables, *sorted(components)])
-        raise ScenarioError(f"{path}: {name}: unknown key (expected: {expected})")
+        known = [*SECTIONS, *template.tables, *sorted(components)]
+        raise ScenarioError(f"{path}: {name}: unknown key{did_you_mean(name, known)} (expected: {', '.join(known)})")
     return Scenario(
         path=path,
         description=description,

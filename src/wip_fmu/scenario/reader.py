@@ -175,12 +175,24 @@ def read_heading(path: Path) -> tuple[str, bool]:
     return description if isinstance(description, str) else "", "parameter" in document
 
 
+def _shipped_hint(path: Path, kind: str) -> str:
+    """A pointer to the shipped file that a path which does not exist was meant to be, if any."""
+    from ..locations import shipped
+    from ..suggest import did_you_mean
+
+    folder = shipped(f"{kind}s")
+    names = [p.stem for p in folder.glob("*.toml")] if folder.is_dir() else []
+    if path.stem in names:
+        return f" (a shipped {kind} has that name: wip-fmu {'run' if kind == 'scenario' else 'sweep'} {path.stem})"
+    return did_you_mean(path.stem, names)
+
+
 def read_toml(path: Path, kind: str = "scenario") -> dict[str, Any]:
     """The TOML document of a ``kind`` file; a missing, unreadable or invalid file is a ScenarioError."""
     try:
         return _parse(path)
     except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such {kind} file") from None
+        raise ScenarioError(f"{path}: no such {kind} file{_shipped_hint(path, kind)}") from None
     except OSError as error:
         raise ScenarioError(f"{path}: cannot read: {error.strerror or error}") from None
     except UnicodeDecodeError as error:
