@@ -124,3 +124,43 @@ def test_workers_end_with_a_killed_sweep(tmp_path, fmu_dir):
     finally:
         if sweep.poll() is None:
             sweep.kill()
+
+
+ROOT = Path(__file__).parents[2]
+SCRIPT = """\
+import sys
+
+import wip_fmu
+
+{guard}rows = wip_fmu.run_sweep(sys.argv[1], sys.argv[2], workers=2)
+{indent}print(len(rows), sorted({{row["status"] for row in rows}}))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("guarded", [False, True])
+def test_the_api_pages_sweep_script_works_guarded_and_stops_at_once_unguarded(fmus, tmp_path, guarded):
+    """docs/api.md's script, its sweep a small one: with the `__main__` guard the rows come back;
+    without it every worker dies as it starts (each imports the script) and the sweep stops at the
+    third lost run, saying what to add, instead of writing a lost row for every run."""
+    sweep = tmp_path / "small.toml"
+    sweep.write_text(
+        f'scenario = "{ROOT / "scenarios" / "paper.toml"}"\nmode = "grid"\nfmus = "{fmus["WipPlant"].parent}"\n'
+        '[[parameter]]\nkey = "simulation.stop"\nvalues = [0.01, 0.02, 0.03, 0.04, 0.05, 0.06]\n'
+    )
+    script = tmp_path / "script.py"
+    guard, indent = ('if __name__ == "__main__":\n    ', "    ") if guarded else ("", "")
+    script.write_text(SCRIPT.format(guard=guard, indent=indent))
+    done = subprocess.run(
+        [sys.executable, str(script), str(sweep), str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
+    if guarded:
+        assert done.returncode == 0 and done.stdout.split()[0] == "6", done.stderr[-2000:]
+    else:
+        assert done.returncode != 0
+        last = done.stderr.strip().splitlines()[-1]
+        assert "the workers of the first 3 runs all died" in last and 'if __name__ == "__main__":' in last, last

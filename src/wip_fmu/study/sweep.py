@@ -40,6 +40,8 @@ DEFINITION = "sweep.json"
 
 #: the status of a run whose worker was lost (it died each time the run was tried)
 LOST = "lost"
+#: the sweep stops when its first runs' workers all die (every run would be lost): this many
+FIRST_LOST = 3
 
 #: the status of a run that took longer than the sweep's --timeout
 TIMEOUT = "timeout"
@@ -314,6 +316,7 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, shared, gone, branc
         finished = len(done)
         if progress:
             progress(finished, len(runs))
+        lost_first = 0  # lost runs before any other came back
         for i, outcome in _completed(todo, lambda i: submit(run_one, *arguments(i)), gone, folder / RUNS):
             row = {"run": i, **runs[i], **outcome}
             writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
@@ -321,6 +324,13 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, shared, gone, branc
             finished += 1
             if progress:
                 progress(finished, len(runs))
+            lost_first = lost_first + 1 if outcome["status"] == LOST and lost_first == finished - len(done) - 1 else 0
+            if lost_first and lost_first >= min(FIRST_LOST, len(todo)):
+                raise WorkersLostError(
+                    f"the workers of the first {lost_first} runs all died ({outcome['message']}): every run would be "
+                    f"lost. A script that runs a sweep needs its own code under 'if __name__ == \"__main__\":' "
+                    f"(each worker imports it); the rows are in {folder / RUNS}, and a rerun runs these again"
+                )
     return folder / RUNS
 
 
