@@ -323,24 +323,28 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     from ..results.plots import plot
-    from ..results.store import read_table, summary_beside
+    from ..results.store import ResultsError, as_components, read_table, summary_beside
 
     table = Path(args.results)
-    columns = read_table(table)
+    columns = as_components(read_table(table))
     beside = summary_beside(table)
     title = beside.name or table.parent.name
-    for path in plot(columns, Path(args.output) if args.output else table.parent, title, beside.marks):
+    try:
+        figures = plot(columns, Path(args.output) if args.output else table.parent, title, beside.marks)
+    except ResultsError as error:
+        raise ResultsError(f"{table}: {error}") from None
+    for path in figures:
         print(path)
     return Exit.DONE
 
 
 def cmd_animate(args: argparse.Namespace) -> int:
     from ..results.animation import geometry, sample, write
-    from ..results.store import read_table, summary_beside
+    from ..results.store import as_components, read_table, summary_beside
 
     table = Path(args.results)
     beside = summary_beside(table)
-    frames = sample(read_table(table), str(table), args.speed, fell=beside.fell)
+    frames = sample(as_components(read_table(table)), str(table), args.speed, fell=beside.fell)
     output = Path(args.output) if args.output else table.parent / ANIMATION
     with _frames_bar(len(frames)) as bar:
         print(write(frames, output, *geometry(beside.plant), beside.name or table.parent.name, progress=bar))

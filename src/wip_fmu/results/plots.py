@@ -14,6 +14,7 @@ from ..cosim.recording import Table
 from ..scenario.reader import is_number
 from .analysis import UNITS
 from .marks import Marks
+from .store import ResultsError
 
 
 @dataclass(frozen=True)
@@ -165,6 +166,12 @@ def plot(table: Table, folder: str | Path, title: str = "", marks: Marks | None 
     prefix = f"{title}: " if title else ""
     written = []
     shown = [p for panels in OVERVIEW for p in panels if _draws(series, p)]
+    if not shown:
+        drawn = sorted({column for panels in OVERVIEW for p in panels for column, _ in p.lines})[:4]
+        raise ResultsError(
+            "nothing to draw: none of the columns the figures draw is in the table "
+            f"(they are named component.variable: {', '.join(drawn)}, ...)"
+        )
     rows = math.ceil(len(shown) / 2)
     figure = Figure(figsize=(11, 2.4 * rows + 0.6), layout="constrained")
     grid = figure.subplots(rows, 2, sharex=True, squeeze=False).ravel()

@@ -7,6 +7,7 @@ folder holds the earlier pair or the new one, never half of each.
 
 from __future__ import annotations
 
+import csv
 import fcntl
 import hashlib
 import itertools
@@ -193,7 +194,8 @@ def read_table(path: Path) -> Table:
     time (a long run's rows beyond the first ``MEMORY_ROWS`` go to a temporary file)."""
     try:
         with open(path) as file:
-            header = file.readline().strip().split(",")
+            # csv's reader: fmpy quotes every name ("time","plant.theta_b"), we quote none
+            header = next(csv.reader([file.readline().strip()]), [])
             if header[:1] != ["time"]:
                 raise ResultsError(f"{path}: not a results table: need a 'time' column first and one name per column")
             rows = Rows(len(header))
@@ -231,6 +233,15 @@ def _parse(lines: list[str], width: int, first_line: int, path: Path) -> np.ndar
             except ValueError:
                 raise ResultsError(f"{path}: not a results table: line {number}: {value!r} is not a number") from None
     raise ResultsError(f"{path}: not a results table: lines {first_line}-{first_line + len(lines) - 1}")
+
+
+def as_components(table: Table) -> Table:
+    """``table`` with its columns named component.variable: one whose names carry no component
+    (fmpy's table of the plant alone: time, theta_w, theta_b, ...) is read as the plant's."""
+    names = table.columns[1:]
+    if any("." in name for name in names) or "theta_b" not in names:
+        return table
+    return Table([table.columns[0], *(f"plant.{name}" for name in names)], table.blocks)
 
 
 def read(path: Path) -> dict[str, np.ndarray]:
