@@ -330,6 +330,10 @@ def _carry(drafts: list[Path], folder: Path, runtimes: dict[str, bytes], fmi: in
 _NOT_KEPT = re.compile(r"binaries/|sources/|resources/pythonfmu3?/")
 _STAMP = re.compile(r' generationDateAndTime="[^"]*"')
 _TOOL = re.compile(r' generationTool="[^"]*"')
+#: the FMUs' icon, and where each FMI version has it (FMI 2.0: model.png at the top; FMI 3.0:
+#: terminalsAndIcons/icon.png), which tools show for the FMU
+ICON = PACKAGE_DIR / "assets" / "icon.png"
+ICONS = {2: "model.png", 3: "terminalsAndIcons/icon.png"}
 #: what the runtime reads when it is instantiated (the header of native/fmi2_runtime.c)
 RUNTIME_CONFIG = "resources/runtime.txt"
 #: the interfaces of the model description that the runtime serves
@@ -392,6 +396,7 @@ def finish_fmu(
     xml = _TOOL.sub(f' generationTool="{tool}"', _STAMP.sub("", xml, count=1))
     entries.update(documentation(identifier, wrapper.package, carried))
     entries["documentation/index.html"] = documentation_page(xml, sorted(platforms_in(list(entries))))
+    entries[ICONS[fmi]] = ICON.read_bytes()
     held = carried.digests if carried is not None else {}
     guid = _content_token(xml, token, "\n".join(config).encode(), entries, held)
     entries["modelDescription.xml"] = token.sub(f' {wrapper.token}="{guid}"', xml, count=1).encode("utf-8")

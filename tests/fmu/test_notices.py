@@ -1,6 +1,7 @@
 """What an FMU holds for a legal and a tool review: the license notice of every piece of software
-it carries (documentation/licenses/, its index license.txt) and a bill of materials
-(documentation/sbom.cdx.json, CycloneDX 1.5) that accounts for every carried file by its sha256."""
+it carries (documentation/licenses/, its index license.txt), a bill of materials
+(documentation/sbom.cdx.json, CycloneDX 1.5) that accounts for every carried file by its sha256,
+its documentation page and its icon."""
 
 from __future__ import annotations
 
@@ -85,3 +86,11 @@ def test_the_bill_of_materials_is_valid_cyclonedx(fmus, fmus3):
         with zipfile.ZipFile(fmu) as archive:
             error = validator.validate_str(archive.read("documentation/sbom.cdx.json").decode())
         assert error is None, (fmu, error)
+
+
+def test_each_fmu_has_its_icon_where_its_fmi_version_puts_it(fmus, fmus3):
+    for fmi, built in ((2, fmus), (3, fmus3)):
+        for fmu in built.values():
+            with zipfile.ZipFile(fmu) as archive:
+                icon = archive.read("model.png" if fmi == 2 else "terminalsAndIcons/icon.png")
+            assert icon.startswith(b"\x89PNG\r\n\x1a\n"), fmu
