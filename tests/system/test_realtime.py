@@ -86,6 +86,8 @@ def test_ctrl_c_ends_a_realtime_run_with_the_results_so_far(fmus, tmp_path):
     rows = (out / "results.csv").read_text().splitlines()
     assert float(rows[-1].split(",")[0]) == pytest.approx(summary["stop_time"])
     assert "interrupted at t = " in stdout
+    # an interrupted run says nothing of its expectations: each not judged, none failed
+    assert "FAIL" not in stdout and "skip: does not fall (not judged: the run was interrupted" in stdout
 
 
 @pytest.mark.slow

@@ -60,3 +60,29 @@ def test_a_mistyped_variable_gets_the_closest_one(capsys, tmp_path, fmus, extra,
     code, err = refused(capsys, *args)
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and expected in lines[0], err
+
+
+def test_a_quick_look_at_the_paper_passes_its_expectations_are_not_judged(fmus, tmp_path, capsys):
+    """`run paper --stop 0.01`: the run completes; the expectations whose window starts later are
+    'skip' (the run says nothing of them) and fail no run: exit 0. A run that fell before a window
+    still fails it."""
+    code = main(["run", "paper", "--stop", "0.01", "-o", str(tmp_path / "q"), "--fmus", str(fmus["WipPlant"].parent)])
+    out = capsys.readouterr().out
+    assert code == 0 and "pass: does not fall" in out, out
+    assert out.count("skip: ") == 2 and "not judged: the run ended at 0.01 s, before its window" in out
+    heavy = [
+        "run",
+        "paper",
+        "--set",
+        "plant.m_b=120",
+        "--set",
+        "controller.u_max=300",
+        "--stop",
+        "2",
+        "-o",
+        str(tmp_path / "h"),
+    ]
+    heavy.append("--fmus")
+    code = main([*heavy, str(fmus["WipPlant"].parent)])
+    out = capsys.readouterr().out
+    assert code == 1 and "FAIL: does not fall" in out and "skip" not in out, out

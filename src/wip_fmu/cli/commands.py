@@ -110,7 +110,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if result.message:
         print(f"  {result.message}")
     for verdict in verdicts:
-        print(f"  {'pass' if verdict.passed else 'FAIL'}: {verdict.expectation} ({verdict.detail})")
+        mark = "pass" if verdict.passed and verdict.judged else "skip" if verdict.passed else "FAIL"
+        print(f"  {mark}: {verdict.expectation} ({verdict.detail})")
     print(f"  wrote {table} and {summary_file}")
     if args.plot or args.show:
         from ..results.plots import plot

@@ -224,9 +224,14 @@ def metrics(result: Result, setup: Setup, truth: Table) -> dict[str, float | boo
 
 @dataclass(frozen=True)
 class Verdict:
+    """An expectation's verdict on a run: ``passed``, why (``detail``); ``judged`` False when the
+    run says nothing of it (a run interrupted, or shortened before the expectation's window: it
+    then neither passes nor fails, and ``passed`` is True so that it fails no run)."""
+
     expectation: str
     passed: bool
     detail: str
+    judged: bool = True
 
 
 def _verdict(expectation: Expectation, result: Result, window: _Window | None, last_time: float | None) -> Verdict:
@@ -235,12 +240,18 @@ def _verdict(expectation: Expectation, result: Result, window: _Window | None, l
     text = str(expectation)
     if result.status == "error":  # a run that went wrong decides nothing
         return Verdict(text, False, f"undecided: status error at t = {result.stop_time:g} s")
+    if result.status == "interrupted":  # stopped by a signal: what it would have done is not known
+        return Verdict(text, True, f"not judged: the run was interrupted at t = {result.stop_time:g} s", judged=False)
     if expectation.falls is not None:
         detail = f"status {result.status} at t = {result.stop_time:g} s"
         # "does not fall" asks for a run that went to its end, not only for no fall
         return Verdict(text, fell(result) if expectation.falls else result.complete, detail)
     assert window is not None  # an expectation on a variable has its window (verdicts)
     short = expectation.before is not None and (last_time is None or last_time < expectation.before - 1e-12)
+    if (short or not window.count) and result.complete:  # a run shortened to look (--stop): not its window
+        return Verdict(
+            text, True, f"not judged: the run ended at {result.stop_time:g} s, before its window", judged=False
+        )
     if short or not window.count:
         return Verdict(text, False, f"the run stopped at {result.stop_time:g} s, before the window ends")
     failures = []
