@@ -86,3 +86,14 @@ def test_a_quick_look_at_the_paper_passes_its_expectations_are_not_judged(fmus, 
     code = main([*heavy, str(fmus["WipPlant"].parent)])
     out = capsys.readouterr().out
     assert code == 1 and "FAIL: does not fall" in out and "skip" not in out, out
+
+
+def test_a_table_written_for_another_fmu_says_what_this_one_takes(fmus, tmp_path, capsys):
+    """paper.toml's [controller] table sets the TSMC's c_smc; with the LQR in the controller's place
+    the refusal names the LQR's parameters."""
+    args = ["run", "paper", "--set", "system.controller=lqr", "--stop", "0.01", "-o", str(tmp_path / "l")]
+    code, err = refused(capsys, *args, "--fmus", str(fmus["WipPlant"].parent))
+    assert (
+        code == 2 and "controller.c_smc: WipLqr ('controller') has no variable 'c_smc' (its [controller] table" in err
+    )
+    assert "is not for WipLqr, whose parameters are k1, k2, k3, k4, u_max" in err, err

@@ -147,7 +147,11 @@ class _Binding:
         info = self.interfaces[port.component].variables.get(port.variable)
         model = self.interfaces[port.component].model_name
         if info is None:
-            hint = did_you_mean(port.variable, self.interfaces[port.component].variables)
+            variables = self.interfaces[port.component].variables
+            hint = did_you_mean(port.variable, variables)
+            if not hint and key.startswith(f"{port.component}."):  # its table was written for another FMU
+                parameters = ", ".join(sorted(name for name, v in variables.items() if v.causality == "parameter"))
+                hint = f" (its [{port.component}] table is not for {model}, whose parameters are {parameters})"
             raise ScenarioError(f"{file}: {key}: {model} ('{port.component}') has no variable '{port.variable}'{hint}")
         if need == "settable" and not info.settable:
             raise ScenarioError(f"{file}: {key}: {port} is an {info.causality}, not a parameter or an input")
