@@ -70,11 +70,11 @@ def _fmucheck() -> str | None:
 
 @pytest.mark.parametrize("name", list(OUTPUTS))
 def test_the_compliance_checker_passes_each_fmu_where_no_python_is(hidden, fmus, tmp_path, name):
-    """fmuCheck (built by shared/tools/build-fmucheck.sh; WIP_FMU_FMUCHECK names another) simulates
+    """fmuCheck (built as docs/tools.md says; WIP_FMU_FMUCHECK names another) simulates
     each FMU with its default experiment: 0 errors, and the FMU was instantiated."""
     checker = _fmucheck()
     if checker is None:
-        pytest.skip("fmuCheck is not built here (../shared/tools/build-fmucheck.sh)")
+        pytest.skip("fmuCheck is not built here (docs/tools.md says how)")
     out = tmp_path / "out.csv"
     done = subprocess.run(
         [*hidden, checker, "-l", "4", "-o", str(out), "-h", "1e-3", "-s", "0.05", str(fmus[name])],

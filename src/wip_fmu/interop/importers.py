@@ -15,10 +15,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-#: where ../shared/tools/build-fmucheck.sh installs the FMI Compliance Checker
+#: where a build of the FMI Compliance Checker is looked for (docs/tools.md says how to build it)
 FMUCHECK = Path.home() / ".cache" / "fmucheck" / "bin" / "fmuCheck.linux64"
 
-#: where ../shared/tools/build-fmusim.sh installs fmusim
+#: where a build of fmusim is looked for (docs/tools.md says how to build it)
 FMUSIM = Path.home() / ".cache" / "fmusim" / "bin" / "fmusim"
 
 #: where tools/build-fmil3.sh installs FMI Library 3.0
@@ -121,7 +121,7 @@ class NativeImporter(Importer):
 
 
 class FmuCheck(NativeImporter):
-    """The FMI Compliance Checker (FMI 1.0 and 2.0), from ../shared/tools/build-fmucheck.sh, or
+    """The FMI Compliance Checker (FMI 1.0 and 2.0), built as docs/tools.md says, or
     $WIP_FMU_FMUCHECK; with its input file option."""
 
     name = "FMUChecker"
@@ -156,7 +156,7 @@ class FmuCheck(NativeImporter):
 
 class Fmusim(NativeImporter):
     """fmusim, the Reference-FMUs' importer (FMI 2.0 and 3.0, CS and ME), from
-    ../shared/tools/build-fmusim.sh, or $WIP_FMU_FMUSIM; its input file option."""
+    a build as docs/tools.md says, or $WIP_FMU_FMUSIM; its input file option."""
 
     name = "fmusim"
     variable, default = "WIP_FMU_FMUSIM", FMUSIM
