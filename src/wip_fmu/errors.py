@@ -24,6 +24,7 @@ class RunError(WipFmuError):
     """A co-simulation, an FMU call or another tool's run that failed: which one, when and why."""
 
 
-class MachineError(WipFmuError):
+class MachineError(WipFmuError, OSError):
     """The machine ran out of something while wip-fmu wrote or worked: the disk, the file-size
-    limit, a quota, memory; the message names the file or the work, and nothing partial is kept."""
+    limit, a quota, memory; the message names the file or the work, and nothing partial is kept.
+    An OSError too, as what it stands for is: code that catches those catches it."""

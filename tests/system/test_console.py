@@ -103,7 +103,8 @@ def test_a_run_through_it_writes_what_a_run_in_process_writes(fmus, tmp_path):
     folder = str(next(iter(fmus.values())).parent)
     args = ["run", str(ROOT / "scenarios" / "paper.toml"), "--stop", "0.05", "--fmus", folder, "-q"]
     done = subprocess.run([sys.executable, "-m", "wip_fmu", *args, "-o", str(tmp_path / "ended")], capture_output=True)
-    assert done.returncode == main([*args, "-o", str(tmp_path / "in_process")]) == 1  # the 10 s windows fail
+    # the windows of the paper's 10 s that a 0.05 s run does not reach are skipped, not failed
+    assert done.returncode == main([*args, "-o", str(tmp_path / "in_process")]) == 0
     ended, in_process = tmp_path / "ended", tmp_path / "in_process"
     assert (ended / "results.csv").read_bytes() == (in_process / "results.csv").read_bytes()
     summaries = [json.loads((folder / "summary.json").read_text()) for folder in (ended, in_process)]
