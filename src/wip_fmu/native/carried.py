@@ -406,41 +406,39 @@ def share(entries: dict[str, bytes]) -> dict[str, bytes]:
     from .platforms import PLATFORMS
 
     configs = sorted(n for n in entries if re.fullmatch(r"resources/[^/]+/resources/runtime\.txt", n))
-    shared: dict[str, dict[str, bytes]] = {}
+    files: dict[str, dict[str, bytes]] = {}  # platform -> its carried files (but stdlib.zip)
+    modules: dict[str, dict[str, bytes]] = {}  # platform -> the union of its stdlib.zip modules
     glibc: dict[str, tuple[int, int]] = {}
     for config in configs:
         root = config.rsplit("/", 1)[0]
-        for line in entries[config].decode().splitlines():
-            described = config_key(line)
-            if described is None or described[0] not in PLATFORMS:
-                continue
-            platform, key = described
+        named = [(config_key(line), line) for line in entries[config].decode().splitlines()]
+        for (platform, key), line in [(d, line) for d, line in named if d is not None and d[0] in PLATFORMS]:
+            if key == "glibc":
+                major, minor = line.split("=", 1)[1].split(".")[:2]
+                glibc[platform] = max(glibc.get(platform, (2, 17)), (int(major), int(minor)))
+        for platform in sorted({d[0] for d, _ in named if d is not None and d[0] in PLATFORMS}):
             home = folder(platform)
-            files, modules = shared.setdefault(platform, {}), shared.setdefault(f"{platform} stdlib", {})
             for name in [n for n in entries if n.startswith(f"{root}/{home}/")]:
                 inner, data = name[len(root) + 1 :], entries.pop(name)
                 if inner == f"{home}/stdlib.zip":
                     with zipfile.ZipFile(io.BytesIO(data)) as archive:
-                        modules.update({item: archive.read(item) for item in archive.namelist()})
+                        modules.setdefault(platform, {}).update({i: archive.read(i) for i in archive.namelist()})
                 else:
-                    files[inner] = data
-            if key == "glibc":
-                major, minor = line.split("=", 1)[1].split(".")[:2]
-                glibc[platform] = max(glibc.get(platform, (2, 17)), (int(major), int(minor)))
-    platforms = sorted(p for p in shared if p in PLATFORMS)
+                    files.setdefault(platform, {})[inner] = data
+    platforms = sorted(files.keys() | modules.keys())
     if not platforms:
         return entries
     for platform in platforms:
-        files = shared[platform]
-        if shared[f"{platform} stdlib"]:
-            files[f"{folder(platform)}/stdlib.zip"] = stdlib_archive(shared[f"{platform} stdlib"])
-        entries.update({f"resources/{name}": data for name, data in files.items()})
+        held = files.setdefault(platform, {})
+        if modules.get(platform):
+            held[f"{folder(platform)}/stdlib.zip"] = stdlib_archive(modules[platform])
+        entries.update({f"resources/{name}": data for name, data in held.items()})
     for config in configs:
         lines = entries[config].decode().splitlines()
         kept = [line for line in lines if config_key(line) is None]
         if len(kept) == len(lines):
             continue
         for platform in platforms:  # from resources/<n>/resources/
-            kept += config_lines(platform, shared[platform], glibc.get(platform), prefix="../../")
+            kept += config_lines(platform, files[platform], glibc.get(platform), prefix="../../")
         entries[config] = "".join(f"{line}\n" for line in kept).encode()
     return entries
