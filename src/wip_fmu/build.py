@@ -420,21 +420,16 @@ def documentation(identifier: str, package: str, carried: Carried | None) -> dic
     ``documentation/licenses/`` (its index ``license.txt``, wip-fmu's and pythonfmu's own; the carried
     software's come in the carried archive) and the bill of materials ``documentation/sbom.cdx.json``
     (CycloneDX 1.5: each component, its version, license, notice and the sha256 of its files)."""
+    from importlib import metadata
+
     from .native.carried import LICENSES
 
-    versions = {"wip-fmu": __version__, package: _distribution_version(package)}
-    own: list[dict] = [
-        {"name": "wip-fmu", "version": __version__, "license": "MIT", "notice": f"{LICENSES}/wip-fmu.txt", "files": []},
-        {
-            "name": package,
-            "version": versions[package],
-            "license": "MIT",
-            "notice": f"{LICENSES}/{package}.txt",
-            "files": [],
-        },
-    ]
-    texts: dict[str, bytes] = {f"{LICENSES}/wip-fmu.txt": license_text("wip-fmu")}
-    texts[f"{LICENSES}/{package}.txt"] = license_text(package)
+    own: list[dict] = []
+    texts: dict[str, bytes] = {}
+    for name in ("wip-fmu", package):
+        notice = f"{LICENSES}/{name}.txt"
+        own.append({"name": name, "version": metadata.version(name), "license": "MIT", "notice": notice, "files": []})
+        texts[notice] = license_text(name)
     listed = [*own, *(carried.components if carried is not None else ())]
     index = [f"{identifier}: the software this FMU holds and the notice of each (SPDX identifiers).", ""]
     for c in listed:
@@ -513,12 +508,6 @@ and the notice of each; <a href="sbom.cdx.json">sbom.cdx.json</a> is its bill of
 </body></html>
 """
     return page.encode("utf-8")
-
-
-def _distribution_version(distribution: str) -> str:
-    from importlib import metadata
-
-    return metadata.version(distribution)
 
 
 def _is_module(name: str) -> bool:
