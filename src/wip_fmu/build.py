@@ -293,7 +293,7 @@ def build_runtimes(
     host = host_platform()
     chosen = parse(list(platforms)) if platforms else [p for p in PLATFORMS.values()]
     runtimes: dict[str, bytes] = {}
-    left_out = []
+    left_out: dict[str, list[str]] = {}  # why -> the platforms left out for it
     for platform in chosen:
         try:
             runtime = compile_runtime(fmi, platform=platform.name)
@@ -303,9 +303,10 @@ def build_runtimes(
         except PlatformUnavailableError as why:
             if platforms or (host is not None and platform == host):
                 raise PlatformUnavailableError(f"platform {platform.name}: {why}") from None
-            left_out.append(f"{platform.name} ({why})")
+            left_out.setdefault(str(why), []).append(platform.name)
     if left_out and report is not None:
-        report(f"the FMUs hold no binaries for {'; '.join(left_out)}")
+        reasons = "; ".join(f"{', '.join(names)}: {why}" for why, names in left_out.items())
+        report(f"the FMUs hold no binaries for {reasons}")
     return runtimes
 
 
