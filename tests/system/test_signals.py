@@ -48,7 +48,7 @@ def test_ctrl_c_in_a_sweep_stops_it_with_only_whole_rows(fmus, tmp_path):
     stops them; exit 130, one line, every row written is a completed run (none an FMU error from a
     worker's interrupted call), and no process of the group is left."""
     sweep = tmp_path / "s.toml"
-    stops = ", ".join(str(5.0 + k) for k in range(8))
+    stops = ", ".join(str(5.0 + k) for k in range(40))  # far more than run before the signal
     sweep.write_text(
         f'scenario = "{Path(__file__).parents[2] / "scenarios" / "paper.toml"}"\nmode = "grid"\n'
         f'[[parameter]]\nkey = "simulation.stop"\nvalues = [{stops}]\n'
@@ -58,14 +58,17 @@ def test_ctrl_c_in_a_sweep_stops_it_with_only_whole_rows(fmus, tmp_path):
     process = subprocess.Popen(
         command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
     )
-    time.sleep(6.0)  # the workers started and running
+    runs = tmp_path / "out" / "runs.csv"
+    deadline = time.monotonic() + 300.0
+    while not (runs.exists() and len(runs.read_text().splitlines()) > 1):  # a first run completed
+        assert process.poll() is None and time.monotonic() < deadline, process.communicate()
+        time.sleep(0.2)
     os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
     assert err.strip().splitlines()[-1].endswith("interrupted"), err
-    rows = (
-        (tmp_path / "out" / "runs.csv").read_text().splitlines()[1:] if (tmp_path / "out" / "runs.csv").exists() else []
-    )
+    rows = runs.read_text().splitlines()[1:]
+    assert 0 < len(rows) < 40, rows
     assert all(",completed," in row for row in rows), rows
     for _ in range(100):  # nothing of the group is left (a zombie until init reaps it)
         try:
