@@ -287,26 +287,51 @@ def build_runtimes(
     """Platform name -> FMI version ``fmi``'s runtime for it, and each platform's interpreter made
     ready (fetched into the cache): for ``platforms`` (each one must be had: PlatformUnavailableError),
     or None: this machine's and every other that can be had, ``report`` told of those left out."""
+    from .native.carried import fallback
     from .native.interpreters import interpreter
-    from .native.platforms import PLATFORMS, PlatformUnavailableError, host_platform, is_host, parse
+    from .native.platforms import (
+        PLATFORMS,
+        PlatformUnavailableError,
+        cross_compiled,
+        host_platform,
+        is_host,
+        parse,
+        zig,
+    )
+    from .native.source_build import built
 
     host = host_platform()
     chosen = parse(list(platforms)) if platforms else [p for p in PLATFORMS.values()]
     runtimes: dict[str, bytes] = {}
     left_out: dict[str, list[str]] = {}  # why -> the platforms left out for it
+    fallbacks: list[str] = []
     for platform in chosen:
         try:
             runtime = compile_runtime(fmi, platform=platform.name)
-            if not is_host(platform):
+            if platform.layer == "platform_posix.c":
+                source, why = None, ""
+                try:
+                    source = built(platform.name)
+                    if not cross_compiled(platform):  # the interpreter from the cache, the runtime by cc
+                        zig()
+                except PlatformUnavailableError as reason:
+                    why = str(reason)
+                if why:
+                    carried = fallback(platform.name, runtime, source)
+                    fallbacks.append(f"{platform.name}: {why}; its FMUs carry {carried}")
+            elif not is_host(platform):
                 interpreter(platform.name)
             runtimes[platform.name] = runtime
         except PlatformUnavailableError as why:
             if platforms or (host is not None and platform == host):
                 raise PlatformUnavailableError(f"platform {platform.name}: {why}") from None
             left_out.setdefault(str(why), []).append(platform.name)
-    if left_out and report is not None:
-        reasons = "; ".join(f"{', '.join(names)}: {why}" for why, names in left_out.items())
-        report(f"the FMUs hold no binaries for {reasons}")
+    if report is not None:
+        if left_out:
+            reasons = "; ".join(f"{', '.join(names)}: {why}" for why, names in left_out.items())
+            report(f"the FMUs hold no binaries for {reasons}")
+        for line in fallbacks:
+            report(line)
     return runtimes
 
 

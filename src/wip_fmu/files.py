@@ -85,6 +85,17 @@ def check_output(target: Path) -> None:
         raise OutputError(f"{target}: {problem}: the output must be a file")
 
 
+def move_made_folder(made: Path, target: Path, complete: Path) -> None:
+    """Move the folder ``made`` (in :func:`private_folder` of ``target``) to ``target``, a cache
+    entry: where another process moved its own copy there first (``complete``, a file or folder
+    that only a whole entry holds, is there), that one is kept and ``made`` is left to be removed."""
+    try:
+        os.replace(made, target)
+    except OSError:
+        if not complete.exists():
+            raise
+
+
 @contextmanager
 def private_folder(beside: Path) -> Iterator[Path]:
     """A folder of its own in ``beside``'s folder for temporary files, removed at the end: made by

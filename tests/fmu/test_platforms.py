@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import zipfile
@@ -19,7 +20,14 @@ from wip_fmu.build import FMUS, build_fmus
 from wip_fmu.native import NativeBuildError
 from wip_fmu.native import interpreters as interpreters_module
 from wip_fmu.native.carried import folder as carried_folder
-from wip_fmu.native.platforms import PLATFORMS, PlatformUnavailableError, host_platform, platforms_in, zig
+from wip_fmu.native.platforms import (
+    PLATFORMS,
+    PlatformUnavailableError,
+    cross_compiled,
+    host_platform,
+    platforms_in,
+    zig,
+)
 
 from .helpers import rewritten
 from .test_hosts import OUTPUTS, STEPS, H, reference_value
@@ -247,7 +255,8 @@ def test_an_unknown_platform_is_refused_before_anything_is_written(tmp_path):
 
 def test_a_platform_without_its_compiler_is_left_out_in_one_line_or_refused(tmp_path, monkeypatch):
     """Without zig, a plain build holds this machine's platform and says in one line which it left
-    out; a build that asks for one of them stops before writing anything."""
+    out, and in another that its interpreter is not built from source and which glibc it then
+    needs; a build that asks for one of them stops before writing anything."""
     import importlib.util
 
     real = importlib.util.find_spec
@@ -256,8 +265,15 @@ def test_a_platform_without_its_compiler_is_left_out_in_one_line_or_refused(tmp_
     built = build_fmus(tmp_path / "plain", specs=(FMUS[1],), report=lines.append)
     with zipfile.ZipFile(built[0]) as archive:
         assert platforms_in(archive.namelist()) == [host_platform().name]  # type: ignore[union-attr]
-    assert len(lines) == 1, lines
+    assert len(lines) == 2, lines
     assert all(name in lines[0] for name in CROSS) and "zig, is not installed" in lines[0]
+    # the CPython built from source in the cache, or the building Python's libpython: the runtime is cc's
+    host = host_platform().name  # type: ignore[union-attr]
+    assert lines[1].startswith(f"{host}: its compiler, zig, is not installed") and "its FMUs carry " in lines[1]
+    needed = re.fullmatch(r".* glibc (2\.\d+) or newer", lines[1])
+    assert needed is not None and needed[1] != "2.17", lines
+    with zipfile.ZipFile(built[0]) as archive:
+        assert f"{host}:glibc={needed[1]}\n" in archive.read("resources/runtime.txt").decode()
     with pytest.raises(PlatformUnavailableError, match=f"platform {CROSS[0]}: its compiler, zig, is not installed"):
         build_fmus(tmp_path / "asked", platforms=[CROSS[0]])
     assert not (tmp_path / "asked").exists()
@@ -273,13 +289,15 @@ def test_a_download_that_is_not_the_pinned_file_is_refused_before_it_is_unpacked
 
 
 def test_each_platforms_runtime_is_the_same_bytes_from_another_cache(tmp_path, monkeypatch):
-    """A cross runtime compiled with fresh caches at another path (zig's and ours) is the same
-    bytes as the build's: nothing of the building machine's paths is inside."""
+    """A runtime that zig compiles (every platform's, this machine's Linux too) compiled with fresh
+    caches at another path (zig's and ours) is the same bytes as the build's: nothing of the
+    building machine's paths is inside."""
     from wip_fmu.native import compile_runtime
 
-    first = {p: compile_runtime(3, platform=p) for p in CROSS}
+    zig_made = [p for p in PLATFORMS if cross_compiled(PLATFORMS[p])]
+    first = {p: compile_runtime(3, platform=p) for p in zig_made}
     monkeypatch.setenv("WIP_FMU_CACHE", str(tmp_path / "other cache"))
-    for platform in CROSS:
+    for platform in zig_made:
         if PLATFORMS[platform].suffix == ".dll" and not os.environ.get("CI"):
             continue  # zig builds mingw-w64's C library anew in a fresh cache: minutes, done in CI only
         assert compile_runtime(3, platform=platform) == first[platform], platform

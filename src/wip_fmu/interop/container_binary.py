@@ -1,5 +1,6 @@
-"""fmu-manipulation-toolbox's container library for a platform its wheel ships no binary for
-(AArch64 Linux; the wheel has linux64, win64 and darwin64): compiled with the pinned zig from the C
+"""fmu-manipulation-toolbox's container library for a Linux platform its wheel ships no binary for
+(AArch64; the wheel has linux64, win64 and darwin64), or one for a newer glibc than the FMUs target
+(its linux64 library needs 2.34; ours 2.17, ``native/source_build.py``): compiled with the pinned zig from the C
 sources of the toolbox's sdist (pinned by version and sha256 in ``native/pins.toml``), the two
 folder names its ``fmu.h`` gives the embedded FMUs' binaries on Linux set to the platform's, and
 kept in the user's cache (``native/cache.py``)."""
@@ -7,7 +8,6 @@ kept in the user's cache (``native/cache.py``)."""
 from __future__ import annotations
 
 import io
-import os
 import tarfile
 import tempfile
 from pathlib import Path
@@ -24,8 +24,8 @@ _FOLDERS = ('#   define FMU2_BINDIR      "linux64"', '#   define FMU3_BINDIR    
 
 
 def container_library(platform: str) -> bytes:
-    """The container library for ``platform`` (a Linux one of :data:`PLATFORMS` that is not
-    x86_64's), compiled once; PlatformUnavailableError when zig or the sdist cannot be had."""
+    """The container library for ``platform`` (a Linux one of :data:`PLATFORMS`), compiled once;
+    PlatformUnavailableError when zig or the sdist cannot be had."""
     from ..native import standard_headers
     from ..native.cache import compiled
 
@@ -57,7 +57,7 @@ def container_library(platform: str) -> bytes:
 
 def _sources(pin: dict, what: str) -> Path:
     """The sdist's container/*.c and *.h, unpacked once into the user's cache (the sdist checked first)."""
-    from ..files import private_folder, user_cache_folder
+    from ..files import move_made_folder, private_folder, user_cache_folder
     from ..native.interpreters import sdist
 
     folder = user_cache_folder("build", "container-sources") / f"{pin['version']}-{pin['sha256'][:16]}"
@@ -73,9 +73,5 @@ def _sources(pin: dict, what: str) -> Path:
                     extracted = archive.extractfile(member)
                     if extracted is not None:
                         (unpacked / parts[2]).write_bytes(extracted.read())
-        try:
-            os.replace(unpacked, folder)
-        except OSError:
-            if not (folder / "container.c").is_file():  # another build's copy moved in first
-                raise
+        move_made_folder(unpacked, folder, folder / "container.c")
     return folder

@@ -260,9 +260,10 @@ def export_container(setup: Setup, target: Path) -> Path:
 
 def _missing_container_libraries(entries: dict[str, bytes]) -> dict[str, bytes]:
     """``binaries/<folder>/<identifier>.so`` for each Linux platform that every embedded FMU
-    (``resources/<n>/``) holds a binary for and the container does not (the toolbox's wheel ships
-    linux64, win64 and darwin64: AArch64's is compiled from its sources, ``container_binary.py``)."""
-    from ..native.platforms import PLATFORMS, platforms_in
+    (``resources/<n>/``) holds a binary for and the container does not, or holds for a newer glibc
+    than zig targets (the toolbox's wheel ships linux64, needing glibc 2.34, win64 and darwin64):
+    compiled from the toolbox's sources, ``container_binary.py``."""
+    from ..native.platforms import PLATFORMS, cross_compiled, platforms_in
     from .container_binary import container_library
 
     embedded = sorted(
@@ -272,7 +273,7 @@ def _missing_container_libraries(entries: dict[str, bytes]) -> dict[str, bytes]:
         set(platforms_in([n[len(f"resources/{e}/") :] for n in entries if n.startswith(f"resources/{e}/")]))
         for e in embedded
     ]
-    own = set(platforms_in(list(entries)))
+    own = {p for p in platforms_in(list(entries)) if not (p.endswith("-linux") and cross_compiled(PLATFORMS[p]))}
     missing = set.intersection(*held) - own if held else set()
     identifier = re.search(rb'modelIdentifier="([^"]+)"', entries["modelDescription.xml"])
     if identifier is None:

@@ -93,7 +93,7 @@ def compile_runtime(fmi: int = 2, flags: tuple[str, ...] = FLAGS, platform: str 
     headers, flags, compiler and Python (the cache of :mod:`.cache`: a build where only the models
     changed compiles nothing). PlatformUnavailableError when its compiler cannot be had."""
     from .cache import compiled
-    from .platforms import PLATFORMS, compiler_command, host_platform, is_host, zig_environment
+    from .platforms import PLATFORMS, compiler_command, cross_compiled, host_platform, zig_environment
 
     target = PLATFORMS[platform] if platform else host_platform()
     if target is None:
@@ -109,7 +109,7 @@ def compile_runtime(fmi: int = 2, flags: tuple[str, ...] = FLAGS, platform: str 
     )
     own = [f'-DWIP_PLATFORM="{target.name}"']
     output = f"runtime{target.suffix}"
-    if is_host(target):
+    if not cross_compiled(target):
         command = [*compiler_command(target), *FLAGS, *flags, *own, "-I.", f"-I{include}", "-o", output]
         return compiled(f"runtime{fmi}", [*command, *units, *target.libraries], sources, output, python).read_bytes()
     # zig: no -fPIC for Windows (its DLLs are position-independent anyway), stripped (no path of this
@@ -132,7 +132,7 @@ def windows_python_headers() -> Path:
     user's cache (Python.h includes "pyconfig.h" from its own folder, so the folder is a copy)."""
     import hashlib
 
-    from ..files import private_folder, user_cache_folder
+    from ..files import move_made_folder, private_folder, user_cache_folder
 
     include = python_headers()
     digest = hashlib.sha256(WINDOWS_PYCONFIG.read_bytes())
@@ -147,11 +147,7 @@ def windows_python_headers() -> Path:
             (tmp / path.relative_to(include)).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(path, tmp / path.relative_to(include))
         shutil.copyfile(WINDOWS_PYCONFIG, tmp / "pyconfig.h")
-        try:
-            os.replace(tmp, target)
-        except OSError:
-            if not target.is_dir():  # another build moved its copy in first
-                raise
+        move_made_folder(tmp, target, target)
     return target
 
 

@@ -4,13 +4,15 @@ where no Python is installed.
 Under ``resources/pythonX.Y-<platform>/`` (X.Y the building Python's version, the platform as FMI
 3.0 names it: :func:`folder`) an FMU holds, for Linux:
 
-- ``libpythonX.Y.so.1.0``: the building Python's own library, stripped (x86_64), or Debian's
+- ``libpythonX.Y.so.1.0``: CPython built from source for an old glibc (``source_build.py``);
+  where that cannot be had, the building Python's own library, stripped (x86_64), or Debian's
   (aarch64: ``interpreters.py``);
 - ``stdlib.zip``: the standard-library modules its slaves import, compiled (``carry_probe.py``
   says how they are found; another platform's are the same modules, compiled from its sources);
 - ``lib-dynload/``: the extension modules among them;
-- ``lib/``: the shared libraries those need that glibc does not provide (``libffi`` for
-  ``ctypes``, ``libuuid`` for ``uuid``; ``libz`` and ``libexpat`` for Debian's libpython);
+- ``lib/``: with the fallbacks only, the shared libraries those need that glibc does not provide
+  (``libffi`` for ``ctypes``, ``libuuid`` for ``uuid``; ``libz`` and ``libexpat`` for Debian's
+  libpython): built from source, they are linked into the modules;
 
 and for Windows the embeddable distribution's ``pythonXY.dll`` with the C runtime beside it, its
 whole ``pythonXY.zip`` (the standard library, compiled) and the ``.pyd`` extension modules the
@@ -49,6 +51,7 @@ from ..archive import DATE, add_entries
 from ..files import user_cache_folder, writing
 from . import NativeBuildError, notices
 from .carry_probe import GLIBC as GLIBC_LIBRARIES
+from .source_build import ready
 
 VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
 #: where an FMU holds the license notices (FMI 3.0's documentation/licenses/; FMI 2.0 FMUs alike)
@@ -196,6 +199,7 @@ _MAKERS = (
     Path(__file__).with_name("pins.toml"),
     Path(__file__).with_name("interpreters.py"),
     Path(__file__).with_name("notices.py"),
+    Path(__file__).with_name("source_build.py"),
 )
 _HASH = re.compile(r"[0-9a-f]{12}")  # the bundle's content hash in its package and script names
 
@@ -211,6 +215,7 @@ def _carry_key(resources: Path, modules: list[str], runtimes: dict[str, bytes]) 
         digest.update(f"{made}\0{status.st_size}\0{status.st_mtime_ns}\0".encode())
     for platform, runtime in sorted(runtimes.items()):
         digest.update(platform.encode() + b"\0" + hashlib.sha256(runtime).digest())
+        digest.update(str(ready(platform)).encode() + b"\0")  # built from source, or the fallback
     for maker in _MAKERS:
         digest.update(maker.read_bytes())
     for path in sorted(resources.rglob("*.py")):
@@ -267,10 +272,13 @@ def _platform_files(platform: str, probe: Probe, runtime: bytes) -> tuple[dict[s
     ``runtime`` need (None: not a glibc platform)."""
     from .platforms import PLATFORMS, is_host
 
-    if is_host(PLATFORMS[platform]):
-        files = _host_files(platform, probe)
-    elif platform.endswith("-windows"):
+    if platform.endswith("-windows"):
         return _windows_files(platform, probe), None
+    source = ready(platform)
+    if source is not None:
+        files = _source_files(platform, probe, source)
+    elif is_host(PLATFORMS[platform]):
+        files = _host_files(platform, probe)
     else:
         files = _debian_files(platform, probe)
     elf = [runtime, *(data for name, data in files.items() if not name.endswith(".zip"))]
@@ -288,6 +296,36 @@ def _host_files(platform: str, probe: Probe) -> dict[str, bytes]:
     return files
 
 
+def fallback(platform: str, runtime: bytes, source: Path | None) -> str:
+    """What a Linux ``platform``'s FMUs carry when zig cannot build for the old glibc: the CPython
+    built from source (``source``, from the cache) beside a runtime of the machine's compiler, else
+    the building Python's own libpython or Debian's for another machine; and the glibc that and the
+    ``runtime`` need: the end of the build's line that says so."""
+    from .interpreters import interpreter
+    from .platforms import PLATFORMS, is_host
+
+    if source is not None:
+        what, library = "the CPython built from source and a runtime of this machine's compiler, which need", source
+    elif is_host(PLATFORMS[platform]):
+        what, library = "the building Python's libpython, which needs", libpython()
+    else:
+        what, library = "Debian's libpython, which needs", interpreter(platform) / "usr" / "lib" / _TRIPLETS[platform]
+    library = library / LIBPYTHON if library.is_dir() else library
+    major, minor = glibc_needed([runtime, library.resolve().read_bytes()])
+    return f"{what} glibc {major}.{minor} or newer"
+
+
+def _source_files(platform: str, probe: Probe, root: Path) -> dict[str, bytes]:
+    """The interpreter built from source for ``platform`` (``source_build.py``, in ``root``): its
+    libpython, the probed modules compiled from its standard library's sources and its extension
+    modules of the probed names (libffi, libuuid and expat are inside the modules that use them)."""
+    home = folder(platform)
+    files = {f"{home}/{LIBPYTHON}": (root / LIBPYTHON).read_bytes()}
+    files[f"{home}/stdlib.zip"] = _compiled_stdlib(platform, probe, root / "Lib")
+    files.update(_extension_files(platform, probe, root / "lib-dynload", files[f"{home}/{LIBPYTHON}"]))
+    return files
+
+
 def _debian_files(platform: str, probe: Probe) -> dict[str, bytes]:
     """Debian's libpython of ``platform`` (already stripped), the probed modules compiled from its
     standard library's sources, its extension modules of the probed names (those not built into its
@@ -295,11 +333,27 @@ def _debian_files(platform: str, probe: Probe) -> dict[str, bytes]:
     from .interpreters import interpreter
 
     root = interpreter(platform)
-    triplet = {"aarch64-linux": "aarch64-linux-gnu"}[platform]
+    triplet = _TRIPLETS[platform]
     stdlib = root / "usr" / "lib" / f"python{VERSION}"
     library = (root / "usr" / "lib" / triplet / LIBPYTHON).resolve()
     home = folder(platform)
     files = {f"{home}/{LIBPYTHON}": library.read_bytes()}
+    files[f"{home}/stdlib.zip"] = _compiled_stdlib(platform, probe, stdlib)
+    files.update(_extension_files(platform, probe, stdlib / "lib-dynload", files[f"{home}/{LIBPYTHON}"]))
+    folders = [root / "lib" / triplet, root / "usr" / "lib" / triplet]
+    needed = _needed_libraries(list(files.values()), folders, _SONAME, GLIBC_LIBRARIES + ("libpython",))
+    files.update({f"{home}/lib/{name}": data for name, data in needed.items()})
+    return files
+
+
+#: the GNU triplet of each Linux platform (in its extension modules' and sysconfig data's names)
+_TRIPLETS = {"x86_64-linux": "x86_64-linux-gnu", "aarch64-linux": "aarch64-linux-gnu"}
+
+
+def _compiled_stdlib(platform: str, probe: Probe, stdlib: Path) -> bytes:
+    """The stdlib.zip of the probed modules, compiled from ``platform``'s standard library's sources
+    in ``stdlib``."""
+    triplet = _TRIPLETS[platform]
     # the modules of sysconfig's data are named by the platform: the target's own stands in for the host's
     sources = []
     for name in sorted(probe.stdlib):
@@ -311,17 +365,19 @@ def _debian_files(platform: str, probe: Probe) -> dict[str, bytes]:
         sources.append(source)
     with tempfile.TemporaryDirectory(prefix="wipfmu_compile_") as tmp:
         _isolated(["--compile", str(stdlib), tmp, *sources], f"compiling {platform}'s standard library")
-        files[f"{home}/stdlib.zip"] = stdlib_archive(_compiled_tree(Path(tmp)))
-    dynload = stdlib / "lib-dynload"
+        return stdlib_archive(_compiled_tree(Path(tmp)))
+
+
+def _extension_files(platform: str, probe: Probe, dynload: Path, library: bytes) -> dict[str, bytes]:
+    """``platform``'s extension modules in ``dynload`` of the probed names (path under resources/ ->
+    content); a name not among them must be built into its libpython (``library``)."""
+    files = {}
     for name in probe.extension_names():
-        found = sorted(dynload.glob(f"{name}.cpython-*-{triplet}.so"))
+        found = sorted(dynload.glob(f"{name}.cpython-*-{_TRIPLETS[platform]}.so"))
         if found:
-            files[f"{home}/lib-dynload/{found[0].name}"] = found[0].read_bytes()
-        elif f"PyInit_{name}\0".encode() not in files[f"{home}/{LIBPYTHON}"]:
+            files[f"{folder(platform)}/lib-dynload/{found[0].name}"] = found[0].read_bytes()
+        elif f"PyInit_{name}\0".encode() not in library:
             raise NativeBuildError(f"{platform}'s Python has no extension module {name}, which the slaves import")
-    folders = [root / "lib" / triplet, root / "usr" / "lib" / triplet]
-    needed = _needed_libraries(list(files.values()), folders, _SONAME, GLIBC_LIBRARIES + ("libpython",))
-    files.update({f"{home}/lib/{name}": data for name, data in needed.items()})
     return files
 
 

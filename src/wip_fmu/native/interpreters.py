@@ -14,7 +14,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -22,7 +21,7 @@ import tarfile
 import zipfile
 from pathlib import Path
 
-from ..files import private_folder, user_cache_folder
+from ..files import move_made_folder, private_folder, user_cache_folder
 from .platforms import PlatformUnavailableError, pins
 
 #: the file in an unpacked interpreter's folder that says which pin made it
@@ -44,11 +43,7 @@ def interpreter(platform: str) -> Path:
         root.mkdir()
         {"pypi-sdist": _from_sdist, "debian": _from_debian}[pin["source"]](pin, tmp / "downloads", root)
         (root / STAMP).write_text(json.dumps(pin, sort_keys=True))
-        try:
-            os.replace(root, folder)
-        except OSError:
-            if not (folder / STAMP).is_file():  # not another build's copy, moved in first
-                raise
+        move_made_folder(root, folder, folder / STAMP)
     return folder
 
 

@@ -12,6 +12,7 @@ cannot be found stops the build with one line: an FMU that a company ships must 
 
 from __future__ import annotations
 
+import json
 import platform as _platform
 import shutil
 import subprocess
@@ -21,6 +22,7 @@ from pathlib import Path
 
 from . import NativeBuildError
 from .platforms import PLATFORMS, is_host, pins
+from .source_build import ready
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,9 @@ def components(platform: str, files: dict[str, bytes], home: str) -> list[Compon
     folder ``home``) are, each with its notice."""
     if platform.endswith("-windows"):
         return _windows(platform, files, home)
+    source = ready(platform)
+    if source is not None:
+        return _source(files, source)
     if is_host(PLATFORMS[platform]):
         return _host(files, home)
     return _debian(platform, files, home)
@@ -73,6 +78,27 @@ def _host(files: dict[str, bytes], home: str) -> list[Component]:
         package, version, notice = _system_notice(Path(name).name)
         found.append(Component(package, version, _library(Path(name).name)[0], notice, (name,)))
     return found
+
+
+def _source(files: dict[str, bytes], root: Path) -> list[Component]:
+    """The CPython built from Debian's sources (``source_build.py``, in ``root``): its notice is that
+    package's copyright file, which holds Python's license and those of the code CPython
+    incorporates; expat is inside pyexpat, libffi inside _ctypes, libuuid inside _uuid (each with its
+    own notice)."""
+    versions = json.loads((root / "notices" / "versions.json").read_text())
+    notices = root / "notices"
+    inside = {name: tuple(sorted(n for n in files if Path(n).name.startswith(start))) for name, start, _ in _INSIDE}
+    python = tuple(sorted(set(files) - {f for held in inside.values() for f in held}))
+    found = [Component("CPython", versions["CPython"], "PSF-2.0", (notices / "CPython.txt").read_bytes(), python)]
+    for name, start, license_id in _INSIDE:
+        if inside[name]:
+            notice = (notices / f"{name}.txt").read_bytes()
+            found.append(Component(f"{name} (in {start})", versions[name], license_id, notice, inside[name]))
+    return found
+
+
+#: the libraries that the interpreter built from source holds inside an extension module, and their licenses
+_INSIDE = (("expat", "pyexpat", "MIT"), ("libffi", "_ctypes", "MIT"), ("libuuid", "_uuid", "BSD-3-Clause"))
 
 
 def _expat(files: dict[str, bytes], version: str) -> list[Component]:

@@ -99,11 +99,26 @@ def zig() -> list[str]:
     return [str(executable), "cc"]
 
 
+def cross_compiled(platform: Platform) -> bool:
+    """Whether zig compiles ``platform``'s binaries: every platform but the building machine's, and
+    the building machine's Linux too when the pinned zig is installed, for the old glibc that its
+    target names (the machine's compiler links against the machine's glibc)."""
+    if not is_host(platform):
+        return True
+    if platform.layer != "platform_posix.c":
+        return False
+    try:
+        zig()
+    except PlatformUnavailableError:
+        return False
+    return True
+
+
 def compiler_command(platform: Platform) -> list[str]:
-    """The C compiler for ``platform``: the building machine's for its own, zig for the others."""
+    """The C compiler for ``platform``: zig where :func:`cross_compiled`, else the machine's."""
     from . import compiler
 
-    if is_host(platform):
+    if not cross_compiled(platform):
         return compiler()
     return [*zig(), "-target", platform.target]
 
