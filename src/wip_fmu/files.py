@@ -79,10 +79,23 @@ def read_bounded(path: Path, limit: int) -> bytes:
 
 
 def check_output(target: Path) -> None:
-    """Refuse ``target`` as an output when it exists and is no regular file (before any work)."""
+    """Refuse ``target`` as an output when it exists and is no regular file, or its folder cannot
+    be written (read-only, not ours): before any work, naming the target, not a temporary file."""
     problem = file_problem(target)
     if problem not in (None, "not found"):
         raise OutputError(f"{target}: {problem}: the output must be a file")
+    folder = unwritable_parent(target)
+    if folder is not None:
+        raise OutputError(f"{target}: cannot write into {folder}")
+
+
+def unwritable_parent(path: Path) -> Path | None:
+    """The nearest existing folder above ``path`` when it cannot be written into (a read-only file
+    system, not this user's), else None; the one check of it before any work."""
+    folder = next((parent for parent in path.parents if parent.exists()), None)
+    if folder is not None and folder.is_dir() and not os.access(folder, os.W_OK | os.X_OK):
+        return folder
+    return None
 
 
 def move_made_folder(made: Path, target: Path, complete: Path) -> None:

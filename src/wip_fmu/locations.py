@@ -56,13 +56,14 @@ def fmu_folder(fmi: int = 2) -> Path:
 def folder_problem(folder: Path, names: tuple[str, ...], what: str) -> str | None:
     """Why ``folder`` cannot hold the files ``names`` of ``what`` (a run's result, a sweep), or
     None: a file in its path, a parent that cannot be written, a folder where a file must go."""
-    for parent in [folder, *folder.parents]:
-        if parent.exists():
-            if not parent.is_dir():
-                return f"{folder}: cannot be a folder: {parent} is a file"
-            if not os.access(parent, os.W_OK | os.X_OK):
-                return f"{folder}: cannot write into {parent}"
-            break
+    from .files import unwritable_parent
+
+    existing = next(parent for parent in [folder, *folder.parents] if parent.exists())
+    if not existing.is_dir():
+        return f"{folder}: cannot be a folder: {existing} is a file"
+    unwritable = unwritable_parent(folder / names[0]) if names else None  # the files go inside the folder
+    if unwritable is not None:
+        return f"{folder}: cannot write into {unwritable}"
     for name in names:
         target = folder / name
         if target.exists() and not target.is_file():

@@ -192,3 +192,28 @@ def test_export_container_without_the_toolbox_says_what_to_install(fmus, tmp_pat
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "extra 'container'" in err[0], err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["export-ssp", "export-container", "run"])
+def test_an_output_on_a_read_only_file_system_names_it_not_a_temporary_file(tmp_path, command):
+    """The output's folder on a read-only mount (a private namespace's tmpfs): exit 2 and one line
+    that names the output and the folder, never the temporary file it would have been written to."""
+    import shutil
+
+    if shutil.which("unshare") is None:
+        pytest.skip("no unshare(1) to mount a read-only file system")
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    output = folder / ("out" if command == "run" else "p.ssp" if command == "export-ssp" else "c.fmu")
+    quiet = " -q" if command == "run" else ""
+    cli = f"'{sys.executable}' -m wip_fmu.cli {command} paper{quiet} -o '{output}'"
+    script = f"mount -t tmpfs -o ro,size=64k none '{folder}' && exec {cli}"
+    done = subprocess.run(
+        ["unshare", "--mount", "--propagation", "private", "/bin/sh", "-c", script],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    if "mount:" in done.stderr:
+        pytest.skip(f"cannot mount here: {done.stderr.strip()}")
+    assert done.returncode == 2, done.stderr
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert lines[-1] == f"wip-fmu {command}: {output}: cannot write into {folder}", done.stderr
