@@ -2,6 +2,10 @@ site_name: wip-fmu
 site_description: The TSMC + NDO unicycle controller of a published paper as FMI 2.0 and 3.0 co-simulation FMUs, with a master
 docs_dir: docs
 strict: true
+hooks:
+  - tools/mkdocs_hooks.py
+extra_css:
+  - stylesheets/extra.css
 theme:
   name: material
   features: [navigation.sections, content.code.copy]

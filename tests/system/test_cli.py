@@ -224,3 +224,19 @@ def test_list_gives_the_shipped_scenarios_then_the_sweeps_but_no_sweep_base(caps
     assert "paper" in names and "comparison_base" not in names and names.index("paper") < names.index("sweep")
     for name in sweeps:  # each is what `wip-fmu sweep NAME` finds
         assert find(name, "sweeps").stem == name
+
+
+def test_every_help_is_plain_text_and_the_top_level_names_every_exit_status(capsys):
+    """No reST markup from the docstrings (double backticks, :func: roles) in any command's --help;
+    the top-level help names every exit status of the one table (cli/exits.py)."""
+    from wip_fmu.cli.exits import Exit
+    from wip_fmu.cli.parser import parser
+
+    commands = [None, *parser()._subparsers._group_actions[0].choices]  # type: ignore[union-attr]
+    for command in commands:
+        with pytest.raises(SystemExit):
+            main([command, "--help"] if command else ["--help"])
+        text = capsys.readouterr().out
+        assert "``" not in text and ":func:" not in text and ":mod:" not in text, (command, text)
+        if command is None:
+            assert all(f" {int(status)} " in " ".join(text.split()) for status in Exit), text

@@ -4,6 +4,7 @@ not found): `mkdocs build --strict`, as mkdocs.yml asks; and the README stays a 
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -24,7 +25,13 @@ def test_the_site_builds_strict(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     for page in ("index.html", "scenarios/index.html", "model/index.html", "api/index.html"):
         assert (tmp_path / "site" / page).is_file(), page
-    assert "wip_fmu.runs.execute" in (tmp_path / "site" / "api" / "index.html").read_text()
+    api = (tmp_path / "site" / "api" / "index.html").read_text()
+    assert "wip_fmu.runs.execute" in api
+    # the docstrings' reST roles are written as the code they mark (tools/mkdocs_hooks.py)
+    assert "<code>bind</code>" in api and not re.search(r":(func|class|meth|mod):<code>", api)
+    # names in table cells are not split (docs/stylesheets/extra.css, linked from every page)
+    assert "stylesheets/extra.css" in api
+    assert "word-break: normal" in (tmp_path / "site" / "stylesheets" / "extra.css").read_text()
 
 
 def test_the_readme_is_a_front_page_that_points_into_the_docs():

@@ -49,11 +49,11 @@ def _loaded(args: argparse.Namespace, *settings: float | None):  # noqa: ANN202
     path = find(args.scenario, "scenarios")
     assignments = getattr(args, "set", None) or []
     if assignments:
-        from ..scenario.keys import KeyError_, load_document, parse_assignment
+        from ..scenario.keys import UnsettableKeyError, load_document, parse_assignment
 
         try:
             values = dict(parse_assignment(text) for text in assignments)
-        except KeyError_ as error:
+        except UnsettableKeyError as error:
             raise scenario.ScenarioError(f"{path}: --set {error}") from None
         loaded = load_document(path, values)
     else:

@@ -4,8 +4,9 @@ them for other tools (SSP, container FMU).
 Exit statuses (wip_fmu.cli.exits: one table maps each kind of error to one): 0 done (and every
 expectation met), 1 the run did not complete or an expectation failed (results are written and say
 why) or another tool's run failed, 2 a mistake in the input or a machine that lacks what the
-command needs (a C compiler, a package): one line, nothing written; 124 --timeout ran out, 130
-and 143 ended by SIGINT and SIGTERM.
+command needs (a C compiler, a package): one line, nothing written; 74 the machine ran out of
+something (the disk, a file-size limit, memory): one line naming the file, nothing partial kept;
+124 --timeout ran out, 130 and 143 ended by SIGINT and SIGTERM.
 """
 
 from __future__ import annotations
@@ -49,9 +50,9 @@ def _fmi_option(command: argparse.ArgumentParser, text: str, default: int | None
 def parser() -> argparse.ArgumentParser:
     """The command line, every command and option declared here, in one place (a function longer
     than the others for that reason: split, the one description of the command line would scatter)."""
-    main = argparse.ArgumentParser(
-        prog="wip-fmu", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    text = (__doc__ or "").replace("``", "")  # the docstring's reST code marks are not for a terminal
+    formatter = argparse.RawDescriptionHelpFormatter
+    main = argparse.ArgumentParser(prog="wip-fmu", description=text, formatter_class=formatter)
     main.add_argument("--version", action=_Version, help="show the versions and exit")
     sub = main.add_subparsers(dest="command", required=True)
 

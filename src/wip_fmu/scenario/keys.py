@@ -18,17 +18,17 @@ if TYPE_CHECKING:
 KEY = re.compile(r"^[A-Za-z_]\w*(\[\d+\])?(\.[A-Za-z_]\w*(\[\d+\])?)*$")
 
 
-class KeyError_(InputError):  # noqa: N801, N818 - the reason a key cannot be set, for the caller's message
+class UnsettableKeyError(InputError):
     """Why ``key`` cannot be set in the document (the caller names the file and the option)."""
 
 
 def set_keys(document: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]:
     """A copy of the scenario ``document`` with each key of ``values`` set (tables made as needed);
-    KeyError_ naming the key and why it cannot be set."""
+    UnsettableKeyError naming the key and why it cannot be set."""
     document = copy.deepcopy(document)
     for key, value in values.items():
         if not KEY.match(key):
-            raise KeyError_(f"{key}: not a scenario key (write table.key or list[n].key)")
+            raise UnsettableKeyError(f"{key}: not a scenario key (write table.key or list[n].key)")
         node: Any = document
         parts = key.split(".")
         for i, part in enumerate(parts):
@@ -38,25 +38,25 @@ def set_keys(document: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]
                 items = node.get(name)
                 n = int(index[:-1])
                 if not isinstance(items, list) or not 1 <= n <= len(items):
-                    raise KeyError_(f"{key}: the scenario has no {name}[{n}]")
+                    raise UnsettableKeyError(f"{key}: the scenario has no {name}[{n}]")
                 if last:
-                    raise KeyError_(f"{key}: a value must name a key inside {name}[{n}]")
+                    raise UnsettableKeyError(f"{key}: a value must name a key inside {name}[{n}]")
                 node = items[n - 1]
             elif last:
                 node[name] = value
             else:
                 node = node.setdefault(name, {})
                 if not isinstance(node, dict):
-                    raise KeyError_(f"{key}: {name} is not a table")
+                    raise UnsettableKeyError(f"{key}: {name} is not a table")
     return document
 
 
 def parse_assignment(text: str) -> tuple[str, Any]:
     """``KEY=VALUE`` of the command line: the value read as a TOML value (``90``, ``true``,
-    ``"lqr"``, ``[1, 2]``), else taken as the text itself; KeyError_ without an ``=``."""
+    ``"lqr"``, ``[1, 2]``), else taken as the text itself; UnsettableKeyError without an ``=``."""
     key, equals, raw = text.partition("=")
     if not equals or not key.strip():
-        raise KeyError_(f"{text!r}: write KEY=VALUE, e.g. plant.m_b=90")
+        raise UnsettableKeyError(f"{text!r}: write KEY=VALUE, e.g. plant.m_b=90")
     try:
         value = tomllib.loads(f"value = {raw.strip()}")["value"]
     except tomllib.TOMLDecodeError:
@@ -76,6 +76,6 @@ def load_document(path: str | Path, values: dict[str, Any] | None = None) -> Sce
     values = dict(values or {})
     try:
         document = set_keys(read_toml(path), values)
-    except KeyError_ as error:
+    except UnsettableKeyError as error:
         raise ScenarioError(f"{path}: --set {error}") from None
     return replace(from_document(document, path), overrides=tuple(values.items()))

@@ -22,7 +22,7 @@ from ..cosim.settings import Settings
 from ..cosim.values import numeric
 from ..errors import InputError
 from ..scenario import ScenarioError, TomlTable, from_document, read_toml
-from ..scenario.keys import KEY, KeyError_, set_keys
+from ..scenario.keys import KEY, UnsettableKeyError, set_keys
 
 #: the most runs a sweep may have (grid points or Monte Carlo samples)
 MAX_RUNS = 10**6
@@ -205,7 +205,7 @@ def with_values(document: dict[str, Any], values: dict[str, float | str], where:
     without its expectations: a sweep compares runs by their metrics."""
     try:
         document = set_keys(document, values)
-    except KeyError_ as error:
+    except UnsettableKeyError as error:
         raise SweepError(f"{where}: parameter {error}") from None
     document.pop("expect", None)
     simulation = document.get("simulation", {})
