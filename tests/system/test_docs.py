@@ -67,3 +67,28 @@ def test_the_home_page_and_the_readme_show_the_same_fmus_and_platforms():
         return " ".join(text.split("Platforms:", 1)[1].split("\n\n", 1)[0].split())
 
     assert platforms(readme) == platforms(home)
+
+
+#: the figures of the docs that a run of the paper's scenario draws: the docs' file -> the run's
+FIGURES = {
+    "paper_overview.png": "overview.png",
+    "paper_figure7.png": "figure7_disturbance.png",
+    "paper_figure8.png": "figure8_sliding.png",
+}
+
+
+@pytest.mark.slow
+def test_the_front_figure_and_the_papers_figures_are_what_a_run_draws_now(fmus, tmp_path):
+    """`wip-fmu run paper --plot` drawn now against the figures the README and the docs show: the
+    same size and at most an RMS of 3 (of 255) apart, which a font's antialiasing stays under and a
+    changed panel, legend or band does not (a stale figure measured 12.8 and 28.7). Regenerate
+    them with `wip-fmu run paper --plot -o OUT` and copy OUT's files over docs/figures/."""
+    from matplotlib.testing.compare import compare_images
+
+    from wip_fmu.cli import main
+
+    paper, folder = str(ROOT / "scenarios" / "paper.toml"), str(fmus["WipPlant"].parent)
+    assert main(["run", paper, "-q", "--plot", "-o", str(tmp_path), "--fmus", folder]) == 0
+    for shown, drawn in FIGURES.items():
+        failure = compare_images(str(ROOT / "docs" / "figures" / shown), str(tmp_path / drawn), tol=3)
+        assert failure is None, f"docs/figures/{shown} is not what a run draws now: {failure}"
