@@ -164,3 +164,65 @@ def test_the_api_pages_sweep_script_works_guarded_and_stops_at_once_unguarded(fm
         assert done.returncode != 0
         last = done.stderr.strip().splitlines()[-1]
         assert "the workers of the first 3 runs all died" in last and 'if __name__ == "__main__":' in last, last
+
+
+def test_a_run_out_of_memory_stops_the_sweep_its_rows_kept_and_a_rerun_does_it(tmp_path, fmu_dir, monkeypatch):
+    """The second run raises MemoryError in its worker (the machine's limit, not the run's): the
+    sweep stops with a MachineError (exit 74) that names runs.csv and the run, writes no row for it
+    (an `invalid` row would be taken as done by a resume), keeps the first; a rerun does the rest."""
+    from wip_fmu.errors import MachineError
+
+    path, out = sweep_file(tmp_path, [0.01, 0.02, 0.03]), tmp_path / "out"
+    real = sweeps.execute_run
+
+    def short_of_memory(setup, **kwargs):
+        if setup.settings.stop == 0.02:
+            raise MemoryError("Unable to allocate 10.0 MiB for an array")
+        return real(setup, **kwargs)
+
+    monkeypatch.setattr(sweeps, "execute_run", short_of_memory)
+    monkeypatch.setattr(sweeps, "IN_FLIGHT", 1)  # one run at a time: the order is the sweep's
+    expected = r"runs\.csv: the machine ran out of memory in run 1 \(MemoryError: Unable to allocate"
+    with ThreadPoolExecutor(1) as pool, pytest.raises(MachineError, match=expected):
+        sweeps.execute(sweep_files.load(path), out, fmu_dir, pool.submit)
+    with open(out / sweeps.RUNS, newline="") as file:
+        assert [r["status"] for r in csv.DictReader(file)] == ["completed"]
+    monkeypatch.setattr(sweeps, "execute_run", real)
+    with ThreadPoolExecutor(1) as pool:
+        sweeps.execute(sweep_files.load(path), out, fmu_dir, pool.submit)
+    with open(out / sweeps.RUNS, newline="") as file:
+        rows = list(csv.DictReader(file))
+    assert sorted(int(r["run"]) for r in rows) == [0, 1, 2] and all(r["status"] == "completed" for r in rows)
+
+
+def test_a_worker_that_cannot_map_a_library_is_out_of_memory_not_lost():
+    """A worker's end by an ImportError for want of address space (what ulimit -v gave here):
+    out of memory, which stops the sweep, not a lost row that a rerun would try again at once."""
+    from concurrent.futures import Future
+
+    future: Future = Future()
+    future.set_exception(ImportError("libgfortran-8f1e9814.so.5.0.0: failed to map segment from shared object"))
+    assert sweeps._outcome(future)["status"] == sweeps.OUT_OF_MEMORY
+    other: Future = Future()
+    other.set_exception(ImportError("No module named 'wip_fmu'"))
+    assert sweeps._outcome(other)["status"] == sweeps.LOST
+
+
+@pytest.mark.slow
+def test_a_sweep_under_a_too_small_address_space_is_one_line_exit_74(tmp_path, fmu_dir):
+    """ulimit -v 300,000 kB (the workers died loading scipy there, and the pool restarted them without
+    end; at 250,000 kB its threads could not start): one line before any worker starts, exit 74."""
+    import resource
+
+    path, out = sweep_file(tmp_path, [0.01, 0.02]), tmp_path / "out"
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (300_000 * 1024, resource.RLIM_INFINITY))
+
+    done = subprocess.run(
+        [sys.executable, "-m", "wip_fmu.cli", "sweep", str(path), "-o", str(out), "--fmus", str(fmu_dir)],
+        capture_output=True, text=True, preexec_fn=limit, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 74, done.stderr[-2000:]
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "the address-space limit (ulimit -v) is 300000 kB" in lines[0], done.stderr

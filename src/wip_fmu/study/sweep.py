@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ..cosim.values import numeric
+from ..errors import MachineError
 from ..files import open_appending, open_lock, writing
 from ..locations import folder_problem
 from ..results.analysis import METRICS, SWEEP_METRICS
@@ -40,6 +41,11 @@ DEFINITION = "sweep.json"
 
 #: the status of a run whose worker was lost (it died each time the run was tried)
 LOST = "lost"
+#: a run that the machine's memory could not hold (a MemoryError in its worker, or a worker that
+#: died loading a library for want of address space): never a row, it stops the sweep (exit 74)
+OUT_OF_MEMORY = "out of memory"
+#: what a worker's end says when it could not map a library (the address-space limit reached)
+_NO_MEMORY_TO_LOAD = ("failed to map segment", "Cannot allocate memory", "Memory allocation still failed")
 #: the sweep stops when its first runs' workers all die (every run would be lost): this many
 FIRST_LOST = 3
 
@@ -48,6 +54,13 @@ TIMEOUT = "timeout"
 
 #: the most runs started and not finished: enough for a thousand workers, few scenarios in memory
 IN_FLIGHT = 1024
+
+
+def execute_run(setup: Any, **options: Any) -> Any:
+    """:func:`wip_fmu.runs.execute`, imported in the worker when it first runs one."""
+    from ..runs import execute
+
+    return execute(setup, **options)
 
 
 def run_one(
@@ -64,7 +77,6 @@ def run_one(
     scenario's document as JSON): the run goes on from there (:mod:`.branching`)."""
     from ..cosim.heap import give_back_large_buffers
     from ..results import analysis
-    from ..runs import execute
     from ..scenario import bind
 
     give_back_large_buffers()  # in a worker process of its own: a long run's memory stays bounded
@@ -81,7 +93,9 @@ def run_one(
                 file = Path(branch[0])
                 resume = resumed(setup, branch[1], (located or {}).get(file, file), fmus)
             bound = time.perf_counter()
-            run = execute(setup, resume=resume)
+            run = execute_run(setup, resume=resume)
+    except MemoryError as error:  # the machine's limit, not the run's: the sweep stops (Sweep.execute)
+        return {"status": OUT_OF_MEMORY, "message": f"MemoryError: {error}".rstrip(": ")}
     except Exception as error:  # noqa: BLE001 - a row, not a crashed sweep
         return {
             "status": "invalid",
@@ -114,6 +128,8 @@ def _outcome(future: Future, gone: Gone | None = None, rows: Path | None = None)
         if lost is not None:
             raise WorkersLostError(f"{lost}: the rows done are kept in {rows}; run the sweep again to go on") from None
         reason = str(error).replace("\n", " ") or "no message"
+        if isinstance(error, MemoryError) or any(words in reason for words in _NO_MEMORY_TO_LOAD):
+            return {"status": OUT_OF_MEMORY, "message": f"{type(error).__name__}: {reason}"}
         code = getattr(error, "exitcode", None)  # a local worker process's (pebble.ProcessExpired)
         if isinstance(code, int):
             reason += f", killed by signal {-code} ({signal.strsignal(-code)})" if code < 0 else f", exit code {code}"
@@ -318,6 +334,11 @@ def _execute(sweep, runs, folder, fmu_dir, submit, progress, shared, gone, branc
             progress(finished, len(runs))
         lost_first = 0  # lost runs before any other came back
         for i, outcome in _completed(todo, lambda i: submit(run_one, *arguments(i)), gone, folder / RUNS):
+            if outcome["status"] == OUT_OF_MEMORY:  # every further run would fail the same way
+                raise MachineError(
+                    f"{folder / RUNS}: the machine ran out of memory in run {i} ({outcome['message']}); the "
+                    f"{finished} rows done are kept, and the sweep run again with more memory goes on from them"
+                )
             row = {"run": i, **runs[i], **outcome}
             writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
             file.flush()

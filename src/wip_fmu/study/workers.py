@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import Future
 from typing import Any, NamedTuple
 
-from ..errors import InputError, RunError
+from ..errors import InputError, MachineError, RunError
 
 
 class WorkersError(InputError):
@@ -63,6 +63,7 @@ def local(workers: int | None = None, runs: int | None = None, timeout: float | 
         raise WorkersError(f"--workers {workers}: must be a whole number of processes, 1 or more")
     if timeout is not None and not 0 < timeout < float("inf"):
         raise WorkersError(f"--timeout {timeout:g}: must be a number of seconds > 0")
+    _check_address_space()
     # the workers' temporary files (their unpacked FMUs, a long run's rows) in a folder of the
     # sweep's, removed once they are gone: a worker stopped in the middle of a run cannot clean up
     scratch = tempfile.mkdtemp(prefix="wipfmu_workers_")
@@ -73,7 +74,7 @@ def local(workers: int | None = None, runs: int | None = None, timeout: float | 
         initargs=(os.getpid(), scratch),
     )
     try:
-        yield Workers(lambda fn, *args: _retried(pool, fn, args, timeout=timeout))
+        yield Workers(lambda fn, *args: _threads_started(lambda: _retried(pool, fn, args, timeout=timeout)))
     except BaseException:
         pool.stop()
         pool.join()
@@ -83,6 +84,38 @@ def local(workers: int | None = None, runs: int | None = None, timeout: float | 
         pool.join()
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
+
+
+#: the address space a worker maps to run (Python, numpy, scipy, OpenBLAS's threads, the FMUs):
+#: under ``ulimit -v`` 400,000 kB a sweep ran, under 300,000 kB its workers died loading scipy's
+#: libraries, and the pool started them again without end
+WORKER_ADDRESS_SPACE = 384 * 2**20
+
+
+def _check_address_space() -> None:
+    """MachineError, before any worker starts, when the address-space limit (``ulimit -v``) is
+    below what a worker needs: its workers would die at start, one after the other."""
+    import resource
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY and soft < WORKER_ADDRESS_SPACE:
+        raise MachineError(
+            f"the address-space limit (ulimit -v) is {soft // 1024} kB, and a sweep's worker needs about "
+            f"{WORKER_ADDRESS_SPACE // 1024} kB: raise the limit"
+        )
+
+
+def _threads_started(schedule: Callable[[], Future]) -> Future:
+    """``schedule()``: the pool starts its threads at the first run it is given, which a memory or
+    process limit (``ulimit -v``, ``-u``) can refuse: that is the machine's limit (exit 74), not a bug."""
+    try:
+        return schedule()
+    except RuntimeError as error:
+        if "can't start new thread" not in str(error):
+            raise
+        raise MachineError(
+            f"the sweep cannot start its workers' threads ({error}): the machine's memory or process limit is too low"
+        ) from None
 
 
 def _retried(pool: Any, fn: Callable, args: tuple, retries: int = RETRIES, timeout: float | None = None) -> Future:
