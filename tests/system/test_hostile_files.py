@@ -249,3 +249,31 @@ def test_an_fmu_that_would_unpack_to_too_much_is_refused(fmus, tmp_path, monkeyp
     with pytest.raises(FmuError, match="unpacks to 1[67] MiB, more than 8 MiB"):
         open_slave(fmu, "bomb")
     assert list(temporary.iterdir()) == []
+
+
+#: model descriptions the master cannot run: an FMI 1.0 one, and an FMI 2.0 one that its schema
+#: refuses in several places (fmpy lists each on a line of its own)
+DESCRIPTIONS = {
+    "fmi1": ('<?xml version="1.0"?>\n<fmiModelDescription fmiVersion="1.0" modelName="B" modelIdentifier="B" '
+             'guid="{0}" numberOfContinuousStates="0" numberOfEventIndicators="0"><ModelVariables/>'
+             "</fmiModelDescription>\n", "it is an FMI 1.0 FMU: the master runs FMI 2.0 and 3.0 FMUs"),
+    "invalid": ('<?xml version="1.0"?>\n<fmiModelDescription fmiVersion="2.0" modelName="B" guid="{0}">'
+                '<CoSimulation modelIdentifier="B"/><ModelVariables><ScalarVariable name="a" valueReference="1" '
+                'variability="continuous"><String/></ScalarVariable><ScalarVariable name="b" valueReference="2" '
+                'variability="continuous"><Integer/></ScalarVariable></ModelVariables><ModelStructure/>'
+                "</fmiModelDescription>\n", "cannot read the model description of"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("which", sorted(DESCRIPTIONS))
+def test_an_fmu_the_master_cannot_run_is_one_line(fmus, tmp_path, which):
+    import zipfile
+
+    text, says = DESCRIPTIONS[which]
+    with zipfile.ZipFile(tmp_path / "Ball.fmu", "w") as archive:
+        archive.writestr("modelDescription.xml", text)
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[system.fmus]\nball = "Ball.fmu"\n')
+    fmu_dir = str(fmus["WipPlant"].parent)
+    one_line(wip_fmu("run", str(scenario), "-o", str(tmp_path / "out"), "--fmus", fmu_dir, cwd=tmp_path), says)
+    assert not (tmp_path / "out").exists()

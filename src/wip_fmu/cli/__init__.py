@@ -47,13 +47,13 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _one_line(error: BaseException) -> str:
-    """What the command line says of ``error``: a file's error with the file's name where it has
-    one, running out of memory as what it is."""
+    """What the command line says of ``error``, on one line: a file's error with the file's name
+    where it has one, running out of memory as what it is."""
     if isinstance(error, MemoryError):
         return "out of memory (the machine's, or the process's limit)"
     if isinstance(error, OSError):
         return f"{error.filename}: {error.strerror or error}" if error.filename else str(error.strerror or error)
-    return str(error)
+    return " ".join(line.strip() for line in str(error).splitlines() if line.strip())  # a library's list, on one line
 
 
 def console() -> NoReturn:

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import functools
 import os
+import zipfile
 from pathlib import Path
+from xml.etree import ElementTree
 
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription
@@ -18,10 +20,25 @@ from . import unpacked
 KEPT = 64
 
 
+#: the FMI versions the master runs (an FMI 1.0 FMU has other calls and another schema)
+VERSIONS = ("2.", "3.")
+
+
+def fmi_version(fmu: str | Path) -> str:
+    """The ``fmiVersion`` of the FMU file ``fmu``'s model description, from its root element alone."""
+    with zipfile.ZipFile(fmu) as archive, archive.open("modelDescription.xml") as xml:
+        for _, element in ElementTree.iterparse(xml, events=("start",)):
+            return element.get("fmiVersion", "")
+    return ""
+
+
 @functools.lru_cache(maxsize=KEPT)
 def _parsed(path: str, _size: int, _mtime_ns: int) -> ModelDescription:
     description = unpacked.parsed_description(Path(path))
     if description is None:
+        version = fmi_version(path)
+        if not version.startswith(VERSIONS):
+            raise ValueError(f"it is an FMI {version or '(no version)'} FMU: the master runs FMI 2.0 and 3.0 FMUs")
         description = read_model_description(path)
         unpacked.record_description(Path(path), description)
     return description
