@@ -8,8 +8,10 @@ from __future__ import annotations
 import errno
 import os
 import shutil
+import signal
 import stat
 import tempfile
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -96,6 +98,28 @@ def unwritable_parent(path: Path) -> Path | None:
     if folder is not None and folder.is_dir() and not os.access(folder, os.W_OK | os.X_OK):
         return folder
     return None
+
+
+@contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Ctrl-C and SIGTERM held back while the block runs (moves that must happen together, such as
+    a result pair's two) and raised again when it ends. Their Python handlers are swapped for one
+    that notes them: masking the signals would not do, since any other thread may take a signal."""
+    if threading.current_thread() is not threading.main_thread():  # handlers are set in the main thread
+        yield
+        return
+    caught: list[int] = []
+    held = {signum: signal.signal(signum, lambda number, _: caught.append(number)) for signum in _DEFERRED}
+    try:
+        yield
+    finally:
+        for signum, handler in held.items():
+            signal.signal(signum, handler)
+        for number in caught:
+            signal.raise_signal(number)
+
+
+_DEFERRED = (signal.SIGINT, signal.SIGTERM)
 
 
 def move_made_folder(made: Path, target: Path, complete: Path) -> None:

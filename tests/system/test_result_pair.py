@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import signal
 
 import numpy as np
 import pytest
@@ -45,6 +46,32 @@ def test_a_failed_second_move_puts_the_first_back(tmp_path, monkeypatch):
     assert {name: (tmp_path / name).read_bytes() for name in before} == before and pair_is_consistent(tmp_path)
     left = sorted(p.name for p in tmp_path.iterdir() if p.name != store.LOCK)
     assert left == sorted(before)  # no temporary file left
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_between_the_two_moves_comes_after_both(tmp_path, monkeypatch, signum):
+    """Ctrl-C (or SIGTERM, which the command line turns into an exception too) sent to the process
+    just after the table has moved in: it is delivered once the summary has moved too, so the
+    folder holds the new pair whole, the summary naming the table beside it."""
+    write(tmp_path, 1.0)
+    real = os.replace
+
+    def then_signalled(source, target):  # noqa: ANN001, ANN202
+        real(source, target)
+        if str(target).endswith(store.RESULTS):
+            os.kill(os.getpid(), signum)
+
+    def stop(number, frame):  # noqa: ANN001, ANN202
+        raise KeyboardInterrupt(number)
+
+    previous = signal.signal(signum, stop)
+    monkeypatch.setattr(store.os, "replace", then_signalled)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            write(tmp_path, 2.0)
+    finally:
+        signal.signal(signum, previous)
+    assert json.loads((tmp_path / store.SUMMARY).read_text())["value"] == 2.0 and pair_is_consistent(tmp_path)
 
 
 def test_without_an_earlier_pair_a_failed_move_leaves_nothing(tmp_path, monkeypatch):

@@ -26,7 +26,7 @@ from ..cosim.result import Result
 from ..cosim.values import numeric
 from ..distributions import installed_version
 from ..errors import InputError
-from ..files import file_problem, naming_machine_errors, open_lock, private_folder, read_bounded
+from ..files import file_problem, naming_machine_errors, open_lock, private_folder, read_bounded, signals_deferred
 from ..locations import folder_problem
 from ..scenario import Scenario, Setup
 from .analysis import Verdict
@@ -168,15 +168,16 @@ def _move_in(targets: tuple[Path, Path], table: Table, summary: dict[str, Any], 
     had_table = targets[0].is_file()
     if had_table:
         os.link(targets[0], previous)  # the earlier table, to put back if the summary cannot move
-    os.replace(temporary[0], targets[0])
-    try:
-        os.replace(temporary[1], targets[1])
-    except OSError:
-        if had_table:
-            os.replace(previous, targets[0])
-        else:
-            targets[0].unlink(missing_ok=True)
-        raise
+    with signals_deferred():  # a Ctrl-C between the two moves would leave a table its summary does not name
+        os.replace(temporary[0], targets[0])
+        try:
+            os.replace(temporary[1], targets[1])
+        except OSError:
+            if had_table:
+                os.replace(previous, targets[0])
+            else:
+                targets[0].unlink(missing_ok=True)
+            raise
 
 
 def _json_default(value: Any) -> Any:
