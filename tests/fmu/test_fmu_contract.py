@@ -284,3 +284,23 @@ def test_a_reset_instance_runs_as_a_new_one(fmus, fmus3, fmi, name):
         slave.initialize(0.0)
         assert slave.get([*PARAMETERS[name]]) == [float(fresh.variables[p].start) for p in PARAMETERS[name]]
         assert run(slave, 60, H, outputs, inputs) == expected
+
+
+@pytest.mark.slow
+def test_freed_instances_give_their_memory_back(fmus):
+    """1000 plant instances alive at once, freed, then 1000 more, twice: the later batches reuse
+    what the first freed (each grows the process by under 2 MB; the first takes ~85 MB), where a
+    leak of even 2 kB an instance would show."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).with_name("instance_batches.py")
+    done = subprocess.run(
+        [sys.executable, str(script), str(fmus["WipPlant"]), "1000", "3"], capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    first, *later = json.loads(done.stdout)
+    assert first > 10_000, first  # the instances were there
+    assert all(grown < 2_000 for grown in later), (first, later)
