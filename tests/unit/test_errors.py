@@ -72,6 +72,12 @@ def test_running_out_of_memory_is_one_line_and_exit_74(monkeypatch, capsys):
 
 
 def test_no_c_compiler_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
+    """Neither the machine's compiler (CC) nor zig, which compiles this machine's Linux runtime
+    where it is installed: one line, exit 2, nothing written."""
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "ziglang" else real(name, *a))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     assert main(["build", "-o", str(tmp_path / "fmus")]) == Exit.INPUT
     err = capsys.readouterr().err
