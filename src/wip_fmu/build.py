@@ -454,23 +454,34 @@ def documentation(identifier: str, package: str, carried: Carried | None) -> dic
     texts: dict[str, bytes] = {}
     for name in ("wip-fmu", package):
         notice = f"{LICENSES}/{name}.txt"
-        own.append({"name": name, "version": metadata.version(name), "license": "MIT", "notice": notice, "files": []})
+        fields = {"name": name, "version": metadata.version(name), "license": "MIT", "notice": notice}
+        own.append({**fields, "files": [], "pypi": True})
         texts[notice] = license_text(name)
     listed = [*own, *(carried.components if carried is not None else ())]
+    texts.update(notices_and_bill(identifier, listed, carried.digests if carried is not None else {}))
+    return texts
+
+
+def notices_and_bill(identifier: str, listed: list[dict], digests: dict[str, str]) -> dict[str, bytes]:
+    """The index of the notices (``documentation/licenses/license.txt``) and the bill of materials
+    (``documentation/sbom.cdx.json``, CycloneDX 1.5) of an FMU ``identifier`` that holds the
+    components ``listed`` (name, version, SPDX license, notice, files; platform where one), each
+    file with its sha256 from ``digests``: an FMU's and a container's alike."""
+    from .native.carried import LICENSES
+
     index = [f"{identifier}: the software this FMU holds and the notice of each (SPDX identifiers).", ""]
     for c in listed:
         where = f" for {c['platform']}" if "platform" in c else ""
         index.append(f"{c['name']} {c['version']} ({c['license']}){where}: {c['notice']}")
-    texts[f"{LICENSES}/license.txt"] = ("\n".join(index) + "\n").encode()
-    digests = carried.digests if carried is not None else {}
 
     def component(c: dict) -> dict[str, object]:
         entry: dict[str, object] = {"type": "library", "name": c["name"], "version": c["version"]}
         entry["licenses"] = [{"license": {"id": c["license"]}}] if c["license"] != "NOASSERTION" else []
-        if c["name"] in ("wip-fmu", package):
+        if c.get("pypi"):
             entry["purl"] = f"pkg:pypi/{c['name']}@{c['version']}"
         properties = [{"name": "wip-fmu:notice", "value": c["notice"]}]
         properties += [{"name": "wip-fmu:platform", "value": c["platform"]}] if "platform" in c else []
+        properties += [{"name": "wip-fmu:sbom", "value": c["sbom"]}] if "sbom" in c else []
         properties += [
             {"name": "wip-fmu:file", "value": f"{f} sha256:{digests[f]}"} for f in c["files"] if f in digests
         ]
@@ -491,8 +502,10 @@ def documentation(identifier: str, package: str, carried: Carried | None) -> dic
         },
         "components": [component(c) for c in listed],
     }
-    texts["documentation/sbom.cdx.json"] = (json.dumps(bom, indent=1) + "\n").encode()
-    return texts
+    return {
+        f"{LICENSES}/license.txt": ("\n".join(index) + "\n").encode(),
+        "documentation/sbom.cdx.json": (json.dumps(bom, indent=1) + "\n").encode(),
+    }
 
 
 def documentation_page(xml: str, platforms: list[str]) -> bytes:

@@ -8,6 +8,9 @@ from __future__ import annotations
 import hashlib
 import json
 import zipfile
+from pathlib import Path
+
+import pytest
 
 from wip_fmu.native.carried_entries import is_carried
 from wip_fmu.native.platforms import PLATFORMS
@@ -94,3 +97,55 @@ def test_each_fmu_has_its_icon_where_its_fmi_version_puts_it(fmus, fmus3):
             with zipfile.ZipFile(fmu) as archive:
                 icon = archive.read("model.png" if fmi == 2 else "terminalsAndIcons/icon.png")
             assert icon.startswith(b"\x89PNG\r\n\x1a\n"), fmu
+
+
+@pytest.fixture(scope="module")
+def container(fmus, tmp_path_factory):
+    """The container FMU of the paper's loop (export-container)."""
+    from wip_fmu.interop.export import export_container
+    from wip_fmu.scenario import bind, load
+
+    paper = Path(__file__).parents[2] / "scenarios" / "paper.toml"
+    setup = bind(load(paper).with_settings(step=1e-3, stop=0.1), fmus["WipPlant"].parent)
+    return export_container(setup, tmp_path_factory.mktemp("container") / "loop.fmu")
+
+
+def test_the_container_has_its_own_notices_bill_of_materials_and_page(container):
+    """The container FMU's top: the toolbox's notice (its container library), wip-fmu's and those of
+    the interpreters held once at its top, each in license.txt and the text its notice must hold; a
+    valid CycloneDX bill listing every file under binaries/ and resources/ once, with its sha256 (an
+    embedded FMU's files as that FMU's component, naming its own bill); a page whose links resolve."""
+    import re
+
+    from cyclonedx.schema import SchemaVersion
+    from cyclonedx.validation.json import JsonStrictValidator
+
+    expected = {**EXPECTED, "fmu-manipulation-toolbox": "Redistribution and use in source and binary forms"}
+    with zipfile.ZipFile(container) as archive:
+        names = [n for n in archive.namelist() if not n.endswith("/")]
+        text = archive.read("documentation/sbom.cdx.json").decode()
+        assert JsonStrictValidator(SchemaVersion.V1_5).validate_str(text) is None
+        bom, index = json.loads(text), archive.read("documentation/licenses/license.txt").decode()
+        covered: dict[str, str] = {}
+        platforms = set()
+        for component in bom["components"]:
+            properties: dict[str, list[str]] = {}
+            for p in component["properties"]:
+                properties.setdefault(p["name"], []).append(p["value"])
+            notice = properties["wip-fmu:notice"][0]
+            assert notice in index and expected.get(component["name"], "") in archive.read(notice).decode(
+                "utf-8", "replace"
+            ), component["name"]
+            platforms.update(properties.get("wip-fmu:platform", []))
+            for sbom in properties.get("wip-fmu:sbom", []):
+                assert sbom in names
+            for entry in properties.get("wip-fmu:file", []):
+                name, digest = entry.rsplit(" sha256:", 1)
+                assert hashlib.sha256(archive.read(name)).hexdigest() == digest and name not in covered, name
+                covered[name] = component["name"]
+        assert {n for n in names if n.startswith(("binaries/", "resources/"))} == set(covered)
+        assert platforms == set(PLATFORMS)
+        assert {covered[n] for n in names if n.startswith("binaries/")} == {"fmu-manipulation-toolbox"}
+        page = archive.read("documentation/index.html").decode()
+    for link in re.findall(r'href="([^"]+)"', page):
+        assert str(Path("documentation", link)).replace("documentation/../", "") in names, link

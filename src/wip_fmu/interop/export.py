@@ -26,6 +26,7 @@ from ..files import check_output, writing
 from ..model.disturbances import Sum
 from ..native import carried
 from ..scenario import Scenario, Setup
+from .container_notices import container_documentation
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -286,12 +287,14 @@ def _with_experiment(source: Path, target: Path, start: float, stop: float) -> N
     """Copy the container FMU with the scenario's start and stop time in its DefaultExperiment
     (fmucontainer takes the largest of the embedded FMUs' stop times), the interpreters its
     FMUs carry held once (``carried.share``: one copy of each instead of four), and the container's
-    library for each platform that all its FMUs hold and the toolbox's wheel has none for."""
+    library for each platform that all its FMUs hold and the toolbox's wheel has none for, and a
+    documentation/ of its own (``container_notices.py``)."""
     with zipfile.ZipFile(source) as archive:
         infos = {info.filename: info for info in archive.infolist() if not info.is_dir()}
         entries = {name: archive.read(info) for name, info in infos.items()}
     entries = carried.share(entries)
     entries.update(_missing_container_libraries(entries))
+    entries.update(container_documentation(entries))
     with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
         for name, data in entries.items():
             if name == "modelDescription.xml":
