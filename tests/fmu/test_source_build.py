@@ -104,3 +104,23 @@ def test_a_downloaded_source_that_is_not_the_pinned_file_is_not_kept(tmp_path):
     assert not target.exists()
     source_build._download((tmp_path / "served").as_uri(), target, hashlib.sha256(data).hexdigest(), "its sources")
     assert target.read_bytes() == data
+
+
+def test_a_failed_build_step_names_its_last_line_and_keeps_its_log(tmp_path, monkeypatch):
+    """A step that fails: one line with the step, the log's last line and where the whole log is
+    kept (the build's work folder is removed after)."""
+    import os
+    import re
+
+    monkeypatch.setenv("WIP_FMU_CACHE", str(tmp_path / "cache"))
+    work = tmp_path / "build-python"
+    work.mkdir()
+    command = ["sh", "-c", "echo compiling; echo 'foo.c:1: error: no such header' >&2; exit 2"]
+    with pytest.raises(PlatformUnavailableError) as raised:
+        source_build._step(command, work, dict(os.environ), "CPython's make")
+    message = str(raised.value)
+    assert message.startswith("CPython's make failed building its CPython from source (") and message.endswith(
+        "): foo.c:1: error: no such header"
+    ), message
+    kept = Path(re.search(r"\(([^)]+\.log)\)", message)[1])  # type: ignore[index]
+    assert kept.read_text() == "compiling\nfoo.c:1: error: no such header\n"

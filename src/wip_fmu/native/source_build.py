@@ -218,13 +218,15 @@ def _library(tree: Path, build: Path, cross: list[str], cflags: str, env: dict[s
 
 def _step(command: list[str], cwd: Path, env: dict[str, str], what: str) -> None:
     """One step of the build, its output kept in ``cwd``'s log; PlatformUnavailableError naming the
-    step and the log's last line when it fails."""
+    step, the log's last line and where the log is kept (the work folder is removed) when it fails."""
     log = cwd / "build.log"
     with log.open("a") as out:
         done = subprocess.run(command, cwd=cwd, env=env, stdout=out, stderr=subprocess.STDOUT)
     if done.returncode != 0:
         last = [line for line in log.read_text(errors="replace").splitlines() if line.strip()][-1:] or ["failed"]
-        raise PlatformUnavailableError(f"{what} failed (building its CPython from source): {last[0][:200]}")
+        kept = user_cache_folder("build", "interpreters") / f"failed-{cwd.name}.log"
+        shutil.copyfile(log, kept)
+        raise PlatformUnavailableError(f"{what} failed building its CPython from source ({kept}): {last[0][:200]}")
 
 
 def _fix_pyexpat(source: Path) -> None:
