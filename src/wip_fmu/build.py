@@ -434,11 +434,16 @@ def license_text(distribution: str) -> bytes:
     """The license file of the installed ``distribution`` (its dist-info's ``licenses/``)."""
     from importlib import metadata
 
+    from .locations import CHECKOUT
+
     files = metadata.files(distribution) or []
-    found = next((f for f in files if "licenses/" in str(f) or Path(str(f)).name.upper().startswith("LICEN")), None)
-    if found is None:
+    found = [Path(str(f.locate())) for f in files if "licenses/" in str(f) or f.name.upper().startswith("LICEN")]
+    if distribution == "wip-fmu" and CHECKOUT is not None:
+        found.append(CHECKOUT / "LICENSE")  # a checkout's metadata may be its egg-info, whose paths are the tree's
+    license_file = next((path for path in found if path.is_file()), None)
+    if license_file is None:
         raise NativeBuildError(f"{distribution} is installed without its license file: the FMUs must hold it")
-    return Path(str(found.locate())).read_bytes()
+    return license_file.read_bytes()
 
 
 def documentation(identifier: str, package: str, carried: Carried | None) -> dict[str, bytes]:
