@@ -7,10 +7,10 @@ start of the interpreter an FMU carries (``carried_python.c``, see ``carried.py`
 
 What differs between the operating systems is behind ``platform.h``, defined by
 ``platform_posix.c`` (Linux) and ``platform_windows.c`` (Windows); ``platforms.py`` is the table of
-the platforms, their folders and compilers. A runtime is compiled when the FMUs are built, for the
-building machine with the C compiler of ``$CC`` (else ``cc``), for the others with zig, on the
-building Python's headers, and kept in the user's cache for the next build (``cache.py``); it finds
-its Python at run time (see the header of ``fmi2_runtime.c``).
+the platforms, their folders and compilers. A runtime is compiled when the FMUs are built, with
+zig (Linux for glibc 2.17; the building machine's with the C compiler of ``$CC``, else ``cc``,
+where zig is not installed), on the building Python's headers, and kept in the user's cache for
+the next build (``cache.py``); it finds its Python at run time (see the header of ``fmi2_runtime.c``).
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """The platforms the FMUs carry binaries for: the one table of their names, folders and compilers.
 
-The building machine's own platform is compiled with its C compiler (``$CC`` or ``cc``), as before
-any other existed; every other one with zig (the ``ziglang`` wheel, pinned in ``pins.toml`` and
-checked by its digest: ``wip-fmu[platforms]`` installs it). A platform whose compiler or
+Every platform is compiled with zig (the ``ziglang`` wheel, pinned in ``pins.toml`` and checked by
+its digest: ``wip-fmu[platforms]`` installs it), Linux for the old glibc its target names; the
+building machine's own with its C compiler (``$CC`` or ``cc``) only where zig is not installed
+(:func:`cross_compiled`). A platform whose compiler or
 interpreter cannot be had is left out of a plain build with one line saying why
 (:func:`available`), and stops a build that asked for it (:class:`PlatformUnavailableError`).
 """
