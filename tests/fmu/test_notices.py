@@ -10,10 +10,10 @@ import json
 import zipfile
 from pathlib import Path
 
-import pytest
-
 from wip_fmu.native.carried_entries import is_carried
 from wip_fmu.native.platforms import PLATFORMS
+
+from .test_platforms import container  # noqa: F401 (the fixture)
 
 #: a line each notice of these must hold (the texts' own words)
 EXPECTED = {
@@ -99,18 +99,7 @@ def test_each_fmu_has_its_icon_where_its_fmi_version_puts_it(fmus, fmus3):
             assert icon.startswith(b"\x89PNG\r\n\x1a\n"), fmu
 
 
-@pytest.fixture(scope="module")
-def container(fmus, tmp_path_factory):
-    """The container FMU of the paper's loop (export-container)."""
-    from wip_fmu.interop.export import export_container
-    from wip_fmu.scenario import bind, load
-
-    paper = Path(__file__).parents[2] / "scenarios" / "paper.toml"
-    setup = bind(load(paper).with_settings(step=1e-3, stop=0.1), fmus["WipPlant"].parent)
-    return export_container(setup, tmp_path_factory.mktemp("container") / "loop.fmu")
-
-
-def test_the_container_has_its_own_notices_bill_of_materials_and_page(container):
+def test_the_container_has_its_own_notices_bill_of_materials_and_page(container):  # noqa: F811
     """The container FMU's top: the toolbox's notice (its container library), wip-fmu's and those of
     the interpreters held once at its top, each in license.txt and the text its notice must hold; a
     valid CycloneDX bill listing every file under binaries/ and resources/ once, with its sha256 (an

@@ -8,18 +8,16 @@ by their sha256."""
 
 from __future__ import annotations
 
-import hashlib
 import re
 import subprocess
-import urllib.error
-import urllib.request
 import zipfile
 from pathlib import Path
 
 import pytest
 
+from wip_fmu.native import source_build
 from wip_fmu.native.interpreters import unpack_deb
-from wip_fmu.native.platforms import PLATFORMS, host_platform, zig, zig_environment
+from wip_fmu.native.platforms import PLATFORMS, PlatformUnavailableError, host_platform, zig, zig_environment
 from wip_fmu.native.source_build import glibc
 
 from .test_hosts import OUTPUTS, reference_value
@@ -86,12 +84,14 @@ def old_root(tmp_path_factory: pytest.TempPathFactory):
     def get(platform: str) -> Path:
         if platform not in made:
             url, sha256, _ = OLD[platform]
+            package = tmp_path_factory.mktemp(f"old-glibc-deb-{platform}") / "libc6.deb"
             try:
-                with urllib.request.urlopen(url, timeout=60) as response:
-                    data = response.read()
-            except (urllib.error.URLError, OSError) as why:
-                pytest.skip(f"the old C library {url} cannot be had here: {why}")
-            assert hashlib.sha256(data).hexdigest() == sha256, url
+                source_build._download(url, package, sha256, "the old C library")
+            except PlatformUnavailableError as why:
+                if "is not the pinned file" in str(why):
+                    raise  # served, but not the pinned package: a failure, not a skip
+                pytest.skip(str(why))
+            data = package.read_bytes()
             root = tmp_path_factory.mktemp(f"old-glibc-{platform}")
             unpack_deb(data, root)
             made[platform] = root
