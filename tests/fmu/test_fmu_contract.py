@@ -288,9 +288,11 @@ def test_a_reset_instance_runs_as_a_new_one(fmus, fmus3, fmi, name):
 
 @pytest.mark.slow
 def test_freed_instances_give_their_memory_back(fmus):
-    """1000 plant instances alive at once, freed, then 1000 more, twice: the later batches reuse
-    what the first freed (each grows the process by under 2 MB; the first takes ~85 MB), where a
-    leak of even 2 kB an instance would show."""
+    """1000 plant instances alive at once, freed, then 1000 more, three times: the later batches
+    reuse what the first freed (the first takes ~90 MB, the later ones together grow the process
+    by under 4 MB), where a leak of even 2 kB an instance (6 MB over them) would show. The total,
+    not each batch: one batch may grow by 2 MB and the next give it back (the allocator's arenas;
+    CI saw 2044 kB then -16)."""
     import json
     import subprocess
     import sys
@@ -298,9 +300,9 @@ def test_freed_instances_give_their_memory_back(fmus):
 
     script = Path(__file__).with_name("instance_batches.py")
     done = subprocess.run(
-        [sys.executable, str(script), str(fmus["WipPlant"]), "1000", "3"], capture_output=True, text=True, timeout=600
+        [sys.executable, str(script), str(fmus["WipPlant"]), "1000", "4"], capture_output=True, text=True, timeout=600
     )
     assert done.returncode == 0, done.stderr[-2000:]
     first, *later = json.loads(done.stdout)
     assert first > 10_000, first  # the instances were there
-    assert all(grown < 2_000 for grown in later), (first, later)
+    assert sum(later) < 4_000, (first, later)
