@@ -70,7 +70,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """Paths of the freshly built FMUs (WipPlant, WipObserver, WipController, WipLqr), by model name."""
+    """Paths of the freshly built FMUs (those of ``wip_fmu.registry``), by model name."""
     return {path.stem: path for path in build_fmus(tmp_path_factory.mktemp("fmus"))}
 
 

@@ -25,7 +25,6 @@ import tempfile
 import uuid
 import zipfile
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -37,6 +36,7 @@ from .files import naming_machine_errors, writing
 from .model.disturbances import Sum, to_data
 from .native import SOURCES as RUNTIME_SOURCES
 from .native import NativeBuildError, compile_runtime
+from .registry import DISTURBANCE, FMUS, FmuEntry
 
 if TYPE_CHECKING:
     from .native.carried import Carried
@@ -45,17 +45,6 @@ PACKAGE_DIR = Path(__file__).parent
 #: the packages and the modules bundled into the FMUs
 BUNDLED = ("model", "fmi")
 BUNDLED_MODULES = ("errors.py",)
-
-
-@dataclass(frozen=True)
-class FmuSpec:
-    """One FMU: its model identifier, the module of ``wip_fmu.fmi`` that holds its classes, and
-    its model class (the FMI 2.0 class is ``name``; the FMI 3.0 one is made on ``model``)."""
-
-    name: str
-    module: str
-    model: str
-    exchange: bool = False  # FMI 3.0: also Model Exchange
 
 
 # All pythonfmu FMUs of a process share sys.modules: when an FMU built from the same code ran
@@ -93,13 +82,13 @@ class Wrapper(NamedTuple):
     imports: str
     bases: str
     version: str
-    exchange_bases: str | None
+    model_exchange_bases: str | None
     package: str
     token: str
 
 
 # pythonfmu3 finds the slave class by matching `class X(...Fmi3Slave...):` in the script's text;
-# pythonfmu takes the longest hierarchy. fmi3.WipExchange3 says why its bases come in this order.
+# pythonfmu takes the longest hierarchy. fmi3.WipModelExchange3 says why its bases come in this order.
 WRAPPERS = {
     2: Wrapper(
         "fmi/fmi2.py",
@@ -113,23 +102,15 @@ WRAPPERS = {
     3: Wrapper(
         "fmi/fmi3.py",
         "from {vendored} import Fmi3Slave  # noqa: E402\n\n"
-        "from {package}.fmi.fmi3 import ModelExchange, WipExchange3, WipSlave3  # noqa: E402, F401",
+        "from {package}.fmi.fmi3 import ModelExchange, WipModelExchange3, WipSlave3  # noqa: E402, F401",
         "WipSlave3, Fmi3Slave",
         "3.0",
-        "WipSlave3, WipExchange3, Fmi3Slave, ModelExchange",
+        "WipSlave3, WipModelExchange3, Fmi3Slave, ModelExchange",
         "pythonfmu3",
         "instantiationToken",
     ),
 }
 
-FMUS = (
-    FmuSpec("WipPlant", "plant", "PlantModel", exchange=True),
-    FmuSpec("WipObserver", "observer", "ObserverModel"),
-    FmuSpec("WipController", "controller", "ControllerModel"),
-    FmuSpec("WipLqr", "lqr", "LqrModel"),
-)
-#: built per scenario by the exports, with the scenario's disturbance in its resources
-DISTURBANCE = FmuSpec("WipDisturbance", "disturbance", "DisturbanceModel")
 #: the FMI versions the build writes
 VERSIONS = FMI_VERSIONS
 
@@ -192,7 +173,7 @@ def _point_at_vendored(source: bytes, package: str, vendored: str) -> bytes:
 
 def build_fmus(
     dest: Path,
-    specs: tuple[FmuSpec, ...] = FMUS,
+    specs: tuple[FmuEntry, ...] = FMUS,
     resources: dict[str, bytes] | None = None,
     fmi: int = 2,
     platforms: Sequence[str] | None = None,
@@ -212,7 +193,7 @@ def build_fmus(
 
 def _build_fmus(
     dest: Path,
-    specs: tuple[FmuSpec, ...],
+    specs: tuple[FmuEntry, ...],
     resources: dict[str, bytes] | None,
     fmi: int,
     platforms: Sequence[str] | None,
@@ -247,7 +228,7 @@ def _build_fmus(
             # the two versions' bundles differ (their wrappers), so do their package and script names:
             # FMUs of both in one process share sys.modules, where the first import of a name wins
             script = root / f"{spec.name.lower()}_{package[len('wipfmu_') :]}.py"
-            bases = wrapper.exchange_bases if spec.exchange and wrapper.exchange_bases else wrapper.bases
+            bases = (wrapper.model_exchange_bases if spec.model_exchange else None) or wrapper.bases
             # pythonfmu(3)'s builder looks for a subclass of its own slave class: the script imports the
             # installed one here, and our copy once the FMU is finished (_finished_entries)
             fields = dict(package=package, vendored=vendored_name(wrapper.package), module=spec.module)
@@ -275,7 +256,7 @@ def _build_fmus(
         bytecode({n: d for _, draft in drafts for n, d in _finished_entries(draft, fmi).items() if _is_module(n)})
         built = []
         for spec, draft in drafts:
-            target = dest / f"{spec.name}.fmu"
+            target = dest / spec.file
             finish_fmu(draft, target, spec.name, runtimes, fmi, carried)
             built.append(target)
     return built
@@ -605,7 +586,7 @@ def is_current(dest: Path, fmi: int = 2) -> bool:
     package = bundle_name(bundle_sources(fmi), fmi)
     for spec in FMUS:
         try:
-            with zipfile.ZipFile(dest / f"{spec.name}.fmu") as fmu:
+            with zipfile.ZipFile(dest / spec.file) as fmu:
                 if f"resources/{package}/__init__.py" not in fmu.namelist():
                     return False
         except (OSError, zipfile.BadZipFile):

@@ -10,7 +10,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from wip_fmu.build import FMUS
+from wip_fmu.registry import FMUS
 
 
 @pytest.fixture(scope="module")

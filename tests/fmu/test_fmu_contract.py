@@ -9,6 +9,7 @@ import pytest
 from fmpy import simulate_fmu
 
 from wip_fmu.cosim.slave import FmuError, Slave, open_slave
+from wip_fmu.registry import FMUS, names
 
 from .helpers import run
 
@@ -16,7 +17,8 @@ H = 1e-3
 
 
 def varying_inputs(name):
-    """Inputs that change at every step, so that held and interpolated samples matter."""
+    """Inputs that change at every step, so that held and interpolated samples matter (a newly
+    registered FMU gets its own here)."""
     if name == "WipPlant":
         return lambda k, t: {"u": 20 * math.sin(30 * t), "tau_ex": 5 * math.cos(7 * t)}
     if name == "WipObserver":
@@ -26,6 +28,14 @@ def varying_inputs(name):
             "omega_b": 0.5 * math.cos(5 * t),
             "u": 10 * math.sin(9 * t),
         }
+    if name == "WipLqr":
+        return lambda k, t: {
+            "theta_w": 2 * t,
+            "theta_b": -0.17 + 0.3 * t,
+            "omega_w": 2.0 + math.sin(4 * t),
+            "omega_b": 0.3 * math.cos(6 * t),
+        }
+    assert name == "WipController", f"{name}: give it varying inputs here"
     return lambda k, t: {
         "theta_b": -0.17 + 0.3 * t,
         "omega_b": 0.3,
@@ -35,12 +45,8 @@ def varying_inputs(name):
     }
 
 
-OUTPUTS = {
-    "WipPlant": ["theta_w", "theta_b", "omega_w", "omega_b", "alpha_b"],
-    "WipObserver": ["tau_d1_hat", "tau_d2_hat"],
-    "WipController": ["u", "s", "w", "v", "e"],
-}
-NAMES = list(OUTPUTS)
+NAMES = names()
+OUTPUTS = {entry.name: entry.numeric_outputs() for entry in FMUS}
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -79,10 +85,11 @@ SECOND = {
     "WipPlant": {"theta_b_0": 0.05, "max_step": 1e-4},
     "WipObserver": {"z1_0": 10.0, "max_step": 1e-4},
     "WipController": {"T_f": 0.3},
+    "WipLqr": {"k2": -2000.0},
 }
 
 
-def test_instances_of_all_three_are_independent(fmus):
+def test_instances_of_every_fmu_are_independent(fmus):
     configs = {0: {}, 1: SECOND}
     solo = {}
     for name in NAMES:
@@ -261,7 +268,12 @@ def test_loading_fmus_from_several_threads_keeps_the_working_folder(fmus):
     assert now == before
 
 
-PARAMETERS = {"WipPlant": {"m_b": 80.0}, "WipObserver": {"c1": 40.0}, "WipController": {"T_f": 0.3}}
+PARAMETERS = {
+    "WipPlant": {"m_b": 80.0},
+    "WipObserver": {"c1": 40.0},
+    "WipController": {"T_f": 0.3},
+    "WipLqr": {"k1": -20.0},
+}
 
 
 @pytest.mark.parametrize("fmi", [2, 3])

@@ -16,6 +16,7 @@ from wip_fmu.build import build_disturbance_fmu, build_fmus
 from wip_fmu.cosim.slave import open_slave
 from wip_fmu.model import disturbances
 from wip_fmu.native import SOURCES as RUNTIME_SOURCES
+from wip_fmu.registry import FMUS
 
 from .helpers import run, without_carried
 from .misuse_host import CASES, in_fresh_process
@@ -23,7 +24,8 @@ from .misuse_host import CASES, in_fresh_process
 pytestmark = pytest.mark.interop
 
 HERE = Path(__file__).parent
-OUTPUTS = {"WipPlant": "theta_b", "WipObserver": "tau_d2_hat", "WipController": "u", "WipLqr": "u"}
+#: one output of each FMU to compare between hosts: its first number
+OUTPUTS = {entry.name: entry.numeric_outputs()[0] for entry in FMUS}
 STEPS, H = 20, 1e-3
 
 

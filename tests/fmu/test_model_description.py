@@ -10,7 +10,9 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-NAMES = ["WipPlant", "WipObserver", "WipController", "WipLqr"]
+from wip_fmu.registry import names
+
+NAMES = names()
 INTERFACE = {
     "WipPlant": (
         ["u", "tau_ex"],

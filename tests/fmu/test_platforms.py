@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from wip_fmu.build import FMUS, build_fmus
+from wip_fmu.build import build_fmus
 from wip_fmu.native import NativeBuildError
 from wip_fmu.native import interpreters as interpreters_module
 from wip_fmu.native.carried import folder as carried_folder
@@ -28,6 +28,7 @@ from wip_fmu.native.platforms import (
     platforms_in,
     zig,
 )
+from wip_fmu.registry import FMUS
 
 from .helpers import rewritten
 from .test_hosts import OUTPUTS, STEPS, H, reference_value

@@ -12,9 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from wip_fmu.build import FMUS, build_fmus
+from wip_fmu.build import build_fmus
 from wip_fmu.native import source_build
 from wip_fmu.native.platforms import PlatformUnavailableError, host_platform
+from wip_fmu.registry import FMUS
 
 pytestmark = pytest.mark.interop
 

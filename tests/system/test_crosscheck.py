@@ -14,7 +14,8 @@ from fmpy.cross_check import validate_result
 from fmpy.cross_check.validate_vendor_repo import read_csv
 
 from wip_fmu.cli import main
-from wip_fmu.interop.crosscheck import MODELS, STEP, STOP, model_folder
+from wip_fmu.interop.crosscheck import STEP, STOP, model_folder, models
+from wip_fmu.registry import FMUS
 
 
 @pytest.fixture(scope="module", params=[2, 3])
@@ -33,10 +34,11 @@ def test_fmpys_validator_finds_no_problem(tree):
         [sys.executable, "-m", "fmpy.cross_check.validate_vendor_repo", str(root)], capture_output=True, text=True
     )
     assert "0 problems found" in done.stdout, done.stdout
-    assert f"Validated {5 if fmi == 3 else 4} FMUs" in done.stdout  # FMI 3.0: the plant under me too
+    count = len(FMUS) + (sum(e.model_exchange for e in FMUS) if fmi == 3 else 0)  # FMI 3.0: the plant under me too
+    assert f"Validated {count} FMUs" in done.stdout
 
 
-@pytest.mark.parametrize("model", MODELS, ids=[m.name for m in MODELS])
+@pytest.mark.parametrize("model", models(), ids=[m.name for m in models()])
 def test_the_files_keep_the_cross_check_rules(tree, model):
     """Quoted names of the model description, time first and increasing, numbers only, at most
     10 variables and 1 MB a file; the inputs are every input of the FMU."""

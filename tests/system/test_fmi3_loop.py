@@ -13,11 +13,12 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from wip_fmu.build import FMUS, is_current
+from wip_fmu.build import is_current
 from wip_fmu.cli import main
 from wip_fmu.cosim.master import simulate
 from wip_fmu.cosim.slave import Slave3, open_slave
 from wip_fmu.locations import fmu_folder
+from wip_fmu.registry import FMUS
 from wip_fmu.results.store import read
 from wip_fmu.scenario import bind, load
 from wip_fmu.study import sweep_file
@@ -82,7 +83,7 @@ def test_an_fmi3_slave_sets_and_gets_by_name_through_fmi3_calls(fmi3):
 def test_build_fmi3_writes_the_four_fmi3_fmus(tmp_path, capsys):
     assert main(["build", "--fmi", "3", "-o", str(tmp_path)]) == 0
     written = [Path(line) for line in capsys.readouterr().out.split()]
-    assert sorted(p.name for p in written) == sorted(f"{spec.name}.fmu" for spec in FMUS)
+    assert sorted(p.name for p in written) == sorted(spec.file for spec in FMUS)
     for path in written:
         assert read_model_description(str(path)).fmiVersion == "3.0" and validate_fmu(str(path)) == []
     assert is_current(tmp_path, fmi=3) and not is_current(tmp_path, fmi=2)

@@ -22,6 +22,7 @@ from wip_fmu.interop import hosts
 from wip_fmu.interop.engines import EngineError
 from wip_fmu.interop.export import export_ssp
 from wip_fmu.reference import ClosedLoop, paper_disturbance, simulate_reference
+from wip_fmu.registry import BY_NAME, names
 from wip_fmu.scenario import bind, load
 
 from . import order_host
@@ -124,14 +125,14 @@ def test_mosaik_with_mosaik_fmi_runs_the_loop_to_the_end(setup, package, referen
     assert error(hosts.mosaik(package, tmp_path, setup), reference, first=1) <= BOUND
 
 
-@pytest.mark.parametrize("name", ["WipPlant", "WipObserver", "WipController", "WipLqr"])
+@pytest.mark.parametrize("name", names())
 def test_fmipp_frees_then_terminates_and_the_host_lives(fmus, tmp_path, name):
     """FMI++ alone, as mosaik-fmi drives it: terminate() frees the instance, the object's
     deletion calls fmi2Terminate on it; the runtime refuses that call and the host ends with 0."""
     python = hosts.mosaik_python(ROOT)
     if python is None:
         pytest.skip(hosts.MOSAIK_VENV)
-    output = {"WipPlant": "theta_b", "WipObserver": "tau_d2_hat", "WipController": "u", "WipLqr": "u"}[name]
+    output = BY_NAME[name].numeric_outputs()[0]
     command = [str(python), str(hosts.MOSAIK_RUNNER), "alone", str(fmus[name]), str(tmp_path), name, output, "20"]
     done = subprocess.run([*command, "1e-3"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, (done.returncode, done.stderr[-2000:])

@@ -224,8 +224,9 @@ def cmd_export_container(args: argparse.Namespace) -> int:
 def cmd_crosscheck(args: argparse.Namespace) -> int:
     import tempfile
 
-    from ..build import FMUS, build_fmus
+    from ..build import build_fmus
     from ..interop.crosscheck import PLATFORM, write_tree
+    from ..registry import FMUS
 
     with tempfile.TemporaryDirectory(prefix="wipfmu_crosscheck_") as tmp:
         # a cross-check tree is one platform's, and its FMUs at most 10 MB: by default they are
@@ -233,7 +234,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
         folder = Path(args.fmus) if args.fmus else Path(tmp)
         if not args.fmus:
             build_fmus(folder, fmi=args.fmi, platforms=[PLATFORM])
-        fmus = {spec.name: folder / f"{spec.name}.fmu" for spec in FMUS}
+        fmus = {spec.name: folder / spec.file for spec in FMUS}
         for written in write_tree(Path(args.output), fmus, args.fmi):
             print(written)
     return Exit.DONE

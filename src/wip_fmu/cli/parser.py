@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 
+from .. import registry
 from ..distributions import installed_version
 from . import commands
 
@@ -56,7 +57,7 @@ def parser() -> argparse.ArgumentParser:
     main.add_argument("--version", action=_Version, help="show the versions and exit")
     sub = main.add_subparsers(dest="command", required=True)
 
-    build = sub.add_parser("build", help="build the FMUs: WipPlant, WipObserver, WipController and WipLqr")
+    build = sub.add_parser("build", help=f"build the FMUs: {', '.join(registry.names())}")
     build.add_argument(
         "-o",
         "--output",

@@ -132,12 +132,12 @@ class WipSlave3(WipModel, Fmi3Slave):
 
 
 if TYPE_CHECKING:
-    ExchangeBase = WipModel  # the model it is mixed with
+    ModelExchangeBase = WipModel  # the model it is mixed with
 else:
-    ExchangeBase = object
+    ModelExchangeBase = object
 
 
-class WipExchange3(ExchangeBase):
+class WipModelExchange3(ModelExchangeBase):
     """Model Exchange for a :class:`WipSlave3` whose model declares ``CONTINUOUS_STATES`` and
     gives their derivatives (``_derivatives``): the host integrates. Put it before Fmi3Slave (its
     methods win over Fmi3SlaveBase's) and pythonfmu3's ModelExchange last among the bases (which

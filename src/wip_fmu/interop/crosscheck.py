@@ -1,6 +1,6 @@
 """The FMUs in the FMI Cross-Check's exporter layout (``wip-fmu crosscheck -o DIR``).
 
-For each of WipPlant, WipObserver, WipController and WipLqr, ``DIR/fmus/<fmi>/<type>/<platform>/
+For each FMU the build builds (``wip_fmu.registry``), ``DIR/fmus/<fmi>/<type>/<platform>/
 wip-fmu/<version>/<Model>/`` holds the FMU and the cross-check's files:
 
 - ``<Model>_in.csv``: its inputs as the closed loop of the paper's case fed them (the shipped
@@ -31,6 +31,7 @@ import numpy as np
 
 from .. import __version__
 from ..locations import shipped
+from ..registry import FMUS, FmuEntry
 from ..scenario import Setup, bind, load
 
 STOP, STEP = 2.0, 1e-3
@@ -44,32 +45,39 @@ PLATFORM = "x86_64-linux"
 
 @dataclass(frozen=True)
 class Model:
-    """One FMU of the tree: its component in the loop, the loop's controller kind, its outputs."""
+    """One FMU of the tree: its registry entry, its component in the loop, the system template
+    that runs that loop (the first registered one that uses the FMU) and its outputs compared."""
 
-    name: str
+    entry: FmuEntry
     component: str
     controller: str
     outputs: tuple[str, ...]
 
+    @property
+    def name(self) -> str:
+        """Its model identifier."""
+        return self.entry.name
 
-MODELS = (
-    Model(
-        "WipPlant",
-        "plant",
-        "tsmc",
-        ("theta_w", "theta_b", "omega_w", "omega_b", "alpha_w", "alpha_b", "energy", "u_applied", "state_time"),
-    ),
-    Model("WipObserver", "observer", "tsmc", ("tau_d1_hat", "tau_d2_hat")),
-    Model("WipController", "controller", "tsmc", ("u", "u_demand", "s", "w", "v", "e")),
-    Model("WipLqr", "controller", "lqr", ("u", "u_demand")),
-)
 
-DESCRIPTIONS = {
-    "WipPlant": "the wheeled inverted pendulum (a rider on a unicycle), eq. (1)-(3)",
-    "WipObserver": "the nonlinear disturbance observer (NDO) of the equivalent disturbance, eq. (4)-(16)",
-    "WipController": "the terminal sliding mode controller (TSMC) of the body pitch, eq. (16)-(28)",
-    "WipLqr": "the linear baseline: LQR state feedback u = -K x",
-}
+#: the cross-check's limit of outputs in a reference file
+MAX_OUTPUTS = 10
+
+
+def models() -> list[Model]:
+    """Every FMU the build builds (``wip_fmu.registry``), in the loop of the first template that
+    uses it, compared on its numeric outputs (at most ``MAX_OUTPUTS``, in the model's order)."""
+    from ..systems import TEMPLATES
+
+    found = []
+    for entry in FMUS:
+        template, component = next(
+            ((t, name) for t in TEMPLATES.values() for name, file in t.fmus.items() if file == entry.file),
+            (None, None),
+        )
+        if template is None or component is None:
+            raise LookupError(f"{entry.name}: no system template uses {entry.file}, so it has no loop to be fed by")
+        found.append(Model(entry, component, template.name, tuple(entry.numeric_outputs()[:MAX_OUTPUTS])))
+    return found
 
 
 def model_folder(root: Path, fmi: int, kind: str, name: str) -> Path:
@@ -137,14 +145,14 @@ def write_tree(root: Path, fmus: dict[str, Path], fmi: int) -> list[Path]:
     ``root``; the folders written."""
     written = []
     loops: dict[str, dict[str, dict[str, np.ndarray]]] = {}  # one run per controller kind
-    for model in MODELS:
+    for model in models():
         if model.controller not in loops:
             # the paper's case on Table 2's defaults: the FMU alone, on its defaults, is the FMU of the loop
             scenario = load(shipped("sweeps") / "comparison_base.toml").with_settings(STEP, STOP, STEP)
             scenario = replace(scenario, template=model.controller, fmi=fmi)
             loops[model.controller] = loop_inputs(bind(scenario, fmus[model.name].parent))
         inputs = loops[model.controller][model.component]
-        kinds = ["cs", "me"] if fmi == 3 and model.name == "WipPlant" else ["cs"]
+        kinds = ["cs", "me"] if fmi == 3 and model.entry.model_exchange else ["cs"]
         for kind in kinds:
             folder = model_folder(root, fmi, kind, model.name)
             folder.mkdir(parents=True, exist_ok=True)
@@ -164,7 +172,9 @@ def write_tree(root: Path, fmus: dict[str, Path], fmi: int) -> list[Path]:
 
 def _readme(model: Model, kind: str, fmi: int) -> str:
     interface = "Model Exchange" if kind == "me" else "Co-Simulation"
-    loop = "with the LQR in the controller's place" if model.controller == "lqr" else "plant, observer, controller"
+    from ..systems import TEMPLATES
+
+    loop = TEMPLATES[model.controller].description
     inputs = (
         f"""- `{model.name}_in.csv`: its inputs as the closed loop of the paper's case ({loop}; wip-fmu's
   master, Gauss-Seidel, a communication step of {STEP} s, {STOP} s) set them at every
@@ -174,7 +184,7 @@ def _readme(model: Model, kind: str, fmi: int) -> str:
     )
     return f"""# {model.name} ({interface}, FMI {fmi}.0)
 
-{model.name} is {DESCRIPTIONS[model.name]}, from the paper *Nonlinear Robust Control of a Unicycle
+{model.name} is {model.entry.summary}, from the paper *Nonlinear Robust Control of a Unicycle
 System under Bounded Disturbances*, as built by wip-fmu {__version__} (a Python model in
 pythonfmu's slave classes, wip-fmu's own C runtime as its binary, and the Python interpreter it
 needs carried inside it: no Python has to be installed).
