@@ -40,10 +40,7 @@ class Run:
     @property
     def marks(self) -> Marks:
         """What the run's figures mark: the controller's boundary layer, the events, a fall."""
-        phi = self.setup.parameters("controller").get("phi") if "controller" in self.setup.system.interfaces else None
-        events = tuple(event_mark(e.time, str(e.port), e.value) for e in self.setup.events)
-        fell_at = self.result.stop_time if analysis.fell(self.result) else None
-        return Marks(float(phi) if numeric(phi) else None, events, fell_at)
+        return marks(self.setup, self.result)
 
     @property
     def passed(self) -> bool:
@@ -52,8 +49,21 @@ class Run:
 
     def write(self, folder: str | Path) -> tuple[Path, Path]:
         """results.csv and summary.json into ``folder``, moved in together."""
-        summary = store.summary(self.setup, self.result, self.metrics, self.verdicts, self.wall_time)
+        unmeasured = analysis.unmeasured(self.setup, self.table)
+        summary = store.summary(self.setup, self.result, self.metrics, unmeasured, self.verdicts, self.wall_time)
+        # what `wip-fmu plot` and `animate` of the pair draw besides the columns
+        summary["drawn"] = {"boundary_layer": self.marks.phi, "body": self.setup.template.measures.body}
         return store.write(Path(folder), self.table, summary)
+
+
+def marks(setup: Setup, result: Result) -> Marks:
+    """What a run's figures mark: the boundary layer of its template's sliding variable, the
+    events, a fall."""
+    measures = setup.template.measures
+    layer = setup.parameter(measures.sliding[1]) if measures.sliding else None
+    events = tuple(event_mark(e.time, str(e.port), e.value) for e in setup.events)
+    fell_at = result.stop_time if analysis.fell(result, setup) else None
+    return Marks(float(layer) if numeric(layer) else None, events, fell_at)
 
 
 def execute(

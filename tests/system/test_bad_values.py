@@ -105,7 +105,9 @@ def test_a_run_that_ended_in_an_error_passes_no_expectation(expectation):
     import numpy as np
 
     result = Result(["time", "x"], np.zeros((1, 2)), "error", "plant: fmi2DoStep returned error", 0.0)
-    setup = SimpleNamespace(scenario=SimpleNamespace(expectations=(expectation,)))
+    from wip_fmu.systems import TEMPLATES
+
+    setup = SimpleNamespace(scenario=SimpleNamespace(expectations=(expectation,)), template=TEMPLATES["tsmc"])
     decided = verdicts(setup, result, Table([], []))
     assert decided and not any(v.passed for v in decided) and all("status error" in v.detail for v in decided)
 
@@ -127,7 +129,11 @@ def test_a_fall_is_the_plants_state_not_its_words(message, contact, expected):
     result = Result(
         ["time"], np.zeros((1, 1)), "discarded", message, 0.5, {}, "plant", {"plant.ground_contact": contact}
     )
-    assert fell(result) is expected
+    from types import SimpleNamespace
+
+    from wip_fmu.systems import TEMPLATES
+
+    assert fell(result, SimpleNamespace(template=TEMPLATES["tsmc"])) is expected
 
 
 @pytest.mark.parametrize(

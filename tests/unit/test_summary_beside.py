@@ -15,7 +15,13 @@ from wip_fmu.cli import main
 from wip_fmu.cosim.recording import Table
 from wip_fmu.results import store
 
-GOOD = {"scenario": {"name": "mine"}, "metrics": {"fell": False}, "fmus": {"plant": {"parameters": {"r": 0.3}}}}
+DRAWN = '"drawn": {"body": "plant", "boundary_layer": 0.01}'
+GOOD = {
+    "scenario": {"name": "mine"},
+    "metrics": {"fell": False},
+    "fmus": {"plant": {"parameters": {"r": 0.3}}},
+    "drawn": {"body": "plant", "boundary_layer": 0.01},
+}
 #: (summary.json's text, the key the line names)
 BAD = [
     ("[1, 2]", "(the file)"),
@@ -24,8 +30,10 @@ BAD = [
     ('{"scenario": ["x"]}', "scenario"),
     ('{"metrics": 3}', "metrics"),
     ('{"fmus": []}', "fmus"),
-    ('{"fmus": {"plant": 1}}', "fmus.plant"),
-    ('{"fmus": {"plant": {"parameters": "r=1"}}}', "fmus.plant.parameters"),
+    ('{"fmus": {"plant": 1}, ' + DRAWN + "}", "fmus.plant"),
+    ('{"fmus": {"plant": {"parameters": "r=1"}}, ' + DRAWN + "}", "fmus.plant.parameters"),
+    ('{"drawn": 3}', "drawn"),
+    ('{"drawn": {"body": 3}}', "drawn.body"),
     ("{not json", "not a summary"),
     ("", "not a summary"),
 ]
@@ -48,7 +56,7 @@ def results(folder, summary: str | None, stop: float = 1.0):
 
 def test_a_summary_of_a_run_gives_its_facts(tmp_path):
     beside = store.summary_beside(results(tmp_path, json.dumps(GOOD)))
-    assert beside == store.Beside("mine", False, {"r": 0.3})
+    assert beside == store.Beside("mine", False, {"r": 0.3}, phi=0.01)
     assert store.summary_beside(results(tmp_path / "alone", None)) == store.Beside()
 
 

@@ -126,8 +126,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.animate:
         from ..results.animation import geometry, sample, write
 
-        plant = setup.parameters("plant") if "plant" in setup.system.interfaces else None
-        frames = sample(everything, str(table), fell=analysis.fell(result))
+        body = setup.template.measures.body
+        plant = setup.parameters(body) if body in setup.system.interfaces else None
+        frames = sample(everything, str(table), fell=analysis.fell(result, setup))
         with _frames_bar(len(frames)) as bar:
             drawn = write(frames, out / ANIMATION, *geometry(plant), loaded.name, progress=bar)
         print(f"  animation {drawn}")

@@ -16,7 +16,7 @@ from .description import complete
 
 class WipSlave(WipModel, Fmi2Slave):
     """An FMI 2.0 co-simulation slave of a :class:`WipModel` (put the model first:
-    ``class WipPlant(PlantModel, WipSlave)``)."""
+    ``class <Name>(<Model>, WipSlave)``)."""
 
     CALLS = {
         "exit_initialization": "fmi2ExitInitializationMode",

@@ -15,7 +15,7 @@ class LqrModel(WipModel):
     """u = -(k1 theta_w + k2 theta_b + k3 omega_w + k4 omega_b), limited to |u| <= u_max: the LQR
     of the nominal model linearized about upright. The gains are parameters: ``wip_fmu.lqr_design``
     computes them (scipy's Riccati solver) for a scenario's nominal model and weights. Sampled like
-    WipController: after a step that ends at t, u is the law with the inputs last set."""
+    the TSMC controller: after a step that ends at t, u is the law with the inputs last set."""
 
     # the FMU variables of VARIABLES, as attributes (tests/unit/test_variable_attributes.py)
     theta_w: float

@@ -62,13 +62,14 @@ def _disturbance_source(setup: Setup) -> Sum | None:
         raise ExportError(f"{setup.scenario.path}: events cannot be exported (other tools have no such notion)")
     if not ports:
         return None
-    if ports != ["plant.tau_ex"]:
-        raise ExportError(f"{setup.scenario.path}: only a disturbance on plant.tau_ex can be exported, not {ports}")
+    disturbed = setup.template.disturbed
+    if disturbed is None or ports != [disturbed]:
+        raise ExportError(f"{setup.scenario.path}: only a disturbance on {disturbed} can be exported, not {ports}")
     if DISTURBANCE in setup.system.interfaces:
         raise ExportError(f"{setup.scenario.path}: a component is already named '{DISTURBANCE}'")
-    source = setup.sources["plant.tau_ex"]
+    source = setup.sources[disturbed]
     if not isinstance(source, Sum):  # a function given from Python, not a scenario's disturbance
-        raise ExportError(f"{setup.scenario.path}: plant.tau_ex is driven by a function, which cannot be exported")
+        raise ExportError(f"{setup.scenario.path}: {disturbed} is driven by a function, which cannot be exported")
     return source
 
 
@@ -82,7 +83,8 @@ def _members(setup: Setup, work: Path) -> tuple[dict[str, Path], list[Connection
     total = _disturbance_source(setup)
     if total is not None:
         fmus[DISTURBANCE] = build_disturbance_fmu(work, total)
-        connections.append(Connection(Port(DISTURBANCE, "tau_ex"), Port("plant", "tau_ex")))
+        assert setup.template.disturbed is not None  # a source on it was found
+        connections.append(Connection(Port(DISTURBANCE, "tau_ex"), Port.parse(setup.template.disturbed)))
     return fmus, connections
 
 

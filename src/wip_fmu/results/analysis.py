@@ -1,7 +1,8 @@
-"""What a run shows: the true equivalent disturbance, the metrics and the expectations' verdicts.
+"""What a run shows: the columns its template computes, the metrics and the expectations' verdicts.
 
 Pure functions of a :class:`~wip_fmu.cosim.result.Result` and the :class:`~wip_fmu.scenario.Setup`
-that produced it; no I/O. A metric whose columns the system does not have (a swapped FMU) is None.
+that produced it; no I/O. What a metric measures comes from the template's
+:class:`~wip_fmu.systems.Measures`: a metric whose part the loop lacks is None (:func:`unmeasured`).
 """
 
 from __future__ import annotations
@@ -12,29 +13,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cosim.recording import Rows, Table
+from ..cosim.recording import Table
 from ..cosim.result import Result
 from ..cosim.system import Port
-from ..cosim.values import Value, numeric
-from ..model import observer, plant
-from ..model.parameters import (
-    NOMINAL_SUFFIX,
-    STATE_NAMES,
-    BodyWheel,
-    Friction,
-    body_names,
-    from_parameters,
-    initial_state,
-)
+from ..cosim.values import numeric
 from ..scenario import Expectation, Setup
-from ..systems.paper import GROUND_CONTACT
+from ..systems import Measures
 
 #: |theta_b| below this for good counts as settled [rad]
 SETTLED = 1e-3
-TRUTH = ("truth.tau_d1", "truth.tau_d2")
 
 
-def _input_column(columns: Mapping[str, np.ndarray], setup: Setup, port: Port) -> str | None:
+def input_column(columns: Mapping[str, np.ndarray], setup: Setup, port: Port) -> str | None:
     """The column that holds what input ``port`` gets: its own (a source's, overrides included)
     or its connection's source; None where it keeps its start value."""
     if str(port) in columns:
@@ -48,7 +38,7 @@ def input_series(columns: Mapping[str, np.ndarray], setup: Setup, port: Port) ->
     its source column, its connection's source column, or its start value; with the scenario's
     input overrides applied."""
     times = columns["time"]
-    name = _input_column(columns, setup, port)
+    name = input_column(columns, setup, port)
     if name == str(port):
         return columns[name]  # a source column, overrides included
     if name is not None:
@@ -67,30 +57,10 @@ def input_series(columns: Mapping[str, np.ndarray], setup: Setup, port: Port) ->
 
 
 def truth_columns(result: Result, setup: Setup) -> Table:
-    """tau_d = M_hat q'' + N_hat - tau (eq. (7)) of the true plant at each recorded time, with the
-    observer's nominal model: what the observer should estimate (columns ``TRUTH``), computed a
-    chunk of rows at a time. No columns unless the plant is WipPlant and the observer WipObserver."""
-    models = {name: interface.model_name for name, interface in setup.system.interfaces.items()}
-    if models.get("plant") != "WipPlant" or models.get("observer") != "WipObserver":
-        return Table([], [])
-    true = setup.parameters("plant")
-    body, friction = from_parameters(BodyWheel, true), from_parameters(Friction, true)
-    nominal = from_parameters(BodyWheel, setup.parameters("observer"), body_names(NOMINAL_SUFFIX))
-    accelerations = plant.bind_accelerations(body, friction)
-    recorded = result.table
-    inputs = [Port("plant", "u"), Port("plant", "tau_ex")]
-    states = [f"plant.{n}" for n in STATE_NAMES[1:]]  # theta_b, omega_w, omega_b
-    sources = [_input_column(recorded, setup, port) for port in inputs]
-    truth = Rows(len(TRUTH))
-    for chunk in recorded.chunks(list(dict.fromkeys(["time", *states, *filter(None, sources)]))):
-        u, tau_ex = (input_series(chunk, setup, port).tolist() for port in inputs)
-        rows = zip(*(chunk[name].tolist() for name in states), u, tau_ex)
-        tau_d = np.empty((len(u), 2))
-        for i, (theta_b, omega_w, omega_b, u_i, tau_ex_i) in enumerate(rows):
-            alpha = accelerations(theta_b, omega_w, omega_b, u_i + tau_ex_i)
-            tau_d[i] = observer.equivalent_disturbance(nominal, theta_b, omega_b, alpha, u_i)
-        truth.extend(tau_d)
-    return Table(list(TRUTH), [truth.array()])
+    """The columns a run's template computes from its rows (:attr:`Measures.truth`: the paper's
+    loop, the true equivalent disturbance); none where it computes none."""
+    compute = setup.template.measures.truth
+    return Table([], []) if compute is None else compute(result, setup)
 
 
 class _Window:
@@ -173,33 +143,44 @@ UNITS = {
 }
 
 
-def fell(result: Result) -> bool:
-    """Whether the run stopped because the body reached the ground: the plant's own output, read
-    after it discarded the step (never the text of its log)."""
-    return result.status == "discarded" and result.final.get(GROUND_CONTACT) == 1.0
+def fell(result: Result, setup: Setup) -> bool:
+    """Whether the run stopped because the body reached the ground: the template's ground-contact
+    output, read after the plant discarded the step (never the text of its log)."""
+    ground = setup.template.ground_contact
+    return ground is not None and result.status == "discarded" and result.final.get(ground) == 1.0
+
+
+def _seconds(setup: Setup, name: str | None) -> float:
+    """Parameter ``component.parameter`` as a time [s]; 0 where the loop has none."""
+    value = setup.parameter(name)
+    return float(value) if numeric(value) else 0.0
 
 
 def metrics(result: Result, setup: Setup, truth: Table) -> dict[str, float | bool | None]:
-    """The run's numbers (see the README, "Results"), in one pass over its rows a chunk at a time;
-    a metric whose columns the run does not have is None."""
+    """The run's numbers (see the README, "Results"), in one pass over its rows a chunk at a time,
+    from the columns the template's :class:`~wip_fmu.systems.Measures` names; a metric whose part
+    the loop does not give, or whose column the run does not have, is None (:func:`unmeasured`)."""
     table = result.table.joined(truth)
-    controller = setup.parameters("controller") if "controller" in setup.system.interfaces else {}
-    after_tf = setup.settings.start + float(controller.get("T_f", 0.0) or 0.0)
-    phi = controller.get("phi")
+    measures = setup.template.measures
+    after_tf = setup.settings.start + _seconds(setup, measures.design_time)
+    # a part the loop lacks reads column "", which no table has
+    column = {metric: tuple(c or "" for c in columns) for metric, (_, columns) in _parts(measures).items()}
     windows: dict[str, tuple[str, _Window]] = {
-        "max_abs_theta_b": ("plant.theta_b", _Window()),
-        "max_abs_theta_b_after_T_f": ("plant.theta_b", _Window(after=after_tf)),
-        "max_abs_theta_b_after_1s": ("plant.theta_b", _Window(after=setup.settings.start + 1.0)),
-        "max_abs_u": ("controller.u", _Window()),
+        "max_abs_theta_b": (column["max_abs_theta_b"][0], _Window()),
+        "max_abs_theta_b_after_T_f": (column["max_abs_theta_b_after_T_f"][0], _Window(after=after_tf)),
+        "max_abs_theta_b_after_1s": (column["max_abs_theta_b_after_1s"][0], _Window(setup.settings.start + 1.0)),
+        "max_abs_u": (column["max_abs_u"][0], _Window()),
     }
     entries: dict[str, tuple[str, Callable[[np.ndarray], np.ndarray], _Entry]] = {
-        "settling_time": ("plant.theta_b", lambda x: np.abs(x) < SETTLED, _Entry())
+        "settling_time": (column["settling_time"][0], lambda x: np.abs(x) < SETTLED, _Entry())
     }
-    if phi is not None:
-        entries["boundary_layer_time"] = ("controller.s", lambda x: np.abs(x) <= float(phi), _Entry())
-    errors: dict[str, tuple[str, str, _MeanSquare]] = {
-        f"rms_tau_d{i}_error_after_T_f": (f"observer.tau_d{i}_hat", name, _MeanSquare(after_tf))
-        for i, name in enumerate(TRUTH, start=1)
+    layer = setup.parameter(measures.sliding[1]) if measures.sliding else None
+    if numeric(layer):
+        phi = float(layer)
+        entries["boundary_layer_time"] = (column["boundary_layer_time"][0], lambda x: np.abs(x) <= phi, _Entry())
+    errors = {
+        metric: (column[metric][0], column[metric][1], _MeanSquare(after_tf))
+        for metric in ("rms_tau_d1_error_after_T_f", "rms_tau_d2_error_after_T_f")
     }
     windows = {k: v for k, v in windows.items() if v[0] in table}
     entries = {k: v for k, v in entries.items() if v[0] in table}
@@ -217,9 +198,39 @@ def metrics(result: Result, setup: Setup, truth: Table) -> dict[str, float | boo
     found = {key: window.max_abs if window.count else None for key, (_, window) in windows.items()}
     found |= {key: entry.since for key, (_, _, entry) in entries.items()}
     found |= {key: mean_square.value for key, (_, _, mean_square) in errors.items()}
-    out = {"fell": fell(result), "stop_time": result.stop_time} | {key: found.get(key) for key in METRICS[2:]}
+    out = {"fell": fell(result, setup), "stop_time": result.stop_time} | {key: found.get(key) for key in METRICS[2:]}
     assert tuple(out) == METRICS, "analysis.METRICS must name what metrics() returns"
     return out
+
+
+Part = tuple[str, tuple[str | None, ...]]
+
+
+def _parts(measures: Measures) -> dict[str, Part]:
+    """Metric -> what of the loop it measures and the columns it reads (None: the loop has none)."""
+    angle: Part = ("angle", (measures.angle,))
+    torque: Part = ("actuator command", (measures.torque,))
+    sliding: Part = ("sliding variable with a boundary layer", (measures.sliding[0] if measures.sliding else None,))
+    parts = {name: angle for name in METRICS[2:5]} | {"settling_time": angle, "max_abs_u": torque}
+    parts["boundary_layer_time"] = sliding
+    for i, name in enumerate(METRICS[-2:]):
+        pair: tuple[str | None, ...] = measures.estimates[i] if i < len(measures.estimates) else (None, None)
+        parts[name] = ("estimate with its true value", pair)
+    return parts
+
+
+def unmeasured(setup: Setup, table: Table) -> dict[str, str]:
+    """Why a metric is None for every run of this setup: what its template's loop does not give,
+    or a column the run's ``table`` (results.csv's columns) does not have. A metric not named here
+    that is None is a result: the run never settled, or never entered the boundary layer for good."""
+    why = {}
+    for metric, (what, columns) in _parts(setup.template.measures).items():
+        if None in columns:
+            why[metric] = f"the {setup.template.name} loop has no {what}"
+        elif any(column not in table for column in columns):
+            missing = next(column for column in columns if column not in table)
+            why[metric] = f"the run has no column {missing}"
+    return why
 
 
 @dataclass(frozen=True)
@@ -234,9 +245,12 @@ class Verdict:
     judged: bool = True
 
 
-def _verdict(expectation: Expectation, result: Result, window: _Window | None, last_time: float | None) -> Verdict:
-    """Whether the run meets ``expectation``, given its variable's ``window`` over the run's rows
-    that ended at ``last_time``; ``detail`` gives the value that decided it."""
+def _verdict(
+    expectation: Expectation, result: Result, fallen: bool, window: _Window | None, last_time: float | None
+) -> Verdict:
+    """Whether the run meets ``expectation``, given whether it ``fallen`` (:func:`fell`) and its
+    variable's ``window`` over the run's rows that ended at ``last_time``; ``detail`` gives the
+    value that decided it."""
     text = str(expectation)
     if result.status == "error":  # a run that went wrong decides nothing
         return Verdict(text, False, f"undecided: status error at t = {result.stop_time:g} s")
@@ -245,7 +259,7 @@ def _verdict(expectation: Expectation, result: Result, window: _Window | None, l
     if expectation.falls is not None:
         detail = f"status {result.status} at t = {result.stop_time:g} s"
         # "does not fall" asks for a run that went to its end, not only for no fall
-        return Verdict(text, fell(result) if expectation.falls else result.complete, detail)
+        return Verdict(text, fallen if expectation.falls else result.complete, detail)
     assert window is not None  # an expectation on a variable has its window (verdicts)
     short = expectation.before is not None and (last_time is None or last_time < expectation.before - 1e-12)
     if (short or not window.count) and result.complete:  # a run shortened to look (--stop): not its window
@@ -289,54 +303,13 @@ def verdicts(setup: Setup, result: Result, truth: Table) -> list[Verdict]:
         for name, window in watched:
             window.add(chunk["time"], chunk[name])
         last_time = float(chunk["time"][-1])
-    return [_verdict(e, result, w, last_time) for e, w in zip(expectations, windows)]
+    fallen = fell(result, setup)
+    return [_verdict(e, result, fallen, w, last_time) for e, w in zip(expectations, windows)]
 
 
 def reference_error(result: Result, setup: Setup) -> float | None:
-    """max |theta_b - theta_b of the monolithic continuous-time reference| over the run [rad]: what
-    sampling costs. None unless the system is the paper's loop of our plant, observer and controller (one nominal
-    model, the exact design: no authors' v(t), no input hold, no events, only tau_ex disturbed)."""
-    from ..model.controller import TsmcGains
-    from ..model.observer import ObserverGains
-    from ..reference import ClosedLoop, simulate_reference
-
-    models = {name: interface.model_name for name, interface in setup.system.interfaces.items()}
-    if models != {"plant": "WipPlant", "observer": "WipObserver", "controller": "WipController"}:
-        return None
-    if setup.events or set(setup.sources) - {"plant.tau_ex"} or not len(result["time"]):
-        return None
-    plant_, observer_, controller_ = (setup.parameters(n) for n in ("plant", "observer", "controller"))
-    nominal = from_parameters(BodyWheel, observer_, body_names(NOMINAL_SUFFIX))
-    if nominal != from_parameters(BodyWheel, controller_, body_names(NOMINAL_SUFFIX)):
-        return None
-    if controller_["authors_v"] or observer_["hold_inputs"]:
-        return None
-    loop = ClosedLoop(
-        body=from_parameters(BodyWheel, plant_),
-        friction=from_parameters(Friction, plant_),
-        nominal=nominal,
-        gains=from_parameters(TsmcGains, controller_),
-        observer_gains=from_parameters(ObserverGains, observer_).matrix,
-        initial_state=initial_state(plant_),
-        z0=(_real(observer_, "z1_0"), _real(observer_, "z2_0")),
-        theta_b_desired=_real(controller_, "theta_b_desired"),
-        u_max=_real(controller_, "u_max"),
-    )
-    start = setup.settings.start
-    tau_ex = setup.sources.get("plant.tau_ex")
-    times = result["time"] - start
-    try:
-        reference = simulate_reference(
-            loop, (lambda t: tau_ex(t + start)) if tau_ex else (lambda t: 0.0), float(times[-1]), times
-        )
-    except RuntimeError:
-        return None
-    return float(np.max(np.abs(result["plant.theta_b"] - reference["theta_b"])))
-
-
-def _real(values: Mapping[str, Value | None], name: str) -> float:
-    """Parameter ``name`` of a component's ``values``, a number."""
-    value = values[name]
-    if not numeric(value):
-        raise ValueError(f"parameter {name} is {value!r}, not a number")
-    return float(value)
+    """max |angle - the template's monolithic continuous-time reference| over the run [rad]: what
+    sampling costs (:attr:`Measures.reference_error`); None where the template has no reference or
+    it does not apply to this run."""
+    compute = setup.template.measures.reference_error
+    return None if compute is None or not len(result["time"]) else compute(result, setup)

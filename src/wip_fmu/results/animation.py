@@ -122,7 +122,7 @@ def sample(table: Table, where: str, speed: float = 1.0, fps: int = FPS, fell: b
 
 def geometry(plant: Mapping[str, Any] | None) -> tuple[float, float]:
     """(r, l) [m]: the wheel's radius and the axle-to-centre-of-gravity length, from the plant's
-    parameters (a summary's ``fmus.plant.parameters``) where they are numbers > 0, else WipPlant's."""
+    parameters (in a summary, those of its ``drawn.body``) where they are numbers > 0, else the paper's."""
 
     def length(name: str, default: float) -> float:
         value = (plant or {}).get(name)

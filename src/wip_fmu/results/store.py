@@ -57,8 +57,16 @@ def versions() -> dict[str, str]:
     return found
 
 
-def summary(setup: Setup, result: Result, metrics: dict[str, Any], verdicts: list[Verdict], wall_time: float) -> dict:
-    """What ``summary.json`` holds: how the run ended, its numbers and verdicts, and what produced it."""
+def summary(
+    setup: Setup,
+    result: Result,
+    metrics: dict[str, Any],
+    unmeasured: dict[str, str],
+    verdicts: list[Verdict],
+    wall_time: float,
+) -> dict:
+    """What ``summary.json`` holds: how the run ended, its numbers (and why one is missing) and
+    verdicts, and what produced it."""
     scenario = setup.scenario
     return {
         "status": result.status,
@@ -68,6 +76,8 @@ def summary(setup: Setup, result: Result, metrics: dict[str, Any], verdicts: lis
         "passed": all(v.passed for v in verdicts),
         "expectations": verdicts,
         "metrics": metrics,
+        # why a metric is null for this loop (analysis.unmeasured)
+        "unmeasured": unmeasured,
         # the events as the run applied them: time [s], port, value (null: an override released)
         "events": [[e.time, str(e.port), e.value] for e in setup.events],
         # String outputs are not results.csv columns: their value at each recorded point it changed
@@ -261,7 +271,7 @@ class Beside:
 
     name: str | None = None  # the scenario's
     fell: bool = False
-    plant: dict[str, Any] | None = None  # the plant's parameters
+    plant: dict[str, Any] | None = None  # the parameters of the body the animation draws
     stop_time: float | None = None  # [s]
     phi: float | None = None  # the controller's boundary layer [rad/s], when it has one
     events: tuple[tuple[float, str], ...] = ()  # (time [s], what) of the scenario's [[event]]s
@@ -299,10 +309,13 @@ def summary_beside(results_csv: Path) -> Beside:
 
     top = table(document, "(the file)")
     scenario, metrics = entry(top, "scenario", "scenario"), entry(top, "metrics", "metrics")
-    plant = entry(entry(top, "fmus", "fmus"), "plant", "fmus.plant").get("parameters")
+    drawn = entry(top, "drawn", "drawn")
+    body, phi = drawn.get("body"), drawn.get("boundary_layer")
+    if body is not None and not isinstance(body, str):
+        raise ResultsError(f"{path}: drawn.body: a component's name in a summary written by `wip-fmu run`")
+    fmus = entry(top, "fmus", "fmus")
+    plant = entry(fmus, body, f"fmus.{body}").get("parameters") if body is not None else None
     name = scenario.get("name")
-    controller = entry(entry(top, "fmus", "fmus"), "controller", "fmus.controller").get("parameters")
-    phi = table(controller, "fmus.controller.parameters").get("phi") if controller is not None else None
     stop = top.get("stop_time")
     applied = top.get("events")
     events = [
@@ -313,7 +326,7 @@ def summary_beside(results_csv: Path) -> Beside:
     return Beside(
         name=name if isinstance(name, str) else None,
         fell=metrics.get("fell") is True,
-        plant=table(plant, "fmus.plant.parameters") if plant is not None else None,
+        plant=table(plant, f"fmus.{body}.parameters") if plant is not None else None,
         stop_time=float(stop) if numeric(stop) else None,
         phi=float(phi) if numeric(phi) else None,
         events=tuple(sorted(events)),

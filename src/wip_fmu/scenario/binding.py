@@ -18,7 +18,7 @@ from ..cosim.timing import Timing
 from ..cosim.values import Value
 from ..model import disturbances as dist
 from ..suggest import did_you_mean
-from ..systems import TEMPLATES
+from ..systems import TEMPLATES, Template
 from .reader import ScenarioError
 from .specs import Scenario
 
@@ -39,6 +39,19 @@ class Setup:
     def parameters(self, component: str) -> dict[str, Value | None]:
         """The component's parameter values for this run: the FMU's start values and the scenario's."""
         return parameters(self.system, component)
+
+    def parameter(self, name: str | None) -> Value | None:
+        """Parameter ``component.parameter`` for this run; None when ``name`` is, or its component
+        is not in the system."""
+        if name is None:
+            return None
+        component, variable = name.split(".", 1)
+        return self.parameters(component).get(variable) if component in self.system.interfaces else None
+
+    @property
+    def template(self) -> Template:
+        """The system template the scenario names."""
+        return TEMPLATES[self.scenario.template]
 
     def run(
         self,
@@ -215,14 +228,18 @@ class _Binding:
                 raise ScenarioError(f"{file}: {spec.key}.input: {spec.port} is already driven by a connection")
             component = spec.component
             if component is None:
-                try:
-                    if self.template.gravity is None:
-                        raise KeyError("gravity")
-                    owner, torque_of = self.template.gravity
-                    torque = torque_of(parameters(system, owner))
-                except KeyError:
+                if self.template.gravity is None:
                     raise ScenarioError(
-                        f"{file}: {spec.key}.gravity_fraction: the plant has no m_b, g and l; give amplitude instead"
+                        f"{file}: {spec.key}.gravity_fraction: the {self.template.name} loop has no gravity torque;"
+                        " give amplitude instead"
+                    )
+                owner, torque_of = self.template.gravity
+                try:
+                    torque = torque_of(parameters(system, owner))
+                except KeyError as missing:
+                    raise ScenarioError(
+                        f"{file}: {spec.key}.gravity_fraction: the {owner} has no {missing.args[0]};"
+                        " give amplitude instead"
                     ) from None
                 assert spec.gravity_fraction is not None  # a sine without amplitude has one (loading)
                 component = dist.Sine(spec.gravity_fraction * torque, **spec.sine)

@@ -2,6 +2,6 @@
 (:mod:`.paper`) are registered on import."""
 
 from . import paper
-from .template import TEMPLATES, Design, KeyTable, Template, owner_of, register
+from .template import TEMPLATES, Design, KeyTable, Measures, Template, own_fmus, owner_of, register
 
-__all__ = ["TEMPLATES", "Design", "KeyTable", "Template", "owner_of", "paper", "register"]
+__all__ = ["TEMPLATES", "Design", "KeyTable", "Measures", "Template", "own_fmus", "owner_of", "paper", "register"]

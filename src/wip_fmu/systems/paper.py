@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING
 from ..cosim.system import Connection
 from ..cosim.values import Value, numeric
 from ..model.parameters import NOMINAL_SUFFIX, STATE_NAMES, body_names
-from .template import Design, KeyTable, Template, register
+from . import paper_results
+from .template import Design, KeyTable, Measures, Template, register
 
 if TYPE_CHECKING:
     from ..scenario.reader import TomlTable
@@ -70,6 +71,18 @@ def gravity_torque(plant: Mapping[str, Value | None]) -> float:
     return float(m_b) * float(g) * float(l)
 
 
+#: what the metrics and figures read of the paper's loop
+MEASURES = Measures(
+    angle="plant.theta_b",
+    torque="controller.u",
+    design_time="controller.T_f",
+    sliding=("controller.s", "controller.phi"),
+    estimates=tuple(zip(("observer.tau_d1_hat", "observer.tau_d2_hat"), paper_results.TRUTH)),
+    truth=paper_results.truth_columns,
+    reference_error=paper_results.reference_error,
+    body="plant",
+)
+
 PAPER = register(
     Template(
         name="tsmc",
@@ -80,6 +93,7 @@ PAPER = register(
         disturbed="plant.tau_ex",
         gravity=("plant", gravity_torque),
         ground_contact=GROUND_CONTACT,
+        measures=MEASURES,
     )
 )
 
@@ -132,5 +146,7 @@ LQR = register(
         fmus=LQR_FMUS,
         connections=LQR_CONNECTIONS,
         design=Design("lqr", lqr_weights, lqr_start_values),
+        # no design time, no sliding variable; the reference is the TSMC loop's
+        measures=replace(MEASURES, design_time=None, sliding=None, reference_error=None),
     )
 )

@@ -14,6 +14,9 @@ from ..cosim.system import Component, Connection, System
 from ..cosim.values import Value
 
 if TYPE_CHECKING:
+    from ..cosim.recording import Table
+    from ..cosim.result import Result
+    from ..scenario.binding import Setup
     from ..scenario.reader import TomlTable
     from ..scenario.specs import Scenario, StartValue
 
@@ -46,6 +49,30 @@ class Design:
 
 
 @dataclass(frozen=True)
+class Measures:
+    """What a run's metrics (``results/analysis.py``) and figures read of a loop: its columns
+    (``component.variable``) and parameters (``component.parameter``). A metric whose part a loop
+    does not give is None, and the run's summary says why (:func:`wip_fmu.results.analysis.unmeasured`)."""
+
+    #: the controlled angle [rad]: max |theta_b| (over the run, after the design time, after 1 s), settling
+    angle: str | None = None
+    #: the actuator command [N.m]: max |u|
+    torque: str | None = None
+    #: the parameter [s] the windows "after T_f" start at (a design's promised convergence time)
+    design_time: str | None = None
+    #: the sliding variable [rad/s] and the parameter of its boundary layer: the time it enters it for good
+    sliding: tuple[str, str] | None = None
+    #: (an estimate, the true value) column pairs [N.m]: the RMS estimation errors after the design time
+    estimates: tuple[tuple[str, str], ...] = ()
+    #: the columns computed from a run (the true values of the estimates), or None
+    truth: Callable[[Result, Setup], Table] | None = None
+    #: max |angle - a monolithic reference's| [rad] over a run, None where the reference does not apply
+    reference_error: Callable[[Result, Setup], float | None] | None = None
+    #: the component whose parameters size the animation's drawing
+    body: str | None = None
+
+
+@dataclass(frozen=True)
 class Template:
     """One closed loop: its components (instance name -> FMU file of the build), connections
     (``a.y -> b.x``) and scenario keys."""
@@ -66,6 +93,7 @@ class Template:
     #: measurements, and the controller, whose outputs into the plant are delayed
     plant: str = "plant"
     controller: str = "controller"
+    measures: Measures = Measures()
     tables: tuple[str, ...] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -91,6 +119,17 @@ def register(template: Template) -> Template:
         raise ValueError(f"a system template named {template.name!r} is registered already")
     TEMPLATES[template.name] = template
     return template
+
+
+def own_fmus(setup: Setup, *components: str) -> bool:
+    """Whether each of ``components`` runs the FMU its template gives it (not one a scenario's
+    ``[fmus]`` swapped in): what a template's computed columns and reference assume."""
+    template = setup.template
+    interfaces = setup.system.interfaces
+    return all(
+        name in interfaces and name in template.fmus and interfaces[name].model_name == Path(template.fmus[name]).stem
+        for name in components
+    )
 
 
 def owner_of(table: str) -> Template | None:
