@@ -6,10 +6,10 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
-from .algorithms import ALGORITHMS as ALGORITHM_CLASSES
+from .algorithms import ALGORITHMS
 
 #: the names of the master's algorithms (:mod:`.algorithms`)
-ALGORITHMS = tuple(ALGORITHM_CLASSES)
+ALGORITHM_NAMES = tuple(ALGORITHMS)
 #: the master's executors of a step's plan: the compiled loop (:mod:`.compiled`; the Python one
 #: where no C compiler is found or the system moves Strings) or the Python reference (:mod:`.plan`)
 EXECUTORS = ("compiled", "python")
@@ -31,7 +31,7 @@ class Settings:
     def problem(self) -> tuple[str, str] | None:
         """The first rule these settings break, as (field, reason), or None."""
         if self.algorithm not in ALGORITHMS:
-            return "algorithm", f"must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}"
+            return "algorithm", f"must be one of {', '.join(ALGORITHM_NAMES)}, got {self.algorithm!r}"
         if self.executor not in EXECUTORS:
             return "executor", f"must be one of {', '.join(EXECUTORS)}, got {self.executor!r}"
         for name in ("start", "stop", "step"):

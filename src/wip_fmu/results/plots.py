@@ -348,7 +348,7 @@ def _lines_figure(table: _SweepRows, folder: Path, title: str) -> Path:
 MAX_LINES = 12
 #: the most panels a success map draws (one per combination of the other keys); more, as a Monte
 #: Carlo's samples give (each its own), and every run goes on one panel
-MAX_PANELS = 6
+MAX_PANELS = 12
 
 
 def _success_map(table: _SweepRows, folder: Path, title: str) -> Path:
@@ -363,7 +363,7 @@ def _success_map(table: _SweepRows, folder: Path, title: str) -> Path:
     if together:
         facets = {(f"every run: {len(facets)} combinations of the other keys",): rows}
     n = len(facets)
-    cols = min(n, 2)
+    cols = min(n, 2 if n <= 6 else 3)
     figure = Figure(figsize=(6.5 * cols, 5.0 * math.ceil(n / cols)), layout="constrained")
     grid = figure.subplots(math.ceil(n / cols), cols, squeeze=False).ravel()
     scores = table.column("max_abs_theta_b_after_1s", [r for r in rows if r["status"] == "completed"])

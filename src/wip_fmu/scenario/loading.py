@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ..cosim.settings import ALGORITHMS, Settings
+from ..cosim.settings import ALGORITHM_NAMES, Settings
 from ..cosim.system import Connection, Port, SystemConfigError
 from ..files import file_problem, read_bounded
 from ..model import disturbances as dist
@@ -162,7 +162,7 @@ def _settings(table: TomlTable) -> Settings:
     stop = table.number("stop", defaults.stop)
     step = table.number("step", defaults.step)
     interval = table.number("output_interval", None)
-    algorithm = table.string("algorithm", defaults.algorithm, ALGORITHMS)
+    algorithm = table.string("algorithm", defaults.algorithm, ALGORITHM_NAMES)
     table.done()
     settings = Settings(start, stop, step, interval, algorithm)
     problem = settings.problem()
