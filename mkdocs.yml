@@ -25,6 +25,7 @@ nav:
   - Security: security.md
   - Python API: api.md
   - Layout of the code: layout.md
+  - Extending: extending.md
 markdown_extensions:
   - tables
   - admonition

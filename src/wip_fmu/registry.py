@@ -61,6 +61,7 @@ FMUS: tuple[FmuEntry, ...] = (
         "the terminal sliding mode controller (TSMC) of the body pitch, eq. (16)-(28)",
     ),
     FmuEntry("WipLqr", "lqr", "LqrModel", "the linear baseline: LQR state feedback u = -K x"),
+    FmuEntry("WipPid", "pid", "PidModel", "the PID baseline: a wheel-rate loop around a body-pitch PID"),
 )
 #: built per scenario by the exports, with the scenario's disturbance in its resources
 DISTURBANCE = FmuEntry(

@@ -20,6 +20,7 @@ from wip_fmu.build import RUNTIME_CONFIG
 from wip_fmu.native.carried import LIBPYTHON
 from wip_fmu.native.carried import folder as carried_folder
 from wip_fmu.native.platforms import host_platform
+from wip_fmu.registry import FMUS
 
 from .helpers import python_places, rewritten
 from .test_fmi3_runtime import in_c_host3
@@ -330,7 +331,18 @@ def test_other_python_fmus_in_the_process_keep_their_pythonfmu_and_we_ours(plain
     1000 on ours), ours gives the same bits as alone (it would run on theirs otherwise)."""
     ours = (fmus3 if fmi == 3 else fmus)["WipPlant"]
     steps, h = 20, 1e-3
-    command = [sys.executable, "-c", HOST, str(fmi), order, str(plain[fmi]), str(ours), "theta_b", str(steps), str(h)]
+    command = [
+        sys.executable,
+        "-c",
+        HOST,
+        str(fmi),
+        order,
+        str(plain[fmi]),
+        str(ours),
+        OUTPUTS["WipPlant"],
+        str(steps),
+        str(h),
+    ]
     env = {**os.environ, "TMPDIR": str(tmp_path)}  # fmpy's extract() folders go with the test's
     done = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=plain[fmi].parent, env=env)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -359,7 +371,7 @@ def test_two_venvs_at_two_paths_build_the_same_bytes(tmp_path):
         subprocess.run([str(venv / "bin" / "python"), "-c", code, str(base / "out")], check=True, cwd=base)
         outputs.append(base / "out")
     names = sorted(str(p.relative_to(outputs[0])) for p in outputs[0].rglob("*.fmu"))
-    assert len(names) == 8
+    assert len(names) == 2 * len(FMUS)
     for name in names:
         assert (outputs[0] / name).read_bytes() == (outputs[1] / name).read_bytes(), name
 

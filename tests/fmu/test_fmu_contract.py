@@ -35,6 +35,8 @@ def varying_inputs(name):
             "omega_w": 2.0 + math.sin(4 * t),
             "omega_b": 0.3 * math.cos(6 * t),
         }
+    if name == "WipPid":
+        return lambda k, t: {"theta_b": -0.17 + 0.3 * t, "omega_w": 2.0 * math.sin(9 * t)}
     assert name == "WipController", f"{name}: give it varying inputs here"
     return lambda k, t: {
         "theta_b": -0.17 + 0.3 * t,
@@ -86,6 +88,7 @@ SECOND = {
     "WipObserver": {"z1_0": 10.0, "max_step": 1e-4},
     "WipController": {"T_f": 0.3},
     "WipLqr": {"k2": -2000.0},
+    "WipPid": {"T_d": 0.02},
 }
 
 
@@ -273,6 +276,7 @@ PARAMETERS = {
     "WipObserver": {"c1": 40.0},
     "WipController": {"T_f": 0.3},
     "WipLqr": {"k1": -20.0},
+    "WipPid": {"k_i": 100.0},
 }
 
 

@@ -30,6 +30,7 @@ INTERFACE = {
         "m_b_hat m_w_hat I_b_hat I_w_hat l_hat r_hat g c_smc T_f phi gamma d1 d2 theta_b_desired u_max".split(),
     ),
     "WipLqr": (["theta_w", "theta_b", "omega_w", "omega_b"], ["u", "u_demand"], "k1 k2 k3 k4 u_max".split()),
+    "WipPid": (["theta_b", "omega_w"], ["u", "u_demand", "e"], "k_p k_i k_d T_d T_t k_w theta_b_desired u_max".split()),
 }
 
 

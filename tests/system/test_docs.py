@@ -59,9 +59,12 @@ def _fmu_table(text: str) -> list[str]:
 
 def test_the_home_page_and_the_readme_show_the_same_fmus_and_platforms():
     """The two front pages (the repository's and the site's) say the same of what the FMUs are and
-    where they run: one edited without the other fails here."""
+    where they run, each registered FMU a row: one edited without the other fails here."""
+    from wip_fmu.registry import names
+
     readme, home = (ROOT / "README.md").read_text(), (ROOT / "docs" / "index.md").read_text()
-    assert len(_fmu_table(readme)) == 5 and _fmu_table(readme) == _fmu_table(home)
+    assert [row.split("`")[1] for row in _fmu_table(readme)[1:]] == names()
+    assert _fmu_table(readme) == _fmu_table(home)
 
     def platforms(text: str) -> str:
         return " ".join(text.split("Platforms:", 1)[1].split("\n\n", 1)[0].split())

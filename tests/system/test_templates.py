@@ -89,7 +89,7 @@ def test_a_table_of_another_template_names_its_owner(tmp_path):
 
 def test_an_unknown_template_lists_the_registered_ones(tmp_path):
     path = tmp_path / "s.toml"
-    path.write_text('[system]\ncontroller = "pid"\n')
+    path.write_text('[system]\ncontroller = "mpc"\n')
     with pytest.raises(ScenarioError, match="system.controller") as error:
         load(path)
     assert all(name in str(error.value) for name in TEMPLATES)

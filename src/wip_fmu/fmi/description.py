@@ -28,6 +28,7 @@ UNITS: dict[str, dict[str, int]] = {
     "J": {"kg": 1, "m": 2, "s": -2},
     "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
     "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m/(rad.s)": {"kg": 1, "m": 2, "s": -3, "rad": -1},
     "kg2.m4/s2": {"kg": 2, "m": 4, "s": -2},
 }
 

@@ -1,5 +1,5 @@
-"""The paper's closed loops as templates: the TSMC with the NDO (Figure 3), and the LQR baseline in
-the controller's place."""
+"""The paper's closed loops as templates: the TSMC with the NDO (Figure 3), and the LQR and PID
+baselines in the controller's place."""
 
 from __future__ import annotations
 
@@ -31,12 +31,11 @@ CONNECTIONS = (
     "observer.tau_d2_hat -> controller.tau_d2_hat",
     "controller.u -> plant.u",
 )
-#: instance name -> the FMU file built by ``wip-fmu build``
-FMUS = {"plant": "WipPlant.fmu", "observer": "WipObserver.fmu", "controller": "WipController.fmu"}
+#: instance name -> the FMU file built by ``wip-fmu build`` (``wip_fmu.registry``)
+TSMC_FILES = {"plant": "WipPlant.fmu", "observer": "WipObserver.fmu", "controller": "WipController.fmu"}
 
 #: the linear baseline in the controller's place: state feedback from the plant; the observer
 #: still runs (its estimates are recorded) but nothing uses them
-LQR_FMUS = {**FMUS, "controller": "WipLqr.fmu"}
 LQR_CONNECTIONS = (
     *(text for text in CONNECTIONS if Connection.parse(text).target.component == "observer"),
     "plant.theta_w -> controller.theta_w",
@@ -83,11 +82,14 @@ MEASURES = Measures(
     body="plant",
 )
 
+#: a baseline in the controller's place: no design time, no sliding variable; the reference is the TSMC loop's
+BASELINE_MEASURES = replace(MEASURES, design_time=None, sliding=None, reference_error=None)
+
 PAPER = register(
     Template(
         name="tsmc",
         description="the paper's loop: plant, NDO observer, TSMC controller (Figure 3)",
-        fmus=FMUS,
+        fmus=TSMC_FILES,
         connections=CONNECTIONS,
         key_tables=(INITIAL, NOMINAL),
         disturbed="plant.tau_ex",
@@ -143,10 +145,32 @@ LQR = register(
         PAPER,
         name="lqr",
         description="the LQR baseline in the controller's place (the observer still runs, unused)",
-        fmus=LQR_FMUS,
+        fmus={**TSMC_FILES, "controller": "WipLqr.fmu"},
         connections=LQR_CONNECTIONS,
         design=Design("lqr", lqr_weights, lqr_start_values),
-        # no design time, no sliding variable; the reference is the TSMC loop's
-        measures=replace(MEASURES, design_time=None, sliding=None, reference_error=None),
+        measures=BASELINE_MEASURES,
+    )
+)
+
+
+#: the PID baseline in the controller's place: the pitch and the wheel rate from the plant; the
+#: observer still runs (its estimates are recorded) but nothing uses them
+PID_CONNECTIONS = (
+    *(text for text in CONNECTIONS if Connection.parse(text).target.component == "observer"),
+    "plant.theta_b -> controller.theta_b",
+    "plant.omega_w -> controller.omega_w",
+    "controller.u -> plant.u",
+)
+
+PID = register(
+    replace(
+        PAPER,
+        name="pid",
+        description="the PID baseline in the controller's place (the observer still runs, unused)",
+        fmus={**TSMC_FILES, "controller": "WipPid.fmu"},
+        connections=PID_CONNECTIONS,
+        # [nominal] is the observer's alone: the PID has no model
+        key_tables=(INITIAL, replace(NOMINAL, components=("observer",))),
+        measures=BASELINE_MEASURES,
     )
 )
