@@ -1,11 +1,11 @@
 """Metric names live in analysis.py; the sweep's rows and figures use those names, so a renamed or
 new metric fails loudly instead of vanishing from runs.csv."""
 
-from wip_fmu.results import analysis, plots
+from wip_fmu.results import analysis, sweep_plots
 
 
 def test_the_figures_show_metrics_that_exist():
-    assert set(plots.SWEEP_FIGURE_METRICS) <= set(analysis.METRICS) | set(analysis.SWEEP_METRICS)
+    assert set(sweep_plots.SWEEP_FIGURE_METRICS) <= set(analysis.METRICS) | set(analysis.SWEEP_METRICS)
 
 
 def test_the_sweep_columns_are_the_metrics(tmp_path, fmus):

@@ -207,15 +207,15 @@ def test_the_time_a_sweep_prints_counts_its_figures(sweep_path, fmu_dir, tmp_pat
     import re
     import time
 
-    from wip_fmu.results import plots
+    from wip_fmu.results import sweep_plots
 
-    drawn = plots.sweep_figures
+    drawn = sweep_plots.sweep_figures
 
-    def slow(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+    def slow(*args, **kwargs):
         time.sleep(1.5)
         return drawn(*args, **kwargs)
 
-    monkeypatch.setattr(plots, "sweep_figures", slow)
+    monkeypatch.setattr(sweep_plots, "sweep_figures", slow)
     out = tmp_path / "out"
     assert main(["sweep", str(sweep_path), "-o", str(out), "--fmus", str(fmu_dir), "--workers", "1", "-q"]) == 0
     line = next(line for line in capsys.readouterr().out.splitlines() if "of 4 runs" in line)

@@ -8,7 +8,7 @@ import warnings
 
 from matplotlib.image import imread
 
-from wip_fmu.results.plots import MAX_LINES, MAX_PANELS, sweep_figures
+from wip_fmu.results.sweep_plots import MAX_LINES, MAX_PANELS, sweep_figures
 
 KEYS = ["plant.m_b", "plant.l", "plant.I_b"]
 

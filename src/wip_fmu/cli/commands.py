@@ -258,7 +258,7 @@ def cmd_matrix(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from ..results.plots import sweep_figures
+    from ..results.sweep_plots import sweep_figures
     from ..study import sweep as sweeps
     from ..study import sweep_file, workers
 

@@ -49,14 +49,21 @@ def _fmi_option(command: argparse.ArgumentParser, text: str, default: int | None
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line, every command and option declared here, in one place (a function longer
-    than the others for that reason: split, the one description of the command line would scatter)."""
+    """The command line: every command and option is declared in this module, a function a group."""
     text = (__doc__ or "").replace("``", "")  # the docstring's reST code marks are not for a terminal
     formatter = argparse.RawDescriptionHelpFormatter
     main = argparse.ArgumentParser(prog="wip-fmu", description=text, formatter_class=formatter)
     main.add_argument("--version", action=_Version, help="show the versions and exit")
     sub = main.add_subparsers(dest="command", required=True)
+    for declare in (_build, _run, _exports, _trees, _sweep, _results):
+        declare(sub)
+    return main
 
+
+Commands = argparse._SubParsersAction  # what add_subparsers returns
+
+
+def _build(sub: Commands) -> None:
     build = sub.add_parser("build", help=f"build the FMUs: {', '.join(registry.names())}")
     build.add_argument(
         "-o",
@@ -73,6 +80,8 @@ def parser() -> argparse.ArgumentParser:
     )
     build.set_defaults(func=commands.cmd_build)
 
+
+def _run(sub: Commands) -> None:
     run = sub.add_parser("run", help="run a scenario: results.csv, summary.json and, with --plot, the figures")
     run.add_argument("scenario", help="scenario file (TOML), e.g. scenarios/paper.toml")
     run.add_argument("-o", "--output", help="results folder (default: results/<scenario name>)")
@@ -122,6 +131,8 @@ def parser() -> argparse.ArgumentParser:
     )
     run.set_defaults(func=commands.cmd_run)
 
+
+def _exports(sub: Commands) -> None:
     for name, func, suffix, what in (
         (
             "export-ssp",
@@ -140,6 +151,9 @@ def parser() -> argparse.ArgumentParser:
         _fmi_option(export, "the FMI version of the FMUs to export (SSP 1.0 and fmucontainer hold FMI 2.0 FMUs)")
         export.set_defaults(func=func)
 
+
+def _trees(sub: Commands) -> None:
+    """The cross-check tree and the importers' matrix on it."""
     crosscheck = sub.add_parser(
         "crosscheck", help="the FMUs in the FMI Cross-Check's exporter layout, with input and reference files"
     )
@@ -158,6 +172,8 @@ def parser() -> argparse.ArgumentParser:
     matrix.add_argument("--fmus", help="folder of the FMI 2.0 FMUs for the closed loop (default: fmus/)")
     matrix.set_defaults(func=commands.cmd_matrix)
 
+
+def _sweep(sub: Commands) -> None:
     sweep = sub.add_parser("sweep", help="many runs of a scenario with values varied (grid or Monte Carlo)")
     sweep.add_argument("sweep", help="sweep file (TOML), e.g. sweeps/sampling_rate.toml")
     sweep.add_argument("-o", "--output", help="results folder (default: results/sweep_<name>); reruns resume there")
@@ -170,6 +186,9 @@ def parser() -> argparse.ArgumentParser:
     sweep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(func=commands.cmd_sweep)
 
+
+def _results(sub: Commands) -> None:
+    """What reads the files: the list of scenarios and sweeps, the figures, the animation."""
     listing = sub.add_parser("list", help="the scenarios and the sweeps, one line each")
     listing.add_argument("folder", nargs="?", help="folder (default: the shipped scenarios and sweeps)")
     listing.set_defaults(func=commands.cmd_list)
@@ -186,7 +205,6 @@ def parser() -> argparse.ArgumentParser:
         "--speed", type=float, default=1.0, help="simulated seconds per second of animation (default 1: real time)"
     )
     animating.set_defaults(func=commands.cmd_animate)
-    return main
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
