@@ -32,6 +32,7 @@ from . import FMI_VERSIONS, __version__
 from .archive import write as write_archive
 from .bytecode import bytecode
 from .distributions import package_folder
+from .errors import InputError
 from .files import naming_machine_errors, writing
 from .model.disturbances import Sum, to_data
 from .native import SOURCES as RUNTIME_SOURCES
@@ -186,7 +187,7 @@ def build_fmus(
     here, ``report`` told in one line which were left out and why; PlatformUnavailableError when one
     asked for cannot be built, before anything is written)."""
     if fmi not in VERSIONS:
-        raise ValueError(f"FMI version {fmi}: the build writes {' or '.join(map(str, VERSIONS))}")
+        raise InputError(f"FMI version {fmi}: the build writes {' or '.join(map(str, VERSIONS))}")
     with naming_machine_errors(dest, "building the FMUs there"):
         return _build_fmus(dest, specs, resources, fmi, platforms, report)
 

@@ -6,14 +6,15 @@ measurements: an independent road to the answer the co-simulation of the plant, 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .errors import RunError
 from .model import controller, observer, plant
-from .model.controller import TsmcGains
+from .model.controller import ControlOutput, TsmcGains
 from .model.observer import ObserverGains
 from .model.parameters import NOMINAL_BODY, PAPER_INITIAL_STATE, TRUE_BODY, TRUE_FRICTION, BodyWheel, Friction
 
@@ -55,7 +56,7 @@ def simulate_reference(
     # the terminal phase is [0, T_f); the first piece ends at T_f and takes the cubic's left limit there
     last_of_first = T_f * (1.0 - 2e-9)
 
-    def law(t, x, first):
+    def law(t: float, x: Sequence[float], first: bool) -> tuple[ControlOutput, tuple[float, float]]:
         theta_w, theta_b, omega_w, omega_b, z1, z2 = x
         tau_hat = observer.estimate(loop.observer_gains, (z1, z2), omega_w, omega_b)
         v, dv, ddv = controller.terminal_function(min(t, last_of_first) if first else t, e0, de0, T_f)
@@ -64,7 +65,7 @@ def simulate_reference(
         )
         return out, tau_hat
 
-    def rhs(t, x, first):
+    def rhs(t: float, x: Sequence[float], first: bool) -> list[float]:
         out, _ = law(t, x, first)
         alpha = accelerations(x[1], x[2], x[3], out.u + tau_ex(t))
         return [x[2], x[3], *alpha, *z_rate(x[4], x[5], x[1], x[2], x[3], out.u)]
@@ -76,7 +77,7 @@ def simulate_reference(
     for a, b, first in pieces:
         sol = solve_ivp(rhs, (a, b), x0, args=(first,), method="DOP853", rtol=rtol, atol=atol, dense_output=True)
         if not sol.success:
-            raise RuntimeError(f"reference integration failed: {sol.message}")
+            raise RunError(f"reference integration failed: {sol.message}")
         solutions.append((sol, first))
         x0 = sol.y[:, -1]
     names = ["theta_w", "theta_b", "omega_w", "omega_b", "z1", "z2"]

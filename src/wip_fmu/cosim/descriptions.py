@@ -14,6 +14,7 @@ from xml.etree import ElementTree
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription
 
+from ..errors import InputError
 from . import unpacked
 
 #: FMUs whose descriptions are kept (a sweep's worker sees the same few again and again)
@@ -38,7 +39,7 @@ def _parsed(path: str, _size: int, _mtime_ns: int) -> ModelDescription:
     if description is None:
         version = fmi_version(path)
         if not version.startswith(VERSIONS):
-            raise ValueError(f"it is an FMI {version or '(no version)'} FMU: the master runs FMI 2.0 and 3.0 FMUs")
+            raise InputError(f"it is an FMI {version or '(no version)'} FMU: the master runs FMI 2.0 and 3.0 FMUs")
         description = read_model_description(path)
         unpacked.record_description(Path(path), description)
     return description

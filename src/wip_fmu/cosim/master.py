@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from ..errors import InputError
 from ..files import OutputError
 from ..native import NativeBuildError
 from . import compiled
@@ -75,7 +76,7 @@ def _simulate(
 ) -> Result:
     problem = settings.problem()
     if problem is not None:
-        raise ValueError(f"settings: {problem[0]}: {problem[1]}")
+        raise InputError(f"settings: {problem[0]}: {problem[1]}")
     inputs = {Port.parse(k): v for k, v in (sources or {}).items()}
     for port in inputs:
         system.check_source(port)

@@ -12,6 +12,8 @@ from typing import IO
 
 import numpy as np
 
+from ..errors import InputError
+
 #: rows kept in memory before a run's rows go to a file (about 11 MB for the paper's loop)
 MEMORY_ROWS = 1 << 16
 
@@ -120,11 +122,11 @@ class Table(Mapping):
 
     def __init__(self, columns: list[str], blocks: list[np.ndarray]) -> None:
         if sum(block.shape[1] for block in blocks) != len(columns):
-            raise ValueError("a table needs one name per column of its blocks")
+            raise InputError("a table needs one name per column of its blocks")
         if len(set(columns)) != len(columns):
-            raise ValueError("a table's column names must differ")
+            raise InputError("a table's column names must differ")
         if len({len(block) for block in blocks}) > 1:
-            raise ValueError("a table's blocks must hold the same rows")
+            raise InputError("a table's blocks must hold the same rows")
         self.columns, self.blocks = list(columns), list(blocks)
         places = [(number, index) for number, block in enumerate(blocks) for index in range(block.shape[1])]
         self._where = dict(zip(columns, places))

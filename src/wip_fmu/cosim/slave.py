@@ -191,7 +191,7 @@ class Slave:
             try:
                 converted = info.convert(value)
             except ValueError as error:
-                raise ValueError(f"{self.name}.{name} {error}") from None
+                raise InputError(f"{self.name}.{name} {error}") from None
             groups.setdefault(info.kind, []).append((variable.valueReference, c_value(converted)))
         for kind, pairs in groups.items():
             refs = (fmi2ValueReference * len(pairs))(*(ref for ref, _ in pairs))

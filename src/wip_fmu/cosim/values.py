@@ -10,6 +10,8 @@ import numbers
 from dataclasses import dataclass
 from typing import Any, TypeGuard
 
+from ..errors import InputError
+
 #: fmi2Integer is a C int (FMI 2.0, section 2.1.2)
 INT_MIN, INT_MAX = -(2**31), 2**31 - 1
 
@@ -106,33 +108,33 @@ def convert(type_name: str, value: object, items: dict[str, int] | None = None) 
     items' values or names; a Boolean true or false; a String a string."""
     if type_name in ("Real", "Float64", "Float32"):
         if not numeric(value):
-            raise ValueError(f"is {named(type_name)}, got {value!r}")
+            raise InputError(f"is {named(type_name)}, got {value!r}")
         return float(value)
     if type_name in RANGES:
         if type_name == "Enumeration" and isinstance(value, str) and items is not None:
             if value not in items:
-                raise ValueError(f"is an Enumeration of {_listed(items)}, got {value!r}")
+                raise InputError(f"is an Enumeration of {_listed(items)}, got {value!r}")
             return items[value]
         if not (numeric(value) and math.isfinite(value) and value == int(value)):
-            raise ValueError(f"is {named(type_name)}, got {value!r}")
+            raise InputError(f"is {named(type_name)}, got {value!r}")
         number, (low, high) = int(value), RANGES[type_name]
         if not low <= number <= high:
             note = " (a C int)" if type_name in ("Integer", "Enumeration") else ""
-            raise ValueError(f"is {named(type_name)}{note}, got {number}, outside [{low}, {high}]")
+            raise InputError(f"is {named(type_name)}{note}, got {number}, outside [{low}, {high}]")
         if type_name == "Enumeration" and items is not None and number not in items.values():
-            raise ValueError(f"is an Enumeration of {_listed(items)}, got {number}")
+            raise InputError(f"is an Enumeration of {_listed(items)}, got {number}")
         return number
     if type_name == "Boolean":
         if not isinstance(value, bool):
-            raise ValueError(f"is a Boolean, got {value!r} (write true or false)")
+            raise InputError(f"is a Boolean, got {value!r} (write true or false)")
         return value
     if type_name == "String":
         if not isinstance(value, str):
-            raise ValueError(f"is a String, got {value!r}")
+            raise InputError(f"is a String, got {value!r}")
         if "\0" in value:
-            raise ValueError("is a String: a C string cannot hold a NUL character")
+            raise InputError("is a String: a C string cannot hold a NUL character")
         return value
-    raise ValueError(f"has type {type_name}, which this master does not set")
+    raise InputError(f"has type {type_name}, which this master does not set")
 
 
 def _listed(items: dict[str, int]) -> str:

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..errors import RunError
 from ..locations import shipped
 from ..registry import FMUS, FmuEntry
 from ..scenario import Setup, bind, load
@@ -75,7 +76,7 @@ def models() -> list[Model]:
             (None, None),
         )
         if template is None or component is None:
-            raise LookupError(f"{entry.name}: no system template uses {entry.file}, so it has no loop to be fed by")
+            raise RunError(f"cross-check: {entry.name}: no system template uses {entry.file}, so no loop feeds it")
         found.append(Model(entry, component, template.name, tuple(entry.numeric_outputs()[:MAX_OUTPUTS])))
     return found
 
@@ -99,7 +100,7 @@ def loop_inputs(setup: Setup) -> dict[str, dict[str, np.ndarray]]:
 
     result = simulate(setup.system, setup.settings, setup.sources, setup.events)
     if not result.complete:
-        raise RuntimeError(f"the closed loop for the cross-check did not complete: {result.message}")
+        raise RunError(f"the closed loop for the cross-check did not complete: {result.message}")
     time = np.asarray(result["time"])
     inputs: dict[str, dict[str, np.ndarray]] = {c.name: {"time": time} for c in setup.system.components}
     for connection in setup.system.connections:

@@ -13,6 +13,7 @@ import numpy as np
 from ..cosim.recording import Rows, Table
 from ..cosim.system import Port
 from ..cosim.values import Value, numeric
+from ..errors import InputError, RunError
 from ..model import observer, plant
 from ..model.parameters import (
     NOMINAL_SUFFIX,
@@ -100,7 +101,7 @@ def reference_error(result: Result, setup: Setup) -> float | None:
         reference = simulate_reference(
             loop, (lambda t: tau_ex(t + start)) if tau_ex else (lambda t: 0.0), float(times[-1]), times
         )
-    except RuntimeError:
+    except RunError:
         return None
     return float(np.max(np.abs(result["plant.theta_b"] - reference["theta_b"])))
 
@@ -109,5 +110,5 @@ def _real(values: Mapping[str, Value | None], name: str) -> float:
     """Parameter ``name`` of a component's ``values``, a number."""
     value = values[name]
     if not numeric(value):
-        raise ValueError(f"parameter {name} is {value!r}, not a number")
+        raise InputError(f"parameter {name} is {value!r}, not a number")
     return float(value)

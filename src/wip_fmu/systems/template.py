@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..cosim.system import Component, Connection, System
 from ..cosim.values import Value
+from ..errors import InputError
 
 if TYPE_CHECKING:
     from ..cosim.recording import Table
@@ -116,7 +117,7 @@ TEMPLATES: dict[str, Template] = {}
 def register(template: Template) -> Template:
     """Make ``template`` one a scenario can name."""
     if template.name in TEMPLATES:
-        raise ValueError(f"a system template named {template.name!r} is registered already")
+        raise InputError(f"a system template named {template.name!r} is registered already")
     TEMPLATES[template.name] = template
     return template
 
