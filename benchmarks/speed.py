@@ -38,14 +38,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import floor  # noqa: E402
+import floor
 
-from wip_fmu.cosim import exchange  # noqa: E402
-from wip_fmu.cosim.master import simulate  # noqa: E402
-from wip_fmu.cosim.settings import Settings  # noqa: E402
-from wip_fmu.cosim.slave import open_slave  # noqa: E402
-from wip_fmu.cosim.system import Component, Connection, System  # noqa: E402
-from wip_fmu.scenario import bind, load  # noqa: E402
+from wip_fmu.cosim import exchange
+from wip_fmu.cosim.master import simulate
+from wip_fmu.cosim.settings import Settings
+from wip_fmu.cosim.slave import open_slave
+from wip_fmu.cosim.system import Component, Connection, System
+from wip_fmu.scenario import bind, load
 
 ROOT = Path(__file__).parents[1]
 PAPER = ROOT / "scenarios" / "paper.toml"

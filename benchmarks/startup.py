@@ -32,6 +32,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from wip_fmu.build import build_fmus
@@ -43,7 +44,7 @@ SCRIPT = Path(sys.executable).with_name("wip-fmu")
 CLI = [str(SCRIPT)] if SCRIPT.is_file() else [sys.executable, "-m", "wip_fmu.cli"]
 
 
-def best(repeat: int, action) -> float:
+def best(repeat: int, action: Callable[[], object]) -> float:
     times = []
     for _ in range(repeat):
         start = time.perf_counter()

@@ -21,7 +21,7 @@ from fmpy.fmi1 import FMICallException
 from wip_fmu.cosim.slave import FmuError, Slave, open_slave
 
 
-def refused(slave: Slave, call: str, action) -> None:  # noqa: ANN001
+def refused(slave: Slave, call: str, action) -> None:
     """``action`` must fail with a status of error (3) and a log line that names ``call``."""
     try:
         action()
@@ -32,7 +32,7 @@ def refused(slave: Slave, call: str, action) -> None:  # noqa: ANN001
     raise AssertionError(f"{call} was not refused")
 
 
-def raw(slave: Slave, function: str, *args):  # noqa: ANN001, ANN202
+def raw(slave: Slave, function: str, *args):
     status = slave.raw(function)(slave.fmu.component, *args)
     if status != 0:
         raise FMICallException(function, status)
@@ -56,7 +56,7 @@ def do_step(s: Slave, t: float, h: float) -> None:
         raw(s, "fmi2DoStep", t, h, 1)
 
 
-def get_floats(s: Slave, refs, n: int, values) -> None:  # noqa: ANN001
+def get_floats(s: Slave, refs, n: int, values) -> None:
     if s.fmi == 3:
         raw(s, "fmi3GetFloat64", refs, n, values, n)
     else:
@@ -69,11 +69,11 @@ def stepping(slave: Slave) -> Slave:
     return slave
 
 
-def step_with(h: float, t: float = 1e-3):  # noqa: ANN202
+def step_with(h: float, t: float = 1e-3):
     return lambda s: refused(stepping(s), name(s, "DoStep"), lambda: do_step(s, t, h))
 
 
-def bad_state(change):  # noqa: ANN001, ANN202
+def bad_state(change):
     def case(s: Slave) -> None:
         stepping(s)
         state = json.loads(s.serialize_state(s.get_state()))
@@ -150,7 +150,7 @@ CASES = {
 # --- FMI 3.0 only ---------------------------------------------------------------------------------
 
 
-def type_without_variables(call: str, ctype, n: int = 1):  # noqa: ANN001, ANN202
+def type_without_variables(call: str, ctype, n: int = 1):
     """A getter or setter of a type the FMU has no variable of (Int8 ... UInt64, Float32, String)."""
 
     def case(s: Slave) -> None:
@@ -173,7 +173,7 @@ def exchange_call_in_co_simulation(s: Slave) -> None:
     )
 
 
-def more_values_than_variables(call: str, ctype):  # noqa: ANN001, ANN202
+def more_values_than_variables(call: str, ctype):
     """nValues must be what the value references hold: one each, all scalars here."""
 
     def case(s: Slave) -> None:
@@ -222,7 +222,7 @@ CASES3 = {
 }
 
 
-def _exchange(s) -> None:  # noqa: ANN001 - an fmpy FMU3Model
+def _exchange(s) -> None:
     s.instantiate(logMessage=s.logged)
     s.enterInitializationMode(startTime=0.0)
     s.exitInitializationMode()
@@ -230,7 +230,7 @@ def _exchange(s) -> None:  # noqa: ANN001 - an fmpy FMU3Model
     s.enterContinuousTimeMode()
 
 
-def _refused_me(s, call: str, action) -> None:  # noqa: ANN001
+def _refused_me(s, call: str, action) -> None:
     try:
         action()
     except FMICallException as error:
@@ -240,10 +240,10 @@ def _refused_me(s, call: str, action) -> None:  # noqa: ANN001
     raise AssertionError(f"{call} was not refused")
 
 
-def me_case(prepare, call: str, *args):  # noqa: ANN001, ANN202
+def me_case(prepare, call: str, *args):
     """A Model Exchange misuse: ``prepare`` the instance, then ``call`` with ``args`` must be refused."""
 
-    def case(s) -> None:  # noqa: ANN001
+    def case(s) -> None:
         prepare(s)
         function = getattr(s.dll, call)
         function.restype = ctypes.c_int
@@ -258,11 +258,11 @@ def me_case(prepare, call: str, *args):  # noqa: ANN001, ANN202
     return case
 
 
-def _instantiated(s) -> None:  # noqa: ANN001
+def _instantiated(s) -> None:
     s.instantiate(logMessage=s.logged)
 
 
-def _states(n: int, value: float = 0.0):  # noqa: ANN202
+def _states(n: int, value: float = 0.0):
     return (ctypes.c_double * n)(*([value] * n)), ctypes.c_size_t(n)
 
 
@@ -283,7 +283,7 @@ EXCHANGE = {
 }
 
 
-def _exchange_instance(fmu: str, instance: str):  # noqa: ANN202
+def _exchange_instance(fmu: str, instance: str):
     from fmpy import extract, read_model_description
     from fmpy.fmi3 import FMU3Model
 

@@ -60,7 +60,7 @@ def in_c_host(
     )
 
 
-def reference_value(fmu: Path) -> float:  # noqa: D103
+def reference_value(fmu: Path) -> float:
     with open_slave(fmu, "reference") as slave:
         slave.initialize(0.0)
         run(slave, STEPS, H, [OUTPUTS[fmu.stem]])

@@ -16,7 +16,7 @@ from wip_fmu.model.parameters import (
 )
 
 
-def starts(fmu):  # noqa: ANN001, ANN201
+def starts(fmu):
     return {
         v.name: float(v.start)
         for v in read_model_description(str(fmu)).modelVariables

@@ -198,7 +198,7 @@ def test_without_a_usable_cache_an_fmu_is_unpacked_into_a_temporary_folder(fmus,
     assert not Path(folder).exists() and folder not in unpacked.EXTRACTED
 
 
-def _counting_reads(monkeypatch) -> list[bool]:  # noqa: ANN001
+def _counting_reads(monkeypatch) -> list[bool]:
     """The ``validate`` argument of each XML read of the master's descriptions from now on."""
     from fmpy import read_model_description
 
@@ -206,7 +206,7 @@ def _counting_reads(monkeypatch) -> list[bool]:  # noqa: ANN001
 
     validated: list[bool] = []
 
-    def reading(path, validate=True):  # noqa: ANN001, ANN202
+    def reading(path, validate=True):
         validated.append(validate)
         return read_model_description(path, validate=validate)
 
@@ -271,7 +271,7 @@ def test_a_description_that_does_not_pickle_is_read_from_its_xml_each_time(fmus,
 
     from wip_fmu.cosim import descriptions
 
-    def refuse(*_args, **_kwargs):  # noqa: ANN002, ANN003, ANN202
+    def refuse(*_args, **_kwargs):
         raise pickle.PicklingError("cannot pickle 'lxml.etree._Element' object")
 
     validated = _counting_reads(monkeypatch)
@@ -308,7 +308,7 @@ def test_an_invalid_model_description_is_refused_every_time(fmus, cache, tmp_pat
 def test_a_full_disk_is_an_unpack_error_and_leaves_no_half_copy(fmus, cache, monkeypatch):
     import errno
 
-    def full(*_args, **_kwargs):  # noqa: ANN002, ANN003, ANN202
+    def full(*_args, **_kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(unpacked, "extract", full)
@@ -324,7 +324,7 @@ def test_pruning_skips_a_folder_that_vanishes_while_it_looks(fmus, cache, monkey
     (cache / ".vanishing.abc").mkdir()
     real_scandir = os.scandir
 
-    def scandir(path):  # noqa: ANN001, ANN202
+    def scandir(path):
         entries = list(real_scandir(path))
         if Path(path) == cache and (cache / ".vanishing.abc").exists():
             (cache / ".vanishing.abc").rmdir()

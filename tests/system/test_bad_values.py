@@ -39,7 +39,7 @@ REFUSED = [
 CASES = [(table, key, value) for table, key, values in REFUSED for value in values]
 
 
-def run(tmp_path, text: str, fmu_dir: str, capsys) -> tuple[int, str, object]:  # noqa: ANN001
+def run(tmp_path, text: str, fmu_dir: str, capsys) -> tuple[int, str, object]:
     scenario = tmp_path / "bad.toml"
     scenario.write_text('description = "generated"\n[simulation]\nstop = 0.05\nstep = 1e-3\n' + text)
     out = tmp_path / "out"

@@ -42,7 +42,7 @@ values = {values}
 """
 
 
-def sweep(tmp_path: Path, fmus, name: str, branch: str, second: str = "event[1].value", values: str = "[150.0, 1e9]"):  # noqa: ANN001, ANN201
+def sweep(tmp_path: Path, fmus, name: str, branch: str, second: str = "event[1].value", values: str = "[150.0, 1e9]"):
     (tmp_path / "base.toml").write_text(
         BASE.replace("stop = 10.0", "stop = 1.6").replace("step = 1e-4 ", "step = 1e-3 ")
     )

@@ -18,22 +18,22 @@ from wip_fmu.scenario import ScenarioError, bind, binding, load
 ROOT = Path(__file__).parents[2]
 
 
-def shipped(name: str, stop: float, step: float = 1e-4):  # noqa: ANN201
+def shipped(name: str, stop: float, step: float = 1e-4):
     loaded = load(ROOT / "scenarios" / f"{name}.toml")
     return replace(loaded, settings=replace(loaded.settings, stop=stop, step=step))
 
 
 @pytest.fixture
-def scenario():  # noqa: ANN201
+def scenario():
     return shipped("paper", 0.1)
 
 
 @pytest.fixture
-def opened(monkeypatch):  # noqa: ANN001, ANN201
+def opened(monkeypatch):
     """Every slave opened, in order."""
     slaves_opened: list[slaves.Slave] = []
 
-    def counted(fmu, name, *rest):  # noqa: ANN001, ANN202
+    def counted(fmu, name, *rest):
         slaves_opened.append(slaves.open_slave(fmu, name, *rest))
         return slaves_opened[-1]
 
@@ -41,15 +41,15 @@ def opened(monkeypatch):  # noqa: ANN001, ANN201
     return slaves_opened
 
 
-def names(opened) -> list[str]:  # noqa: ANN001
+def names(opened) -> list[str]:
     return sorted(s.name for s in opened)
 
 
-def all_freed(opened) -> bool:  # noqa: ANN001
+def all_freed(opened) -> bool:
     return bool(opened) and all(s.fmu is None for s in opened)
 
 
-def run(scenario, fmus, keep: bool):  # noqa: ANN001, ANN201
+def run(scenario, fmus, keep: bool):
     with bind(scenario, next(iter(fmus.values())).parent, keep=keep) as setup:
         return setup.run()
 
@@ -89,7 +89,7 @@ def test_a_check_that_refuses_a_value_frees_what_it_kept(fmus, tmp_path, opened)
 
 
 def test_an_instance_that_does_not_reset_is_replaced_by_a_new_one(scenario, fmus, opened, monkeypatch):
-    def refused(self):  # noqa: ANN001, ANN202
+    def refused(self):
         raise slaves.FmuError(self.name, "fmi2Reset", 0.0, 3, ["fmi2Reset: refused"])
 
     monkeypatch.setattr(slaves.Slave, "reset", refused)

@@ -98,7 +98,7 @@ def test_a_snapshot_of_another_point_or_system_is_refused(fmus):
             other.run(resume=taken[1])  # t = 0.2 s is step 100 here, not 200
 
 
-def _rewritten(source: Path, target: Path, change) -> Path:  # noqa: ANN001
+def _rewritten(source: Path, target: Path, change) -> Path:
     with zipfile.ZipFile(source) as old, zipfile.ZipFile(target, "w") as new:
         for info in old.infolist():
             new.writestr(info.filename, change(info.filename, old.read(info.filename)))
@@ -265,7 +265,7 @@ def test_a_run_that_fails_from_a_resumed_state_keeps_the_complete_pair(
     before = {name: (out / name).read_bytes() for name in ("results.csv", "summary.json")}
     real = runs.execute
 
-    def failing(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+    def failing(*args, **kwargs):
         done = real(*args, **kwargs)
         return replace(done, result=replace(done.result, status="error", message="observer: fmi2DoStep returned Error"))
 

@@ -15,7 +15,7 @@ ROOT = Path(__file__).parents[2]
 
 def console(
     body: str, tmp_path: Path, variables: dict[str, str | None] | None = None, **options
-) -> subprocess.CompletedProcess:  # noqa: ANN003
+) -> subprocess.CompletedProcess:
     """``console()`` in a new Python, its ``main`` replaced by ``body`` (a function's statements),
     its output buffered as a user's (a pipe's or a file's: flushed by the end, not by each write);
     ``variables``: environment variables set for it (None: unset)."""

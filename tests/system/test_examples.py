@@ -27,7 +27,7 @@ def script(name: str, *args: str, cwd: Path) -> str:
     return done.stdout
 
 
-def master_run(fmus: Path, stop: float, step: float | None = None, **keys: float):  # noqa: ANN201
+def master_run(fmus: Path, stop: float, step: float | None = None, **keys: float):
     scenario = wip_fmu.load_document(ROOT / "scenarios" / "paper.toml", keys)
     settings = {"stop": stop, **({"step": step} if step else {})}
     with wip_fmu.bind(scenario.with_settings(**settings), fmus) as setup:

@@ -7,6 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from wip_fmu.cosim.algorithms import ALGORITHMS
 from wip_fmu.cosim.master import simulate
 from wip_fmu.scenario import bind, load
 
@@ -16,7 +17,7 @@ LQR = "lqr_rough_road"  # the LQR system on the roughest road: the other templat
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("algorithm", list(ALGORITHMS))
 @pytest.mark.parametrize("scenario", [*SCENARIOS, LQR], ids=lambda p: getattr(p, "stem", p))
 def test_both_executors_give_the_same_bits(scenario, algorithm, fmi, fmus, fmus3, tmp_path):
     if scenario == LQR:

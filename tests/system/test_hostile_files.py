@@ -86,7 +86,7 @@ def test_list_skips_what_is_no_file(tmp_path, kind):
     assert "a good one" in done.stdout
 
 
-def run_with_controller(fmus, tmp_path: Path) -> tuple[subprocess.CompletedProcess, Path]:  # noqa: ANN001
+def run_with_controller(fmus, tmp_path: Path) -> tuple[subprocess.CompletedProcess, Path]:
     """`wip-fmu run` of a scenario whose controller is tmp_path/My.fmu, in a TMPDIR of its own."""
     scenario = tmp_path / "s.toml"
     scenario.write_text('[system.fmus]\ncontroller = "My.fmu"\n')

@@ -18,7 +18,7 @@ from wip_fmu.cli import main
 PAPER = Path(__file__).parents[2] / "scenarios" / "paper.toml"
 
 
-def run(fmus, out: Path, *options: str) -> tuple[int, float]:  # noqa: ANN001
+def run(fmus, out: Path, *options: str) -> tuple[int, float]:
     started = time.perf_counter()
     code = main(["run", str(PAPER), "-o", str(out), "-q", "--fmus", str(fmus["WipPlant"].parent), *options])
     return code, time.perf_counter() - started

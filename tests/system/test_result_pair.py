@@ -18,12 +18,12 @@ from wip_fmu.results import store
 COLUMNS = ["time", "x"]
 
 
-def write(folder, value: float):  # noqa: ANN001, ANN201
+def write(folder, value: float):
     table = Table(COLUMNS, [np.array([[0.0, value]])])
     return store.write(folder, table, {"status": "completed", "value": value})
 
 
-def pair_is_consistent(folder) -> bool:  # noqa: ANN001
+def pair_is_consistent(folder) -> bool:
     summary = json.loads((folder / store.SUMMARY).read_text())
     return summary["results"]["sha256"] == hashlib.sha256((folder / store.RESULTS).read_bytes()).hexdigest()
 
@@ -33,7 +33,7 @@ def test_a_failed_second_move_puts_the_first_back(tmp_path, monkeypatch):
     before = {name: (tmp_path / name).read_bytes() for name in (store.RESULTS, store.SUMMARY)}
     real, calls = os.replace, []
 
-    def failing(source, target):  # noqa: ANN001, ANN202
+    def failing(source, target):
         calls.append(target)
         if str(target).endswith(store.SUMMARY):
             raise PermissionError(13, "Permission denied", str(target))
@@ -56,12 +56,12 @@ def test_a_signal_between_the_two_moves_comes_after_both(tmp_path, monkeypatch, 
     write(tmp_path, 1.0)
     real = os.replace
 
-    def then_signalled(source, target):  # noqa: ANN001, ANN202
+    def then_signalled(source, target):
         real(source, target)
         if str(target).endswith(store.RESULTS):
             os.kill(os.getpid(), signum)
 
-    def stop(number, frame):  # noqa: ANN001, ANN202
+    def stop(number, frame):
         raise KeyboardInterrupt(number)
 
     previous = signal.signal(signum, stop)

@@ -16,7 +16,7 @@ PAPER = ROOT / "scenarios" / "paper.toml"
 SHORT = ["--stop", "0.3", "--step", "1e-3", "-q"]
 
 
-def run(fmus, *args: object) -> int:  # noqa: ANN001
+def run(fmus, *args: object) -> int:
     return main(["run", *map(str, args), *SHORT, "--fmus", str(fmus["WipPlant"].parent)])
 
 

@@ -13,7 +13,7 @@ from wip_fmu.cli import main
 ROOT = Path(__file__).parents[2]
 
 
-def refused(capsys, *argv: str) -> tuple[int, str]:  # noqa: ANN001
+def refused(capsys, *argv: str) -> tuple[int, str]:
     capsys.readouterr()
     try:
         code = main(list(argv))

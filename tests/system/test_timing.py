@@ -13,7 +13,7 @@ from wip_fmu.results.store import read_table
 RUN = "description = 'timing'\n[simulation]\nstop = 0.3\nstep = 1e-3\n"
 
 
-def run(fmus, tmp_path, text: str):  # noqa: ANN001, ANN201
+def run(fmus, tmp_path, text: str):
     tmp_path.mkdir(exist_ok=True)
     scenario = tmp_path / "timing.toml"
     scenario.write_text(RUN + text)

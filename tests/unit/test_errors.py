@@ -62,7 +62,7 @@ def test_what_the_machine_runs_out_of_has_a_status_of_its_own():
 def test_running_out_of_memory_is_one_line_and_exit_74(monkeypatch, capsys):
     from wip_fmu.cli import commands
 
-    def exhausted(args):  # noqa: ANN001, ANN202
+    def exhausted(args):
         raise MemoryError
 
     monkeypatch.setattr(commands, "cmd_list", exhausted)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from wip_fmu.cosim import compiled, recording
+from wip_fmu.cosim.algorithms import ALGORITHMS
 from wip_fmu.cosim.events import Event
 from wip_fmu.cosim.master import simulate
 from wip_fmu.cosim.settings import Settings
@@ -45,7 +46,7 @@ def ctrl(**options) -> FakeModel:
     )
 
 
-def both(settings: Settings, models=None, events=None, progress=False):  # noqa: ANN001
+def both(settings: Settings, models=None, events=None, progress=False):
     """The two executors' (result, calls, progress times) on fresh fakes."""
     out = {}
     for executor in ("python", "compiled"):
@@ -64,7 +65,7 @@ def both(settings: Settings, models=None, events=None, progress=False):  # noqa:
     return out["python"], out["compiled"]
 
 
-def assert_same(python, compiled_) -> None:  # noqa: ANN001
+def assert_same(python, compiled_) -> None:
     (a, calls_a, times_a), (b, calls_b, times_b) = python, compiled_
     assert calls_a == calls_b
     assert (a.status, a.message, a.stop_time, a.stopped_by, a.final) == (
@@ -88,7 +89,7 @@ EVENTS = [
 ]
 
 
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("algorithm", list(ALGORITHMS))
 @pytest.mark.parametrize("interval", [None, 0.03, 1e300])
 def test_both_executors_make_the_same_calls_and_record_the_same_bits(algorithm, interval):
     # 0.01 s steps to 1.005 s: a last step of half a step; events between points; an interval longer
@@ -97,7 +98,7 @@ def test_both_executors_make_the_same_calls_and_record_the_same_bits(algorithm, 
     assert_same(*both(settings, events=EVENTS))
 
 
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("algorithm", list(ALGORITHMS))
 def test_chunks_cut_by_progress_points_a_full_buffer_and_the_chunk_length_change_nothing(algorithm, monkeypatch):
     monkeypatch.setattr(recording, "MEMORY_ROWS", 7)  # the rows go to a file every 7 rows
     monkeypatch.setattr(compiled, "CHUNK", 5)
@@ -108,7 +109,7 @@ def test_chunks_cut_by_progress_points_a_full_buffer_and_the_chunk_length_change
     assert_same(python, compiled_)
 
 
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("algorithm", list(ALGORITHMS))
 def test_a_discard_and_a_failed_call_end_both_alike(algorithm):
     settings = Settings(stop=1.0, step=0.01, algorithm=algorithm)
 
@@ -140,7 +141,7 @@ def test_without_a_compiler_the_python_executor_runs_and_says_why(monkeypatch):
     )
 
 
-def python_function(function):  # noqa: ANN001, ANN201
+def python_function(function):
     return lambda *arguments: function(*arguments)
 
 
@@ -148,7 +149,7 @@ def test_a_slave_without_c_functions_runs_in_the_python_executor():
     fake = FakeSystem({"ctrl": ctrl(), "plant": plant()}, CONNECTIONS)
     original = fake.opener
 
-    def opener(fmu, name):  # noqa: ANN001
+    def opener(fmu, name):
         slave = original(fmu, name)
         slave.functions = {key: python_function(f) for key, f in slave.functions.items()}
         return slave

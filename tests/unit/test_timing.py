@@ -11,6 +11,7 @@ import random
 import numpy as np
 import pytest
 
+from wip_fmu.cosim.algorithms import ALGORITHMS
 from wip_fmu.cosim.master import simulate
 from wip_fmu.cosim.settings import Settings
 from wip_fmu.cosim.system import Port
@@ -79,7 +80,7 @@ def test_without_a_delay_the_loop_is_the_one_without_timing():
     assert np.array_equal(a.data, b.data)
 
 
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("algorithm", list(ALGORITHMS))
 def test_a_quantized_measurement_reaches_the_controller_rounded_to_its_resolution(algorithm):
     q = 0.037
     result = run(loop(), Timing(quantization={Port("plant", "x"): q}), algorithm)

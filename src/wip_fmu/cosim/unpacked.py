@@ -177,7 +177,7 @@ def parsed_description(path: Path) -> ModelDescription | None:
         with open(kept, "rb") as file:
             # as trusted as the binaries beside it: a folder of this user's alone (files.py)
             description = pickle.load(file)
-    except Exception:  # none yet, or a torn or foreign file: the XML is read again and kept anew
+    except Exception:  # noqa: BLE001 - none yet, or a torn or foreign file: the XML is read again and kept anew
         return None
     return description if isinstance(description, ModelDescription) else None
 
@@ -196,7 +196,7 @@ def record_description(path: Path, description: ModelDescription) -> None:
         return
     try:
         kept_bytes = pickle.dumps(description, protocol=pickle.HIGHEST_PROTOCOL)
-    except Exception:  # another fmpy's objects that do not pickle: the XML is read in each process
+    except Exception:  # noqa: BLE001 - another fmpy's objects that do not pickle: the XML is read in each process
         return
     try:
         with writing(Path(folder) / DESCRIPTION) as partial:

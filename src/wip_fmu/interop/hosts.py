@@ -100,7 +100,7 @@ def _pathsim(package: Path, folder: Path, setup: Setup, order: Sequence[str]) ->
     wires = [Connection(blocks[name][port], *targets) for (name, port), targets in sources.items()]
     try:
         Simulation(list(blocks.values()), wires, dt=step, log=False).run(stop - 0.5 * step)
-    except Exception:  # noqa: BLE001, S110 - fmpy raises a plain Exception when the plant discards a step
+    except Exception:  # noqa: BLE001 - fmpy raises a plain Exception when the plant discards a step
         pass  # the run is short, which the caller sees
     return np.array(recorded[: round(stop / step)])  # its last event may lie at the stop time
 

@@ -83,7 +83,7 @@ def write(found: dict[str, tuple[str, bool]], mapped: list[str], out: str) -> No
     (Path(out) / "carried.json").write_text(json.dumps(carried))
 
 
-def compile_modules(sources: dict, out) -> None:
+def compile_modules(sources: dict, out) -> None:  # noqa: ANN001 - a pathlib.Path: the probe imports nothing first
     """Each source (its path in the standard library -> content) compiled into ``out`` as an
     unchecked-hash ``.pyc`` file of the same path (the file name inside is that path too)."""
     import importlib.util

@@ -147,7 +147,7 @@ def read(path: Path, expected: dict[str, Any]) -> Snapshot:
         raise refused(f"damaged: {type(error).__name__}: {error}") from None
 
 
-def _bounded(archive: zipfile.ZipFile, member: str, limit: int, sha256: str | None, refused: Any) -> bytes:  # noqa: ANN401
+def _bounded(archive: zipfile.ZipFile, member: str, limit: int, sha256: str | None, refused: Any) -> bytes:
     """``member`` read in chunks, refused as soon as it passes ``limit`` bytes or, at its end,
     when its sha256 is not ``sha256`` (None: not checked)."""
     digest, chunks, size = hashlib.sha256(), [], 0
@@ -172,7 +172,7 @@ def _every(settings: dict[str, Any]) -> int:
 
 def _check_components(
     content: dict[str, Any], members: dict[str, bytes], expected: dict[str, Any], refused: Any
-) -> None:  # noqa: ANN401
+) -> None:
     """The checkpoint's components are the system's, each with its state, and its point is that of
     its rows and its time (what its digests cannot tell: they are the file's own)."""
     components = set(expected["guids"])
@@ -200,7 +200,7 @@ def _check_components(
         raise refused(f"its rows ({len(rows)}) are not those of its point {point}")
 
 
-def _check_identity(content: dict[str, Any], expected: dict[str, Any], refused: Any) -> None:  # noqa: ANN401
+def _check_identity(content: dict[str, Any], expected: dict[str, Any], refused: Any) -> None:
     """The first way the checkpoint ``content`` is not of the run ``expected``, refused."""
     if content.get("wip-fmu") != expected["wip-fmu"]:
         raise refused(f"written by wip-fmu {content.get('wip-fmu')}, this is {expected['wip-fmu']}")

@@ -137,7 +137,7 @@ class _Binding:
                 raise ScenarioError(f"{self.file}: system: FMU of '{name}' not found: {fmu} (run `wip-fmu build`)")
             try:
                 self.interfaces[name] = Interface.read(fmu)
-            except Exception as error:  # fmpy raises several kinds on a broken FMU
+            except Exception as error:  # noqa: BLE001 - fmpy raises several kinds on a broken FMU
                 raise ScenarioError(
                     f"{self.file}: system: {name}: cannot read the model description of {fmu}: {error}"
                 ) from None

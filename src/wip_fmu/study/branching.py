@@ -114,7 +114,7 @@ def resumed(setup: Setup, base_document: str, file: Path, fmu_dir: Path) -> Snap
     return snapshot
 
 
-def _same_numbers(a: Any, b: Any) -> bool:  # noqa: ANN401
+def _same_numbers(a: Any, b: Any) -> bool:
     """Equal, NaN equal to NaN (a source may give NaN only where the base's does)."""
     if isinstance(a, dict) and isinstance(b, dict):
         return a.keys() == b.keys() and all(_same_numbers(a[k], b[k]) for k in a)
