@@ -10,6 +10,8 @@ import json
 import zipfile
 from pathlib import Path
 
+import pytest
+
 from wip_fmu.native.carried_entries import is_carried
 from wip_fmu.native.platforms import PLATFORMS
 
@@ -99,6 +101,7 @@ def test_each_fmu_has_its_icon_where_its_fmi_version_puts_it(fmus, fmus3):
             assert icon.startswith(b"\x89PNG\r\n\x1a\n"), fmu
 
 
+@pytest.mark.slow  # the container's build: 6 s on a quiet 2-core machine
 def test_the_container_has_its_own_notices_bill_of_materials_and_page(container):  # noqa: F811
     """The container FMU's top: the toolbox's notice (its container library), wip-fmu's and those of
     the interpreters held once at its top, each in license.txt and the text its notice must hold; a
