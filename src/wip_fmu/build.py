@@ -26,150 +26,33 @@ import uuid
 import zipfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 from . import FMI_VERSIONS, __version__
 from .archive import write as write_archive
+from .bundle import (
+    PACKAGE_DIR,
+    SCRIPT,
+    WRAPPERS,
+    bundle_name,
+    bundle_sources,
+    point_at_vendored,
+    vendored_name,
+    vendored_sources,
+)
 from .bytecode import bytecode
-from .distributions import package_folder
 from .errors import InputError
 from .files import naming_machine_errors, writing
+from .fmu_documentation import documentation, documentation_page
 from .model.disturbances import Sum, to_data
-from .native import SOURCES as RUNTIME_SOURCES
 from .native import NativeBuildError, compile_runtime
 from .registry import DISTURBANCE, FMUS, FmuEntry
 
 if TYPE_CHECKING:
     from .native.carried import Carried
 
-PACKAGE_DIR = Path(__file__).parent
-#: the packages and the modules bundled into the FMUs
-BUNDLED = ("model", "fmi")
-BUNDLED_MODULES = ("errors.py",)
-
-
-# All pythonfmu FMUs of a process share sys.modules: when an FMU built from the same code ran
-# before and its extracted folder is gone (fmpy removes it when the FMU is freed), the bundle in
-# sys.modules points at nothing, and a module it had not loaded yet cannot be found. The script
-# then forgets that bundle and imports the one in its own resources.
-SCRIPT = """\
-\"\"\"Slave script of {name}: its model lives in the bundled package {package}.\"\"\"
-
-import os
-import sys
-
-for _package in ("{package}", "{vendored}"):
-    if not all(os.path.isdir(path) for path in getattr(sys.modules.get(_package), "__path__", ())):
-        for _module in [m for m in sys.modules if m == _package or m.startswith(_package + ".")]:
-            del sys.modules[_module]
-
-from {package}.fmi.{module} import {model}  # noqa: E402
-{imports}
-
-
-class {name}({model}, {bases}):
-    \"\"\"{name} as an FMI {version} co-simulation FMU.\"\"\"
-"""
-
-
-class Wrapper(NamedTuple):
-    """One FMI version's wrapper: its module (the other version's is not bundled), its imports in
-    the slave script, the bases after the model, those of a model that also offers Model
-    Exchange (None: co-simulation only); and how its FMU is finished: the pythonfmu distribution
-    whose Python side is bundled, and the model description's attribute that holds the token the
-    runtime checks (the runtimes' paths are the platforms': ``native/platforms.py``)."""
-
-    module: str
-    imports: str
-    bases: str
-    version: str
-    model_exchange_bases: str | None
-    package: str
-    token: str
-
-
-# pythonfmu3 finds the slave class by matching `class X(...Fmi3Slave...):` in the script's text;
-# pythonfmu takes the longest hierarchy. fmi3.WipModelExchange3 says why its bases come in this order.
-WRAPPERS = {
-    2: Wrapper(
-        "fmi/fmi2.py",
-        "from {package}.fmi.fmi2 import WipSlave  # noqa: E402",
-        "WipSlave",
-        "2.0",
-        None,
-        "pythonfmu",
-        "guid",
-    ),
-    3: Wrapper(
-        "fmi/fmi3.py",
-        "from {vendored} import Fmi3Slave  # noqa: E402\n\n"
-        "from {package}.fmi.fmi3 import ModelExchange, WipModelExchange3, WipSlave3  # noqa: E402, F401",
-        "WipSlave3, Fmi3Slave",
-        "3.0",
-        "WipSlave3, WipModelExchange3, Fmi3Slave, ModelExchange",
-        "pythonfmu3",
-        "instantiationToken",
-    ),
-}
-
 #: the FMI versions the build writes
 VERSIONS = FMI_VERSIONS
-
-
-def bundle_sources(fmi: int = 2) -> dict[str, bytes]:
-    """Relative path -> content of every file bundled into the FMUs of FMI version ``fmi`` (the
-    models, and the wrapper of that version only: the other's imports a package not bundled)."""
-    others = {wrapper.module for version, wrapper in WRAPPERS.items() if version != fmi}
-    files = {name: (PACKAGE_DIR / name).read_bytes() for name in BUNDLED_MODULES}
-    for sub in BUNDLED:
-        for path in sorted((PACKAGE_DIR / sub).glob("*.py")):
-            if f"{sub}/{path.name}" not in others:
-                files[f"{sub}/{path.name}"] = path.read_bytes()
-    return files
-
-
-def bundle_name(files: dict[str, bytes] | None = None, fmi: int = 2) -> str:
-    """The bundled package's name: ``wipfmu_`` and a hash of the bundled source, of the runtime's,
-    of the pythonfmu(3) bundled beside it and of the building Python, which the FMUs carry (so that
-    FMUs built before any of them changed are not taken as current)."""
-    digest = hashlib.sha256()
-    for path, content in sorted((files or bundle_sources(fmi)).items()):
-        digest.update(path.encode() + b"\0" + content + b"\0")
-    for source in RUNTIME_SOURCES:
-        digest.update(source.read_bytes())
-    digest.update(vendored_name(WRAPPERS[fmi].package).encode())
-    digest.update(f"{__version__}\0{sys.version}".encode())
-    return f"wipfmu_{digest.hexdigest()[:12]}"
-
-
-#: pythonfmu(3) modules that only build FMUs: not bundled (they import much of the standard library)
-_BUILD_ONLY = ("builder.py", "csvbuilder.py", "deploy.py", "__main__.py")
-_BUILDER_IMPORT = re.compile(rb"^from \.builder import .*\n", re.MULTILINE)
-_UPSTREAM_IMPORT = re.compile(rb"^(\s*from )(pythonfmu3?)\b", re.MULTILINE)
-
-
-def vendored_sources(package: str) -> dict[str, bytes]:
-    """File name -> content of the Python side of ``package`` (pythonfmu or pythonfmu3, from the
-    installed distribution) as bundled: without the modules that build FMUs. (pythonfmu's builder
-    would copy the files beside the ``pythonfmu`` that this process imported, which is an FMU's
-    bundled copy, its folder since deleted, once an FMU was loaded here first.)"""
-    folder = package_folder(package)
-    files = {path.name: path.read_bytes() for path in sorted(folder.glob("*.py")) if path.name not in _BUILD_ONLY}
-    files["__init__.py"] = _BUILDER_IMPORT.sub(b"", files["__init__.py"])
-    return files
-
-
-def vendored_name(package: str) -> str:
-    """The name of our copy of ``package`` in an FMU: ``wipfmu_<package>_<hash of its files>``."""
-    digest = hashlib.sha256()
-    for name, content in sorted(vendored_sources(package).items()):
-        digest.update(name.encode() + b"\0" + content + b"\0")
-    return f"wipfmu_{package}_{digest.hexdigest()[:12]}"
-
-
-def _point_at_vendored(source: bytes, package: str, vendored: str) -> bytes:
-    """``source`` with its ``from <package>...`` imports taken from our copy, ``vendored``."""
-    return _UPSTREAM_IMPORT.sub(lambda m: m[1] + (vendored.encode() if m[2] == package.encode() else m[2]), source)
 
 
 def build_fmus(
@@ -362,7 +245,7 @@ def _finished_entries(draft: Path, fmi: int) -> dict[str, bytes]:
     entries = {name: data for name, data in _entries(draft).items() if not _NOT_KEPT.match(name)}
     for name, data in entries.items():
         if _is_module(name):
-            entries[name] = _point_at_vendored(data, package, vendored)
+            entries[name] = point_at_vendored(data, package, vendored)
     entries.update({f"resources/{vendored}/{name}": data for name, data in vendored_sources(package).items()})
     return entries
 
@@ -410,130 +293,6 @@ def finish_fmu(
     entries["modelDescription.xml"] = token.sub(f' {wrapper.token}="{guid}"', xml, count=1).encode("utf-8")
     entries[RUNTIME_CONFIG] = "".join(f"{line}\n" for line in [f"guid={guid}", *config]).encode()
     _write_archive(target, entries, carried.archive if carried is not None else None)
-
-
-def license_text(distribution: str) -> bytes:
-    """The license file of the installed ``distribution`` (its dist-info's ``licenses/``)."""
-    from importlib import metadata
-
-    from .locations import CHECKOUT
-
-    files = metadata.files(distribution) or []
-    found = [Path(str(f.locate())) for f in files if "licenses/" in str(f) or f.name.upper().startswith("LICEN")]
-    if distribution == "wip-fmu" and CHECKOUT is not None:
-        found.append(CHECKOUT / "LICENSE")  # a checkout's metadata may be its egg-info, whose paths are the tree's
-    license_file = next((path for path in found if path.is_file()), None)
-    if license_file is None:
-        raise NativeBuildError(f"{distribution} is installed without its license file: the FMUs must hold it")
-    return license_file.read_bytes()
-
-
-def documentation(identifier: str, package: str, carried: Carried | None) -> dict[str, bytes]:
-    """The FMU's ``documentation/``: the license notices of what it holds under
-    ``documentation/licenses/`` (its index ``license.txt``, wip-fmu's and pythonfmu's own; the carried
-    software's come in the carried archive) and the bill of materials ``documentation/sbom.cdx.json``
-    (CycloneDX 1.5: each component, its version, license, notice and the sha256 of its files)."""
-    from importlib import metadata
-
-    from .native.carried import LICENSES
-
-    own: list[dict] = []
-    texts: dict[str, bytes] = {}
-    for name in ("wip-fmu", package):
-        notice = f"{LICENSES}/{name}.txt"
-        fields = {"name": name, "version": metadata.version(name), "license": "MIT", "notice": notice}
-        own.append({**fields, "files": [], "pypi": True})
-        texts[notice] = license_text(name)
-    listed = [*own, *(carried.components if carried is not None else ())]
-    texts.update(notices_and_bill(identifier, listed, carried.digests if carried is not None else {}))
-    return texts
-
-
-def notices_and_bill(identifier: str, listed: list[dict], digests: dict[str, str]) -> dict[str, bytes]:
-    """The index of the notices (``documentation/licenses/license.txt``) and the bill of materials
-    (``documentation/sbom.cdx.json``, CycloneDX 1.5) of an FMU ``identifier`` that holds the
-    components ``listed`` (name, version, SPDX license, notice, files; platform where one), each
-    file with its sha256 from ``digests``: an FMU's and a container's alike."""
-    from .native.carried import LICENSES
-
-    index = [f"{identifier}: the software this FMU holds and the notice of each (SPDX identifiers).", ""]
-    for c in listed:
-        where = f" for {c['platform']}" if "platform" in c else ""
-        index.append(f"{c['name']} {c['version']} ({c['license']}){where}: {c['notice']}")
-
-    def component(c: dict) -> dict[str, object]:
-        entry: dict[str, object] = {"type": "library", "name": c["name"], "version": c["version"]}
-        entry["licenses"] = [{"license": {"id": c["license"]}}] if c["license"] != "NOASSERTION" else []
-        if c.get("pypi"):
-            entry["purl"] = f"pkg:pypi/{c['name']}@{c['version']}"
-        properties = [{"name": "wip-fmu:notice", "value": c["notice"]}]
-        properties += [{"name": "wip-fmu:platform", "value": c["platform"]}] if "platform" in c else []
-        properties += [{"name": "wip-fmu:sbom", "value": c["sbom"]}] if "sbom" in c else []
-        properties += [
-            {"name": "wip-fmu:file", "value": f"{f} sha256:{digests[f]}"} for f in c["files"] if f in digests
-        ]
-        return {**entry, "properties": properties}
-
-    bom = {
-        "bomFormat": "CycloneDX",
-        "specVersion": "1.5",
-        "version": 1,
-        "metadata": {
-            "component": {
-                "type": "library",
-                "name": identifier,
-                "version": __version__,
-                "licenses": [{"license": {"id": "MIT"}}],
-            },
-            "tools": [{"name": "wip-fmu", "version": __version__}],
-        },
-        "components": [component(c) for c in listed],
-    }
-    return {
-        f"{LICENSES}/license.txt": ("\n".join(index) + "\n").encode(),
-        "documentation/sbom.cdx.json": (json.dumps(bom, indent=1) + "\n").encode(),
-    }
-
-
-def documentation_page(xml: str, platforms: list[str]) -> bytes:
-    """The FMU's documentation entry point (``documentation/index.html``, FMI 2.0 and 3.0), from its
-    model description: what the model is, its variables with their causality, unit, start value
-    and description, the platforms it runs on, and where its licenses and bill of materials are."""
-    import html
-    import xml.etree.ElementTree as ElementTree
-
-    root = ElementTree.fromstring(xml.encode("utf-8"))
-    rows = []
-    variables = root.find("ModelVariables")
-    for variable in variables if variables is not None else []:
-        # FMI 2.0: a ScalarVariable with its type as its child; FMI 3.0: the type is the element
-        typed = next(iter(variable), variable) if variable.tag == "ScalarVariable" else variable
-        cells = [variable.get("name", ""), variable.get("causality", "local"), typed.tag]
-        cells += [typed.get("unit", ""), typed.get("start", ""), variable.get("description", "")]
-        rows.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
-    model = html.escape(root.get("modelName", ""))
-    head = (
-        "<tr>"
-        + "".join(f"<th>{h}</th>" for h in ("name", "causality", "type", "unit", "start", "description"))
-        + "</tr>"
-    )
-    page = f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{model}</title></head>
-<body>
-<h1>{model}</h1>
-<p>{html.escape(root.get("description", ""))}</p>
-<p>FMI {html.escape(root.get("fmiVersion", ""))}, made by {html.escape(root.get("generationTool", ""))}.
-It carries the Python interpreter it needs for each platform it has binaries for:
-{html.escape(", ".join(platforms))}; no Python need be installed.</p>
-<p>Licenses: <a href="licenses/license.txt">licenses/license.txt</a> names the software this FMU holds
-and the notice of each; <a href="sbom.cdx.json">sbom.cdx.json</a> is its bill of materials (CycloneDX).</p>
-<table>
-{head}
-{chr(10).join(rows)}
-</table>
-</body></html>
-"""
-    return page.encode("utf-8")
 
 
 def _is_module(name: str) -> bool:

@@ -46,7 +46,7 @@ def fmu_folder(fmi: int = 2) -> Path:
         folder = CHECKOUT / "fmus"
     else:
         from . import __version__
-        from .build import bundle_name
+        from .bundle import bundle_name
         from .files import user_cache_folder
 
         folder = user_cache_folder(f"{__version__}-{bundle_name().removeprefix('wipfmu_')}")

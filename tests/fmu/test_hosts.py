@@ -167,15 +167,15 @@ def test_the_guid_changes_exactly_when_the_fmu_does(tmp_path):
 def test_a_change_of_the_runtime_makes_the_built_fmus_stale(tmp_path, monkeypatch, which):
     """A change of either runtime, of a unit they share, of a header they include, or of the
     standard's headers."""
-    from wip_fmu import build
+    from wip_fmu import bundle
 
-    before = build.bundle_name()
-    sources = list(build.RUNTIME_SOURCES)
+    before = bundle.bundle_name()
+    sources = list(bundle.RUNTIME_SOURCES)
     changed = tmp_path / sources[which].name
     changed.write_bytes(sources[which].read_bytes() + b"\n/* changed */\n")
     sources[which] = changed
-    monkeypatch.setattr(build, "RUNTIME_SOURCES", tuple(sources))
-    assert build.bundle_name() != before
+    monkeypatch.setattr(bundle, "RUNTIME_SOURCES", tuple(sources))
+    assert bundle.bundle_name() != before
 
 
 def test_a_build_moves_each_fmu_in_whole(tmp_path, fmus):

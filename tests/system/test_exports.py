@@ -13,7 +13,8 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.ssp.ssd import read_ssd
 
-from wip_fmu.build import build_disturbance_fmu, vendored_name
+from wip_fmu.build import build_disturbance_fmu
+from wip_fmu.bundle import vendored_name
 from wip_fmu.cli import main
 from wip_fmu.cosim.master import simulate
 from wip_fmu.interop import engines, hosts

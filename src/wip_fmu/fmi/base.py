@@ -18,16 +18,13 @@ which hold each version's state machine and turn what the slave does into status
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from operator import attrgetter
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from ..errors import WipFmuError
 from ..model.integrator import MAX_SUBSTEPS
-
-Check = Callable[[float], "str | None"]
+from .variables import Var, state_problem
 
 
 class RefusedCallError(WipFmuError, ValueError):
@@ -35,91 +32,6 @@ class RefusedCallError(WipFmuError, ValueError):
     3, fmi2Error and fmi3Error."""
 
     fmi_status = 3
-
-
-def finite(value: float) -> str | None:
-    """Refuse NaN and infinities."""
-    return None if math.isfinite(value) else "not a finite number"
-
-
-def positive(value: float) -> str | None:
-    """Refuse values that are not finite and > 0."""
-    return finite(value) or (None if value > 0.0 else "must be > 0")
-
-
-def nonnegative(value: float) -> str | None:
-    """Refuse values that are not finite and >= 0."""
-    return finite(value) or (None if value >= 0.0 else "must be >= 0")
-
-
-@dataclass(frozen=True)
-class Experiment:
-    """A model's default experiment [s]: pythonfmu and pythonfmu3 both write it from these four
-    attributes (their own DefaultExperiment classes have the same), so the models need neither."""
-
-    start_time: float | None = None
-    stop_time: float | None = None
-    step_size: float | None = None
-    tolerance: float | None = None
-
-
-@dataclass(frozen=True)
-class Var:
-    """One FMI variable of a slave, with what the model description needs to say about it.
-
-    ``depends_on``: for outputs, the inputs with direct feedthrough (``Outputs`` dependencies);
-    ``init_params``: for outputs, the parameters their initial value depends on (None: all).
-    """
-
-    name: str
-    causality: str
-    description: str
-    unit: str | None = None
-    start: float | bool | None = None
-    variability: str = "continuous"
-    check: Check | None = None
-    depends_on: tuple[str, ...] = ()
-    init_params: tuple[str, ...] | None = None
-    boolean: bool = False
-    derivative_of: str | None = None  # the continuous state this variable is the time derivative of
-    event_indicator: bool = False  # for Model Exchange: an event where it crosses zero
-
-
-def parameter(
-    name: str, start: float, unit: str | None, description: str, check: Check = finite, tunable: bool = False
-) -> Var:
-    """A Real parameter, fixed unless ``tunable``."""
-    return Var(name, "parameter", description, unit, start, "tunable" if tunable else "fixed", check)
-
-
-def flag(name: str, description: str) -> Var:
-    """A fixed Boolean parameter, false by default."""
-    return Var(name, "parameter", description, None, False, "fixed", boolean=True)
-
-
-def real_input(name: str, unit: str, description: str, start: float = 0.0) -> Var:
-    """A continuous Real input; non-finite values are refused."""
-    return Var(name, "input", description, unit, start, "continuous", finite)
-
-
-def output(
-    name: str,
-    unit: str | None,
-    description: str,
-    depends_on: tuple[str, ...] = (),
-    init_params: tuple[str, ...] | None = None,
-    derivative_of: str | None = None,
-) -> Var:
-    """A continuous Real output (``derivative_of``: the state it is the time derivative of)."""
-    return Var(
-        name, "output", description, unit, depends_on=depends_on, init_params=init_params, derivative_of=derivative_of
-    )
-
-
-def local(name: str, unit: str, description: str, event_indicator: bool = False) -> Var:
-    """A continuous Real local variable (internal state made visible; ``event_indicator``: Model
-    Exchange's hosts look for its zero crossings)."""
-    return Var(name, "local", description, unit, event_indicator=event_indicator)
 
 
 if TYPE_CHECKING:
@@ -411,31 +323,11 @@ class WipModel(SlaveInterface):
         self._stale = True
 
     def _check_state(self, call: str, state: object) -> None:
-        """Refuse a state that has other keys than this FMU's, values of another type, or values
-        that the variables' own checks refuse."""
-        if not isinstance(state, dict):
-            raise RefusedCallError(
-                f"{self._who()}: {call}: a state is a mapping of names to values, not {type(state).__name__}"
-            )
+        """Refuse a state that is not one of this FMU (:func:`~.variables.state_problem`)."""
         names = self._state_names()
-        unknown, missing = sorted(set(state) - set(names)), sorted(set(names) - set(state))
-        if unknown or missing:
-            raise RefusedCallError(
-                f"{self._who()}: {call}: state refused: unknown keys {unknown}, missing keys {missing}"
-            )
-        checks = {var.name: var for var in self.VARIABLES}
-        for name in names:
-            value, current = state[name], getattr(self, name)
-            if isinstance(current, bool) != isinstance(value, bool) or not isinstance(value, int | float):
-                raise RefusedCallError(
-                    f"{self._who()}: {call}: state refused: {name} = {value!r} is not a {type(current).__name__}"
-                )
-            var = checks.get(name)
-            reason = var.check(value) if var is not None and var.check else None
-            if reason is None and not isinstance(value, bool) and not math.isfinite(value):
-                reason = "not a finite number"
-            if reason is not None:
-                raise RefusedCallError(f"{self._who()}: {call}: state refused: {name} = {value!r}: {reason}")
+        problem = state_problem(state, names, {name: getattr(self, name) for name in names}, self.VARIABLES)
+        if problem is not None:
+            raise RefusedCallError(f"{self._who()}: {call}: {problem}")
 
     def _fmu_state_to_bytes(self, state: dict[str, Any]) -> bytes:
         return json.dumps(state, allow_nan=False).encode("utf-8")

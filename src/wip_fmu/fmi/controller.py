@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from ..model import controller, samples
 from ..model.controller import TsmcGains
-from .base import Experiment, Var, WipModel, flag, nonnegative, output, parameter, positive, real_input
+from .base import WipModel
 from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, NominalParameters, nominal_body
+from .variables import Experiment, Var, flag, nonnegative, output, parameter, positive, real_input
 
 ALL_INPUTS = ("theta_b", "omega_b", "tau_d1_hat", "tau_d2_hat")
 MEASURED = ("theta_b", "omega_b")

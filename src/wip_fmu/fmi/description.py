@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from xml.etree.ElementTree import Element, SubElement
 
 if TYPE_CHECKING:
-    from .base import Var
+    from .variables import Var
 
 #: Base-unit exponents (FMI 2.0, section 2.2.2) of every unit the FMUs use.
 UNITS: dict[str, dict[str, int]] = {

@@ -6,7 +6,8 @@ import json
 from pathlib import Path
 
 from ..model import disturbances
-from .base import Experiment, Var, WipModel, output
+from .base import WipModel
+from .variables import Experiment, Var, output
 
 DEFINITION = "disturbance.json"
 

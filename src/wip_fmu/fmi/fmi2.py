@@ -10,8 +10,9 @@ from xml.etree.ElementTree import Element
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
-from .base import Var, WipModel
+from .base import WipModel
 from .description import complete
+from .variables import Var
 
 
 class WipSlave(WipModel, Fmi2Slave):

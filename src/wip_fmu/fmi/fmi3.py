@@ -14,8 +14,9 @@ from pythonfmu3.modelexchange import (
     ModelExchange,  # noqa: F401 - for the slave scripts
 )
 
-from .base import Var, WipModel
+from .base import WipModel
 from .description import complete3
+from .variables import Var
 
 #: the CoSimulation capabilities, as the FMI 2.0 FMUs declare them
 OPTIONS = {

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from ..model import lqr
 from ..model.parameters import PAPER_INITIAL_STATE
-from .base import Experiment, Var, WipModel, nonnegative, output, parameter, real_input
+from .base import WipModel
+from .variables import Experiment, Var, nonnegative, output, parameter, real_input
 
 STATE = ("theta_w", "theta_b", "omega_w", "omega_b")
 #: K for Table 2's nominal model and wip_fmu.lqr_design's default weights (a test recomputes them with scipy)

@@ -11,7 +11,7 @@ from ..model.parameters import (
     from_parameters,
     positive_fields,
 )
-from .base import Var, parameter, positive, real_input
+from .variables import Var, parameter, positive, real_input
 
 #: The measured pitch and pitch rate, inputs of both the observer and the controller.
 MEASURED_PITCH = (

@@ -7,8 +7,9 @@ import math
 from ..model import observer, samples
 from ..model.integrator import integrate, rk4_step_2
 from ..model.observer import ObserverGains
-from .base import Experiment, Var, WipModel, flag, local, output, parameter, positive, real_input
+from .base import WipModel
 from .nominal import MEASURED_PITCH, NOMINAL_VARIABLES, NominalParameters, nominal_body
+from .variables import Experiment, Var, flag, local, output, parameter, positive, real_input
 
 #: the inputs of one sample of the plant: the estimates at a communication point integrate up to them
 SAMPLE = ("theta_b", "omega_w", "omega_b", "u", "sample_time")

@@ -5,7 +5,8 @@ from __future__ import annotations
 from ..model import pid
 from ..model.parameters import PAPER_INITIAL_STATE
 from ..model.pid import PidGains, PidState
-from .base import Experiment, Var, WipModel, finite, nonnegative, output, parameter, positive, real_input
+from .base import WipModel
+from .variables import Experiment, Var, finite, nonnegative, output, parameter, positive, real_input
 
 MEASURED = ("theta_b", "omega_w")
 

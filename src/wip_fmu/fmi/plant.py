@@ -7,7 +7,8 @@ import math
 from ..model import plant
 from ..model.integrator import integrate, rk4_step_mechanical, substep_count
 from ..model.parameters import PAPER_INITIAL_STATE, TRUE_BODY, TRUE_FRICTION, BodyWheel, Friction
-from .base import Experiment, Var, WipModel, local, nonnegative, output, parameter, positive, real_input
+from .base import WipModel
+from .variables import Experiment, Var, local, nonnegative, output, parameter, positive, real_input
 
 FEEDTHROUGH = ("u", "tau_ex")
 

@@ -25,7 +25,7 @@ TOOLBOX = "fmu-manipulation-toolbox"
 def container_documentation(entries: dict[str, bytes]) -> dict[str, bytes]:
     """The container's ``documentation/`` entries (archive name -> content) for its ``entries``
     (the interpreters already shared, the container libraries in place)."""
-    from ..build import license_text, notices_and_bill
+    from ..fmu_documentation import license_text, notices_and_bill
 
     described = re.search(rb'modelIdentifier="([^"]+)"', entries["modelDescription.xml"])
     identifier = described[1].decode() if described else "container"

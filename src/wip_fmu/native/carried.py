@@ -50,7 +50,6 @@ from pathlib import Path
 from ..archive import DATE, add_entries
 from ..files import user_cache_folder, writing
 from . import NativeBuildError, notices
-from .carry_probe import GLIBC as GLIBC_LIBRARIES
 from .source_build import ready
 
 VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
@@ -63,9 +62,6 @@ CONFIG_KEYS = ("python", "libpython", "preload", "path", "file", "glibc")
 PROBE = Path(__file__).parent / "carry_probe.py"
 #: codecs a slave may meet without importing them itself (file names, log text)
 CODECS = ("encodings.ascii", "encodings.latin_1", "encodings.utf_8")
-#: a shared library's file name (ELF soname, Windows DLL) as it stands in another binary's imports
-_SONAME = re.compile(rb"(lib[A-Za-z0-9_+.-]*?\.so\.\d+)\0")
-_DLL = re.compile(rb"([A-Za-z0-9_.+-]+\.dll)\0", re.IGNORECASE)
 
 
 def folder(platform: str) -> str:
@@ -167,13 +163,15 @@ def carry(resources: Path, modules: list[str], runtimes: dict[str, bytes]) -> Ca
             return Carried(archive, dict(known["digests"]), tuple(known["config"]), needs, tuple(known["components"]))
     except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError):
         pass  # not made yet, or damaged: made again
+    from .carried_files import platform_files  # it builds on this module
+
     probe = _probe(resources, modules)
     entries: dict[str, bytes] = {}
     config: list[str] = []
     glibc: dict[str, tuple[int, int]] = {}
     components: list[dict] = []
     for platform, runtime in sorted(runtimes.items()):
-        files, libc = _platform_files(platform, probe, runtime)
+        files, libc = platform_files(platform, probe, runtime)
         entries.update({f"resources/{name}": data for name, data in files.items()})
         config += config_lines(platform, files, libc)
         if libc is not None:
@@ -240,7 +238,7 @@ class Probe:
         return sorted(path.name.split(".", 1)[0] for path in self.extensions)
 
 
-def _isolated(arguments: list[str], what: str) -> None:
+def isolated(arguments: list[str], what: str) -> None:
     """The probe script run by this Python with no site packages and a fixed hash seed (so that its
     compiled modules are the same bytes in every build)."""
     env = {"PYTHONHASHSEED": "0", "PATH": os.environ.get("PATH", "/usr/bin:/bin")}
@@ -252,7 +250,7 @@ def _isolated(arguments: list[str], what: str) -> None:
         raise NativeBuildError(f"{what} failed:\n{done.stderr.strip()}")
 
 
-def _compiled_tree(out: Path) -> dict[str, bytes]:
+def compiled_tree(out: Path) -> dict[str, bytes]:
     return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*.pyc"))}
 
 
@@ -261,39 +259,14 @@ def _probe(resources: Path, modules: list[str]) -> Probe:
     with tempfile.TemporaryDirectory(prefix="wipfmu_carry_") as tmp:
         out = Path(tmp)
         optional = [*function_imports(resources), *CODECS]
-        _isolated([str(resources), str(out), *modules, "--", *optional], "finding what the slaves import")
+        isolated([str(resources), str(out), *modules, "--", *optional], "finding what the slaves import")
         found = json.loads((out / "carried.json").read_text())
-        compiled = _compiled_tree(out / "stdlib")
+        compiled = compiled_tree(out / "stdlib")
     return Probe(compiled, tuple(map(Path, found["extensions"])), tuple(map(Path, found["libraries"])))
 
 
-def _platform_files(platform: str, probe: Probe, runtime: bytes) -> tuple[dict[str, bytes], tuple[int, int] | None]:
-    """``platform``'s carried files (path under resources/ -> content) and the glibc they and
-    ``runtime`` need (None: not a glibc platform)."""
-    from .platforms import PLATFORMS, is_host
-
-    if platform.endswith("-windows"):
-        return _windows_files(platform, probe), None
-    source = ready(platform)
-    if source is not None:
-        files = _source_files(platform, probe, source)
-    elif is_host(PLATFORMS[platform]):
-        files = _host_files(platform, probe)
-    else:
-        files = _debian_files(platform, probe)
-    elf = [runtime, *(data for name, data in files.items() if not name.endswith(".zip"))]
-    return files, glibc_needed(elf)
-
-
-def _host_files(platform: str, probe: Probe) -> dict[str, bytes]:
-    """The building Python's own libpython, the probed modules and libraries, stripped."""
-    home = folder(platform)
-    files = {f"{home}/stdlib.zip": stdlib_archive(probe.stdlib), f"{home}/{LIBPYTHON}": stripped(libpython())}
-    for extension in probe.extensions:
-        files[f"{home}/lib-dynload/{extension.name}"] = stripped(extension)
-    for library in probe.libraries:
-        files[f"{home}/lib/{library.name}"] = stripped(library)
-    return files
+#: the GNU triplet of each Linux platform (in its extension modules' and sysconfig data's names)
+TRIPLETS = {"x86_64-linux": "x86_64-linux-gnu", "aarch64-linux": "aarch64-linux-gnu"}
 
 
 def fallback(platform: str, runtime: bytes, source: Path | None) -> str:
@@ -309,117 +282,10 @@ def fallback(platform: str, runtime: bytes, source: Path | None) -> str:
     elif is_host(PLATFORMS[platform]):
         what, library = "the building Python's libpython, which needs", libpython()
     else:
-        what, library = "Debian's libpython, which needs", interpreter(platform) / "usr" / "lib" / _TRIPLETS[platform]
+        what, library = "Debian's libpython, which needs", interpreter(platform) / "usr" / "lib" / TRIPLETS[platform]
     library = library / LIBPYTHON if library.is_dir() else library
     major, minor = glibc_needed([runtime, library.resolve().read_bytes()])
     return f"{what} glibc {major}.{minor} or newer"
-
-
-def _source_files(platform: str, probe: Probe, root: Path) -> dict[str, bytes]:
-    """The interpreter built from source for ``platform`` (``source_build.py``, in ``root``): its
-    libpython, the probed modules compiled from its standard library's sources and its extension
-    modules of the probed names (libffi, libuuid and expat are inside the modules that use them)."""
-    home = folder(platform)
-    files = {f"{home}/{LIBPYTHON}": (root / LIBPYTHON).read_bytes()}
-    files[f"{home}/stdlib.zip"] = _compiled_stdlib(platform, probe, root / "Lib")
-    files.update(_extension_files(platform, probe, root / "lib-dynload", files[f"{home}/{LIBPYTHON}"]))
-    return files
-
-
-def _debian_files(platform: str, probe: Probe) -> dict[str, bytes]:
-    """Debian's libpython of ``platform`` (already stripped), the probed modules compiled from its
-    standard library's sources, its extension modules of the probed names (those not built into its
-    libpython) and the libraries they all need that glibc does not provide."""
-    from .interpreters import interpreter
-
-    root = interpreter(platform)
-    triplet = _TRIPLETS[platform]
-    stdlib = root / "usr" / "lib" / f"python{VERSION}"
-    library = (root / "usr" / "lib" / triplet / LIBPYTHON).resolve()
-    home = folder(platform)
-    files = {f"{home}/{LIBPYTHON}": library.read_bytes()}
-    files[f"{home}/stdlib.zip"] = _compiled_stdlib(platform, probe, stdlib)
-    files.update(_extension_files(platform, probe, stdlib / "lib-dynload", files[f"{home}/{LIBPYTHON}"]))
-    folders = [root / "lib" / triplet, root / "usr" / "lib" / triplet]
-    needed = _needed_libraries(list(files.values()), folders, _SONAME, GLIBC_LIBRARIES + ("libpython",))
-    files.update({f"{home}/lib/{name}": data for name, data in needed.items()})
-    return files
-
-
-#: the GNU triplet of each Linux platform (in its extension modules' and sysconfig data's names)
-_TRIPLETS = {"x86_64-linux": "x86_64-linux-gnu", "aarch64-linux": "aarch64-linux-gnu"}
-
-
-def _compiled_stdlib(platform: str, probe: Probe, stdlib: Path) -> bytes:
-    """The stdlib.zip of the probed modules, compiled from ``platform``'s standard library's sources
-    in ``stdlib``."""
-    triplet = _TRIPLETS[platform]
-    # the modules of sysconfig's data are named by the platform: the target's own stands in for the host's
-    sources = []
-    for name in sorted(probe.stdlib):
-        source = name[: -len("c")]
-        if source.startswith("_sysconfigdata_"):
-            source = next((p.name for p in sorted(stdlib.glob(f"_sysconfigdata_*{triplet}*.py"))), source)
-        if not (stdlib / source).is_file():
-            raise NativeBuildError(f"{platform}'s standard library ({stdlib}) has no {source}, which the slaves import")
-        sources.append(source)
-    with tempfile.TemporaryDirectory(prefix="wipfmu_compile_") as tmp:
-        _isolated(["--compile", str(stdlib), tmp, *sources], f"compiling {platform}'s standard library")
-        return stdlib_archive(_compiled_tree(Path(tmp)))
-
-
-def _extension_files(platform: str, probe: Probe, dynload: Path, library: bytes) -> dict[str, bytes]:
-    """``platform``'s extension modules in ``dynload`` of the probed names (path under resources/ ->
-    content); a name not among them must be built into its libpython (``library``)."""
-    files = {}
-    for name in probe.extension_names():
-        found = sorted(dynload.glob(f"{name}.cpython-*-{_TRIPLETS[platform]}.so"))
-        if found:
-            files[f"{folder(platform)}/lib-dynload/{found[0].name}"] = found[0].read_bytes()
-        elif f"PyInit_{name}\0".encode() not in library:
-            raise NativeBuildError(f"{platform}'s Python has no extension module {name}, which the slaves import")
-    return files
-
-
-def _windows_files(platform: str, probe: Probe) -> dict[str, bytes]:
-    """The embeddable distribution's DLL and C runtime, its whole standard library (pythonXY.zip),
-    the .pyd modules of the probed extension modules' names (the others are built into the DLL) and
-    the distribution's DLLs that those need."""
-    from .interpreters import interpreter
-
-    root = interpreter(platform)
-    home, tag = folder(platform), VERSION.replace(".", "")
-    files = {f"{home}/python{tag}.dll": (root / f"python{tag}.dll").read_bytes()}
-    files[f"{home}/python{tag}.zip"] = (root / f"python{tag}.zip").read_bytes()
-    for name in probe.extension_names():
-        if (root / f"{name}.pyd").is_file():
-            files[f"{home}/{name}.pyd"] = (root / f"{name}.pyd").read_bytes()
-    needed = _needed_libraries(list(files.values()), [root], _DLL, ())
-    files.update({f"{home}/{name}": data for name, data in needed.items()})
-    return files
-
-
-def _needed_libraries(
-    binaries: list[bytes], folders: list[Path], pattern: re.Pattern, provided: tuple[str, ...]
-) -> dict[str, bytes]:
-    """File name -> content of every library in ``folders`` that ``binaries`` name in their
-    imports (``pattern``: an ELF soname or a DLL's name, as it stands in the binary), and those that
-    these name in turn; names starting with ``provided`` are the system's (never carried)."""
-    found: dict[str, bytes] = {}
-    pending = list(binaries)
-    while pending:
-        data = pending.pop()
-        for match in pattern.finditer(data):
-            name = match[1].decode()
-            if name.startswith(provided) or name.lower() in {n.lower() for n in found}:
-                continue
-            path = next(
-                (f / n.name for f in folders if f.is_dir() for n in f.iterdir() if n.name.lower() == name.lower()), None
-            )
-            if path is not None and path.is_file():
-                found[path.name] = path.resolve().read_bytes()
-                pending.append(found[path.name])
-    return found
 
 
 def stdlib_archive(modules: dict[str, bytes]) -> bytes:
