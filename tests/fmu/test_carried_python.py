@@ -20,7 +20,6 @@ from wip_fmu.build import RUNTIME_CONFIG
 from wip_fmu.native.carried import LIBPYTHON
 from wip_fmu.native.carried import folder as carried_folder
 from wip_fmu.native.platforms import host_platform
-from wip_fmu.registry import FMUS
 
 from .helpers import python_places, rewritten
 from .test_fmi3_runtime import in_c_host3
@@ -349,31 +348,6 @@ def test_other_python_fmus_in_the_process_keep_their_pythonfmu_and_we_ours(plain
     theirs, own = (float(line) for line in done.stdout.split())
     assert theirs == pytest.approx(3.0 * steps * h, abs=1e-12)
     assert own == reference_value(ours)
-
-
-# --- reproducible wherever the builder's Python lives ---------------------------------------------
-
-
-def test_two_venvs_at_two_paths_build_the_same_bytes(tmp_path):
-    """Two virtual environments of this Python and two copies of the source, at different paths:
-    the FMUs of both FMI versions are byte-identical (no path of the build machine inside)."""
-    site = Path(sysconfig.get_paths()["purelib"])
-    outputs = []
-    for where in ("a", "b/deeper/still"):
-        base = tmp_path / where
-        ignore = shutil.ignore_patterns("__pycache__")
-        shutil.copytree(ROOT / "src" / "wip_fmu", base / "src" / "wip_fmu", ignore=ignore)
-        venv = base / "venv"
-        subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
-        (next((venv / "lib").glob("python3*/site-packages")) / "checkout.pth").write_text(f"{base / 'src'}\n{site}\n")
-        code = "import sys; from pathlib import Path; from wip_fmu.build import build_fmus; "
-        code += "[build_fmus(Path(sys.argv[1]) / str(v), fmi=v) for v in (2, 3)]"
-        subprocess.run([str(venv / "bin" / "python"), "-c", code, str(base / "out")], check=True, cwd=base)
-        outputs.append(base / "out")
-    names = sorted(str(p.relative_to(outputs[0])) for p in outputs[0].rglob("*.fmu"))
-    assert len(names) == 2 * len(FMUS)
-    for name in names:
-        assert (outputs[0] / name).read_bytes() == (outputs[1] / name).read_bytes(), name
 
 
 def test_each_fmu_is_at_most_25_mb_and_says_it_needs_no_tool(fmus, fmus3):

@@ -33,7 +33,10 @@ def test_the_runtime_compiles_with_every_warning_an_error(fmi, tmp_path):
 
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_each_function_with_an_instance_has_one_row_in_the_state_table(fmi):
-    source = RUNTIMES[fmi].read_text()
+    from wip_fmu.native import HERE
+
+    header = HERE / "fmi3_runtime.h"  # FMI 3.0's table, shared by its units
+    source = "\n".join(p.read_text() for p in (*RUNTIMES[fmi], *([header] if fmi == 3 else [])))
     table = source[source.index(f"#define FMI{fmi}_CALLS(X)") :]
     table = table[: table.index("\n#define AS_INDEX")]
     rows = re.findall(rf"X\((fmi{fmi}\w+), ", table)
@@ -52,6 +55,9 @@ def test_each_function_with_an_instance_has_one_row_in_the_state_table(fmi):
 
 def test_no_function_name_is_written_as_a_string_literal():
     """Messages name their call through __func__ and the table's rows, never a hand-typed copy."""
-    for path in (*RUNTIMES.values(), *(p for p in SHARED if p.name != "carried_python.c")):
+    for path in (
+        *(p for units in RUNTIMES.values() for p in units),
+        *(p for p in SHARED if p.name != "carried_python.c"),
+    ):
         code = re.sub(r"/\*.*?\*/|#include .*", "", path.read_text(), flags=re.S)
         assert not re.findall(r'"fmi[23][A-Z]\w*', code), path.name

@@ -5,19 +5,21 @@ versions, as the build makes them, have what their runtime reads and calls."""
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
 
-from wip_fmu.native import slave_contract
+from wip_fmu.native import HERE, RUNTIMES, SHARED, slave_contract
 from wip_fmu.registry import FMUS
 
-NATIVE = Path(slave_contract.__file__).parent
-#: the sources that talk to the slave object
-SOURCES = ("python_slave.c", "exchange.c", "fmi2_runtime.c", "fmi3_runtime.c")
+#: the sources that talk to the slave object: all the runtimes' but the interpreter's loading and start
+SOURCES = [
+    *(p for units in RUNTIMES.values() for p in units),
+    *(p for p in SHARED if p.name not in ("python_loader.c", "carried_python.c")),
+    HERE / "fmi3_runtime.h",  # its table of value types
+]
 #: identifier-like literals of those sources that are not the slave's: resources/runtime.txt's
 #: keys and values, a log's words, an argument's name in a refusal, fopen's mode, the calls'
-#: prefixes, a type's name attribute, and the pieces "set_"/"get_" that fmi3_runtime.c's
+#: prefixes, a type's name attribute, and the pieces "set_"/"get_" that fmi3_runtime.h's
 #: VALUE_TYPES table joins to each type
 NOT_THE_SLAVES = {
     "guid", "class", "module", "path", "state", "serialize", "interface",
@@ -30,16 +32,16 @@ SLAVE_LIKE = re.compile(r"_?[a-z][a-z0-9_]*")
 
 def used_names() -> set[str]:
     """Every name the C sources give the slave: the snake_case literals (comments left out) and the
-    update result's fields, and fmi3_runtime.c's value methods expanded from its VALUE_TYPES table."""
+    update result's fields, and FMI 3.0's value methods expanded from its VALUE_TYPES table."""
     found = set()
-    for name in SOURCES:
-        text = re.sub(r"/\*.*?\*/", "", (NATIVE / name).read_text(), flags=re.S)
+    for source in SOURCES:
+        text = re.sub(r"/\*.*?\*/", "", source.read_text(), flags=re.S)
         for literal in LITERAL.findall(text):
             if SLAVE_LIKE.fullmatch(literal) or literal in slave_contract.UPDATE_RESULT:
                 found.add(literal)
-        if name == "fmi3_runtime.c":
+        if source.name == "fmi3_runtime.h":
             table = re.search(r"#define VALUE_TYPES\(X\)(.*?)\n\S", text, re.S)
-            assert table, "fmi3_runtime.c: VALUE_TYPES not found"
+            assert table, "fmi3_runtime.h: VALUE_TYPES not found"
             types = re.findall(r"X\(\w+, (\w+)\)", table.group(1))
             assert tuple(types) == slave_contract.FMI3_TYPES
             found |= set(slave_contract.fmi3_values(tuple(types)))

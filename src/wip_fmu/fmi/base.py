@@ -165,7 +165,7 @@ class WipModel(SlaveInterface):
 
     def _inputs_set(self, vrs: list[int]) -> None:
         """What a model does when the variables ``vrs`` were just set, by a set call or by the
-        runtime's exchange (the observer marks its samples): nothing here."""
+        runtime's value cache (the observer marks its samples): nothing here."""
 
     def _set_booleans(self, call: str, vrs: list[int], values: list[bool]) -> None:
         self._count(call, vrs, values)
@@ -216,22 +216,22 @@ class WipModel(SlaveInterface):
             return (lambda slave: [values(slave)]), names[0] in self.DERIVED
         return (lambda slave: list(values(slave))), not self.DERIVED.isdisjoint(names)
 
-    # --- the runtime's one-call exchange (native/exchange.c) -------------------------------------
+    # --- the runtime's value cache (native/value_cache.c) ----------------------------------------
     # The runtime holds the Real inputs a host sets until the slave needs them, and hands out the
     # Real outputs (but the derived ones) as the slave last gave them: a step costs one call.
 
     def _wip_layout(self) -> tuple[list[int], list[int]]:
         """The value references of the inputs the runtime holds and of the outputs it hands out."""
-        inputs = self._exchange_refs = [vr for vr in self._inputs if not self._declared[vr].boolean]
+        inputs = self._cached_refs = [vr for vr in self._inputs if not self._declared[vr].boolean]
         outputs = [
             vr
             for vr, var in self._declared.items()
             if var.causality == "output" and not var.boolean and var.name not in self.DERIVED
         ]
-        self._exchange_inputs = [self._inputs[vr] for vr in inputs]
-        self._assign_inputs = _assignment(self._exchange_inputs)
+        self._cached_inputs = [self._inputs[vr] for vr in inputs]
+        self._assign_inputs = _assignment(self._cached_inputs)
         values = attrgetter(*(self._declared[vr].name for vr in outputs)) if outputs else (lambda _slave: ())
-        self._exchange_outputs = (lambda slave: (values(slave),)) if len(outputs) == 1 else values
+        self._cached_outputs = (lambda slave: (values(slave),)) if len(outputs) == 1 else values
         return inputs, outputs
 
     def _wip_take(self, values: tuple[float | None, ...]) -> None:
@@ -240,10 +240,10 @@ class WipModel(SlaveInterface):
         if None not in values:  # every input set since (most hosts, each step)
             self._assign_inputs(self, values)  # type: ignore[arg-type]  # no None in it
             self._stale = True
-            self._inputs_set(self._exchange_refs)
+            self._inputs_set(self._cached_refs)
             return
         taken = []
-        for vr, name, value in zip(self._exchange_refs, self._exchange_inputs, values):
+        for vr, name, value in zip(self._cached_refs, self._cached_inputs, values):
             if value is not None:
                 setattr(self, name, value)
                 taken.append(vr)
@@ -255,7 +255,7 @@ class WipModel(SlaveInterface):
         if values is not None:
             self._wip_take(values)
         self._fresh_outputs()
-        return self._exchange_outputs(self)
+        return self._cached_outputs(self)
 
     def _wip_step(self, current_time: float, step_size: float, values: tuple[float | None, ...] | None) -> bool:
         """The held inputs taken, then :meth:`do_step` (the outputs are evaluated when read, as

@@ -89,6 +89,32 @@ static void logger(fmi3_instance_environment_t env, fmi3_status_t status, fmi3_s
     if (status > fmi3_status_warning) fprintf(stderr, "fmil3_host: FMU [%s]: %s\n", category ? category : "", message ? message : "");
 }
 
+/* The Float64 inputs the table gives (each with its column), and every Float64 output. */
+typedef struct {
+    fmi3_value_reference_t in_vr[MAX_COLUMNS], out_vr[MAX_COLUMNS];
+    int in_column[MAX_COLUMNS], n_in, n_out;
+    const char *out_name[MAX_COLUMNS];
+} Ports;
+
+static void find_ports(fmi3_import_variable_list_t *list, const Table *inputs, Ports *p) {
+    for (size_t i = 0; i < fmi3_import_get_variable_list_size(list); i++) {
+        fmi3_import_variable_t *v = fmi3_import_get_variable(list, i);
+        if (fmi3_import_get_variable_base_type(v) != fmi3_base_type_float64) continue;
+        fmi3_causality_enu_t causality = fmi3_import_get_variable_causality(v);
+        const char *name = fmi3_import_get_variable_name(v);
+        if (causality == fmi3_causality_enu_output && p->n_out < MAX_COLUMNS) {
+            p->out_vr[p->n_out] = fmi3_import_get_variable_vr(v);
+            p->out_name[p->n_out++] = name;
+        } else if (causality == fmi3_causality_enu_input) {
+            for (int j = 1; j < inputs->n_columns; j++)
+                if (strcmp(inputs->names[j], name) == 0 && p->n_in < MAX_COLUMNS) {
+                    p->in_vr[p->n_in] = fmi3_import_get_variable_vr(v);
+                    p->in_column[p->n_in++] = j;
+                }
+        }
+    }
+}
+
 int main(int argc, char **argv) {
     if (argc < 6) return fail("usage: fmil3_host FMU.fmu UNPACK_DIR STEP STOP OUT.csv [IN.csv]");
     const char *fmu_path = argv[1], *dir = argv[2], *out_path = argv[5];
@@ -104,27 +130,12 @@ int main(int argc, char **argv) {
     if (fmi3_import_create_dllfmu(fmu, fmi3_fmu_kind_cs, NULL, logger) != jm_status_success)
         return fail("fmi3_import_create_dllfmu failed (the binary does not load)");
 
-    /* the Float64 inputs the table gives, and every Float64 output */
-    fmi3_value_reference_t in_vr[MAX_COLUMNS], out_vr[MAX_COLUMNS];
-    int in_column[MAX_COLUMNS], n_in = 0, n_out = 0;
-    const char *out_name[MAX_COLUMNS];
+    Ports ports = {0};
     fmi3_import_variable_list_t *list = fmi3_import_get_variable_list(fmu, 0);
-    for (size_t i = 0; i < fmi3_import_get_variable_list_size(list); i++) {
-        fmi3_import_variable_t *v = fmi3_import_get_variable(list, i);
-        if (fmi3_import_get_variable_base_type(v) != fmi3_base_type_float64) continue;
-        fmi3_causality_enu_t causality = fmi3_import_get_variable_causality(v);
-        const char *name = fmi3_import_get_variable_name(v);
-        if (causality == fmi3_causality_enu_output && n_out < MAX_COLUMNS) {
-            out_vr[n_out] = fmi3_import_get_variable_vr(v);
-            out_name[n_out++] = name;
-        } else if (causality == fmi3_causality_enu_input) {
-            for (int j = 1; j < inputs.n_columns; j++)
-                if (strcmp(inputs.names[j], name) == 0 && n_in < MAX_COLUMNS) {
-                    in_vr[n_in] = fmi3_import_get_variable_vr(v);
-                    in_column[n_in++] = j;
-                }
-        }
-    }
+    find_ports(list, &inputs, &ports);
+    fmi3_value_reference_t *in_vr = ports.in_vr, *out_vr = ports.out_vr;
+    int *in_column = ports.in_column, n_in = ports.n_in, n_out = ports.n_out;
+    const char **out_name = ports.out_name;
 
     char resources[4096];
     snprintf(resources, sizeof resources, "%s/resources/", dir);

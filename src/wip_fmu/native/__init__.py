@@ -2,7 +2,7 @@
 pythonfmu3 slaves (``fmi3_runtime.c``), each compiled against the FMI standard's own headers
 (those fmpy ships in its ``c-code`` folder) and linked with the translation units both share:
 the Python loader (``python_loader.c``), the calls into the slave (``python_slave.c``), the
-one-call exchange of its Real values (``exchange.c``) and the
+value cache of its Real values (``value_cache.c``) and the
 start of the interpreter an FMU carries (``carried_python.c``, see ``carried.py``).
 
 What differs between the operating systems is behind ``platform.h``, defined by
@@ -32,15 +32,24 @@ class NativeBuildError(SetupError):
     """The runtime could not be compiled: no C compiler, or it failed."""
 
 
-#: each FMI version's runtime
-RUNTIMES = {2: HERE / "fmi2_runtime.c", 3: HERE / "fmi3_runtime.c"}
+#: each FMI version's runtime: its translation units, the one with its state table first
+RUNTIMES = {
+    2: (HERE / "fmi2_runtime.c",),
+    3: (HERE / "fmi3_runtime.c", HERE / "fmi3_model_exchange.c", HERE / "fmi3_unsupported.c"),
+}
 #: the translation units both link (carried_python.c on the building Python's headers)
-SHARED = (HERE / "python_loader.c", HERE / "python_slave.c", HERE / "exchange.c", HERE / "carried_python.c")
+SHARED = (
+    HERE / "python_loader.c",
+    *(HERE / f"{name}.c" for name in ("python_slave", "slave_log", "slave_values", "slave_states")),
+    HERE / "value_cache.c",
+    HERE / "carried_python.c",
+)
 #: the headers of our own that they include
 HEADERS = (
     HERE / "python_loader.h",
     HERE / "python_slave.h",
-    HERE / "exchange.h",
+    HERE / "fmi3_runtime.h",
+    HERE / "value_cache.h",
     HERE / "carried_python.h",
     HERE / "platform.h",
 )
@@ -65,7 +74,7 @@ def standard_headers() -> Path:
 
 #: every source of the runtimes (a change of any makes the built FMUs stale)
 SOURCES = (
-    *RUNTIMES.values(),
+    *(unit for units in RUNTIMES.values() for unit in units),
     *SHARED,
     *HEADERS,
     *LAYERS,
@@ -98,11 +107,10 @@ def compile_runtime(fmi: int = 2, flags: tuple[str, ...] = FLAGS, platform: str 
     target = PLATFORMS[platform] if platform else host_platform()
     if target is None:
         raise NativeBuildError("the FMUs' runtime is built for x86_64 and aarch64 Linux and x86_64 Windows only")
-    source = RUNTIMES[fmi]
     layer = HERE / target.layer
     # the sources are compiled from fixed relative names, so that the binary does not depend on paths
-    sources = [source, *SHARED, layer, *HEADERS, *(standard_headers() / name for name in STANDARD[fmi])]
-    units = [source.name, *(path.name for path in SHARED), layer.name]
+    sources = [*RUNTIMES[fmi], *SHARED, layer, *HEADERS, *(standard_headers() / name for name in STANDARD[fmi])]
+    units = [*(path.name for path in RUNTIMES[fmi]), *(path.name for path in SHARED), layer.name]
     include = python_headers()
     python = b"".join(
         (include / name).read_bytes() for name in ("patchlevel.h", "pyconfig.h") if (include / name).is_file()

@@ -38,129 +38,12 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fmi3Functions.h" /* the standard's own: every definition below is checked against it */
+#include "fmi3_runtime.h"
 #include "platform.h"
-#include "python_slave.h"
 
-/* --- the instance ------------------------------------------------------------------------------ */
 
-enum {
-    S_INSTANTIATED = 1 << 0,
-    S_INITIALIZATION = 1 << 1,
-    S_EVENT = 1 << 2,          /* Model Exchange only: Co-Simulation without event mode never enters it */
-    S_CONTINUOUS = 1 << 3,     /* Model Exchange */
-    S_STEP = 1 << 4,           /* Co-Simulation */
-    S_STEP_DISCARDED = 1 << 5, /* Co-Simulation, after fmi3DoStep answered fmi3Discard */
-    S_TERMINATED = 1 << 6,
-    S_ERROR = 1 << 7,
-    S_FATAL = 1 << 8,
-};
-#define S_RUNNING (S_INSTANTIATED | S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP | S_STEP_DISCARDED | S_TERMINATED)
-#define S_ANY_BUT_FATAL (S_RUNNING | S_ERROR)
-#define S_GETTABLE (S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP | S_STEP_DISCARDED | S_TERMINATED)
-#define S_SETTABLE (S_INSTANTIATED | S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP)
-#define S_MODEL_VALUES (S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)
-
-/* The value types and the slave's methods for them; which of these its class has is looked up once
- * per instance (Instance.setters, .getters: one bit per type), not at every call. */
-#define VALUE_TYPES(X)                                                                            \
-    X(Float64, float64) X(Float32, float32) X(Int8, int8) X(UInt8, uint8) X(Int16, int16) X(UInt16, uint16) \
-    X(Int32, int32) X(UInt32, uint32) X(Int64, int64) X(UInt64, uint64) X(Boolean, boolean) X(String, string)
-#define TYPE_BIT(Type, name) TYPE_##Type,
-enum { VALUE_TYPES(TYPE_BIT) N_TYPES };
 #define TYPE_METHODS(Type, name) {"set_" #name, "get_" #name},
 static const char *const METHODS[N_TYPES][2] = {VALUE_TYPES(TYPE_METHODS)};
-
-/* The states each function with an instance is allowed in (FMI 3.0, sections 3.2 and 4.2, for an
- * FMU without event mode in Co-Simulation, clocks or configuration mode): the one table of the
- * state machines. */
-#define FMI3_CALLS(X)                                                     \
-    X(fmi3SetDebugLogging, S_ANY_BUT_FATAL)                               \
-    X(fmi3EnterInitializationMode, S_INSTANTIATED)                        \
-    X(fmi3ExitInitializationMode, S_INITIALIZATION)                       \
-    X(fmi3EnterEventMode, S_CONTINUOUS | S_STEP)                          \
-    X(fmi3Terminate, S_EVENT | S_CONTINUOUS | S_STEP | S_STEP_DISCARDED)  \
-    X(fmi3Reset, S_ANY_BUT_FATAL)                                         \
-    X(fmi3GetFloat32, S_GETTABLE)                                         \
-    X(fmi3GetFloat64, S_GETTABLE)                                         \
-    X(fmi3GetInt8, S_GETTABLE)                                            \
-    X(fmi3GetUInt8, S_GETTABLE)                                           \
-    X(fmi3GetInt16, S_GETTABLE)                                           \
-    X(fmi3GetUInt16, S_GETTABLE)                                          \
-    X(fmi3GetInt32, S_GETTABLE)                                           \
-    X(fmi3GetUInt32, S_GETTABLE)                                          \
-    X(fmi3GetInt64, S_GETTABLE)                                           \
-    X(fmi3GetUInt64, S_GETTABLE)                                          \
-    X(fmi3GetBoolean, S_GETTABLE)                                         \
-    X(fmi3GetString, S_GETTABLE)                                          \
-    X(fmi3GetBinary, S_GETTABLE)                                          \
-    X(fmi3GetClock, S_RUNNING)                                            \
-    X(fmi3SetFloat32, S_SETTABLE)                                         \
-    X(fmi3SetFloat64, S_SETTABLE)                                         \
-    X(fmi3SetInt8, S_SETTABLE)                                            \
-    X(fmi3SetUInt8, S_SETTABLE)                                           \
-    X(fmi3SetInt16, S_SETTABLE)                                           \
-    X(fmi3SetUInt16, S_SETTABLE)                                          \
-    X(fmi3SetInt32, S_SETTABLE)                                           \
-    X(fmi3SetUInt32, S_SETTABLE)                                          \
-    X(fmi3SetInt64, S_SETTABLE)                                           \
-    X(fmi3SetUInt64, S_SETTABLE)                                          \
-    X(fmi3SetBoolean, S_SETTABLE)                                         \
-    X(fmi3SetString, S_SETTABLE)                                          \
-    X(fmi3SetBinary, S_SETTABLE)                                          \
-    X(fmi3SetClock, S_RUNNING)                                            \
-    X(fmi3GetNumberOfVariableDependencies, S_RUNNING)                     \
-    X(fmi3GetVariableDependencies, S_RUNNING)                             \
-    X(fmi3GetFMUState, S_RUNNING)                                         \
-    X(fmi3SetFMUState, S_RUNNING | S_ERROR)                               \
-    X(fmi3FreeFMUState, S_RUNNING | S_ERROR)                              \
-    X(fmi3SerializedFMUStateSize, S_RUNNING)                              \
-    X(fmi3SerializeFMUState, S_RUNNING)                                   \
-    X(fmi3DeserializeFMUState, S_RUNNING)                                 \
-    X(fmi3GetDirectionalDerivative, S_MODEL_VALUES | S_STEP)              \
-    X(fmi3GetAdjointDerivative, S_MODEL_VALUES | S_STEP)                  \
-    X(fmi3EnterConfigurationMode, S_INSTANTIATED | S_STEP | S_EVENT)      \
-    X(fmi3ExitConfigurationMode, 0)                                       \
-    X(fmi3GetIntervalDecimal, S_RUNNING)                                  \
-    X(fmi3GetIntervalFraction, S_RUNNING)                                 \
-    X(fmi3GetShiftDecimal, S_RUNNING)                                     \
-    X(fmi3GetShiftFraction, S_RUNNING)                                    \
-    X(fmi3SetIntervalDecimal, S_RUNNING)                                  \
-    X(fmi3SetIntervalFraction, S_RUNNING)                                 \
-    X(fmi3SetShiftDecimal, S_RUNNING)                                     \
-    X(fmi3SetShiftFraction, S_RUNNING)                                    \
-    X(fmi3EvaluateDiscreteStates, S_INITIALIZATION | S_EVENT | S_STEP)    \
-    X(fmi3UpdateDiscreteStates, S_EVENT)                                  \
-    X(fmi3EnterContinuousTimeMode, S_EVENT)                               \
-    X(fmi3CompletedIntegratorStep, S_CONTINUOUS)                          \
-    X(fmi3SetTime, S_EVENT | S_CONTINUOUS)                                \
-    X(fmi3SetContinuousStates, S_CONTINUOUS)                              \
-    X(fmi3GetContinuousStateDerivatives, S_MODEL_VALUES)                  \
-    X(fmi3GetEventIndicators, S_MODEL_VALUES)                             \
-    X(fmi3GetContinuousStates, S_MODEL_VALUES)                            \
-    X(fmi3GetNominalsOfContinuousStates, S_MODEL_VALUES)                  \
-    X(fmi3GetNumberOfEventIndicators, S_RUNNING)                          \
-    X(fmi3GetNumberOfContinuousStates, S_RUNNING)                         \
-    X(fmi3EnterStepMode, S_EVENT)                                         \
-    X(fmi3GetOutputDerivatives, S_STEP | S_STEP_DISCARDED | S_TERMINATED) \
-    X(fmi3DoStep, S_STEP)                                                 \
-    X(fmi3ActivateModelPartition, 0)
-#define AS_INDEX(name, modes) CALL_##name,
-enum { FMI3_CALLS(AS_INDEX) N_CALLS };
-#define AS_MODES(name, modes) modes,
-static const int ALLOWED[N_CALLS] = {FMI3_CALLS(AS_MODES)};
-
-/* An FMI 3.0 instance: the shared part first, then what is FMI 3.0's own. */
-typedef struct {
-    Instance base;
-    fmi3InstanceEnvironment environment;
-    fmi3LogMessageCallback log_message;
-    int model_exchange;
-    unsigned setters, getters;     /* bit TYPE_X: the slave has set_x / get_x */
-    size_t n_states, n_indicators; /* Model Exchange */
-} Instance3;
-
-static Instance3 *own(Instance *c) { return (Instance3 *)c; }
 
 static const char *mode_name(int mode) {
     switch (mode) {
@@ -183,26 +66,6 @@ static void emit(Instance *c, int status, const char *category, const char *mess
 
 static const Runtime FMI3 = {"fmi3", S_ERROR, S_FATAL, emit, mode_name};
 
-/* The guard of every function with an instance: its row of FMI3_CALLS. */
-#define BEGIN(name)                                                                               \
-    Instance *c = (Instance *)instance;                                                           \
-    if (!is_live(c)) return fmi3Error; /* NULL, freed or not ours: never read through */          \
-    if (!allowed(c, ALLOWED[CALL_##name], __func__)) return c->mode == S_FATAL ? fmi3Error : settle(c, fmi3Error);
-
-/* The guard of the calls of one interface: `model_exchange` 1 for Model Exchange's, 0 for Co-Simulation's. */
-#define ONLY(exchange)                                                                            \
-    if (own(c)->model_exchange != (exchange)) {                                                   \
-        logf_(c, fmi3Error, "%s: not a function of %s, which this instance is for", __func__,     \
-              own(c)->model_exchange ? "Model Exchange" : "Co-Simulation");                            \
-        return settle(c, fmi3Error);                                                              \
-    }
-
-/* A call this FMU never supports: the capability or element of the model description that says so. */
-#define UNSUPPORTED(name, why)                                                                    \
-    BEGIN(name)                                                                                   \
-    logf_(c, fmi3Error, "%s: not supported (%s)", __func__, why);                                 \
-    return settle(c, fmi3Error);
-
 /* --- instances ------------------------------------------------------------------------------------ */
 
 const char *fmi3GetVersion(void) { return "3.0"; }
@@ -217,7 +80,7 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
 static int count(Instance *c, const char *fmi_call, const char *method, size_t *out) {
     PyObject *result = call(c->slave, method, 0);
     long n = result ? py.PyLong_AsLong(result) : -1;
-    if (result) py.Py_DecRef(result);
+    drop(result);
     if (n < 0) {
         if (py.PyErr_Occurred()) failed(c, fmi_call);
         else logf_(c, fmi3Error, "%s: the slave's %s gave %ld", fmi_call, method, n);
@@ -261,7 +124,7 @@ static fmi3Instance instantiate(const char *fmi_call, fmi3String instanceName, f
     own(c)->environment = environment;
     own(c)->log_message = logMessage;
     own(c)->model_exchange = model_exchange;
-    c->exchange_allowed = !model_exchange; /* a Model Exchange instance's outputs follow its states */
+    c->cache_allowed = !model_exchange; /* a Model Exchange instance's outputs follow its states */
     take_capabilities(c, &config);
     if (!start_slave(c, fmi_call)) return NULL;
     int gil = py.PyGILState_Ensure();
@@ -512,121 +375,6 @@ fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueRef
     UNSUPPORTED(fmi3GetClock, "this FMU has no clocks")
 }
 
-/* --- what this FMU does not offer --------------------------------------------------------------- */
-
-fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
-                                                      size_t *nDependencies) {
-    (void)valueReference, (void)nDependencies;
-    UNSUPPORTED(fmi3GetNumberOfVariableDependencies,
-                "the dependencies are those of the model description's ModelStructure")
-}
-
-fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
-                                              size_t elementIndicesOfDependent[], fmi3ValueReference independents[],
-                                              size_t elementIndicesOfIndependents[],
-                                              fmi3DependencyKind dependencyKinds[], size_t nDependencies) {
-    (void)dependent, (void)elementIndicesOfDependent, (void)independents, (void)elementIndicesOfIndependents;
-    (void)dependencyKinds, (void)nDependencies;
-    UNSUPPORTED(fmi3GetVariableDependencies, "the dependencies are those of the model description's ModelStructure")
-}
-
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
-                                               size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns,
-                                               const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
-                                               size_t nSensitivity) {
-    (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity;
-    (void)nSensitivity;
-    UNSUPPORTED(fmi3GetDirectionalDerivative, "providesDirectionalDerivatives is false")
-}
-
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
-                                           size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns,
-                                           const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
-                                           size_t nSensitivity) {
-    (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity;
-    (void)nSensitivity;
-    UNSUPPORTED(fmi3GetAdjointDerivative, "providesAdjointDerivatives is false")
-}
-
-fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
-    UNSUPPORTED(fmi3EnterConfigurationMode, "this FMU has no structural parameters")
-}
-
-fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
-    UNSUPPORTED(fmi3ExitConfigurationMode, "this FMU has no configuration mode")
-}
-
-#define NO_CLOCKS(name) UNSUPPORTED(name, "this FMU has no clocks")
-
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                         size_t nValueReferences, fmi3Float64 intervals[],
-                                         fmi3IntervalQualifier qualifiers[]) {
-    (void)valueReferences, (void)nValueReferences, (void)intervals, (void)qualifiers;
-    NO_CLOCKS(fmi3GetIntervalDecimal)
-}
-
-fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                          size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
-                                          fmi3IntervalQualifier qualifiers[]) {
-    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions, (void)qualifiers;
-    NO_CLOCKS(fmi3GetIntervalFraction)
-}
-
-fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                      size_t nValueReferences, fmi3Float64 shifts[]) {
-    (void)valueReferences, (void)nValueReferences, (void)shifts;
-    NO_CLOCKS(fmi3GetShiftDecimal)
-}
-
-fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                       size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
-    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    NO_CLOCKS(fmi3GetShiftFraction)
-}
-
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                         size_t nValueReferences, const fmi3Float64 intervals[]) {
-    (void)valueReferences, (void)nValueReferences, (void)intervals;
-    NO_CLOCKS(fmi3SetIntervalDecimal)
-}
-
-fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                          size_t nValueReferences, const fmi3UInt64 counters[],
-                                          const fmi3UInt64 resolutions[]) {
-    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    NO_CLOCKS(fmi3SetIntervalFraction)
-}
-
-fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                      size_t nValueReferences, const fmi3Float64 shifts[]) {
-    (void)valueReferences, (void)nValueReferences, (void)shifts;
-    NO_CLOCKS(fmi3SetShiftDecimal)
-}
-
-fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                       size_t nValueReferences, const fmi3UInt64 counters[],
-                                       const fmi3UInt64 resolutions[]) {
-    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    NO_CLOCKS(fmi3SetShiftFraction)
-}
-
-fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
-                                             fmi3Float64 activationTime) {
-    (void)clockReference, (void)activationTime;
-    UNSUPPORTED(fmi3ActivateModelPartition, "this FMU offers no ScheduledExecution")
-}
-
-fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
-    UNSUPPORTED(fmi3EvaluateDiscreteStates, "providesEvaluateDiscreteStates is false")
-}
-
-fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                           size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],
-                                           size_t nValues) {
-    (void)valueReferences, (void)nValueReferences, (void)orders, (void)values, (void)nValues;
-    UNSUPPORTED(fmi3GetOutputDerivatives, "maxOutputDerivativeOrder is 0")
-}
-
 /* --- Co-Simulation ------------------------------------------------------------------------------ */
 
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
@@ -653,187 +401,6 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     *lastSuccessfulTime = c->time;
     if (status == fmi3Discard) c->mode = S_STEP_DISCARDED;
     return status;
-}
-
-/* --- Model Exchange ------------------------------------------------------------------------------ */
-
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
-    BEGIN(fmi3EnterContinuousTimeMode)
-    ONLY(1)
-    c->mode = S_CONTINUOUS;
-    return fmi3OK;
-}
-
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-                                              fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
-    (void)noSetFMUStatePriorToCurrentPoint;
-    BEGIN(fmi3CompletedIntegratorStep)
-    ONLY(1)
-    if (!enterEventMode || !terminateSimulation) {
-        logf_(c, fmi3Error, "%s: enterEventMode or terminateSimulation is NULL", __func__);
-        return settle(c, fmi3Error);
-    }
-    *enterEventMode = false; /* the model has no step events: its events are the event indicators' */
-    *terminateSimulation = false;
-    return fmi3OK;
-}
-
-fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
-    BEGIN(fmi3SetTime)
-    ONLY(1)
-    if (!isfinite(time)) {
-        logf_(c, fmi3Error, "%s: time = %.17g refused: not a finite number", __func__, time);
-        return settle(c, fmi3Error);
-    }
-    int gil = py.PyGILState_Ensure();
-    int status = call_void(c, __func__, call(c->slave, "set_time", 1, py.PyFloat_FromDouble(time)));
-    py.PyGILState_Release(gil);
-    if (status <= fmi3Warning) c->time = time;
-    return settle(c, status);
-}
-
-/* The guard of the arrays of Model Exchange: `n` must be the model's count `expected`. */
-#define CHECK_COUNT(array, n, expected, what)                                               \
-    if ((n) != (expected)) {                                                                      \
-        logf_(c, fmi3Error, "%s: %s = %zu refused: this FMU has %zu", __func__, #n, (size_t)(n), (size_t)(expected)); \
-        return settle(c, fmi3Error);                                                              \
-    }                                                                                             \
-    if ((n) > 0 && !(array)) {                                                                    \
-        logf_(c, fmi3Error, "%s: %s is NULL", __func__, what);                                        \
-        return settle(c, fmi3Error);                                                              \
-    }
-
-fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
-                                          size_t nContinuousStates) {
-    BEGIN(fmi3SetContinuousStates)
-    ONLY(1)
-    CHECK_COUNT(continuousStates, nContinuousStates, own(c)->n_states, "continuousStates")
-    for (size_t i = 0; i < nContinuousStates; i++)
-        if (!isfinite(continuousStates[i])) {
-            logf_(c, fmi3Error, "%s: continuousStates[%zu] = %.17g refused: not a finite number", __func__,
-                  i, continuousStates[i]);
-            return settle(c, fmi3Error);
-        }
-    int gil = py.PyGILState_Ensure();
-    PyObject *values = py.PyList_New((Py_ssize_t)nContinuousStates);
-    for (size_t i = 0; values && i < nContinuousStates; i++)
-        py.PyList_SetItem(values, (Py_ssize_t)i, py.PyFloat_FromDouble(continuousStates[i]));
-    int status = call_void(c, __func__, call(c->slave, "set_continuous_states", 1, values));
-    py.PyGILState_Release(gil);
-    return settle(c, status);
-}
-
-/* slave.<method>() or slave.<method>(argument) (stolen), a sequence of `n` floats into `out`. */
-static int get_model_values(Instance *c, const char *fmi_call, const char *method, PyObject *argument, double out[],
-                            size_t n) {
-    int gil = py.PyGILState_Ensure();
-    PyObject *result = argument ? call(c->slave, method, 1, argument) : call(c->slave, method, 0);
-    int status = store_result(c, fmi_call, method, result, store_double, out, n);
-    py.PyGILState_Release(gil);
-    return settle(c, status);
-}
-
-#define MODEL_VALUES(Name, array, count_name, count, method, argument)                            \
-    fmi3Status fmi3Get##Name(fmi3Instance instance, fmi3Float64 array[], size_t count_name) { \
-        BEGIN(fmi3Get##Name)                                                    \
-        ONLY(1)                                                                  \
-        CHECK_COUNT(array, count_name, count, #array)                            \
-        if (count_name == 0) return fmi3OK;                                                       \
-        return get_model_values(c, __func__, method, argument, array, count_name);         \
-    }
-MODEL_VALUES(ContinuousStateDerivatives, derivatives, nContinuousStates, own(c)->n_states,
-             "get_continuous_state_derivatives", NULL)
-MODEL_VALUES(EventIndicators, eventIndicators, nEventIndicators, own(c)->n_indicators, "get_event_indicators", NULL)
-MODEL_VALUES(ContinuousStates, continuousStates, nContinuousStates, own(c)->n_states, "get_continuous_states", NULL)
-
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
-                                                    size_t nContinuousStates) {
-    BEGIN(fmi3GetNominalsOfContinuousStates)
-    ONLY(1)
-    CHECK_COUNT(nominals, nContinuousStates, own(c)->n_states, "nominals")
-    if (nContinuousStates == 0) return fmi3OK;
-    int gil = py.PyGILState_Ensure();
-    PyObject *size = py.PyLong_FromUnsignedLong(nContinuousStates);
-    py.PyGILState_Release(gil);
-    return get_model_values(c, __func__, "get_nominals_of_continuous_states", size,
-                            nominals, nContinuousStates);
-}
-
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
-    BEGIN(fmi3GetNumberOfEventIndicators)
-    ONLY(1)
-    if (!nEventIndicators) {
-        logf_(c, fmi3Error, "%s: nEventIndicators is NULL", __func__);
-        return settle(c, fmi3Error);
-    }
-    *nEventIndicators = own(c)->n_indicators;
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
-    BEGIN(fmi3GetNumberOfContinuousStates)
-    ONLY(1)
-    if (!nContinuousStates) {
-        logf_(c, fmi3Error, "%s: nContinuousStates is NULL", __func__);
-        return settle(c, fmi3Error);
-    }
-    *nContinuousStates = own(c)->n_states;
-    return fmi3OK;
-}
-
-/* With the GIL: the Boolean attribute `name` of `result` (0 when it has none), -1 on an exception. */
-static int flag_of(PyObject *result, const char *name) {
-    if (!py.PyObject_HasAttrString(result, name)) return 0;
-    PyObject *value = py.PyObject_GetAttrString(result, name);
-    int set = value ? py.PyObject_IsTrue(value) : -1;
-    if (value) py.Py_DecRef(value);
-    return set;
-}
-
-fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
-                                           fmi3Boolean *terminateSimulation,
-                                           fmi3Boolean *nominalsOfContinuousStatesChanged,
-                                           fmi3Boolean *valuesOfContinuousStatesChanged,
-                                           fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime) {
-    BEGIN(fmi3UpdateDiscreteStates)
-    ONLY(1)
-    int gil = py.PyGILState_Ensure();
-    PyObject *result = call(c->slave, "update_discrete_states", 0);
-    int status = ST_OK;
-    int flags[6] = {0};
-    double next = 0.0;
-    if (!result) {
-        status = failed(c, __func__);
-    } else {
-        /* pythonfmu3 0.3.4's result class spells the first "discreteStateNeedsUpdate" */
-        int need = flag_of(result, "discreteStatesNeedUpdate");
-        int misspelled = need == 0 ? flag_of(result, "discreteStateNeedsUpdate") : 0;
-        flags[0] = need < 0 || misspelled < 0 ? -1 : (need || misspelled);
-        flags[1] = flag_of(result, "terminateSimulation");
-        flags[2] = flag_of(result, "nominalsOfContinuousStatesChanged");
-        flags[3] = flag_of(result, "valuesOfContinuousStatesChanged");
-        flags[4] = flag_of(result, "nextEventTimeDefined");
-        if (flags[4] > 0) {
-            PyObject *time = py.PyObject_GetAttrString(result, "nextEventTime");
-            next = time ? py.PyFloat_AsDouble(time) : -1.0;
-            if (time) py.Py_DecRef(time);
-            if (py.PyErr_Occurred()) flags[4] = -1;
-        }
-        py.Py_DecRef(result);
-        int broken = 0;
-        for (int i = 0; i < 5; i++) broken |= flags[i] < 0;
-        if (broken) status = failed(c, __func__);
-        else drain_log(c);
-    }
-    py.PyGILState_Release(gil);
-    if (status > fmi3Warning) return settle(c, status);
-    if (discreteStatesNeedUpdate) *discreteStatesNeedUpdate = flags[0];
-    if (terminateSimulation) *terminateSimulation = flags[1];
-    if (nominalsOfContinuousStatesChanged) *nominalsOfContinuousStatesChanged = flags[2];
-    if (valuesOfContinuousStatesChanged) *valuesOfContinuousStatesChanged = flags[3];
-    if (nextEventTimeDefined) *nextEventTimeDefined = flags[4];
-    if (nextEventTime) *nextEventTime = next;
-    return fmi3OK;
 }
 
 /* --- FMU states ---------------------------------------------------------------------------------- */

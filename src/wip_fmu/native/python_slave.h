@@ -4,9 +4,12 @@
  * FMU states. What differs between FMI versions (the calls' signatures, the state machine, the
  * logger's signature) stays in each runtime.
  *
- * The definitions are in python_slave.c. A runtime describes itself in a Runtime (its calls'
- * prefix, its Error and Fatal states, its logger, its states' names) and keeps its own fields in a
- * struct whose first member is the Instance (new_instance allocates the whole).
+ * The definitions are in python_slave.c (the calls, the instances, the configuration), slave_log.c
+ * (the log, the state machine's rules), slave_values.c and slave_states.c.
+ *
+ * A runtime describes itself in a Runtime (its calls' prefix, its Error and Fatal states, its
+ * logger, its states' names) and keeps its own fields in a struct whose first member is the
+ * Instance (new_instance allocates the whole).
  *
  * Statuses are FMI's numbers, the same in both versions: 0 OK, 1 Warning, 2 Discard, 3 Error,
  * 4 Fatal. A Python exception with an integer attribute ``fmi_status`` (the slave's refusal) is
@@ -19,7 +22,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "exchange.h"
+#include "value_cache.h"
 #include "python_loader.h"
 
 enum { ST_OK, ST_WARNING, ST_DISCARD, ST_ERROR, ST_FATAL };
@@ -70,8 +73,8 @@ struct Instance {
     int vr_next;
     PyObject *strings; /* the values of the last GetString, kept alive until the next */
     SavedState *states;
-    Exchange exchange;    /* the slave's Real inputs and outputs held here between calls */
-    int exchange_allowed; /* 0: this instance never uses it (FMI 3.0 Model Exchange) */
+    ValueCache cache;     /* the slave's Real inputs and outputs held here between calls */
+    int cache_allowed; /* 0: this instance never uses it (FMI 3.0 Model Exchange) */
     int can_get_set, can_serialize; /* the state capabilities its model description declares */
 };
 
@@ -87,8 +90,14 @@ int failed(Instance *c, const char *call);
 int settle(Instance *c, int status);
 int allowed(Instance *c, int modes, const char *call);
 
+/* --- the reference counting, in these helpers: `drop` releases a reference or nothing (NULL: CPython's
+ * Py_DecRef is Py_XDECREF); `call`, `call_bound` and `call_void` take the references they are given
+ * (the arguments are stolen, also on failure) and hand back a new one or NULL with the exception set */
+static inline void drop(PyObject *object) { py.Py_DecRef(object); }
+
 /* --- calls into the slave (with the GIL held where a PyObject is passed) */
 PyObject *call(PyObject *target, const char *method, int n, ...);
+PyObject *call_bound(PyObject *method, int n, PyObject *a, PyObject *b);
 int call_void(Instance *c, const char *fmi_call, PyObject *result);
 int simple_call(Instance *c, const char *fmi_call, const char *method, int next_mode);
 int experiment_refused(Instance *c, const char *fmi_call, int tolerance_defined, double tolerance, double start,
@@ -106,6 +115,8 @@ int is_live(const void *pointer);
 /* The instance freed; a pointer that is not live is left alone (a second free, another FMU's). */
 void free_instance(Instance *c);
 int reset_slave(Instance *c, const char *fmi_call, int mode);
+/* The instance's saved states released (its slave goes: slave_states.c). */
+void forget_states(Instance *c);
 int set_logging(Instance *c, const char *fmi_call, int logging_on, size_t n, const char *const categories[]);
 int load_config(const char *fmi_call, const char *resources, const char *argument, const char *token, Config *config,
     char *module, size_t module_size, char *class_name, size_t class_size, char *problem, size_t problem_size);

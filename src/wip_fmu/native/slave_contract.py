@@ -1,8 +1,8 @@
 """What wip-fmu's C runtimes ask of a Python slave object, written once: the names they read and
-call (``python_slave.c``, ``exchange.c``, ``fmi2_runtime.c``, ``fmi3_runtime.c``) and the keywords
-they construct it with. ``tests/fmu/test_slave_contract.py`` holds the C sources to this list (no
-name there that is not here, none here that they do not use) and the slave classes of both FMI
-versions to it (each has what its runtime needs)."""
+call (``fmi2_runtime.c``, ``fmi3_runtime.c``, ``python_slave.c`` and its ``slave_*.c``,
+``value_cache.c``) and the keywords they construct it with. ``tests/fmu/test_slave_contract.py``
+holds the C sources to this list (no name there that is not here, none here that they do not
+use) and the slave classes of both FMI versions to it (each has what its runtime needs)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ METHODS = (
     "_fmu_state_to_bytes",
     "_fmu_state_from_bytes",
 )
-#: the one-call exchange of Real values (``exchange.c``): used when the slave has ``_wip_layout``
+#: the value cache of Real values (``value_cache.c``): used when the slave has ``_wip_layout``
 EXCHANGE = ("_wip_layout", "_wip_take", "_wip_outputs", "_wip_step")
 #: FMI 2.0's value calls
 FMI2_VALUES = tuple(f"{way}_{kind}" for kind in ("real", "integer", "boolean", "string") for way in ("set", "get"))

@@ -1,4 +1,4 @@
-"""The runtime's one-call exchange (native/exchange.c): the Real inputs a host sets are held in C
+"""The runtime's value cache (native/value_cache.c): the Real inputs a host sets are held in C
 until the slave needs them and the outputs are handed out from C. A host must not be able to tell:
 every read after a set sees the set, and every call that reaches the slave otherwise (an FMU
 state, a parameter) sees the inputs set before it. Checked against the controller's law written

@@ -1,11 +1,11 @@
 /*
- * The one-call exchange between a runtime and its slave (exchange.h says what and why).
+ * The value cache between a runtime and its slave (value_cache.h says what and why).
  */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "exchange.h"
+#include "value_cache.h"
 #include "python_slave.h"
 
 /* value references -> an index map of `n` (-1: not there), from a Python sequence of them */
@@ -15,7 +15,7 @@ static int fill_index(PyObject *refs, size_t *count, int *index, size_t n) {
     for (Py_ssize_t i = 0; i < size; i++) {
         PyObject *item = py.PySequence_GetItem(refs, i);
         unsigned long vr = item ? py.PyLong_AsUnsignedLong(item) : 0;
-        if (item) py.Py_DecRef(item);
+        drop(item);
         if (py.PyErr_Occurred() || vr >= n) return 0;
         index[vr] = (int)i;
     }
@@ -29,15 +29,15 @@ static size_t largest(PyObject *refs) {
     for (Py_ssize_t i = 0; i < size; i++) {
         PyObject *item = py.PySequence_GetItem(refs, i);
         unsigned long vr = item ? py.PyLong_AsUnsignedLong(item) : 0;
-        if (item) py.Py_DecRef(item);
+        drop(item);
         if (vr + 1 > most) most = vr + 1;
     }
     return most;
 }
 
-void exchange_open(Instance *c) {
-    Exchange *x = &c->exchange;
-    if (!c->exchange_allowed || !py.PyObject_HasAttrString(c->slave, "_wip_layout")) return;
+void cache_open(Instance *c) {
+    ValueCache *x = &c->cache;
+    if (!c->cache_allowed || !py.PyObject_HasAttrString(c->slave, "_wip_layout")) return;
     PyObject *layout = call(c->slave, "_wip_layout", 0);
     PyObject *inputs = layout ? py.PySequence_GetItem(layout, 0) : NULL;
     PyObject *outputs = layout ? py.PySequence_GetItem(layout, 1) : NULL;
@@ -61,29 +61,29 @@ void exchange_open(Instance *c) {
         x->take = py.PyObject_GetAttrString(c->slave, "_wip_take");
         ok = x->in_values && x->in_held && x->out_values && x->step && x->outputs && x->take;
     }
-    if (layout) py.Py_DecRef(layout);
-    if (inputs) py.Py_DecRef(inputs);
-    if (outputs) py.Py_DecRef(outputs);
+    drop(layout);
+    drop(inputs);
+    drop(outputs);
     if (!ok) {
-        py.PyErr_Clear(); /* the slave runs without the exchange: every value through its set and get */
-        exchange_close(c);
+        py.PyErr_Clear(); /* the slave runs without the cache: every value through its set and get */
+        cache_close(c);
         return;
     }
     x->on = 1;
 }
 
-void exchange_close(Instance *c) {
-    Exchange *x = &c->exchange;
+void cache_close(Instance *c) {
+    ValueCache *x = &c->cache;
     free(x->in_index), free(x->out_index), free(x->in_values), free(x->in_held), free(x->out_values);
-    if (x->step) py.Py_DecRef(x->step);
-    if (x->outputs) py.Py_DecRef(x->outputs);
-    if (x->take) py.Py_DecRef(x->take);
-    int allowed = c->exchange_allowed;
+    drop(x->step);
+    drop(x->outputs);
+    drop(x->take);
+    int allowed = c->cache_allowed;
     memset(x, 0, sizeof *x);
-    c->exchange_allowed = allowed;
+    c->cache_allowed = allowed;
 }
 
-int exchange_serves(const char *call) {
+int cache_serves(const char *call) {
     static const char *const served[] = {"fmi2SetReal", "fmi2GetReal", "fmi2DoStep",
                                          "fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"};
     for (size_t i = 0; i < sizeof served / sizeof *served; i++)
@@ -93,7 +93,7 @@ int exchange_serves(const char *call) {
 
 /* With the GIL: the held inputs as the slave takes them (None where none is held), a new
  * reference, or None itself (borrowed, increfed) when none is held; NULL when out of memory. */
-static PyObject *held_inputs(Exchange *x) {
+static PyObject *held_inputs(ValueCache *x) {
     if (!x->held) {
         py.Py_IncRef(py.none);
         return py.none;
@@ -102,7 +102,7 @@ static PyObject *held_inputs(Exchange *x) {
     for (size_t i = 0; values && i < x->n_in; i++) {
         PyObject *item = x->in_held[i] ? py.PyFloat_FromDouble(x->in_values[i]) : (py.Py_IncRef(py.none), py.none);
         if (!item) {
-            py.Py_DecRef(values);
+            drop(values);
             return NULL;
         }
         py.PyTuple_SetItem(values, (Py_ssize_t)i, item);
@@ -110,32 +110,32 @@ static PyObject *held_inputs(Exchange *x) {
     return values;
 }
 
-static void taken(Exchange *x) {
+static void taken(ValueCache *x) {
     memset(x->in_held, 0, x->n_in);
     x->held = 0;
 }
 
 /* With the GIL: the slave's outputs (a sequence of n_out floats, stolen) held; 0 when it is no such. */
-static int hold_outputs(Exchange *x, PyObject *result) {
+static int hold_outputs(ValueCache *x, PyObject *result) {
     Py_ssize_t n = py.PySequence_Size(result);
     int ok = n == (Py_ssize_t)x->n_out;
     for (size_t i = 0; ok && i < x->n_out; i++) {
         PyObject *item = py.PySequence_GetItem(result, (Py_ssize_t)i);
         x->out_values[i] = item ? py.PyFloat_AsDouble(item) : 0.0;
-        if (item) py.Py_DecRef(item);
+        drop(item);
         ok = item && !py.PyErr_Occurred();
     }
-    py.Py_DecRef(result);
+    drop(result);
     x->valid = ok;
     return ok;
 }
 
 /* With the GIL: `method`(*first, held inputs) of the slave, a new reference (NULL: its exception pending). */
-static PyObject *call_with_held(Exchange *x, PyObject *method, int n, double t, double h) {
+static PyObject *call_with_held(ValueCache *x, PyObject *method, int n, double t, double h) {
     PyObject *values = held_inputs(x);
     PyObject *args = values ? py.PyTuple_New(n + 1) : NULL;
     if (!args) {
-        if (values) py.Py_DecRef(values);
+        drop(values);
         return NULL;
     }
     if (n == 2) {
@@ -144,26 +144,26 @@ static PyObject *call_with_held(Exchange *x, PyObject *method, int n, double t, 
     }
     py.PyTuple_SetItem(args, n, values);
     PyObject *result = py.PyObject_CallObject(method, args);
-    py.Py_DecRef(args);
+    drop(args);
     taken(x);
     return result;
 }
 
-int exchange_sync(Instance *c, const char *fmi_call) {
-    Exchange *x = &c->exchange;
+int cache_sync(Instance *c, const char *fmi_call) {
+    ValueCache *x = &c->cache;
     x->valid = 0;
     if (!x->on || !x->held) return 1;
     int gil = py.PyGILState_Ensure();
     PyObject *result = call_with_held(x, x->take, 0, 0.0, 0.0);
     int ok = result != NULL;
-    if (result) py.Py_DecRef(result);
-    else failed(c, fmi_call);
+    if (!ok) failed(c, fmi_call);
+    drop(result);
     py.PyGILState_Release(gil);
     return ok;
 }
 
-int exchange_set(Instance *c, const unsigned int vr[], size_t nvr, const double value[], size_t nvalues) {
-    Exchange *x = &c->exchange;
+int cache_set(Instance *c, const unsigned int vr[], size_t nvr, const double value[], size_t nvalues) {
+    ValueCache *x = &c->cache;
     if (!x->on || nvalues != nvr) return 0;
     for (size_t i = 0; i < nvr; i++)
         if (vr[i] >= x->n_index || x->in_index[vr[i]] < 0 || !isfinite(value[i])) return 0;
@@ -177,9 +177,9 @@ int exchange_set(Instance *c, const unsigned int vr[], size_t nvr, const double 
     return 1;
 }
 
-int exchange_get(Instance *c, const char *fmi_call, const unsigned int vr[], size_t nvr, double value[],
+int cache_get(Instance *c, const char *fmi_call, const unsigned int vr[], size_t nvr, double value[],
                  size_t nvalues, int *status) {
-    Exchange *x = &c->exchange;
+    ValueCache *x = &c->cache;
     if (!x->on || nvalues != nvr) return 0;
     for (size_t i = 0; i < nvr; i++)
         if (vr[i] >= x->n_index || x->out_index[vr[i]] < 0) return 0;
@@ -203,13 +203,13 @@ int exchange_get(Instance *c, const char *fmi_call, const unsigned int vr[], siz
     return 1;
 }
 
-int exchange_step(Instance *c, const char *fmi_call, double t, double h) {
-    Exchange *x = &c->exchange;
+int cache_step(Instance *c, const char *fmi_call, double t, double h) {
+    ValueCache *x = &c->cache;
     x->valid = 0; /* the outputs are the slave's to evaluate when read */
     PyObject *result = call_with_held(x, x->step, 2, t, h);
     if (!result) return failed(c, fmi_call);
     int done = result == py.true_ ? 1 : result == py.false_ ? 0 : py.PyObject_IsTrue(result);
-    py.Py_DecRef(result);
+    drop(result);
     if (done < 0) return failed(c, fmi_call);
     drain_log(c);
     return done ? ST_OK : ST_DISCARD;
