@@ -11,8 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from .cosim.pacing import Pacer
-from .cosim.recording import Table
 from .cosim.result import Result
+from .cosim.row_store import Table
 from .cosim.snapshot import Checkpoints, Snapshot
 from .cosim.values import numeric
 from .results import analysis, store

@@ -12,8 +12,8 @@ import itertools
 import pytest
 
 from wip_fmu.cli import main
-from wip_fmu.cosim.recording import Table
 from wip_fmu.cosim.result import Result
+from wip_fmu.cosim.row_store import Table
 from wip_fmu.results.analysis import verdicts
 from wip_fmu.scenario import Expectation
 

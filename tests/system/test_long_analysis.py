@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wip_fmu.cosim import recording
+from wip_fmu.cosim import row_store
 from wip_fmu.cosim.master import simulate
 from wip_fmu.results import analysis, store
 from wip_fmu.scenario import bind, load
@@ -23,7 +23,7 @@ def fmu_dir(fmus):
 
 def paper_run(fmu_dir, memory_rows: int):
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(recording, "MEMORY_ROWS", memory_rows)
+        patch.setattr(row_store, "MEMORY_ROWS", memory_rows)
         setup = bind(load(PAPER).with_settings(step=1e-3, stop=3.0), fmu_dir)
         result = simulate(setup.system, setup.settings, setup.sources, setup.events)
         truth = analysis.truth_columns(result, setup)
@@ -40,7 +40,7 @@ def entry_time(times, inside):
 
 def test_chunked_analysis_is_the_analysis_of_the_whole_columns(fmu_dir, tmp_path):
     setup, result, truth, metrics, verdicts = paper_run(fmu_dir, 400)
-    assert recording.mapped(result.data) is not None and recording.mapped(truth.blocks[0]) is not None
+    assert row_store.mapped(result.data) is not None and row_store.mapped(truth.blocks[0]) is not None
     t, theta_b, s = result["time"], result["plant.theta_b"], result["controller.s"]
     T_f, phi = 0.5, 0.01  # paper.toml's
     late = t >= T_f
@@ -61,7 +61,7 @@ def test_chunked_analysis_is_the_analysis_of_the_whole_columns(fmu_dir, tmp_path
 
     # the same run with every row in memory, analysed in one chunk: the same truth, metrics and verdicts
     _, whole, whole_truth, whole_metrics, whole_verdicts = paper_run(fmu_dir, 1 << 16)
-    assert recording.mapped(whole.data) is None
+    assert row_store.mapped(whole.data) is None
     assert np.array_equal(truth["truth.tau_d1"], whole_truth["truth.tau_d1"])
     assert metrics == pytest.approx(whole_metrics, rel=1e-12) and verdicts == whole_verdicts
     # paper.toml's expectations, decided on the whole columns
@@ -79,9 +79,9 @@ def test_chunked_analysis_is_the_analysis_of_the_whole_columns(fmu_dir, tmp_path
     assert chunked_csv.read_bytes() == whole_csv.read_bytes()
     with pytest.MonkeyPatch.context() as patch:  # and read back a chunk at a time, into a file
         patch.setattr(store, "CHUNK_ROWS", 333)
-        patch.setattr(recording, "MEMORY_ROWS", 400)
+        patch.setattr(row_store, "MEMORY_ROWS", 400)
         read = store.read_table(chunked_csv)
-    assert recording.mapped(read.blocks[0]) is not None and read.rows == len(t)
+    assert row_store.mapped(read.blocks[0]) is not None and read.rows == len(t)
     np.testing.assert_allclose(read["plant.theta_b"], theta_b, rtol=1e-11, atol=1e-15)
     assert read.columns == result.columns + truth.columns
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from wip_fmu.cli import main
-from wip_fmu.cosim.recording import Table
+from wip_fmu.cosim.row_store import Table
 from wip_fmu.results import store
 
 COLUMNS = ["time", "x"]

@@ -7,8 +7,8 @@ import pytest
 from PIL import Image
 
 from wip_fmu.cli import main
-from wip_fmu.cosim import recording
-from wip_fmu.cosim.recording import Table
+from wip_fmu.cosim import row_store
+from wip_fmu.cosim.row_store import Table
 from wip_fmu.results.animation import FPS, Drawing, Frames, frame_times, sample
 
 
@@ -49,7 +49,7 @@ def test_the_animation_file_has_one_frame_per_frame_time(tmp_path):
 
 
 def test_frames_read_in_chunks_are_the_table_interpolated(monkeypatch):
-    monkeypatch.setattr(recording, "MEMORY_ROWS", 97)  # frames fall between chunks
+    monkeypatch.setattr(row_store, "MEMORY_ROWS", 97)  # frames fall between chunks
     table = ride(step=7e-3)
     frames = sample(table, "ride", speed=0.3)
     t = table["time"]

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from wip_fmu.cosim import compiled, recording
+from wip_fmu.cosim import compiled, row_store
 from wip_fmu.cosim.algorithms import ALGORITHMS
 from wip_fmu.cosim.events import Event
 from wip_fmu.cosim.master import simulate
@@ -100,12 +100,12 @@ def test_both_executors_make_the_same_calls_and_record_the_same_bits(algorithm, 
 
 @pytest.mark.parametrize("algorithm", list(ALGORITHMS))
 def test_chunks_cut_by_progress_points_a_full_buffer_and_the_chunk_length_change_nothing(algorithm, monkeypatch):
-    monkeypatch.setattr(recording, "MEMORY_ROWS", 7)  # the rows go to a file every 7 rows
+    monkeypatch.setattr(row_store, "MEMORY_ROWS", 7)  # the rows go to a file every 7 rows
     monkeypatch.setattr(compiled, "CHUNK", 5)
     settings = Settings(stop=2.5, step=1e-3, output_interval=2e-3, algorithm=algorithm)
     python, compiled_ = both(settings, events=[Event(1.2345, Port("plant", "u"), 0.0)], progress=True)
     assert python[2][:3] == [0.0, 1.0, 2.0]  # every PROGRESS_EVERY steps
-    assert recording.mapped(compiled_[0].data) is not None
+    assert row_store.mapped(compiled_[0].data) is not None
     assert_same(python, compiled_)
 
 

@@ -5,7 +5,7 @@ import io
 
 import numpy as np
 
-from wip_fmu.cosim.recording import Table
+from wip_fmu.cosim.row_store import Table
 from wip_fmu.results import store
 from wip_fmu.results.plots import envelope
 
@@ -36,7 +36,7 @@ def test_an_envelope_keeps_every_extreme_and_few_points():
 
 
 def test_rows_beyond_memory_go_to_a_file_and_read_back_the_same():
-    from wip_fmu.cosim.recording import MEMORY_ROWS, Rows, column, mapped, release
+    from wip_fmu.cosim.row_store import MEMORY_ROWS, Rows, column, mapped, release
 
     expected = np.random.default_rng(2).normal(size=(2 * MEMORY_ROWS + 5, 3))
     rows = Rows(3)
@@ -50,7 +50,7 @@ def test_rows_beyond_memory_go_to_a_file_and_read_back_the_same():
 
 
 def test_a_short_run_keeps_its_rows_in_memory():
-    from wip_fmu.cosim.recording import Rows, mapped
+    from wip_fmu.cosim.row_store import Rows, mapped
 
     rows = Rows(2)
     rows.append([1.0, 2.0])
@@ -75,16 +75,16 @@ def test_an_envelope_fed_in_chunks_is_the_envelope_of_the_whole_series():
 
 
 def test_rows_extended_by_blocks_and_read_in_chunks_are_the_rows(monkeypatch):
-    from wip_fmu.cosim import recording
+    from wip_fmu.cosim import row_store
 
-    monkeypatch.setattr(recording, "MEMORY_ROWS", 100)
+    monkeypatch.setattr(row_store, "MEMORY_ROWS", 100)
     expected = np.random.default_rng(4).normal(size=(1234, 2))
-    rows = recording.Rows(2)
+    rows = row_store.Rows(2)
     for start in range(0, len(expected), 77):  # blocks that straddle the buffer's end
         rows.extend(expected[start : start + 77])
     data = rows.array()
-    assert recording.mapped(data) is not None and np.array_equal(data, expected)
-    table = recording.Table(["a", "b", "c"], [data, expected[:, :1]])
+    assert row_store.mapped(data) is not None and np.array_equal(data, expected)
+    table = row_store.Table(["a", "b", "c"], [data, expected[:, :1]])
     chunks = list(table.chunks(["c", "a"]))
     assert [len(c["a"]) for c in chunks] == [100] * 12 + [34]
     assert np.array_equal(np.concatenate([c["a"] for c in chunks]), expected[:, 0])
@@ -105,11 +105,11 @@ def test_the_spill_file_of_a_long_run_has_no_name_to_leave_behind(tmp_path, monk
     open): a run that a timeout or kill -9 ends leaves nothing there."""
     import tempfile
 
-    from wip_fmu.cosim import recording
+    from wip_fmu.cosim import row_store
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    monkeypatch.setattr(recording, "MEMORY_ROWS", 8)
-    rows = recording.Rows(2)
+    monkeypatch.setattr(row_store, "MEMORY_ROWS", 8)
+    rows = row_store.Rows(2)
     for i in range(100):
         rows.append([float(i), 2.0 * i])
     assert rows.file is not None and list(tmp_path.iterdir()) == []

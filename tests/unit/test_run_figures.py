@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.image import imread
 
-from wip_fmu.cosim.recording import Table
+from wip_fmu.cosim.row_store import Table
 from wip_fmu.results.marks import Marks
 from wip_fmu.results.plots import plot
 

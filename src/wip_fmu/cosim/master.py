@@ -23,8 +23,8 @@ from .exchange import BoundSlave, Source
 from .pacing import Pacer, StopRequested
 from .plan import Call, PythonSteps
 from .recorder import Recorder
-from .recording import Rows
 from .result import Result
+from .row_store import Rows
 from .settings import Settings, TimeBase
 from .slave import FmuError, open_slave
 from .snapshot import Checkpoints, Snapshot, SnapshotError, check_capable, restore, take

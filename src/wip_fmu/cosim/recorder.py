@@ -1,12 +1,12 @@
 """The recorder: one row per recorded point of the bound system's outputs and sources, into
-:class:`~.recording.Rows`; String outputs by their changes."""
+:class:`~.row_store.Rows`; String outputs by their changes."""
 
 from __future__ import annotations
 
 import ctypes
 from typing import Any
 
-from .recording import Rows
+from .row_store import Rows
 from .values import from_c
 from .wiring import Wiring
 

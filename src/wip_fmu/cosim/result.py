@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .recording import Table
+from .row_store import Table
 
 
 @dataclass
@@ -39,7 +39,7 @@ class Result:
 
     @property
     def table(self) -> Table:
-        """The recorded rows as a :class:`~wip_fmu.cosim.recording.Table` (read a chunk at a time)."""
+        """The recorded rows as a :class:`~wip_fmu.cosim.row_store.Table` (read a chunk at a time)."""
         return Table(self.columns, [self.data])
 
     def __getitem__(self, column: str) -> np.ndarray:

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cosim.recording import Table
 from ..cosim.result import Result
+from ..cosim.row_store import Table
 from ..cosim.system import Port
 from ..cosim.values import numeric
 from ..scenario import Expectation, Setup

@@ -20,7 +20,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..cosim.recording import Table
+from ..cosim.row_store import Table
 from ..errors import InputError
 from ..files import writing
 from ..model.parameters import TRUE_BODY

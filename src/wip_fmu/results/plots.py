@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..cosim.recording import Table
+from ..cosim.row_store import Table
 from .marks import Marks
 from .store import ResultsError
 

@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..cosim.recording import Rows, Table
 from ..cosim.result import Result
+from ..cosim.row_store import Rows, Table
 from ..cosim.values import numeric
 from ..distributions import installed_version
 from ..errors import InputError
@@ -201,7 +201,7 @@ def _json_default(value: Any) -> Any:
 
 
 def read_table(path: Path) -> Table:
-    """A ``results.csv`` as a :class:`~wip_fmu.cosim.recording.Table`, read a chunk of rows at a
+    """A ``results.csv`` as a :class:`~wip_fmu.cosim.row_store.Table`, read a chunk of rows at a
     time (a long run's rows beyond the first ``MEMORY_ROWS`` go to a temporary file)."""
     try:
         with open(path) as file:

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..cosim.recording import Rows, Table
+from ..cosim.row_store import Rows, Table
 from ..cosim.system import Port
 from ..cosim.values import Value, numeric
 from ..errors import InputError, RunError

@@ -15,8 +15,8 @@ from ..cosim.values import Value
 from ..errors import InputError
 
 if TYPE_CHECKING:
-    from ..cosim.recording import Table
     from ..cosim.result import Result
+    from ..cosim.row_store import Table
     from ..scenario.binding import Setup
     from ..scenario.reader import TomlTable
     from ..scenario.specs import Scenario, StartValue
