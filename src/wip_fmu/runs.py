@@ -52,7 +52,12 @@ class Run:
         unmeasured = analysis.unmeasured(self.setup, self.table)
         summary = store.summary(self.setup, self.result, self.metrics, unmeasured, self.verdicts, self.wall_time)
         # what `wip-fmu plot` and `animate` of the pair draw besides the columns
-        summary["drawn"] = {"boundary_layer": self.marks.phi, "body": self.setup.template.measures.body}
+        template = self.setup.template
+        summary["drawn"] = {
+            "boundary_layer": self.marks.phi,
+            "body": template.measures.body,
+            "ground_contact": template.ground_contact,
+        }
         return store.write(Path(folder), self.table, summary)
 
 

@@ -121,3 +121,17 @@ def test_drawing_reports_each_frame_to_a_progress_function(tmp_path):
     counted: list[int] = []
     write(frames, tmp_path / "a.gif", *geometry(None), progress=counted.append)
     assert len(counted) == len(frames) == 26 and set(counted) == {1}
+
+
+def test_the_ground_contact_column_the_template_names_is_held_not_interpolated():
+    """A contact that turns 1 at 1.2 s: every frame from its row on is on the ground, none before;
+    a table read without the column's name draws none."""
+    base = ride()
+    t = base["time"]
+    contact = np.where(t >= 1.2, 1.0, 0.0)
+    table = Table(
+        [*base.columns, "plant.ground_contact"], [np.column_stack([base[c] for c in base.columns] + [contact])]
+    )
+    frames = sample(table, "ride", speed=0.5, ground="plant.ground_contact")
+    assert frames.on_ground.tolist() == (frames.time >= 1.2 - 1e-12).tolist() and frames.on_ground.any()
+    assert not sample(table, "ride", speed=0.5).on_ground.any()

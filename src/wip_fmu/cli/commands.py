@@ -128,7 +128,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         body = setup.template.measures.body
         plant = setup.parameters(body) if body in setup.system.interfaces else None
-        frames = sample(everything, str(table), fell=analysis.fell(result, setup))
+        frames = sample(everything, str(table), fell=analysis.fell(result, setup), ground=setup.template.ground_contact)
         with _frames_bar(len(frames)) as bar:
             drawn = write(frames, out / ANIMATION, *geometry(plant), loaded.name, progress=bar)
         print(f"  animation {drawn}")
@@ -347,7 +347,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
     table = Path(args.results)
     beside = summary_beside(table)
-    frames = sample(as_components(read_table(table)), str(table), args.speed, fell=beside.fell)
+    frames = sample(as_components(read_table(table)), str(table), args.speed, fell=beside.fell, ground=beside.ground)
     output = Path(args.output) if args.output else table.parent / ANIMATION
     with _frames_bar(len(frames)) as bar:
         print(write(frames, output, *geometry(beside.plant), beside.name or table.parent.name, progress=bar))

@@ -24,11 +24,10 @@ from ..cosim.row_store import Table
 from ..errors import InputError
 from ..files import writing
 from ..model.parameters import TRUE_BODY
-from ..systems.paper import GROUND_CONTACT
 
 #: frames per second of the animation (of wall time, not of simulated time)
 FPS = 25
-#: the columns an animation needs
+#: the columns an animation of the unicycle needs (the paper's templates' plant)
 NEEDED = ("time", "plant.theta_w", "plant.theta_b")
 #: the torques drawn as bars where the table has them: column -> label
 TORQUES = {"controller.u": "u, motor [N.m]", "plant.tau_ex": "tau_ex, rider [N.m]"}
@@ -70,11 +69,13 @@ def frame_times(start: float, end: float, speed: float = 1.0, fps: int = FPS) ->
     return times if end - times[-1] <= 1e-9 * max(1.0, abs(end)) else np.append(times, end)
 
 
-def sample(table: Table, where: str, speed: float = 1.0, fps: int = FPS, fell: bool = False) -> Frames:
+def sample(
+    table: Table, where: str, speed: float = 1.0, fps: int = FPS, fell: bool = False, ground: str | None = None
+) -> Frames:
     """The frames of ``table`` (named ``where`` in errors), read a chunk of rows at a time and
-    interpolated linearly at :func:`frame_times` (the ground contact held, not interpolated). A
-    run that ``fell`` has its body on the ground in its last frame (the plant keeps its last state
-    above the ground, and the table ends there)."""
+    interpolated linearly at :func:`frame_times` (the ``ground`` contact column, the template's,
+    held, not interpolated). A run that ``fell`` has its body on the ground in its last frame (the
+    plant keeps its last state above the ground, and the table ends there)."""
     missing = [name for name in NEEDED if name not in table]
     if missing:
         raise AnimationError(f"{where}: no column {missing[0]} (an animation needs {', '.join(NEEDED)})")
@@ -96,7 +97,7 @@ def sample(table: Table, where: str, speed: float = 1.0, fps: int = FPS, fell: b
         )
     times = frame_times(start, end, speed, fps)
     smooth = [*NEEDED[1:], *(name for name in TORQUES if name in table)]
-    held = [GROUND_CONTACT] if GROUND_CONTACT in table else []
+    held = [ground] if ground is not None and ground in table else []
     values = {name: np.zeros(len(times)) for name in smooth + held}
     previous: dict[str, np.ndarray] | None = None
     for chunk in table.chunks(["time", *smooth, *held]):
@@ -109,7 +110,7 @@ def sample(table: Table, where: str, speed: float = 1.0, fps: int = FPS, fell: b
         for name in held:
             values[name][inside] = chunk[name][np.searchsorted(t, times[inside], side="right") - 1]
         previous = {name: column[-1:] for name, column in chunk.items()}
-    on_ground = values[GROUND_CONTACT] > 0.5 if held else np.zeros(len(times), dtype=bool)
+    on_ground = values[held[0]] > 0.5 if held else np.zeros(len(times), dtype=bool)
     on_ground[-1] |= fell
     return Frames(
         time=times,

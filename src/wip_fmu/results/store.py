@@ -274,6 +274,7 @@ class Beside:
     plant: dict[str, Any] | None = None  # the parameters of the body the animation draws
     stop_time: float | None = None  # [s]
     phi: float | None = None  # the controller's boundary layer [rad/s], when it has one
+    ground: str | None = None  # the column that says the body is on the ground
     events: tuple[tuple[float, str], ...] = ()  # (time [s], what) of the scenario's [[event]]s
 
     @property
@@ -310,9 +311,10 @@ def summary_beside(results_csv: Path) -> Beside:
     top = table(document, "(the file)")
     scenario, metrics = entry(top, "scenario", "scenario"), entry(top, "metrics", "metrics")
     drawn = entry(top, "drawn", "drawn")
-    body, phi = drawn.get("body"), drawn.get("boundary_layer")
-    if body is not None and not isinstance(body, str):
-        raise ResultsError(f"{path}: drawn.body: a component's name in a summary written by `wip-fmu run`")
+    body, phi, ground = drawn.get("body"), drawn.get("boundary_layer"), drawn.get("ground_contact")
+    for key, name in (("body", body), ("ground_contact", ground)):
+        if name is not None and not isinstance(name, str):
+            raise ResultsError(f"{path}: drawn.{key}: a name in a summary written by `wip-fmu run`, got {name!r}")
     fmus = entry(top, "fmus", "fmus")
     plant = entry(fmus, body, f"fmus.{body}").get("parameters") if body is not None else None
     name = scenario.get("name")
@@ -329,5 +331,6 @@ def summary_beside(results_csv: Path) -> Beside:
         plant=table(plant, f"fmus.{body}.parameters") if plant is not None else None,
         stop_time=float(stop) if numeric(stop) else None,
         phi=float(phi) if numeric(phi) else None,
+        ground=ground,
         events=tuple(sorted(events)),
     )
