@@ -331,7 +331,8 @@ def _forget(package: str) -> None:
 
 
 def build_disturbance_fmu(dest: Path, total: Sum) -> Path:
-    """``WipDisturbance.fmu`` in ``dest``, whose output ``tau_ex`` is ``total`` (a scenario's disturbance)."""
+    """The disturbance FMU (``registry.DISTURBANCE``) in ``dest``, whose output ``tau_ex`` is
+    ``total`` (a scenario's disturbance)."""
     from .fmi.disturbance import DEFINITION
 
     definition = json.dumps(to_data(total), indent=1).encode()
