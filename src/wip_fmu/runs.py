@@ -58,6 +58,11 @@ class Run:
             "body": template.measures.body,
             "ground_contact": template.ground_contact,
         }
+        # each component's communication step [s]: a column component.x is produced at its component's
+        settings = self.setup.settings
+        summary["rates"] = {
+            c.name: dict(settings.rates).get(c.name, settings.step) for c in self.setup.system.components
+        }
         return store.write(Path(folder), self.table, summary)
 
 
@@ -68,7 +73,8 @@ def marks(setup: Setup, result: Result) -> Marks:
     layer = setup.parameter(measures.sliding[1]) if measures.sliding else None
     events = tuple(event_mark(e.time, str(e.port), e.value) for e in setup.events)
     fell_at = result.stop_time if analysis.fell(result, setup) else None
-    return Marks(float(layer) if numeric(layer) else None, events, fell_at)
+    held = tuple(sorted(name for name, period in setup.settings.periods.items() if period > 1))
+    return Marks(float(layer) if numeric(layer) else None, events, fell_at, held)
 
 
 def execute(

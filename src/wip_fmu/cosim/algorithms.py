@@ -9,15 +9,21 @@ FMI calls (:mod:`.plan`) that either executor runs (:mod:`.plan`'s Python one, :
   every output is read (what libcosim and Ecos do).
 
 Both start from the same initialization (:meth:`Wiring.initialize`, in dependency order).
+
+A component of a period of several base steps (``Settings.rates``) steps at the first base step of
+its period, over the whole period, and is exchanged with at its last: its inputs are sampled and
+its outputs held in between (a zero-order hold, as a sampled controller's are).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Set
+from dataclasses import replace
 from typing import TYPE_CHECKING, ClassVar
 
-from .plan import RECORDED, UNRECORDED, Call
+from .plan import ALWAYS, RECORDED, UNRECORDED, Call
+from .plan_encoding import Phase
 
 if TYPE_CHECKING:
     from .system import System
@@ -43,6 +49,16 @@ class Algorithm(ABC):
         components whose inputs an event re-routed at t."""
 
 
+def _at(wiring: Wiring, call: Call, phase: Phase) -> Call:
+    """``call`` on its component's period, at ``phase`` of it; its outputs read at every end of the
+    period where it has one (a held value is what a recorded point between two of them shows)."""
+    period = wiring.periods.get(call.bound.slave.name, 1)
+    if period == 1:
+        return call
+    when = ALWAYS if call.action == "get" else call.when
+    return replace(call, period=period, phase=phase, when=when)
+
+
 class GaussSeidel(Algorithm):
     name = "gauss-seidel"
 
@@ -50,12 +66,14 @@ class GaussSeidel(Algorithm):
         return system.step_order()
 
     def plan(self, wiring: Wiring) -> list[Call]:
-        calls = [Call("step", b) for b in wiring.chain]
-        calls += [Call(action, b, c, start, n, at=1.0) for b, c, action, start, n in wiring.exchange.runs]
+        calls = [_at(wiring, Call("step", b), Phase.FIRST) for b in wiring.chain]
+        for b, c, action, start, n in wiring.exchange.runs:
+            calls.append(_at(wiring, Call(action, b, c, start, n, at=1.0), Phase.LAST))
         for b in wiring.chain:  # the outputs nothing is connected to, for the recorder
             for c in b.channels.values():
                 if c.n_out > c.n_connected:
-                    calls.append(Call("get", b, c, c.n_connected, c.n_out - c.n_connected, when=RECORDED))
+                    get = Call("get", b, c, c.n_connected, c.n_out - c.n_connected, when=RECORDED)
+                    calls.append(_at(wiring, get, Phase.LAST))
         return calls
 
     def begin(self, wiring: Wiring, t: float, replanned: Set[str]) -> None:
@@ -70,14 +88,17 @@ class Jacobi(Algorithm):
         return [c.name for c in system.components]
 
     def plan(self, wiring: Wiring) -> list[Call]:
-        chain = wiring.chain
-        calls = [Call("set", b, c, 0, c.n_in) for b in chain for c in b.channels.values() if c.n_in]
-        calls += [Call("step", b) for b in chain]
+        chain, at = wiring.chain, _at
+        calls = [
+            at(wiring, Call("set", b, c, 0, c.n_in), Phase.FIRST) for b in chain for c in b.channels.values() if c.n_in
+        ]
+        calls += [at(wiring, Call("step", b), Phase.FIRST) for b in chain]
         for b in chain:
+            slow = wiring.periods.get(b.slave.name, 1) != 1
             for c in b.channels.values():
-                if c.n_out:
-                    calls.append(Call("get", b, c, 0, c.n_out, when=RECORDED))
-                if c.n_connected:
+                if c.n_out:  # a slow component's: every output at each end of its period (_at)
+                    calls.append(at(wiring, Call("get", b, c, 0, c.n_out, when=RECORDED), Phase.LAST))
+                if c.n_connected and not slow:
                     calls.append(Call("get", b, c, 0, c.n_connected, when=UNRECORDED))
         return calls
 

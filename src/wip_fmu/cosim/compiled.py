@@ -17,8 +17,10 @@ import numpy as np
 
 from ..native import HERE, compiler
 from ..native.cache import compiled
+from . import plan_encoding as encoding
 from .exchange import C_FUNCTION
 from .plan import Call
+from .plan_encoding import TYPE_CODES, Outcome
 from .system import Port
 
 if TYPE_CHECKING:
@@ -29,56 +31,8 @@ if TYPE_CHECKING:
 #: the most steps of one call of the loop (the sources' table holds one more point)
 CHUNK = 4096
 
-_OPS = {("step", 2): 0, ("step", 3): 1, ("set", 2): 2, ("get", 2): 3, ("set", 3): 4, ("get", 3): 5}
-_TYPES = {
-    ctypes.c_double: 0, ctypes.c_float: 1, ctypes.c_int8: 2, ctypes.c_uint8: 3, ctypes.c_int16: 4,
-    ctypes.c_uint16: 5, ctypes.c_int32: 6, ctypes.c_uint32: 7, ctypes.c_int64: 8, ctypes.c_uint64: 9,
-    ctypes.c_bool: 10,
-}  # fmt: skip
 #: what wip_run returns
-CHUNK_DONE, ROWS_FULL, DISCARDED, FAILED = 0, 1, 2, 3
-
-
-class _Copy(ctypes.Structure):
-    _fields_ = [("to", ctypes.c_int64), ("size", ctypes.c_int64), ("source", ctypes.c_void_p)]
-
-
-class _Feed(ctypes.Structure):
-    _fields_ = [("to", ctypes.c_int64), ("column", ctypes.c_int64)]
-
-
-class _Op(ctypes.Structure):
-    _fields_ = [
-        ("code", ctypes.c_int32), ("when", ctypes.c_int32), ("at_next", ctypes.c_int32), ("pad", ctypes.c_int32),
-        ("function", ctypes.c_void_p), ("instance", ctypes.c_void_p), ("refs", ctypes.c_void_p),
-        ("n", ctypes.c_size_t), ("values", ctypes.c_void_p),
-        ("n_copies", ctypes.c_int64), ("copies", ctypes.POINTER(_Copy)),
-        ("n_feeds", ctypes.c_int64), ("feeds", ctypes.POINTER(_Feed)),
-    ]  # fmt: skip
-
-
-class _Column(ctypes.Structure):
-    _fields_ = [("source", ctypes.c_void_p), ("type", ctypes.c_int64)]
-
-
-class _Plan(ctypes.Structure):
-    _fields_ = [
-        ("start", ctypes.c_double), ("step", ctypes.c_double), ("stop", ctypes.c_double),
-        ("last", ctypes.c_double), ("half", ctypes.c_double),
-        ("whole", ctypes.c_int64), ("n", ctypes.c_int64), ("every", ctypes.c_int64),
-        ("n_ops", ctypes.c_int64), ("ops", ctypes.POINTER(_Op)),
-        ("n_columns", ctypes.c_int64), ("columns", ctypes.POINTER(_Column)),
-        ("n_sources", ctypes.c_int64),
-    ]  # fmt: skip
-
-
-class _Cursor(ctypes.Structure):
-    _fields_ = [
-        ("k", ctypes.c_int64), ("k_end", ctypes.c_int64),
-        ("table", ctypes.c_void_p), ("table_k0", ctypes.c_int64),
-        ("rows", ctypes.c_void_p), ("max_rows", ctypes.c_int64), ("rows_written", ctypes.c_int64),
-        ("failed_op", ctypes.c_int64), ("status", ctypes.c_int64),
-    ]  # fmt: skip
+CHUNK_DONE, ROWS_FULL, DISCARDED, FAILED = (int(o) for o in Outcome)
 
 
 _LIBRARY: list[Any] = []  # the loaded loop, once per process
@@ -88,11 +42,17 @@ def library() -> Any:
     """The compiled loop (compiled into the user's cache at its first use). NativeBuildError: no
     C compiler, or it failed."""
     if not _LIBRARY:
+        import tempfile
+        from pathlib import Path
+
         source = HERE / "executor.c"
         command = [*compiler(), "-shared", "-fPIC", "-O2", "-std=c11", "-ffp-contract=off", "-Wall"]
-        path = compiled("executor", [*command, "-o", "library.so", source.name], [source])
+        with tempfile.TemporaryDirectory(prefix="wipfmu_plan_") as folder:
+            header = Path(folder) / "executor_plan.h"  # the encoding's C side, written from its tables
+            header.write_text(encoding.header())
+            path = compiled("executor", [*command, "-o", "library.so", source.name], [source, header])
         loop = ctypes.CDLL(str(path))
-        loop.wip_run.argtypes = [ctypes.POINTER(_Plan), ctypes.POINTER(_Cursor)]
+        loop.wip_run.argtypes = [ctypes.POINTER(encoding.Plan), ctypes.POINTER(encoding.Cursor)]
         loop.wip_run.restype = ctypes.c_int
         _LIBRARY.append(loop)
     return _LIBRARY[0]
@@ -109,7 +69,7 @@ def unsupported(wiring: Wiring, recorder: Recorder) -> str | None:
         if not all(isinstance(f, C_FUNCTION) for f in functions):
             return f"{b.slave.name}'s FMI functions are not C functions"
         for c in b.channels.values():
-            if c.kind.ctype not in _TYPES:
+            if c.kind.ctype not in TYPE_CODES:
                 return f"{b.slave.name} moves {c.kind.name} values"
             size = ctypes.sizeof(c.kind.ctype)
             for _, array, _ in c.links:
@@ -132,28 +92,29 @@ class CompiledSteps:
         self.loop = library().wip_run
         settings = base.settings
         self.sources = list(wiring.sources)
-        self.columns = (_Column * max(1, sum(len(i) for _, i in recorder.segments)))()
+        self.columns = (encoding.Column * max(1, sum(len(i) for _, i in recorder.segments)))()
         n = 0
         for array, indices in recorder.segments:
             size = ctypes.sizeof(array._type_)
             for i in indices:
-                self.columns[n] = _Column(ctypes.addressof(array) + i * size, _TYPES[array._type_])
+                self.columns[n] = encoding.Column(ctypes.addressof(array) + i * size, TYPE_CODES[array._type_])
                 n += 1
-        self.plan = _Plan(
+        self.plan = encoding.Plan(
             settings.start, settings.step, settings.stop, base.last, 0.5 * settings.step,
             base.whole, base.steps, settings.every, 0, None, n, self.columns, len(self.sources),
         )  # fmt: skip
-        self.cursor = _Cursor()
+        self.cursor = encoding.Cursor()
         self.bind()
 
     def bind(self) -> None:
         """The C structures of the calls as the inputs' origins are now (again after an event)."""
         keep: list[Any] = []  # what the structures point into, alive as long as they are
-        ops = (_Op * len(self.calls))()
+        ops = (encoding.Instruction * len(self.calls))()
         columns = {port: j for j, port in enumerate(self.sources)}
         for number, call in enumerate(self.calls):
             b, c, op = call.bound, call.channel, ops[number]
-            op.code, op.when, op.at_next = _OPS[(call.action, b.slave.fmi)], call.when, call.at == 1.0
+            op.op, op.when, op.at_next = call.op, call.when, call.at == 1.0
+            op.period, op.phase = call.period, call.phase
             op.instance = b.component.value if hasattr(b.component, "value") else b.component
             if c is None:
                 op.function = ctypes.cast(b.do_step, ctypes.c_void_p).value
@@ -167,21 +128,21 @@ class CompiledSteps:
             if call.action == "get":
                 continue
             links, functions = call.links()
-            copies = [_Copy(i, size, ctypes.addressof(array) + j * size) for i, array, j in links]
+            copies = [encoding.Copy(i, size, ctypes.addressof(array) + j * size) for i, array, j in links]
             feeds = []
             for i, fn in functions:
                 port = Port(b.slave.name, c.inputs[call.start + i])
                 if port in self.wiring.overrides:  # a constant: the override's value, of the input's C type
                     value = c.kind.ctype(fn(0.0))
                     keep.append(value)
-                    copies.append(_Copy(i, size, ctypes.addressof(value)))
+                    copies.append(encoding.Copy(i, size, ctypes.addressof(value)))
                 else:
-                    feeds.append(_Feed(i, columns[port]))
-            op.n_copies, op.copies = len(copies), (_Copy * max(1, len(copies)))(*copies)
-            op.n_feeds, op.feeds = len(feeds), (_Feed * max(1, len(feeds)))(*feeds)
+                    feeds.append(encoding.Feed(i, columns[port]))
+            op.n_copies, op.copies = len(copies), (encoding.Copy * max(1, len(copies)))(*copies)
+            op.n_feeds, op.feeds = len(feeds), (encoding.Feed * max(1, len(feeds)))(*feeds)
             keep += [op.copies, op.feeds]
         self.ops, self.keep = ops, keep
-        self.plan.n_ops, self.plan.ops = len(self.calls), ops
+        self.plan.n_calls, self.plan.calls = len(self.calls), ops
 
     def table(self, k0: int, k_end: int) -> np.ndarray:
         """The sources' values at points ``k0`` to ``k_end`` (an override's value where one holds),
@@ -213,7 +174,7 @@ class CompiledSteps:
             if outcome != ROWS_FULL or cursor.k == k_end:
                 break
         if outcome == FAILED:
-            call = self.calls[cursor.failed_op]
+            call = self.calls[cursor.failed]
             t, t_next = self.base.point(cursor.k), self.base.point(cursor.k + 1)
             raise call.bound.slave.failure(call.name(), int(cursor.status), call.failure_time(t, t_next))
-        return outcome, int(cursor.k), self.calls[cursor.failed_op] if outcome == DISCARDED else None
+        return outcome, int(cursor.k), self.calls[cursor.failed] if outcome == DISCARDED else None

@@ -83,6 +83,7 @@ def _simulate(
     schedule = EventSchedule(system, events or [], settings.step)
     algorithm = ALGORITHMS[settings.algorithm]()
     wiring = Wiring(system, algorithm.order(system), inputs, opener, timing, (settings.start, settings.step))
+    wiring.periods = _periods(system, settings, timing)
     recorder, steps = None, None
     base = TimeBase(settings)
     try:
@@ -118,6 +119,17 @@ def _simulate(
         wiring.close()
 
 
+def _periods(system: System, settings: Settings, timing: Timing | None) -> dict[str, int]:
+    """Component -> its period in base steps (``settings.rates``), each a component of ``system``."""
+    periods = settings.periods
+    unknown = sorted(set(periods) - set(system.interfaces))
+    if unknown:
+        raise InputError(f"settings: rates.{unknown[0]}: no component '{unknown[0]}' in the system")
+    if timing is not None and timing.active and any(p != 1 for p in periods.values()):
+        raise InputError("settings: rates: [timing] (a delay, a quantization) runs at one rate only, for now")
+    return periods
+
+
 #: a step plan's executor
 Steps = compiled.CompiledSteps | PythonSteps
 
@@ -133,7 +145,7 @@ def executor(calls: list[Call], wiring: Wiring, recorder: Recorder, base: TimeBa
                 return compiled.CompiledSteps(calls, wiring, recorder, base)
             except (NativeBuildError, OutputError, OSError) as error:  # the same bits, slower
                 reason = f"the compiled loop could not be built: {error}".splitlines()[0]
-    return PythonSteps(calls, reason)
+    return PythonSteps(calls, base, reason)
 
 
 @dataclass(frozen=True)
@@ -183,7 +195,7 @@ def _run_python(steps: PythonSteps, loop: _Loop) -> Result:
         if replanned:
             steps.bind()
             begin(wiring, t, replanned)
-        failed = step(t, h, t_next, recorded)
+        failed = step(k, t, h, t_next, recorded)
         if failed is not None:
             return _discarded(wiring, recorder, steps, failed, t, stop_time)
         if record_delays:

@@ -1,19 +1,25 @@
 """The plan of one communication step: the FMI calls an algorithm makes, in order (a step of a
 slave, a set or a get of one run of ports of one kind), each with when it runs (every step, only
-at recorded points, only between them). Two executors run a plan: :class:`PythonSteps` here, the
-reference, and the compiled loop of :mod:`.compiled`, which must give the same bits."""
+at recorded points, only between them) and, for a component stepped at a multiple of the base
+step, where in its own period (its step at the period's first base step, its exchange at the
+last: :mod:`.plan_encoding`). Two executors run a plan: :class:`PythonSteps` here, the reference,
+and the compiled loop of :mod:`.compiled`, which must give the same bits."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from .plan_encoding import Op, Phase, When
+
 if TYPE_CHECKING:
     from .exchange import BoundSlave, Channel
+    from .settings import TimeBase
     from .timing import TimedStep
 
 #: when a call runs
-ALWAYS, RECORDED, UNRECORDED = 0, 1, 2
+ALWAYS, RECORDED, UNRECORDED = When.ALWAYS, When.RECORDED, When.UNRECORDED
+_STEPS, _SETS = frozenset({Op.STEP2, Op.STEP3}), frozenset({Op.SET2, Op.SET3})
 
 
 @dataclass(frozen=True)
@@ -31,6 +37,20 @@ class Call:
     when: int = ALWAYS
     #: a step the timing cuts (the plant's: :mod:`.timing`), run in its place
     timed: TimedStep | None = None
+    #: the component's own period in base steps, and where in it the call runs
+    period: int = 1
+    phase: Phase = Phase.FIRST
+
+    @property
+    def op(self) -> Op:
+        """Its kind."""
+        return Op.of(self.action, self.bound.slave.fmi)
+
+    def due(self, k: int, n: int) -> bool:
+        """Whether it runs at base step ``k`` of ``n``."""
+        if self.period == 1:
+            return True
+        return k % self.period == 0 if self.phase == Phase.FIRST else (k + 1) % self.period == 0 or k + 1 == n
 
     def name(self) -> str:
         """The FMI function it calls (for a failure's message)."""
@@ -56,8 +76,8 @@ class PythonSteps:
 
     name = "python"
 
-    def __init__(self, calls: list[Call], reason: str = "") -> None:
-        self.calls, self.reason = calls, reason  # why it runs where the compiled loop was asked
+    def __init__(self, calls: list[Call], base: TimeBase, reason: str = "") -> None:
+        self.calls, self.base, self.reason = calls, base, reason  # why it runs where the compiled loop was asked
         self.bind()
 
     def bind(self) -> None:
@@ -66,34 +86,38 @@ class PythonSteps:
 
         prepared: list[tuple[int, tuple]] = []
         for number, call in enumerate(self.calls):
-            b, c = call.bound, call.channel
+            b, c, op = call.bound, call.channel, int(call.op)
             if c is None:
                 if call.timed is not None:
                     call.timed.bind()
-                prepared.append((call.when, (0, number, call.timed or b.step)))
+                prepared.append((call.when, (op, number, call.period, call.timed or b.step)))
                 continue
             refs = view(c.in_refs if call.action == "set" else c.out_refs, call.start, call.n)
             values = view(c.in_values if call.action == "set" else c.out_values, call.start, call.n)
             function, arguments = lean_call(b.slave, c.set if call.action == "set" else c.get, refs, call.n, values)
             if call.action == "get":
-                prepared.append((call.when, (2, number, function, arguments)))
+                prepared.append((call.when, (op, number, call.period, function, arguments)))
             else:
                 links, functions = call.links()
-                prepared.append((call.when, (1, number, function, arguments, values, links, functions, call.at)))
+                entry = (op, number, call.period, function, arguments, values, links, functions, call.at)
+                prepared.append((call.when, entry))
         self.unrecorded = [p for when, p in prepared if when != RECORDED]
         self.recorded = [p for when, p in prepared if when != UNRECORDED]
 
-    def step(self, t: float, h: float, t_next: float, recorded: bool) -> BoundSlave | None:
-        """Run the plan for the step from ``t`` [s] by ``h`` to ``t_next``: the slave whose step
-        was discarded, or None; FmuError for a call that failed."""
+    def step(self, k: int, t: float, h: float, t_next: float, recorded: bool) -> BoundSlave | None:
+        """Run the plan for base step ``k`` from ``t`` [s] by ``h`` to ``t_next``: the slave whose
+        step was discarded, or None; FmuError for a call that failed."""
+        calls, n = self.calls, self.base.steps
         for entry in self.recorded if recorded else self.unrecorded:
-            code = entry[0]
-            if code == 0:
-                if not entry[2](t, h):
-                    return self.calls[entry[1]].bound
+            code, number, period = entry[0], entry[1], entry[2]
+            if period != 1 and not calls[number].due(k, n):
                 continue
-            if code == 1:
-                _, _, function, arguments, values, links, functions, fraction = entry
+            if code in _STEPS:
+                if not entry[3](t, h if period == 1 else self.base.span(k, period)):
+                    return calls[number].bound
+                continue
+            if code in _SETS:
+                _, _, _, function, arguments, values, links, functions, fraction = entry
                 for i, array, j in links:
                     values[i] = array[j]
                 at = t_next if fraction == 1.0 else t + fraction * h if fraction else t
@@ -101,8 +125,8 @@ class PythonSteps:
                     values[i] = fn(at)
                 status = function(*arguments)
             else:
-                status = entry[2](*entry[3])
+                status = entry[3](*entry[4])
             if status > 1:
-                call = self.calls[entry[1]]
+                call = calls[number]
                 raise call.bound.slave.failure(call.name(), status, call.failure_time(t, t_next))
         return None

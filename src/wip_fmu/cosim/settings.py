@@ -27,6 +27,8 @@ class Settings:
     output_interval: float | None = None  # None: every step
     algorithm: str = "gauss-seidel"  # or "jacobi"
     executor: str = "compiled"  # or "python"
+    #: (component, its communication step [s]) for components that step at a multiple of ``step``
+    rates: tuple[tuple[str, float], ...] = ()
 
     def problem(self) -> tuple[str, str] | None:
         """The first rule these settings break, as (field, reason), or None."""
@@ -49,7 +51,15 @@ class Settings:
         interval = self.output_interval
         if interval is not None and not (math.isfinite(interval) and interval >= self.step):
             return "output_interval", f"must be >= step ({self.step:g} s), got {self.output_interval:g}"
+        for name, rate in self.rates:
+            if period_of(rate, self.step) is None:
+                return f"rates.{name}", f"must be a whole multiple of the step ({self.step:g} s), got {rate!r}"
         return None
+
+    @property
+    def periods(self) -> dict[str, int]:
+        """Component -> its period in base steps (the components of ``rates``; the others: 1)."""
+        return {name: period_of(rate, self.step) or 1 for name, rate in self.rates}
 
     def with_step(self, step: float) -> Settings:
         """These settings with another step; an output interval finer than it is dropped (every step)."""
@@ -64,6 +74,15 @@ class Settings:
         if self.output_interval is None:
             return 1
         return max(1, min(round(self.output_interval / self.step), MAX_STEPS + 1))
+
+
+def period_of(rate: float, step: float) -> int | None:
+    """How many base steps ``step`` make a component's communication step ``rate`` [s] (to 1e-9
+    relative), or None when it is not a whole multiple (or no positive finite number)."""
+    if isinstance(rate, bool) or not isinstance(rate, int | float) or not (math.isfinite(rate) and rate > 0):
+        return None
+    period = round(rate / step)
+    return period if period >= 1 and abs(period * step - rate) <= 1e-9 * rate else None
 
 
 def communication_steps(settings: Settings) -> tuple[int, float]:
@@ -88,6 +107,13 @@ class TimeBase:
     @property
     def steps(self) -> int:
         return self.whole + (self.last > 0.0)
+
+    def span(self, k: int, period: int) -> float:
+        """The length [s] of a step of ``period`` base steps from base step ``k``: ``period`` times
+        the step, or less where it reaches the stop (period 1: the base step, as :meth:`points`)."""
+        if k + period <= self.whole:
+            return period * self.settings.step
+        return (self.whole - k) * self.settings.step + self.last
 
     def point(self, k: int) -> float:
         """Communication point ``k`` [s]: the start of step k, the end of step k - 1."""

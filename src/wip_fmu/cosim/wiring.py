@@ -45,6 +45,8 @@ class Wiring:
         self.bound: dict[str, BoundSlave] = {}
         self.chain: list[BoundSlave] = []
         self.exchange = Exchange([])
+        #: component -> its period in base steps, where it is not 1 (the master's settings.rates)
+        self.periods: dict[str, int] = {}
         self._opened: list[Slave] = []
 
     def open(self) -> None:

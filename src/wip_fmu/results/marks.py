@@ -9,11 +9,13 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class Marks:
     """The boundary layer +-``phi`` [rad/s] on the panels of s, the ``events`` [(time [s], what)]
-    as vertical lines, and ``fell_at`` [s], the time the body reached the ground, as a red line."""
+    as vertical lines, ``fell_at`` [s], the time the body reached the ground, as a red line, and
+    the components whose outputs are ``held`` between their own steps (drawn as steps)."""
 
     phi: float | None = None
     events: tuple[tuple[float, str], ...] = ()
     fell_at: float | None = None
+    held: tuple[str, ...] = ()
 
 
 def event_mark(time: float, port: str, value: object) -> tuple[float, str]:

@@ -126,7 +126,8 @@ def _draw(axes, series: dict[tuple[str, bool], tuple[np.ndarray, np.ndarray]], p
     drawn = False
     for name, label in panel.lines:
         if (name, panel.log_abs) in series:
-            axes.plot(*series[name, panel.log_abs], label=label, linewidth=1.0)
+            steps = "steps-post" if name.split(".", 1)[0] in marks.held else "default"
+            axes.plot(*series[name, panel.log_abs], label=label, linewidth=1.0, drawstyle=steps)
             drawn = True
     if not drawn:
         axes.set_visible(False)

@@ -275,12 +275,13 @@ class Beside:
     stop_time: float | None = None  # [s]
     phi: float | None = None  # the controller's boundary layer [rad/s], when it has one
     ground: str | None = None  # the column that says the body is on the ground
+    held: tuple[str, ...] = ()  # the components stepped slower than the base step (summary's rates)
     events: tuple[tuple[float, str], ...] = ()  # (time [s], what) of the scenario's [[event]]s
 
     @property
     def marks(self) -> Marks:
         """What the run's figures marked: its boundary layer, its events, its fall."""
-        return Marks(self.phi, self.events, self.stop_time if self.fell else None)
+        return Marks(self.phi, self.events, self.stop_time if self.fell else None, self.held)
 
 
 def summary_beside(results_csv: Path) -> Beside:
@@ -310,7 +311,10 @@ def summary_beside(results_csv: Path) -> Beside:
 
     top = table(document, "(the file)")
     scenario, metrics = entry(top, "scenario", "scenario"), entry(top, "metrics", "metrics")
-    drawn = entry(top, "drawn", "drawn")
+    drawn, rates = entry(top, "drawn", "drawn"), entry(top, "rates", "rates")
+    step = entry(scenario, "settings", "scenario.settings").get("step")
+    slower = (lambda rate: numeric(rate) and rate > step * (1 + 1e-9)) if numeric(step) else (lambda _rate: False)
+    held = tuple(sorted(name for name, rate in rates.items() if slower(rate)))
     body, phi, ground = drawn.get("body"), drawn.get("boundary_layer"), drawn.get("ground_contact")
     for key, name in (("body", body), ("ground_contact", ground)):
         if name is not None and not isinstance(name, str):
@@ -332,5 +336,6 @@ def summary_beside(results_csv: Path) -> Beside:
         stop_time=float(stop) if numeric(stop) else None,
         phi=float(phi) if numeric(phi) else None,
         ground=ground,
+        held=held,
         events=tuple(sorted(events)),
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import csv
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +50,7 @@ def from_document(document: dict[str, Any], path: Path, located: dict[Path, Path
         if name in (*SECTIONS, *template.tables) or not name.isidentifier():
             raise system.error(f"fmus.{name}", "a component name must be an identifier and not a section name")
     fmi = _fmi_version(system)
+    settings = _rates(system.table("rates"), settings, [*template.fmus, *added])
     connect = system.strings("connect")
     disconnect = system.strings("disconnect")
     for key, texts in (("connect", connect), ("disconnect", disconnect)):
@@ -154,6 +156,24 @@ def _timing(table: TomlTable) -> TimingSpec:
     levels.done()
     table.done()
     return TimingSpec(delay, tuple(quantization), jitter, seed)
+
+
+def _rates(table: TomlTable, settings: Settings, components: list[str]) -> Settings:
+    """``settings`` with ``[system.rates]``: a component's communication step [s], a whole multiple of
+    the base step (``[simulation] step``); a component it does not name steps at the base step."""
+    rates = []
+    for name in list(table.data):
+        if name not in components:
+            raise table.error(
+                name, f"no component '{name}'{did_you_mean(name, components)} (the system has {', '.join(components)})"
+            )
+        rates.append((name, table.number(name, minimum=0.0, above=True)))
+    table.done()
+    settings = replace(settings, rates=tuple(rates))
+    problem = settings.problem()
+    if problem is not None:
+        raise table.error(problem[0].removeprefix("rates."), problem[1])
+    return settings
 
 
 def _settings(table: TomlTable) -> Settings:

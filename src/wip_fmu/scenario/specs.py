@@ -130,6 +130,8 @@ class Scenario:
         if output_interval is not None:
             settings = replace(settings, output_interval=output_interval)
         problem = settings.problem()
+        if problem is not None and problem[0].startswith("rates.") and step is not None:
+            raise ScenarioError(f"--step {step:g}: system.{problem[0]} {problem[1].replace('the step', 'this step')}")
         if problem is not None:
             given = {"step": step, "stop": stop, "output_interval": output_interval}
             field = (
