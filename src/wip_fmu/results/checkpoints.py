@@ -52,7 +52,8 @@ def identity(setup: Setup) -> dict[str, Any]:
     return {
         "wip-fmu": __version__,
         "scenario": scenario_sha256(setup.scenario),
-        "settings": {k: v for k, v in asdict(setup.settings).items() if k != "executor"},  # same bits either way
+        # same bits either way of the executor; as JSON has it (the rates' pairs are lists there)
+        "settings": json.loads(json.dumps({k: v for k, v in asdict(setup.settings).items() if k != "executor"})),
         "guids": {c.name: model_description(c.fmu).guid for c in setup.system.components},
     }
 
