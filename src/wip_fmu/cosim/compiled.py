@@ -21,6 +21,7 @@ from . import plan_encoding as encoding
 from .exchange import C_FUNCTION
 from .plan import Call
 from .plan_encoding import TYPE_CODES, Outcome
+from .slave import StepFlagsError
 from .system import Port
 
 if TYPE_CHECKING:
@@ -32,7 +33,7 @@ if TYPE_CHECKING:
 CHUNK = 4096
 
 #: what wip_run returns
-CHUNK_DONE, ROWS_FULL, DISCARDED, FAILED = (int(o) for o in Outcome)
+CHUNK_DONE, ROWS_FULL, DISCARDED, FAILED, TERMINATED, UNEXPECTED = (int(o) for o in Outcome)
 
 
 _LIBRARY: list[Any] = []  # the loaded loop, once per process
@@ -177,4 +178,9 @@ class CompiledSteps:
             call = self.calls[cursor.failed]
             t, t_next = self.base.point(cursor.k), self.base.point(cursor.k + 1)
             raise call.bound.slave.failure(call.name(), int(cursor.status), call.failure_time(t, t_next))
+        if outcome == UNEXPECTED:
+            call = self.calls[cursor.failed]
+            raise StepFlagsError(call.bound.slave.name, self.base.point(cursor.k), int(cursor.status))
+        if outcome == TERMINATED:
+            self.calls[cursor.failed].bound.terminate_asked = True
         return outcome, int(cursor.k), self.calls[cursor.failed] if outcome == DISCARDED else None

@@ -8,7 +8,7 @@ import ctypes
 from collections.abc import Callable
 from typing import Any
 
-from .slave import Slave
+from .slave import Slave, StepFlagsError
 from .system import Port, System
 from .values import Kind, c_value, from_c
 
@@ -83,6 +83,8 @@ class BoundSlave:
             kind = next(kinds[v] for v in [*inputs, *outputs] if kinds[v].name == name)
             self.channels[name] = Channel(slave, kind, of(inputs), of(outputs), of(connected))
         self.component = slave.fmu.component
+        #: an FMI 3.0 step asked to terminate the simulation (its terminateSimulation)
+        self.terminate_asked = False
         # the FMU's own fmiXDoStep (the compiled loop calls it too)
         if slave.fmi == 3:
             self.do_step = slave.raw("fmi3DoStep")
@@ -130,9 +132,16 @@ class BoundSlave:
         raise self.slave.failure("fmi2DoStep", status, t)
 
     def _step3(self, t: float, h: float) -> bool:
-        """fmi3DoStep, noSetFMUStatePriorToCurrentPoint true: True when done, False on discard."""
+        """fmi3DoStep, noSetFMUStatePriorToCurrentPoint true: True when done (``terminate_asked``
+        set when the FMU asks to end the run), False on discard; a flag the master did not allow
+        (earlyReturn, eventHandlingNeeded) is a :class:`~.slave.StepFlagsError`."""
         status = self.do_step(self.component, t, h, True, *self._step_out)
         if status < 2:
+            event, terminate, early, _ = self._flags
+            if early.value or event.value:
+                raise StepFlagsError(self.slave.name, t, 1 if early.value else 2)
+            if terminate.value:
+                self.terminate_asked = True
             return True
         if status == 2:
             return False

@@ -190,6 +190,7 @@ def _run_python(steps: PythonSteps, loop: _Loop) -> Result:
     step, apply, begin = steps.step, loop.schedule.apply, loop.algorithm.begin
     record_delays = bool(wiring.delays)
     checkpoint = loop.checkpoint if loop.checkpoints is not None else None  # nothing per step without
+    may_terminate = [b for b in wiring.chain if b.slave.fmi == 3]  # fmi3DoStep's terminateSimulation
     for k, t, h, t_next, recorded in base.points(loop.first):
         replanned = apply(wiring, t)
         if replanned:
@@ -201,8 +202,11 @@ def _run_python(steps: PythonSteps, loop: _Loop) -> Result:
         if record_delays:
             wiring.record(k + 1)
         stop_time = t_next
-        if recorded:
+        asking = next((b for b in may_terminate if b.terminate_asked), None) if may_terminate else None
+        if recorded or asking is not None:
             recorder(stop_time)
+        if asking is not None:
+            return _terminated(wiring, recorder, steps, asking, stop_time)
         if progress is not None and k % PROGRESS_EVERY == 0:
             progress(t)
         if pacer is not None:
@@ -234,6 +238,9 @@ def _run_compiled(steps: compiled.CompiledSteps, loop: _Loop) -> Result:
         outcome, k, failed = steps.run(k, k_end)
         if failed is not None:
             return _discarded(wiring, recorder, steps, failed.bound, base.point(k), base.point(k))
+        if outcome == compiled.TERMINATED:
+            asking = next(b for b in wiring.chain if b.terminate_asked)
+            return _terminated(wiring, recorder, steps, asking, base.point(k))
         if progress is not None and (k - 1) % PROGRESS_EVERY == 0:
             progress(base.point(k - 1))
         if pacer is not None:
@@ -251,6 +258,12 @@ def _discarded(
     failed.pull(t)  # allowed after a discarded step: how the component stopped
     final = {f"{failed.slave.name}.{o}": value for o, value in failed.values().items()}
     return _result(wiring, recorder, steps, "discarded", message, stop_time, failed.slave.name, final)
+
+
+def _terminated(wiring: Wiring, recorder: Recorder, steps: Steps, asking: BoundSlave, stop_time: float) -> Result:
+    """The run's result after ``asking``'s step to ``stop_time`` [s] asked to end the simulation."""
+    message = f"{asking.slave.name}: fmi3DoStep asked to terminate the simulation at t = {stop_time:.9g} s"
+    return _result(wiring, recorder, steps, "terminated", message, stop_time, asking.slave.name)
 
 
 def _result(

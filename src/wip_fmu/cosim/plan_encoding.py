@@ -58,6 +58,11 @@ class Outcome(IntEnum):
     ROWS_FULL = 1
     DISCARDED = 2
     FAILED = 3
+    #: an FMI 3.0 step asked to terminate the simulation: the step's calls done, its row recorded
+    TERMINATED = 4
+    #: an FMI 3.0 step answered OK with a flag the master did not allow (status: 1 earlyReturn,
+    #: 2 eventHandlingNeeded): it instantiates without early return and event mode
+    UNEXPECTED = 5
 
 
 #: the C types a recorded column may have, by their code (TYPE_<name> in the header)

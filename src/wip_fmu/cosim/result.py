@@ -16,7 +16,7 @@ class Result:
     columns: list[str]
     data: np.ndarray
     status: str  # "completed", "discarded" (a clean stop, e.g. the body on the ground), "error",
-    # "interrupted" (a paced run asked to stop: a signal)
+    # "interrupted" (a paced run asked to stop: a signal), "terminated" (an FMI 3.0 FMU asked to end it)
     message: str = ""
     stop_time: float = 0.0
     guids: dict[str, str] = field(default_factory=dict)

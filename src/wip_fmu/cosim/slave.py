@@ -58,6 +58,21 @@ class FmuError(RunError):
         super().__init__(f"{instance}: {call} returned {label} at t = {time:.9g} s{detail}")
 
 
+class StepFlagsError(FmuError):
+    """An fmi3DoStep that answered OK with a flag this master did not allow (it instantiates with
+    eventModeUsed and earlyReturnAllowed false, so an FMU may set neither)."""
+
+    FLAGS = {1: "returned early (earlyReturn)", 2: "asked for event handling (eventHandlingNeeded)"}
+
+    def __init__(self, instance: str, time: float, flag: int) -> None:
+        self.instance, self.call, self.time, self.status, self.log = instance, "fmi3DoStep", time, 3, []
+        RunError.__init__(
+            self,
+            f"{instance}: fmi3DoStep from t = {time:.9g} s {self.FLAGS[flag]}, which this master does not allow "
+            "(it instantiates without early return and event mode)",
+        )
+
+
 class UnknownVariableError(InputError, KeyError):
     """A variable name that the FMU does not have."""
 

@@ -68,15 +68,20 @@ static double span(const Plan *plan, int64_t k, int64_t period) {
     return (double)(plan->whole - k) * plan->step + plan->last;
 }
 
-/* one op at step k; its status (an FMI status) */
-static int call(const Instruction *op, double t, double h) {
+/* what an FMI 3.0 step answered besides its status */
+typedef struct {
     bool event_handling_needed, terminate_simulation, early_return;
     double last_successful_time;
+} StepFlags;
+
+/* one op at step k; its status (an FMI status), an FMI 3.0 step's flags in *flags */
+static int call(const Instruction *op, double t, double h, StepFlags *flags) {
     switch (op->op) {
     case OP_STEP2: return ((step2_fn)op->function)(op->instance, t, h, 1);
     case OP_STEP3:
-        return ((step3_fn)op->function)(op->instance, t, h, true, &event_handling_needed, &terminate_simulation,
-                                        &early_return, &last_successful_time);
+        return ((step3_fn)op->function)(op->instance, t, h, true, &flags->event_handling_needed,
+                                        &flags->terminate_simulation, &flags->early_return,
+                                        &flags->last_successful_time);
     case OP_SET2: return ((set2_fn)op->function)(op->instance, op->refs, op->n, op->values);
     case OP_GET2: return ((get2_fn)op->function)(op->instance, op->refs, op->n, op->values);
     case OP_SET3: return ((set3_fn)op->function)(op->instance, op->refs, op->n, op->values, op->n);
@@ -101,6 +106,7 @@ int wip_run(const Plan *plan, Cursor *cursor) {
         double h = k < plan->whole ? plan->step : plan->last;
         double t_next = k < plan->whole ? plan->start + (double)(k + 1) * plan->step : plan->stop;
         bool recorded = (k + 1) % plan->every == 0 || k + 1 == plan->n;
+        int64_t terminating = -1; /* the first step that asked to terminate: the rest of the step runs */
         for (int64_t i = 0; i < plan->n_calls; i++) {
             const Instruction *op = &plan->calls[i];
             if ((op->when == WHEN_RECORDED && !recorded) || (op->when == WHEN_UNRECORDED && recorded))
@@ -109,13 +115,27 @@ int wip_run(const Plan *plan, Cursor *cursor) {
             if (op->op == OP_SET2 || op->op == OP_SET3)
                 fill(op, cursor, op->at_next ? k + 1 : k, plan->n_sources);
             bool step = op->op == OP_STEP2 || op->op == OP_STEP3;
-            int status = call(op, t, step && op->period != 1 ? span(plan, k, op->period) : h);
+            StepFlags flags = {false, false, false, 0.0};
+            int status = call(op, t, step && op->period != 1 ? span(plan, k, op->period) : h, &flags);
             if (status > 1 || (step && status == 2)) {
                 cursor->k = k;
                 cursor->failed = i;
                 cursor->status = status;
                 return step && status == 2 ? RUN_DISCARDED : RUN_FAILED;
             }
+            if (flags.early_return || flags.event_handling_needed) {
+                cursor->k = k;
+                cursor->failed = i;
+                cursor->status = flags.early_return ? 1 : 2;
+                return RUN_UNEXPECTED;
+            }
+            if (flags.terminate_simulation && terminating < 0) terminating = i;
+        }
+        if (terminating >= 0) { /* its row, recorded point or not: the run ends at t_next */
+            if (cursor->rows_written < cursor->max_rows) record(plan, cursor, t_next, k + 1);
+            cursor->k = k + 1;
+            cursor->failed = terminating;
+            return RUN_TERMINATED;
         }
         if (recorded) {
             record(plan, cursor, t_next, k + 1);
