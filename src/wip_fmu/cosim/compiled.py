@@ -25,6 +25,7 @@ from .slave import StepFlagsError
 from .system import Port
 
 if TYPE_CHECKING:
+    from .exchange import BoundSlave
     from .recorder import Recorder
     from .settings import TimeBase
     from .wiring import Wiring
@@ -160,9 +161,10 @@ class CompiledSteps:
                 table[:, j] = [fn(t) for t in times]
         return table
 
-    def run(self, k0: int, k_end: int) -> tuple[int, int, Call | None]:
-        """Steps ``k0`` to ``k_end`` - 1 (fewer when one is discarded): (what ended them, the next
-        step, the call discarded). FmuError for a call that failed, after the rows before it are kept."""
+    def run(self, k0: int, k_end: int) -> tuple[Outcome, int, BoundSlave | None]:
+        """Steps ``k0`` to ``k_end`` - 1 (fewer when one is discarded or asks to end the run):
+        (what ended them, the next step, the slave that discarded or asked). FmuError for a call
+        that failed, after the rows before it are kept."""
         table = self.table(k0, k_end)
         rows, cursor = self.recorder.rows, self.cursor
         cursor.table, cursor.table_k0 = table.ctypes.data, k0
@@ -181,6 +183,5 @@ class CompiledSteps:
         if outcome == UNEXPECTED:
             call = self.calls[cursor.failed]
             raise StepFlagsError(call.bound.slave.name, self.base.point(cursor.k), int(cursor.status))
-        if outcome == TERMINATED:
-            self.calls[cursor.failed].bound.terminate_asked = True
-        return outcome, int(cursor.k), self.calls[cursor.failed] if outcome == DISCARDED else None
+        stopped = self.calls[cursor.failed].bound if outcome in (DISCARDED, TERMINATED) else None
+        return Outcome(outcome), int(cursor.k), stopped

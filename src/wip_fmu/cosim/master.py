@@ -22,6 +22,7 @@ from .events import Event, EventSchedule
 from .exchange import BoundSlave, Source
 from .pacing import Pacer, StopRequested
 from .plan import Call, PythonSteps
+from .plan_encoding import Outcome
 from .recorder import Recorder
 from .result import Result
 from .row_store import Rows
@@ -101,9 +102,7 @@ def _simulate(
         if pacer is not None:
             pacer.begin(base.point(first), settings.step)
         loop = _Loop(wiring, algorithm, schedule, recorder, base, progress, pacer, checkpoints, first)
-        if isinstance(steps, compiled.CompiledSteps):
-            return _run_compiled(steps, loop)
-        return _run_python(steps, loop)
+        return _run(steps, loop)
     except StopRequested as stop:
         assert recorder is not None and steps is not None
         return _result(wiring, recorder, steps, "interrupted", stop.reason, stop.time)
@@ -145,7 +144,7 @@ def executor(calls: list[Call], wiring: Wiring, recorder: Recorder, base: TimeBa
                 return compiled.CompiledSteps(calls, wiring, recorder, base)
             except (NativeBuildError, OutputError, OSError) as error:  # the same bits, slower
                 reason = f"the compiled loop could not be built: {error}".splitlines()[0]
-    return PythonSteps(calls, base, reason)
+    return PythonSteps(calls, wiring, recorder, base, reason)
 
 
 @dataclass(frozen=True)
@@ -183,42 +182,10 @@ def _resumed(snapshot: Snapshot, wiring: Wiring, schedule: EventSchedule, record
     schedule.skip(snapshot.events_applied)
 
 
-def _run_python(steps: PythonSteps, loop: _Loop) -> Result:
-    """The steps one by one through the Python executor."""
-    wiring, recorder, base, progress, pacer = loop.wiring, loop.recorder, loop.base, loop.progress, loop.pacer
-    stop_time = base.settings.start
-    step, apply, begin = steps.step, loop.schedule.apply, loop.algorithm.begin
-    record_delays = bool(wiring.delays)
-    checkpoint = loop.checkpoint if loop.checkpoints is not None else None  # nothing per step without
-    may_terminate = [b for b in wiring.chain if b.slave.fmi == 3]  # fmi3DoStep's terminateSimulation
-    for k, t, h, t_next, recorded in base.points(loop.first):
-        replanned = apply(wiring, t)
-        if replanned:
-            steps.bind()
-            begin(wiring, t, replanned)
-        failed = step(k, t, h, t_next, recorded)
-        if failed is not None:
-            return _discarded(wiring, recorder, steps, failed, t, stop_time)
-        if record_delays:
-            wiring.record(k + 1)
-        stop_time = t_next
-        asking = next((b for b in may_terminate if b.terminate_asked), None) if may_terminate else None
-        if recorded or asking is not None:
-            recorder(stop_time)
-        if asking is not None:
-            return _terminated(wiring, recorder, steps, asking, stop_time)
-        if progress is not None and k % PROGRESS_EVERY == 0:
-            progress(t)
-        if pacer is not None:
-            pacer(t_next)
-        if checkpoint is not None:
-            checkpoint(k + 1)
-    return _result(wiring, recorder, steps, "completed", "", stop_time)
-
-
-def _run_compiled(steps: compiled.CompiledSteps, loop: _Loop) -> Result:
-    """The steps through the compiled loop, in chunks that end before an event is due, after each
-    progress point, and at most ``compiled.CHUNK`` long (one step when paced)."""
+def _run(steps: Steps, loop: _Loop) -> Result:
+    """The steps through either executor, in chunks that end before an event is due, after each
+    progress point, at the next checkpoint and at most ``compiled.CHUNK`` long (one step when
+    paced), the events applied at each chunk's start."""
     wiring, recorder, base, progress, pacer = loop.wiring, loop.recorder, loop.base, loop.progress, loop.pacer
     schedule, algorithm = loop.schedule, loop.algorithm
     k, n = loop.first, base.steps
@@ -235,12 +202,11 @@ def _run_compiled(steps: compiled.CompiledSteps, loop: _Loop) -> Result:
             k_end = k + 1
         if loop.checkpoints is not None:
             k_end = min(k_end, loop.checkpoints.next_after(k))
-        outcome, k, failed = steps.run(k, k_end)
-        if failed is not None:
-            return _discarded(wiring, recorder, steps, failed.bound, base.point(k), base.point(k))
-        if outcome == compiled.TERMINATED:
-            asking = next(b for b in wiring.chain if b.terminate_asked)
-            return _terminated(wiring, recorder, steps, asking, base.point(k))
+        outcome, k, stopped = steps.run(k, k_end)
+        if outcome == Outcome.DISCARDED and stopped is not None:
+            return _discarded(wiring, recorder, steps, stopped, base.point(k), base.point(k))
+        if outcome == Outcome.TERMINATED and stopped is not None:
+            return _terminated(wiring, recorder, steps, stopped, base.point(k))
         if progress is not None and (k - 1) % PROGRESS_EVERY == 0:
             progress(base.point(k - 1))
         if pacer is not None:

@@ -10,12 +10,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from .plan_encoding import Op, Phase, When
+from .plan_encoding import Op, Outcome, Phase, When
 
 if TYPE_CHECKING:
     from .exchange import BoundSlave, Channel
+    from .recorder import Recorder
     from .settings import TimeBase
     from .timing import TimedStep
+    from .wiring import Wiring
 
 #: when a call runs
 ALWAYS, RECORDED, UNRECORDED = When.ALWAYS, When.RECORDED, When.UNRECORDED
@@ -72,13 +74,39 @@ class Call:
 
 
 class PythonSteps:
-    """A plan run call by call through ctypes with arguments prepared once: the reference executor."""
+    """A plan run call by call through ctypes with arguments prepared once: the reference executor.
+    Its :meth:`run` is the compiled executor's (:class:`~.compiled.CompiledSteps`), so that the
+    master has one run loop over either."""
 
     name = "python"
 
-    def __init__(self, calls: list[Call], base: TimeBase, reason: str = "") -> None:
-        self.calls, self.base, self.reason = calls, base, reason  # why it runs where the compiled loop was asked
+    def __init__(self, calls: list[Call], wiring: Wiring, recorder: Recorder, base: TimeBase, reason: str = "") -> None:
+        self.calls, self.wiring, self.recorder, self.base = calls, wiring, recorder, base
+        self.reason = reason  # why it runs where the compiled loop was asked
+        self.may_terminate = [b for b in wiring.chain if b.slave.fmi == 3]  # fmi3DoStep's terminateSimulation
         self.bind()
+
+    def run(self, k0: int, k_end: int) -> tuple[Outcome, int, BoundSlave | None]:
+        """Steps ``k0`` to ``k_end`` - 1 (fewer when one is discarded or asks to end the run):
+        (what ended them, the next step, the slave that discarded or asked); FmuError for a call
+        that failed, the rows before it kept."""
+        base, recorder, record_delays, asking = self.base, self.recorder, bool(self.wiring.delays), None
+        whole, step, last, every, n = base.whole, base.settings.step, base.last, base.settings.every, base.steps
+        for k in range(k0, k_end):
+            t, t_next = base.point(k), base.point(k + 1)
+            recorded = (k + 1) % every == 0 or k + 1 == n
+            failed = self.step(k, t, step if k < whole else last, t_next, recorded)
+            if failed is not None:
+                return Outcome.DISCARDED, k, failed
+            if record_delays:
+                self.wiring.record(k + 1)
+            if self.may_terminate:
+                asking = next((b for b in self.may_terminate if b.terminate_asked), None)
+            if recorded or asking is not None:
+                recorder(t_next)
+            if asking is not None:
+                return Outcome.TERMINATED, k + 1, asking
+        return Outcome.CHUNK_DONE, k_end, None
 
     def bind(self) -> None:
         """Prepare each call (again after the origins of the inputs changed: an event)."""
