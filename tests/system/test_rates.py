@@ -118,3 +118,16 @@ def test_events_between_a_slow_components_steps_give_the_same_bits_in_both_execu
     assert compiled.complete and np.array_equal(compiled.data, python.data)
     held = compiled["plant.u_applied"][(compiled["time"] > 0.0124) & (compiled["time"] < 0.0172)]
     assert np.all(held == 0.0)
+
+
+@pytest.mark.parametrize("command", ["export-ssp", "export-container"])
+def test_an_export_of_a_system_with_rates_is_refused_in_one_line(fmus, tmp_path, capsys, command):
+    target = tmp_path / ("out.ssp" if command == "export-ssp" else "out.fmu")
+    code = main([command, str(scenario(tmp_path)), "-o", str(target), "--fmus", str(fmus["WipPlant"].parent)])
+    err = capsys.readouterr().err
+    assert (
+        code == 2
+        and err.count("\n") == 1
+        and "system.rates.controller: a component's own rate cannot be exported" in err
+    )
+    assert not target.exists()

@@ -50,9 +50,16 @@ def _version_error(scenario: Path, what: str) -> ExportError:
 
 
 def check_version(scenario: Scenario) -> None:
-    """Refuse a scenario on built FMUs of a version the exports cannot hold, before they are built."""
+    """Refuse a scenario on built FMUs of a version the exports cannot hold, or with components at
+    rates of their own, which neither format expresses, before anything is built."""
     if scenario.fmi != EXPORTED_FMI:
         raise _version_error(scenario.path, f"the run is on FMI {scenario.fmi}.0 FMUs ([system] fmi or --fmi)")
+    slow = sorted(name for name, period in scenario.settings.periods.items() if period > 1)
+    if slow:
+        raise ExportError(
+            f"{scenario.path}: system.rates.{slow[0]}: a component's own rate cannot be exported (SSP 1.0 and "
+            "fmucontainer give one communication step to every component)"
+        )
 
 
 def _disturbance_source(setup: Setup) -> Sum | None:
