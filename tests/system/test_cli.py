@@ -220,7 +220,7 @@ def test_list_gives_the_shipped_scenarios_then_the_sweeps_but_no_sweep_base(caps
     lines = capsys.readouterr().out.splitlines()
     names = [line.split()[0] for line in lines]
     sweeps = [line.split()[1] for line in lines if line.startswith("sweep ")]
-    assert sweeps == ["computation_delay", "lqr_vs_tsmc", "mass_mismatch_mc", "sampling_rate"]
+    assert sweeps == ["computation_delay", "controller_rate", "lqr_vs_tsmc", "mass_mismatch_mc", "sampling_rate"]
     assert "paper" in names and "comparison_base" not in names and names.index("paper") < names.index("sweep")
     for name in sweeps:  # each is what `wip-fmu sweep NAME` finds
         assert find(name, "sweeps").stem == name

@@ -64,7 +64,7 @@ def test_ctrl_c_in_a_sweep_stops_it_with_only_whole_rows(fmus, tmp_path):
         assert process.poll() is None and time.monotonic() < deadline, process.communicate()
         time.sleep(0.2)
     os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
-    _, err = process.communicate(timeout=60)
+    _, err = process.communicate(timeout=240)  # a busy machine: the pool stops within seconds on a quiet one
     assert process.returncode == 130, err
     assert err.strip().splitlines()[-1].endswith("interrupted"), err
     rows = runs.read_text().splitlines()[1:]

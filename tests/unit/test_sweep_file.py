@@ -90,7 +90,14 @@ def test_bad_sweep_files_are_one_line(tmp_path, text, reason):
 
 
 @pytest.mark.parametrize(
-    "name, runs", [("sampling_rate", 16), ("lqr_vs_tsmc", 360), ("mass_mismatch_mc", 200), ("computation_delay", 52)]
+    "name, runs",
+    [
+        ("sampling_rate", 16),
+        ("controller_rate", 64),
+        ("lqr_vs_tsmc", 360),
+        ("mass_mismatch_mc", 200),
+        ("computation_delay", 52),
+    ],
 )
 def test_the_shipped_sweeps_load(name, runs):
     sweep = load(Path(__file__).parents[2] / "sweeps" / f"{name}.toml")
