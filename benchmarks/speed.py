@@ -10,7 +10,8 @@ Prints a table (times are the best of --repeat runs; ratios are what carry acros
   below as often as each of them; and the same on our runtime;
 - our master stepping those three trivial FMUs: its own overhead;
 - our master on scenarios/paper.toml at 0.1 ms and 1 ms: wall time, us per step, ratio to the
-  floor, peak memory (RSS of a process that does only that run); and at 0.1 ms on the FMI 3.0
+  floor, peak memory (RSS of a process that does only that run); at 0.1 ms with the controller and
+  the observer at 1 ms (``[system.rates]``, the ratio also to the single-rate run); and at 0.1 ms on the FMI 3.0
   versions of the same FMUs (built into a temporary folder); each with the compiled executor (the
   default) and the Python one; each run in ROUNDS interleaved rounds, the best kept;
 - the same three FMUs stepped by a hand-written loop (prepared ctypes calls, no master): the least
@@ -51,6 +52,8 @@ ROOT = Path(__file__).parents[1]
 PAPER = ROOT / "scenarios" / "paper.toml"
 #: interleaved rounds of the paper runs (the best of each is kept)
 ROUNDS = 2
+#: the multi-rate run's components at their own communication step [s] (an executor "+rates")
+RATES = (("controller", 1e-3), ("observer", 1e-3))
 
 
 def best(repeat: int, run) -> float:  # noqa: ANN001
@@ -59,7 +62,8 @@ def best(repeat: int, run) -> float:  # noqa: ANN001
 
 def timed_master(fmu_dir: Path, step: float, stop: float, fmi: int = 2, executor: str = "compiled") -> float:
     setup = bind(replace(load(PAPER).with_settings(step=step, stop=stop), fmi=fmi), fmu_dir)
-    settings = replace(setup.settings, executor=executor)
+    executor, _, rated = executor.partition("+")
+    settings = replace(setup.settings, executor=executor, rates=RATES if rated else ())
     started = time.perf_counter()
     result = simulate(setup.system, settings, setup.sources, setup.events)
     wall = time.perf_counter() - started
@@ -298,7 +302,8 @@ def main() -> None:
     # memory of the process it was forked from (Linux keeps ru_maxrss across exec)
     fmi3_dir = Path(fmi3.name)
     subprocess.run([sys.executable, "-m", "wip_fmu.cli", "build", "--fmi", "3", "-o", str(fmi3_dir)], check=True)
-    runs = ((1e-4, fmu_dir, 2, "compiled"), (1e-3, fmu_dir, 2, "compiled"), (1e-4, fmi3_dir, 3, "compiled"))
+    runs = ((1e-4, fmu_dir, 2, "compiled"), (1e-4, fmu_dir, 2, "compiled+rates"), (1e-3, fmu_dir, 2, "compiled"))
+    runs += ((1e-4, fmi3_dir, 3, "compiled"),)
     runs += ((1e-4, fmu_dir, 2, "python"), (1e-4, fmi3_dir, 3, "python"))
     # in ROUNDS interleaved rounds, the best of each: the machine's speed drifts from minute to
     # minute, and the FMI 2.0 and 3.0 rows are compared
@@ -323,6 +328,9 @@ def main() -> None:
         this = measured[(step, fmi, executor)]
         us = this["wall"] / round(args.stop / step) * 1e6
         version = (", FMI 3.0 FMUs" if fmi == 3 else "") + (", Python executor" if executor == "python" else "")
+        if executor.endswith("+rates"):
+            single = measured[(step, fmi, "compiled")]["wall"]
+            version += f", controller and observer at 1 ms ({this['wall'] / single:.2f}x the single-rate run)"
         rows.append(
             (
                 f"our master, paper.toml at {step * 1e3:g} ms{version}",

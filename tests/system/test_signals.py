@@ -17,6 +17,13 @@ import pytest
 LONG = "[simulation]\nstop = 60.0\nstep = 1e-4\n"
 
 
+def _ctrl_c_as_at_a_terminal() -> None:
+    """In the child, before it starts: SIGINT to its default, as at a terminal. A test run started
+    in the background of a non-interactive shell has SIGINT ignored, which Python (and so the
+    sweep) keeps at its start: its Ctrl-C would never arrive (a CI harness met it)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_ends_the_run_cleanly(fmus, tmp_path, signum):
@@ -56,15 +63,16 @@ def test_ctrl_c_in_a_sweep_stops_it_with_only_whole_rows(fmus, tmp_path):
     command = [sys.executable, "-m", "wip_fmu.cli", "sweep", str(sweep), "-o", str(tmp_path / "out"), "-q"]
     command += ["--workers", "2", "--fmus", str(fmus["WipPlant"].parent)]
     process = subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
-    )
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        preexec_fn=_ctrl_c_as_at_a_terminal,
+    )  # fmt: skip
     runs = tmp_path / "out" / "runs.csv"
     deadline = time.monotonic() + 300.0
     while not (runs.exists() and len(runs.read_text().splitlines()) > 1):  # a first run completed
         assert process.poll() is None and time.monotonic() < deadline, process.communicate()
         time.sleep(0.2)
     os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
-    _, err = process.communicate(timeout=240)  # a busy machine: the pool stops within seconds on a quiet one
+    _, err = process.communicate(timeout=120)  # a busy machine: the pool stops within seconds on a quiet one
     assert process.returncode == 130, err
     assert err.strip().splitlines()[-1].endswith("interrupted"), err
     rows = runs.read_text().splitlines()[1:]
