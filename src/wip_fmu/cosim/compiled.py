@@ -33,10 +33,6 @@ if TYPE_CHECKING:
 #: the most steps of one call of the loop (the sources' table holds one more point)
 CHUNK = 4096
 
-#: what wip_run returns
-CHUNK_DONE, ROWS_FULL, DISCARDED, FAILED, TERMINATED, UNEXPECTED = (int(o) for o in Outcome)
-
-
 _LIBRARY: list[Any] = []  # the loaded loop, once per process
 
 
@@ -174,14 +170,14 @@ class CompiledSteps:
             cursor.rows, cursor.max_rows, cursor.rows_written = room.ctypes.data, len(room), 0
             outcome = self.loop(self.plan, cursor)
             rows.advance(cursor.rows_written)
-            if outcome != ROWS_FULL or cursor.k == k_end:
+            if outcome != Outcome.ROWS_FULL or cursor.k == k_end:
                 break
-        if outcome == FAILED:
+        if outcome == Outcome.FAILED:
             call = self.calls[cursor.failed]
             t, t_next = self.base.point(cursor.k), self.base.point(cursor.k + 1)
             raise call.bound.slave.failure(call.name(), int(cursor.status), call.failure_time(t, t_next))
-        if outcome == UNEXPECTED:
+        if outcome == Outcome.UNEXPECTED:
             call = self.calls[cursor.failed]
             raise StepFlagsError(call.bound.slave.name, self.base.point(cursor.k), int(cursor.status))
-        stopped = self.calls[cursor.failed].bound if outcome in (DISCARDED, TERMINATED) else None
+        stopped = self.calls[cursor.failed].bound if outcome in (Outcome.DISCARDED, Outcome.TERMINATED) else None
         return Outcome(outcome), int(cursor.k), stopped

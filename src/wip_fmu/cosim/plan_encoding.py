@@ -65,13 +65,13 @@ class Outcome(IntEnum):
     UNEXPECTED = 5
 
 
-#: the C types a recorded column may have, by their code (TYPE_<name> in the header)
-COLUMN_TYPES: tuple[Any, ...] = (
-    ctypes.c_double, ctypes.c_float, ctypes.c_int8, ctypes.c_uint8, ctypes.c_int16, ctypes.c_uint16,
-    ctypes.c_int32, ctypes.c_uint32, ctypes.c_int64, ctypes.c_uint64, ctypes.c_bool,
+#: the C types a recorded column may have, each with its name in the header (TYPE_<name>), by code
+_COLUMN_TYPES: tuple[tuple[str, Any], ...] = (
+    ("DOUBLE", ctypes.c_double), ("FLOAT", ctypes.c_float), ("INT8", ctypes.c_int8), ("UINT8", ctypes.c_uint8),
+    ("INT16", ctypes.c_int16), ("UINT16", ctypes.c_uint16), ("INT32", ctypes.c_int32), ("UINT32", ctypes.c_uint32),
+    ("INT64", ctypes.c_int64), ("UINT64", ctypes.c_uint64), ("BOOL", ctypes.c_bool),
 )  # fmt: skip
-TYPE_CODES = {ctype: code for code, ctype in enumerate(COLUMN_TYPES)}
-_TYPE_NAMES = ("DOUBLE", "FLOAT", "INT8", "UINT8", "INT16", "UINT16", "INT32", "UINT32", "INT64", "UINT64", "BOOL")
+TYPE_CODES = {ctype: code for code, (_, ctype) in enumerate(_COLUMN_TYPES)}
 
 #: a field: its name, its ctypes type (a name of a structure above it: a pointer to one) and its C declaration
 Field = tuple[str, Any, str]
@@ -164,7 +164,7 @@ def header() -> str:
         ("WHEN", [(m.name, m.value) for m in When]),
         ("PHASE", [(m.name, m.value) for m in Phase]),
         ("RUN", [(m.name, m.value) for m in Outcome]),
-        ("TYPE", list(zip(_TYPE_NAMES, range(len(COLUMN_TYPES))))),
+        ("TYPE", [(name, code) for code, (name, _) in enumerate(_COLUMN_TYPES)]),
     ):
         lines.append(_enum(prefix, members))
     for structure in STRUCTURES:

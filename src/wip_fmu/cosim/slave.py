@@ -51,11 +51,17 @@ _LOADING = threading.Lock()
 class FmuError(RunError):
     """An FMI call that failed: which instance, which call, when, the status and the FMU's log."""
 
-    def __init__(self, instance: str, call: str, time: float, status: int, log: Sequence[str]) -> None:
+    def __init__(
+        self, instance: str, call: str, time: float, status: int, log: Sequence[str], what: str | None = None
+    ) -> None:
+        """``what``: what the call did wrong, where its status does not say it (the message names it)."""
         self.instance, self.call, self.time, self.status, self.log = instance, call, time, status, list(log)
         label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
         detail = f": {log[-1]}" if log else ""
-        super().__init__(f"{instance}: {call} returned {label} at t = {time:.9g} s{detail}")
+        said = (
+            f"{call} from t = {time:.9g} s {what}" if what else f"{call} returned {label} at t = {time:.9g} s{detail}"
+        )
+        super().__init__(f"{instance}: {said}")
 
 
 class StepFlagsError(FmuError):
@@ -65,12 +71,9 @@ class StepFlagsError(FmuError):
     FLAGS = {1: "returned early (earlyReturn)", 2: "asked for event handling (eventHandlingNeeded)"}
 
     def __init__(self, instance: str, time: float, flag: int) -> None:
-        self.instance, self.call, self.time, self.status, self.log = instance, "fmi3DoStep", time, 3, []
-        RunError.__init__(
-            self,
-            f"{instance}: fmi3DoStep from t = {time:.9g} s {self.FLAGS[flag]}, which this master does not allow "
-            "(it instantiates without early return and event mode)",
-        )
+        allowed = "which this master does not allow (it instantiates without early return and event mode)"
+        what = f"{self.FLAGS[flag]}, {allowed}"
+        super().__init__(instance, "fmi3DoStep", time, 3, [], what)
 
 
 class UnknownVariableError(InputError, KeyError):
